@@ -1,0 +1,1 @@
+"""warpgrid: progressive grid generation on free-form surfaces, on NVIDIA Warp."""

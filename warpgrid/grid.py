@@ -1,0 +1,153 @@
+"""Grid: the result of a run, nodes and rods and faces, plus how each node was born."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Grid"]
+
+
+@dataclass
+class Grid:
+    """A structural grid on a surface.
+
+    Attributes
+    ----------
+    nodes : (N, 3) float64
+        Node positions [m].
+    rods : (E, 2) int64
+        Node indices of each rod.
+    faces : (F, 3) or (F, 4) int64
+        Triangles or quads, counter-clockwise seen from the surface normal.
+    R : float
+        The specified rod length [m].
+    rod_rest : (E,) float64
+        Target length of each rod [m]: R times the size-control factors.
+    lattice : (N, 2) int64
+        Lattice coordinates of each node (axial (q, r) for PBPM, (i, j) for CBPM).
+    rounds : (N,) int64
+        Round (ring or front) in which each node was born; -1 for nodes added by trimming.
+    boundary_rods : (E,) bool
+        Rods that run along the trimmed surface boundary.
+    method : str
+        "pbpm", "cbpm" or "mapping".
+    meta : dict
+        JSON-serialisable facts about the run (parameters, iteration counts, warnings).
+    """
+
+    nodes: np.ndarray
+    rods: np.ndarray
+    faces: np.ndarray
+    R: float
+    rod_rest: np.ndarray | None = None
+    lattice: np.ndarray | None = None
+    rounds: np.ndarray | None = None
+    boundary_rods: np.ndarray | None = None
+    method: str = ""
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.nodes = np.asarray(self.nodes, dtype=np.float64).reshape(-1, 3)
+        self.rods = np.asarray(self.rods, dtype=np.int64).reshape(-1, 2)
+        faces = np.asarray(self.faces, dtype=np.int64)
+        self.faces = faces.reshape(-1, faces.shape[-1] if faces.ndim == 2 and faces.size else 3)
+        n, e = len(self.nodes), len(self.rods)
+        self.rod_rest = _or_default(self.rod_rest, np.full(e, float(self.R)), np.float64, (e,))
+        self.lattice = _or_default(self.lattice, np.zeros((n, 2)), np.int64, (n, 2))
+        self.rounds = _or_default(self.rounds, np.zeros(n), np.int64, (n,))
+        self.boundary_rods = _or_default(self.boundary_rods, np.zeros(e), bool, (e,))
+        if self.R <= 0:
+            raise ValueError(f"Grid: R must be > 0, got {self.R}")
+        for name, idx in (("rods", self.rods), ("faces", self.faces)):
+            if idx.size and (idx.min() < 0 or idx.max() >= n):
+                raise ValueError(f"Grid: {name} index nodes outside 0..{n - 1}")
+
+    @property
+    def rod_lengths(self) -> np.ndarray:
+        """(E,) float64 rod lengths [m]."""
+        return np.linalg.norm(self.nodes[self.rods[:, 1]] - self.nodes[self.rods[:, 0]], axis=1)
+
+    def valence(self) -> np.ndarray:
+        """(N,) int64 number of rods at each node."""
+        return np.bincount(self.rods.ravel(), minlength=len(self.nodes))
+
+    def __repr__(self) -> str:
+        kind = {3: "triangles", 4: "quads"}.get(self.faces.shape[1], "faces")
+        return (f"Grid({self.method or 'grid'}: {len(self.nodes)} nodes, {len(self.rods)} rods, "
+                f"{len(self.faces)} {kind}, R={self.R:g} m)")
+
+    # ---- files -------------------------------------------------------------------------------
+
+    def save(self, path) -> Path:
+        """Write the grid: ``.json`` (everything, reloadable), ``.obj`` (nodes, rods as lines, faces)
+        or ``.usd``/``.usda``/``.usdc`` (one frame)."""
+        path = Path(path)
+        suffix = path.suffix.lower()
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if suffix == ".json":
+            path.write_text(json.dumps(self._to_dict()))
+        elif suffix == ".obj":
+            path.write_text(self._to_obj())
+        elif suffix in (".usd", ".usda", ".usdc"):
+            from .usd import write_grid
+
+            write_grid(path, self.nodes, self.rods, self.faces)
+        else:
+            raise ValueError(f"Grid.save: unknown file type {suffix!r} (use .json, .obj or .usd[a|c])")
+        return path
+
+    @classmethod
+    def load(cls, path) -> Grid:
+        """Read a grid written by ``Grid.save(".json")``."""
+        path = Path(path)
+        if not path.exists():
+            raise FileNotFoundError(f"Grid.load: no file {path}")
+        data = json.loads(path.read_text())
+        try:
+            return cls(
+                nodes=np.array(data["nodes"], dtype=np.float64),
+                rods=np.array(data["rods"], dtype=np.int64),
+                faces=np.array(data["faces"], dtype=np.int64),
+                R=float(data["R"]),
+                rod_rest=np.array(data["rod_rest"], dtype=np.float64),
+                lattice=np.array(data["lattice"], dtype=np.int64),
+                rounds=np.array(data["rounds"], dtype=np.int64),
+                boundary_rods=np.array(data["boundary_rods"], dtype=bool),
+                method=data.get("method", ""),
+                meta=data.get("meta", {}),
+            )
+        except KeyError as err:
+            raise ValueError(f"Grid.load: {path} is not a warpgrid grid file (missing {err})") from None
+
+    def _to_dict(self) -> dict:
+        return {
+            "format": "warpgrid.grid/1",
+            "method": self.method,
+            "R": self.R,
+            "nodes": self.nodes.tolist(),
+            "rods": self.rods.tolist(),
+            "faces": self.faces.tolist(),
+            "rod_rest": self.rod_rest.tolist(),
+            "lattice": self.lattice.tolist(),
+            "rounds": self.rounds.tolist(),
+            "boundary_rods": self.boundary_rods.tolist(),
+            "meta": self.meta,
+        }
+
+    def _to_obj(self) -> str:
+        lines = [f"# warpgrid {self.method} grid, R = {self.R:g} m"]
+        lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in self.nodes]
+        lines += ["f " + " ".join(str(i + 1) for i in face) for face in self.faces]
+        lines += [f"l {a + 1} {b + 1}" for a, b in self.rods]
+        return "\n".join(lines) + "\n"
+
+
+def _or_default(value, default, dtype, shape):
+    array = np.asarray(default if value is None else value, dtype=dtype)
+    if array.shape != shape:
+        raise ValueError(f"Grid: expected shape {shape}, got {array.shape}")
+    return array

@@ -1,0 +1,255 @@
+"""The growing lattice: capacity-sized node buffers on the device plus their host bookkeeping.
+
+Both methods add nodes round by round through this one class. Device arrays (positions, motion
+anchors, links, rest lengths, states) are allocated once and grown geometrically; a round uploads
+only the rows it touched, so its cost follows the front, not the whole grid.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from .grid import Grid
+from .kernels import buffers
+from .kernels.coulomb import NODE_FIXED, NODE_FREE, NODE_UNBORN
+from .kernels.mirror import mirror_predict_kernel
+
+__all__ = ["Growth", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
+
+NODE_UNBORN, NODE_FIXED, NODE_FREE = int(NODE_UNBORN), int(NODE_FIXED), int(NODE_FREE)
+
+
+class Growth:
+    """Nodes of a lattice being grown on a surface.
+
+    Parameters
+    ----------
+    lattice : HexLattice or QuadLattice
+        The predetermined topology.
+    device : warp device
+    capacity : int
+        Initial number of node slots; doubled whenever it runs out.
+    """
+
+    def __init__(self, lattice, *, device, capacity: int = 1024):
+        self.lattice = lattice
+        self.device = device
+        self.links_per_node = len(lattice.directions)
+        self.count = 0
+        self.index: dict[tuple[int, int], int] = {}
+        self._allocate(max(int(capacity), 16))
+
+    # ---- storage -----------------------------------------------------------------------------
+
+    def _allocate(self, capacity: int):
+        old = getattr(self, "capacity", 0)
+        self.capacity = capacity
+        m = self.links_per_node
+
+        def grow(name, host_shape_tail, dtype, fill):
+            array = np.full((capacity, *host_shape_tail), fill, dtype=dtype)
+            if old:
+                array[:old] = getattr(self, name)
+            setattr(self, name, array)
+
+        grow("coords", (2,), np.int64, 0)
+        grow("rounds", (), np.int64, -1)
+        grow("state", (), np.int32, NODE_UNBORN)
+        grow("link", (m,), np.int32, -1)
+        grow("rest", (m,), np.float32, 0.0)
+        d = self.device
+        dev = {
+            "node_x": wp.zeros(capacity, dtype=wp.vec3, device=d),
+            "node_anchor": wp.zeros(capacity, dtype=wp.vec3, device=d),
+            "node_state": wp.zeros(capacity, dtype=wp.int32, device=d),
+            "node_link": wp.full((capacity, m), -1, dtype=wp.int32, device=d),
+            "node_rest": wp.zeros((capacity, m), dtype=float, device=d),
+        }
+        for name, array in dev.items():
+            if old:
+                wp.copy(array, getattr(self, name), count=old * (m if array.ndim == 2 else 1))
+            setattr(self, name, array)
+
+    # ---- adding nodes ------------------------------------------------------------------------
+
+    def add(self, coords: np.ndarray, round_index: int, rest: np.ndarray) -> np.ndarray:
+        """Create nodes at lattice `coords` (not yet placed: state unborn) and link them to every
+        existing or new lattice neighbour, with rest length `rest` (per new node) [m].
+
+        Returns (M,) int64 node ids. Coordinates that already exist (or were dropped) are an error.
+        """
+        coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
+        rest = np.broadcast_to(np.asarray(rest, dtype=np.float32), (len(coords),))
+        n0, n1 = self.count, self.count + len(coords)
+        if n1 > self.capacity:
+            self._allocate(max(2 * self.capacity, n1))
+        ids = np.arange(n0, n1)
+        for c, i in zip(map(tuple, coords.tolist()), ids):
+            if c in self.index:
+                raise ValueError(f"lattice node {c} exists already")
+            self.index[c] = int(i)
+        self.coords[n0:n1] = coords
+        self.rounds[n0:n1] = round_index
+        self.count = n1
+        touched = set(ids.tolist())
+        for i, c, r in zip(ids, coords, rest):
+            for k, step in enumerate(self.lattice.directions):
+                j = self.index.get((int(c[0] + step[0]), int(c[1] + step[1])))
+                if j is None:
+                    continue
+                back = (k + len(self.lattice.directions) // 2) % len(self.lattice.directions)
+                self.link[i, k], self.link[j, back] = j, i
+                if j < n0:  # a link to an older node takes the new node's rest length
+                    self.rest[i, k] = self.rest[j, back] = r
+                    touched.add(int(j))
+                else:  # a link inside the batch: the mean of both ends
+                    self.rest[i, k] = self.rest[j, back] = 0.5 * (r + rest[j - n0])
+        self._upload_links(np.array(sorted(touched), dtype=np.int32))
+        return ids
+
+    def _upload_links(self, ids: np.ndarray):
+        if not len(ids):
+            return
+        wp.launch(
+            buffers.scatter_links_kernel,
+            dim=(len(ids), self.links_per_node),
+            inputs=[wp.array(ids, dtype=wp.int32, device=self.device),
+                    wp.array(self.link[ids], dtype=wp.int32, device=self.device),
+                    wp.array(self.rest[ids], dtype=float, device=self.device)],
+            outputs=[self.node_link, self.node_rest],
+            device=self.device,
+        )
+
+    def set_rest(self, i: int, j: int, value: float):
+        """Set the rest length of the rod i-j (both directions) [m]."""
+        ki = int(np.flatnonzero(self.link[i] == j)[0])
+        kj = int(np.flatnonzero(self.link[j] == i)[0])
+        self.rest[i, ki] = self.rest[j, kj] = value
+        self._upload_links(np.array([i, j], dtype=np.int32))
+
+    def place(self, ids: np.ndarray, x: np.ndarray, state: int):
+        """Put nodes `ids` at positions x (local frame, (M, 3)); x is also their motion anchor."""
+        ids = np.asarray(ids, dtype=np.int32)
+        if not len(ids):
+            return
+        self.state[ids] = state
+        wp.launch(
+            buffers.scatter_nodes_kernel,
+            dim=len(ids),
+            inputs=[wp.array(ids, dtype=wp.int32, device=self.device),
+                    wp.array(np.asarray(x, dtype=np.float32), dtype=wp.vec3, device=self.device),
+                    wp.array(np.full(len(ids), state, dtype=np.int32), dtype=wp.int32, device=self.device)],
+            outputs=[self.node_x, self.node_anchor, self.node_state],
+            device=self.device,
+        )
+
+    def set_state(self, ids: np.ndarray, state: int):
+        """Fix, free or drop nodes `ids`."""
+        ids = np.asarray(ids, dtype=np.int32)
+        if not len(ids):
+            return
+        self.state[ids] = state
+        wp.launch(buffers.set_state_kernel, dim=len(ids),
+                  inputs=[wp.array(ids, dtype=wp.int32, device=self.device), state],
+                  outputs=[self.node_state], device=self.device)
+
+    def anchor_here(self, ids: np.ndarray):
+        """Re-centre the motion limit of nodes `ids` on where they are now."""
+        ids = np.asarray(ids, dtype=np.int32)
+        if len(ids):
+            wp.launch(buffers.anchor_here_kernel, dim=len(ids),
+                      inputs=[wp.array(ids, dtype=wp.int32, device=self.device), self.node_x],
+                      outputs=[self.node_anchor], device=self.device)
+
+    # ---- prediction --------------------------------------------------------------------------
+
+    def stencils(self, coords: np.ndarray) -> np.ndarray:
+        """(M, K, 3) mirror stencils (A, B, C) for new nodes at `coords`, from placed nodes only.
+
+        Rhombus rule: B and C are neighbours of D in consecutive directions and A = B + C - D
+        (Fig. 4b, Fig. 11d). Without any rhombus, line continuation (A, B, -1) with B = D + s and
+        A = D + 2 s. Unused slots have A = -1.
+        """
+        dirs = self.lattice.directions
+        m = len(dirs)
+        out = np.full((len(coords), m, 3), -1, dtype=np.int32)
+        for t, (q, r) in enumerate(np.asarray(coords).tolist()):
+            found = 0
+            for k in range(m):
+                b = self._placed(q + dirs[k][0], r + dirs[k][1])
+                c = self._placed(q + dirs[(k + 1) % m][0], r + dirs[(k + 1) % m][1])
+                if b is None or c is None:
+                    continue
+                a = self._placed(q + dirs[k][0] + dirs[(k + 1) % m][0], r + dirs[k][1] + dirs[(k + 1) % m][1])
+                if a is not None:
+                    out[t, found] = (a, b, c)
+                    found += 1
+            if found:
+                continue
+            for k in range(m):
+                b = self._placed(q + dirs[k][0], r + dirs[k][1])
+                a = self._placed(q + 2 * dirs[k][0], r + 2 * dirs[k][1])
+                if a is not None and b is not None:
+                    out[t, found] = (a, b, -1)
+                    found += 1
+        return out
+
+    def _placed(self, q: int, r: int):
+        i = self.index.get((q, r))
+        if i is None or self.state[i] == NODE_UNBORN:
+            return None
+        return i
+
+    def predict(self, stencils: np.ndarray) -> np.ndarray:
+        """(M, 3) predicted positions (local frame) from stencils."""
+        out = wp.zeros(len(stencils), dtype=wp.vec3, device=self.device)
+        wp.launch(mirror_predict_kernel, dim=len(stencils),
+                  inputs=[self.node_x, wp.array(stencils, dtype=wp.int32, device=self.device)],
+                  outputs=[out], device=self.device)
+        return out.numpy().astype(np.float64)
+
+    # ---- reading back ------------------------------------------------------------------------
+
+    def alive(self) -> np.ndarray:
+        """(N,) ids of placed nodes."""
+        return np.flatnonzero(self.state[: self.count] != NODE_UNBORN)
+
+    def positions(self) -> np.ndarray:
+        """(count, 3) float64 positions of all slots (local frame); copied, not a view."""
+        return np.array(self.node_x.numpy()[: self.count], dtype=np.float64)
+
+    def topology(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(alive ids, rods, rod rest lengths, faces) of the placed nodes, with rods and faces
+        indexing into the alive ids."""
+        alive = self.alive()
+        remap = np.full(self.count, -1, dtype=np.int64)
+        remap[alive] = np.arange(len(alive))
+        link = self.link[alive]
+        i = np.repeat(alive, link.shape[1])
+        j = link.ravel()
+        rest = self.rest[alive].ravel()
+        keep = (j > i) & (j >= 0)
+        keep[keep] &= remap[j[keep]] >= 0
+        rods = np.stack([remap[i[keep]], remap[j[keep]]], axis=1)
+        faces = self._faces(alive, remap)
+        return alive, rods, rest[keep].astype(np.float64), faces
+
+    def _faces(self, alive: np.ndarray, remap: np.ndarray) -> np.ndarray:
+        corners = self.lattice.cell_faces(self.coords[alive])
+        width = corners.shape[1]
+        ids = np.full(corners.shape[:2], -1, dtype=np.int64)
+        for t, face in enumerate(corners.tolist()):
+            for k, (q, r) in enumerate(face):
+                i = self._placed(q, r)
+                if i is None:
+                    break
+                ids[t, k] = remap[i]
+        return ids[(ids >= 0).all(axis=1)].reshape(-1, width)
+
+    def to_grid(self, surface, R: float, *, method: str, meta: dict) -> Grid:
+        """The placed nodes as a Grid in world coordinates."""
+        alive, rods, rest, faces = self.topology()
+        nodes = surface.to_world(self.positions()[alive])
+        return Grid(nodes=nodes, rods=rods, faces=faces, R=R, rod_rest=rest,
+                    lattice=self.coords[alive], rounds=self.rounds[alive], method=method, meta=meta)

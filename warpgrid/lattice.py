@@ -1,0 +1,86 @@
+"""The predetermined topologies: the hexagonal (triangle) lattice of PBPM and the quad lattice of CBPM.
+
+A lattice names nodes by integer coordinates and knows, for each node, its neighbours in a fixed
+direction order, its colour (no two neighbours share one, so a colour class moves in parallel
+without fighting) and the faces. Prediction and relaxation are written against this interface
+only, so both methods share them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["HexLattice", "QuadLattice"]
+
+
+class HexLattice:
+    """Axial coordinates (q, r); direction k points at angle 60 k degrees in the lattice plane."""
+
+    directions = np.array([(1, 0), (0, 1), (-1, 1), (-1, 0), (0, -1), (1, -1)], dtype=np.int64)
+    colours = 3
+    regular_valence = 6
+
+    @staticmethod
+    def colour(coords: np.ndarray) -> np.ndarray:
+        """(N,) colour in {0, 1, 2}: (q - r) mod 3 differs between any two neighbours."""
+        coords = np.asarray(coords).reshape(-1, 2)
+        return (coords[:, 0] - coords[:, 1]) % 3
+
+    @staticmethod
+    def ring(coords: np.ndarray) -> np.ndarray:
+        """(N,) hex distance from the origin."""
+        q, r = np.asarray(coords).reshape(-1, 2).T
+        return (np.abs(q) + np.abs(r) + np.abs(q + r)) // 2
+
+    @classmethod
+    def ring_coords(cls, k: int) -> np.ndarray:
+        """(6k, 2) coordinates of ring k, walking round it counter-clockwise from (k, 0)."""
+        if k == 0:
+            return np.zeros((1, 2), dtype=np.int64)
+        out = []
+        cell = np.array([k, 0])
+        for side in range(6):
+            step = cls.directions[(side + 2) % 6]
+            for _ in range(k):
+                out.append(cell.copy())
+                cell = cell + step
+        return np.array(out, dtype=np.int64)
+
+    @staticmethod
+    def planar(coords: np.ndarray) -> np.ndarray:
+        """(N, 2) positions of the unit lattice in its plane."""
+        q, r = np.asarray(coords, dtype=np.float64).reshape(-1, 2).T
+        return np.stack([q + 0.5 * r, (np.sqrt(3.0) / 2.0) * r], axis=1)
+
+    @staticmethod
+    def cell_faces(coords: np.ndarray) -> np.ndarray:
+        """(2N, 3, 2) the two triangles anchored at each node (up and down), counter-clockwise."""
+        c = np.asarray(coords).reshape(-1, 1, 2)
+        up = c + np.array([(0, 0), (1, 0), (0, 1)])
+        down = c + np.array([(0, 0), (1, -1), (1, 0)])
+        return np.concatenate([up, down], axis=0)
+
+
+class QuadLattice:
+    """Coordinates (i, j) along the two base curves; directions +i, +j, -i, -j (counter-clockwise)."""
+
+    directions = np.array([(1, 0), (0, 1), (-1, 0), (0, -1)], dtype=np.int64)
+    colours = 2
+    regular_valence = 4
+
+    @staticmethod
+    def colour(coords: np.ndarray) -> np.ndarray:
+        """(N,) chequerboard colour (i + j) mod 2."""
+        coords = np.asarray(coords).reshape(-1, 2)
+        return (coords[:, 0] + coords[:, 1]) % 2
+
+    @staticmethod
+    def planar(coords: np.ndarray) -> np.ndarray:
+        """(N, 2) positions of the unit square lattice."""
+        return np.asarray(coords, dtype=np.float64).reshape(-1, 2)
+
+    @staticmethod
+    def cell_faces(coords: np.ndarray) -> np.ndarray:
+        """(N, 4, 2) the quad anchored at each node, counter-clockwise."""
+        c = np.asarray(coords).reshape(-1, 1, 2)
+        return c + np.array([(0, 0), (1, 0), (1, 1), (0, 1)])

@@ -1,0 +1,89 @@
+"""Checks on a growing front: which predicted nodes landed on the surface, and whether a relaxed
+front folded over itself or overlapped the grid (where PBPM breaks down, paper 4.2.2)."""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from .kernels.surface import project_kernel
+
+__all__ = ["FoldError", "GrowthWarning", "project_front", "find_folds"]
+
+# Closer than this (times R) and not linked: two nodes overlap.
+OVERLAP_FRACTION = 0.5
+
+
+class GrowthWarning(UserWarning):
+    """Growth stopped or went on past a problem (a fold, an overlap)."""
+
+
+class FoldError(RuntimeError):
+    """A front folded over itself or overlapped the grid; `ring` says which round."""
+
+    def __init__(self, message: str, *, ring: int):
+        super().__init__(message)
+        self.ring = ring
+
+
+def project_front(mesh: wp.Mesh, points: np.ndarray, R: float, device) -> tuple[np.ndarray, np.ndarray]:
+    """Pull predicted points (local frame, (M, 3)) onto the surface.
+
+    Returns the projected points (M, 3) and an (M,) bool mask of those that landed on it: a point
+    whose closest surface point lies on the boundary (or none within 3 R) is off.
+    """
+    points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    if not len(points):
+        return points.astype(np.float64), np.zeros(0, dtype=bool)
+    projected = wp.zeros(len(points), dtype=wp.vec3, device=device)
+    off = wp.zeros(len(points), dtype=wp.int32, device=device)
+    wp.launch(project_kernel, dim=len(points), device=device,
+              inputs=[mesh.id, wp.array(points, dtype=wp.vec3, device=device), 3.0 * R, 1e-4 * R],
+              outputs=[projected, off])
+    return projected.numpy().astype(np.float64), off.numpy() == 0
+
+
+def find_folds(growth, surface, ids: np.ndarray, R: float, context: np.ndarray) -> dict | None:
+    """Faces of the new nodes `ids` turned against the surface normal, and new nodes closer than
+    half a rod to an unlinked node of `context`. Returns None when there is neither."""
+    ids = np.asarray(ids, dtype=np.int64)
+    if not len(ids):
+        return None
+    x = growth.positions()
+    flipped = _flipped_faces(growth, surface, ids, x)
+    overlaps = _overlapping_nodes(growth, ids, np.asarray(context, dtype=np.int64), x, OVERLAP_FRACTION * R)
+    if not flipped and not len(overlaps):
+        return None
+    return {"flipped": int(flipped), "overlaps": int(len(overlaps)), "nodes": overlaps.tolist()[:20]}
+
+
+def _flipped_faces(growth, surface, ids, x) -> int:
+    lattice = growth.lattice
+    template = lattice.cell_faces(np.zeros((1, 2), dtype=np.int64))
+    offsets = np.unique(template.reshape(-1, 2), axis=0)
+    faces = set()
+    for c in growth.coords[ids]:
+        for face in lattice.cell_faces(c[None] - offsets).tolist():
+            members = [growth._placed(q, r) for q, r in face]
+            if all(m is not None for m in members):
+                faces.add(tuple(members))
+    if not faces:
+        return 0
+    faces = np.array(sorted(faces), dtype=np.int64)
+    p = x[faces]
+    normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    _, _, face = surface.closest_point(surface.to_world(p.mean(axis=1)))
+    surface_normal = surface.mesh.face_normals[np.maximum(face, 0)]
+    return int(np.sum(np.einsum("ij,ij->i", normal, surface_normal) <= 0.0))
+
+
+def _overlapping_nodes(growth, ids, context, x, radius, chunk=256) -> np.ndarray:
+    others = np.concatenate([ids, np.setdiff1d(context, ids)])
+    hits = []
+    for start in range(0, len(ids), chunk):  # chunks bound the (chunk, others) distance matrix
+        part = ids[start:start + chunk]
+        d = np.linalg.norm(x[part][:, None, :] - x[others][None, :, :], axis=2)
+        linked = (growth.link[part][:, :, None] == others[None, None, :]).any(axis=1)
+        linked |= part[:, None] == others[None, :]
+        hits.append(part[((d < radius) & ~linked).any(axis=1)])
+    return np.concatenate(hits)
