@@ -233,7 +233,8 @@ def test_max_surface_distance_and_boundary_rods():
 
 def test_grid_without_faces_or_boundary_rods_attribute():
     nodes = np.array([[0, 0, 0], [2, 0, 0], [4, 0, 0.0]])
-    grid = SimpleNamespace(nodes=nodes, rods=np.array([[0, 1], [1, 2]]), faces=np.zeros((0, 3), np.int64), R=R)
+    rods = np.array([[0, 1], [1, 2]])
+    grid = SimpleNamespace(nodes=nodes, rods=rods, faces=np.zeros((0, 3), np.int64), R=R)
     report = evaluate(grid)
     assert report.face_kind is None
     assert report.full.qt_mean is None and report.full.qq_mean is None
@@ -262,7 +263,8 @@ def test_table_contains_the_numbers():
     assert str(report) == table
     assert table.splitlines()[0].startswith("| R = 2 m | full | interior")
     assert f"| mean rod length (m) | {report.full.rod_mean:.3f} | {report.interior.rod_mean:.3f} |" in table
-    assert f"| equivalent std alpha' | {report.full.alpha_prime:.4f} | {report.interior.alpha_prime:.4f} |" in table
+    alpha = f"| {report.full.alpha_prime:.4f} | {report.interior.alpha_prime:.4f} |"
+    assert "| equivalent std alpha' " + alpha in table
     assert f"| Qt mean | {report.full.qt_mean:.4f} | {report.interior.qt_mean:.4f} |" in table
     share = report.full.tolerance_shares[0.03]
     assert f"| rods within mu = 0.03 m | {100 * share:.1f}% |" in table

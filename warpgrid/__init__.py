@@ -1,1 +1,31 @@
-"""warpgrid: progressive grid generation on free-form surfaces, on NVIDIA Warp."""
+"""warpgrid: progressive grid generation on free-form surfaces, on NVIDIA Warp.
+
+    import warpgrid as wg
+    surface = wg.Surface.load("roof.obj")
+    grid = wg.pbpm(surface, R=2.0, alpha=90.0)
+    print(wg.evaluate(grid, surface))
+"""
+
+from . import sizing
+from .grid import Grid
+from .metrics import QualityReport, evaluate
+from .pbpm import pbpm
+from .relax import RelaxSettings
+from .surface import Surface
+from .usd import UsdRecorder
+from .watch import FoldError, GrowthWarning
+
+__all__ = [
+    "FoldError",
+    "Grid",
+    "GrowthWarning",
+    "QualityReport",
+    "RelaxSettings",
+    "Surface",
+    "UsdRecorder",
+    "evaluate",
+    "pbpm",
+    "sizing",
+]
+
+__version__ = "0.1.0"

@@ -383,7 +383,9 @@ def quad_quality(nodes, quads, *, device=None) -> tuple[np.ndarray, np.ndarray]:
 # ---- evaluate ----------------------------------------------------------------------------------
 
 
-def evaluate(grid, surface=None, R=None, *, tolerances=(0.01, 0.03, 0.05, 0.08), device=None) -> QualityReport:
+def evaluate(
+    grid, surface=None, R=None, *, tolerances=(0.01, 0.03, 0.05, 0.08), device=None
+) -> QualityReport:
     """Measure a grid with the paper's quality indices, for the full grid and its interior.
 
     Parameters
@@ -472,7 +474,9 @@ def evaluate(grid, surface=None, R=None, *, tolerances=(0.01, 0.03, 0.05, 0.08),
     device = wp.get_device(device)
     points = _points(nodes, device)
     lengths = _rod_lengths(points, rods, device)
-    face_q, face_extra = _face_quality(points, faces, device)
+    first, second = _face_quality(points, faces, device)
+    # triangles give (area, Qt), quads (Qq, planarity): keep the shape quality in face_q
+    face_q, face_extra = (second, first) if width == 3 else (first, second)
     valence = np.bincount(rods.ravel(), minlength=count)
 
     # ---- the grid's open boundary: face edges used by exactly one face

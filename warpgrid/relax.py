@@ -127,7 +127,7 @@ class Relaxer:
         self._rebuild(context_dev, points)
         e_start = self._energy(movers_dev, context_dev, energy)
         e_last, e = e_start, e_start
-        floor = len(movers) * (1e-7 * self.overlap_radius) ** 2
+        floor = len(movers) * (1e-5 * self.overlap_radius) ** 2  # float32 round-off
         converged = e_start <= floor
         iteration = 0
         while not converged and iteration < s.max_iterations:

@@ -1,0 +1,122 @@
+"""PBPM end to end: exact on a plane, regular on a cap, deterministic, recorded, and loud on bad input."""
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+import warpgrid as wg
+from warpgrid.scenes import builders
+from warpgrid.usd import read_frame, read_rounds, read_time_codes
+
+
+@pytest.fixture(scope="module")
+def plane():
+    return builders.plane(size=(24.0, 24.0))
+
+
+@pytest.fixture(scope="module")
+def cap():
+    return builders.sphere_cap(radius=30.0, footprint_radius=12.0)
+
+
+@pytest.mark.parametrize("mode", ["paper", "default"])
+def test_plane_gives_an_exact_equilateral_lattice(plane, mode):
+    grid = wg.pbpm(plane, 2.0, mode=mode)
+    report = wg.evaluate(grid, plane)
+    assert report.full.alpha_prime < 1e-4
+    assert abs(report.full.rod_mean - 2.0) < 1e-4
+    assert report.full.qt_mean > 0.9999
+    assert report.interior.regular_valence_share == 1.0
+    assert len(grid.nodes) > 100
+
+
+def test_alpha_turns_the_first_ring(plane):
+    for alpha in (0.0, 90.0, 30.0):
+        grid = wg.pbpm(plane, 2.0, alpha=alpha, max_rings=1)
+        centre = grid.nodes[grid.rounds == 0][0]
+        first = grid.nodes[(grid.lattice[:, 0] == 1) & (grid.lattice[:, 1] == 0)][0]
+        angle = math.degrees(math.atan2(first[1] - centre[1], first[0] - centre[0]))
+        assert abs((angle - alpha + 180) % 360 - 180) < 1e-3
+
+
+def test_sphere_cap_has_a_valence_six_interior_on_the_surface(cap):
+    grid = wg.pbpm(cap, 2.0)
+    report = wg.evaluate(grid, cap)
+    assert report.interior.regular_valence_share == 1.0
+    assert report.interior.alpha_prime < 0.02
+    assert report.interior.qt_mean > 0.99
+    assert report.max_surface_distance < 0.005
+    assert not grid.meta["folds"]
+
+
+def test_same_inputs_and_seed_give_the_same_grid(cap):
+    a = wg.pbpm(cap, 2.5, seed=3, max_rings=4)
+    b = wg.pbpm(cap, 2.5, seed=3, max_rings=4)
+    np.testing.assert_array_equal(a.nodes, b.nodes)
+    np.testing.assert_array_equal(a.rods, b.rods)
+    np.testing.assert_array_equal(a.faces, b.faces)
+
+
+def test_paper_mode_fixes_each_ring_once_relaxed(cap):
+    """In the paper's mode an older ring never moves again: growing one more ring leaves it as it was."""
+    three = wg.pbpm(cap, 2.5, mode="paper", max_rings=3)
+    four = wg.pbpm(cap, 2.5, mode="paper", max_rings=4)
+    np.testing.assert_array_equal(four.nodes[: len(three.nodes)], three.nodes)
+    default = wg.pbpm(cap, 2.5, max_rings=4)
+    assert not np.array_equal(default.nodes[: len(three.nodes)], three.nodes)
+
+
+def test_arithmetic_sizing_lengthens_rods_ring_by_ring(plane):
+    grid = wg.pbpm(plane, 2.0, mode="paper", sizing=wg.sizing.arithmetic(0.1), max_rings=4)
+    lengths = grid.rod_lengths
+    outer = grid.rounds[grid.rods].max(axis=1)
+    for k in range(1, 5):
+        np.testing.assert_allclose(grid.rod_rest[outer == k], 2.0 * (1 + 0.1 * (k - 1)), rtol=1e-6)
+    # the rods of ring 1 (spokes and hexagon) are all R; later rings get longer
+    np.testing.assert_allclose(lengths[outer == 1], 2.0, rtol=1e-4)
+    assert lengths[outer == 4].mean() > lengths[outer == 2].mean() * 1.1
+
+
+def test_user_sizing_function_is_used(plane):
+    grid = wg.pbpm(plane, 2.0, mode="paper", sizing=lambda k: 1.5 if k == 1 else 1.0, max_rings=1)
+    np.testing.assert_allclose(grid.rod_lengths, 3.0, rtol=1e-4)
+
+
+def test_usd_recording_replays_the_growth(cap, tmp_path):
+    path = tmp_path / "cap.usdc"
+    with wg.UsdRecorder(path) as recorder:
+        grid = wg.pbpm(cap, 2.5, recorder=recorder, max_rings=4)
+    times = read_time_codes(path)
+    assert len(times) >= grid.meta["iterations"]
+    nodes, rods, faces = read_frame(path, times[-1])
+    np.testing.assert_allclose(nodes, grid.nodes, atol=1e-4)
+    np.testing.assert_array_equal(rods, grid.rods)
+    for t in times[:: max(1, len(times) // 25)] + [times[-1]]:
+        nodes, rods, faces = read_frame(path, t)
+        assert rods.size == 0 or rods.max() < len(nodes)
+        assert len(faces) == 0 or np.max(faces) < len(nodes)
+    labels = [label for label, _ in read_rounds(path)]
+    assert labels[:4] == ["ring 1", "ring 2", "ring 3", "ring 4"]
+    assert labels[-1] == "final relaxation"
+
+
+def test_bad_input_gets_a_clear_error(plane):
+    with pytest.raises(ValueError, match="R must be > 0"):
+        wg.pbpm(plane, 0.0)
+    with pytest.raises(ValueError, match="R must be > 0"):
+        wg.pbpm(plane, -1.0)
+    with pytest.raises(ValueError, match="more than R"):
+        wg.pbpm(plane, 2.0, center=(0.0, 0.0, 5.0))
+    with pytest.raises(ValueError, match="mode"):
+        wg.pbpm(plane, 2.0, mode="fast")
+    with pytest.raises(TypeError, match="Surface"):
+        wg.pbpm(trimesh.creation.box(), 2.0)
+    with pytest.raises(ValueError, match="eta"):
+        wg.RelaxSettings(eta=0.9)
+
+
+def test_empty_mesh_is_refused():
+    with pytest.raises(ValueError, match="(?i)empty|no faces|no vertices"):
+        wg.Surface.from_trimesh(trimesh.Trimesh())

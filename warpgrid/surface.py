@@ -1,0 +1,1134 @@
+"""The free-form surface a structural grid grows on.
+
+:class:`Surface` wraps a cleaned triangle mesh (world coordinates, metres,
+float64) with what the grid algorithm asks of it: closest-point queries on a
+:class:`warp.Mesh`, interpolated normals and tangent frames, the boundary
+polylines, distances to the boundary and an estimate of the mean curvature.
+
+Warp works in float32, so the mesh is handed to Warp recentred on
+:attr:`Surface.origin` (the bounding-box centre): a roof 40 m wide placed at
+x = 1e5 m keeps micrometre precision in Warp instead of centimetres.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import trimesh
+import warp as wp
+
+from warpgrid.kernels.mesh_query import closest_point_kernel
+
+__all__ = ["Surface"]
+
+MAX_TRIANGLES = 2_000_000
+"""Default cap on the triangles of a tessellated surface."""
+
+_MERGE_REL = 1e-9  # vertices closer than this fraction of the bbox diagonal are merged
+_AREA_REL = 1e-12  # faces with area below this fraction of diagonal**2 are degenerate
+_USD_SUFFIXES = {".usd", ".usda", ".usdc", ".usdz"}
+_CHUNK = 1 << 22  # elements per block in the vectorised point/segment distances
+
+
+class Surface:
+    """A cleaned, consistently oriented triangle mesh in world coordinates.
+
+    Build one with :meth:`from_trimesh`, :meth:`load`, :meth:`height_field`
+    or :meth:`parametric`. Calling the class directly cleans the arrays the
+    same way as :meth:`from_trimesh`.
+
+    Parameters
+    ----------
+    vertices : array_like, shape (V, 3)
+        Vertex positions [m].
+    faces : array_like, shape (F, 3)
+        Triangle vertex indices.
+    name : str, optional
+        Label used in messages and ``repr``.
+
+    Raises
+    ------
+    ValueError
+        If the mesh is empty, malformed, or has no faces left after cleaning.
+
+    Notes
+    -----
+    Cleaning merges vertices closer than 1e-9 of the bounding-box diagonal
+    (this closes the seams and poles of parametric surfaces), drops degenerate
+    (near-zero area) and duplicate faces, and removes unreferenced vertices.
+    The winding is then made consistent over each connected component; a
+    closed component is oriented outwards, an open one so that its mean
+    normal points to +z (left as is when the mean normal is horizontal).
+    """
+
+    def __init__(self, vertices, faces, *, name: str = "surface"):
+        vertices, faces = _clean(vertices, faces)
+        faces = _orient(vertices, faces)
+        self.name = str(name)
+        lo, hi = vertices.min(axis=0), vertices.max(axis=0)
+        self.bounds: np.ndarray = _frozen(np.stack([lo, hi]))
+        """(2, 3) float64: min and max corners of the bounding box [m]."""
+        self.diagonal: float = float(np.linalg.norm(hi - lo))
+        """Bounding-box diagonal [m]."""
+        self.origin: np.ndarray = _frozen(0.5 * (lo + hi))
+        """(3,) float64: recentring offset [m], local = world - origin."""
+        self.vertices: np.ndarray = _frozen(vertices)
+        """(V, 3) float64: vertex positions, world [m]."""
+        self.vertices_local: np.ndarray = _frozen((vertices - self.origin).astype(np.float32))
+        """(V, 3) float32: vertex positions relative to :attr:`origin` [m]."""
+        self.faces: np.ndarray = _frozen(faces.astype(np.int32))
+        """(F, 3) int32: triangle vertex indices."""
+        self.face_areas: np.ndarray = _frozen(_face_areas(vertices, faces))
+        """(F,) float64: triangle areas [m^2]."""
+        self.area: float = float(self.face_areas.sum())
+        """Total area [m^2]."""
+        self.vertex_normals: np.ndarray = _frozen(_vertex_normals(vertices, faces))
+        """(V, 3) float64: unit angle-weighted vertex normals."""
+        self._boundary_vertex_loops = _boundary_loops(faces, len(vertices))
+        self.boundary_loops: list[np.ndarray] = [_frozen(vertices[lp]) for lp in self._boundary_vertex_loops]
+        """Boundary polylines, each (K, 3) float64 world [m]; closed: the last
+        point connects back to the first. Empty for a closed surface."""
+        self.mesh = trimesh.Trimesh(vertices, faces, process=False, validate=False)
+        """:class:`trimesh.Trimesh` of the cleaned surface, world coordinates."""
+        self.mesh.vertex_normals = self.vertex_normals
+        self._segments = (
+            np.concatenate([np.stack([lp, np.roll(lp, -1, axis=0)], axis=1) for lp in self.boundary_loops])
+            if self.boundary_loops
+            else np.zeros((0, 2, 3))
+        )
+        self._wp_meshes: dict[str, tuple[wp.Mesh, wp.array, wp.array]] = {}
+
+    # ------------------------------------------------------------------ constructors
+
+    @classmethod
+    def from_trimesh(cls, mesh: trimesh.Trimesh, *, name: str = "surface") -> Surface:
+        """Clean a :class:`trimesh.Trimesh` (see the class notes) into a surface.
+
+        Parameters
+        ----------
+        mesh : trimesh.Trimesh
+            Any triangle mesh, coordinates in metres; it is not modified.
+        name : str, optional
+            Label used in messages and ``repr``.
+        """
+        if not isinstance(mesh, trimesh.Trimesh):
+            raise TypeError(f"Surface.from_trimesh: expected a trimesh.Trimesh, got {type(mesh).__name__}")
+        return cls(np.asarray(mesh.vertices), np.asarray(mesh.faces), name=name)
+
+    @classmethod
+    def load(cls, path, *, prim: str | None = None, name: str | None = None) -> Surface:
+        """Read a mesh file.
+
+        USD files (``.usd``, ``.usda``, ``.usdc``, ``.usdz``) are read with
+        ``pxr``: the first ``UsdGeom.Mesh`` prim (or the one at ``prim``),
+        polygons fan-triangulated, its local-to-world transform applied,
+        scaled to metres by the stage's authored ``metersPerUnit`` and rotated
+        to Z-up when the stage's authored ``upAxis`` is Y. Unauthored metadata
+        is taken as metres and Z-up. Every other format goes through
+        :func:`trimesh.load` (all geometry of a scene is concatenated) and is
+        taken as metres, Z-up.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file.
+        prim : str, optional
+            USD prim path of the mesh to read (USD files only).
+        name : str, optional
+            Label; the file stem by default.
+
+        Raises
+        ------
+        FileNotFoundError
+            If ``path`` does not exist.
+        ValueError
+            If the file holds no triangle mesh, or ``prim`` is not a mesh.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"Surface.load: no such file: {path}")
+        name = path.stem if name is None else name
+        if path.suffix.lower() in _USD_SUFFIXES:
+            vertices, faces = _read_usd(path, prim)
+            return cls(vertices, faces, name=name)
+        if prim is not None:
+            raise ValueError(f"Surface.load: prim applies to USD files only, not {path.name}")
+        loaded = trimesh.load(str(path))
+        if isinstance(loaded, trimesh.Scene):
+            loaded = loaded.to_geometry() if loaded.geometry else None
+        if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+            raise ValueError(f"Surface.load: {path} holds no triangle mesh")
+        return cls.from_trimesh(loaded, name=name)
+
+    @classmethod
+    def height_field(
+        cls,
+        f: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        x_range: tuple[float, float],
+        y_range: tuple[float, float],
+        *,
+        footprint=None,
+        chord_tol: float = 0.005,
+        max_triangles: int = MAX_TRIANGLES,
+        name: str = "height_field",
+    ) -> Surface:
+        """Tessellate the graph z = f(x, y) to a chord tolerance.
+
+        A regular grid over the rectangle is refined, x and y resolutions
+        doubled independently, until the chord error (the largest
+        ``|f(p) - linear interpolation|`` at edge midpoints and face
+        centroids) is at most ``chord_tol``.
+
+        Parameters
+        ----------
+        f : callable
+            ``f(x, y) -> z``, vectorised over numpy arrays [m].
+        x_range, y_range : (float, float)
+            The rectangle [m].
+        footprint : array_like, shape (K, 2), optional
+            A simple closed polygon in xy inside the rectangle (last point
+            need not repeat the first). The grid is clipped to it exactly, so
+            the boundary follows the polygon; ``f`` is only evaluated inside.
+        chord_tol : float, optional
+            Chord tolerance [m].
+        max_triangles : int, optional
+            Resolution cap.
+        name : str, optional
+            Label.
+
+        Raises
+        ------
+        ValueError
+            On bad ranges or footprint, non-finite heights, or when
+            ``chord_tol`` needs more than ``max_triangles`` triangles.
+        """
+        who = "Surface.height_field"
+        if not callable(f):
+            raise ValueError(f"{who}: f must be callable")
+        (x0, x1), (y0, y1) = _range(x_range, "x_range", who), _range(y_range, "y_range", who)
+        chord_tol = _positive(chord_tol, "chord_tol", who)
+
+        def fn(x, y):
+            z = np.broadcast_to(np.asarray(f(x, y), dtype=np.float64), np.shape(x))
+            return np.stack([x, y, z], axis=-1)
+
+        lx, ly = x1 - x0, y1 - y0
+        nx, ny = max(2, round(8 * lx / max(lx, ly))), max(2, round(8 * ly / max(lx, ly)))
+        if footprint is None:
+            build = lambda nu, nv: _grid((x0, x1), (y0, y1), nu, nv)  # noqa: E731
+        else:
+            poly = _footprint(footprint, (x0, x1), (y0, y1), who)
+            build = lambda nu, nv: _clipped_grid(poly, (x0, x1), (y0, y1), nu, nv)  # noqa: E731
+        xyz, faces = _refine(fn, build, nx, ny, chord_tol, max_triangles, who)
+        return cls(xyz, faces, name=name)
+
+    @classmethod
+    def parametric(
+        cls,
+        fn: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        u_range: tuple[float, float],
+        v_range: tuple[float, float],
+        *,
+        chord_tol: float = 0.005,
+        max_triangles: int = MAX_TRIANGLES,
+        name: str = "parametric",
+    ) -> Surface:
+        """Tessellate a parametric patch xyz = fn(u, v) to a chord tolerance.
+
+        A regular (u, v) grid is refined, u and v resolutions doubled
+        independently, until the chord error (distance between ``fn`` at the
+        parameter midpoint and the linear interpolation of the corner points,
+        at edge midpoints and face centroids) is at most ``chord_tol``.
+        Poles (a grid row mapped to one point) and seams (v = 0 and v = 2 pi
+        mapped together) are closed by the vertex merge of the cleaning step.
+
+        Parameters
+        ----------
+        fn : callable
+            ``fn(u, v) -> (..., 3)`` xyz [m], vectorised over numpy arrays.
+        u_range, v_range : (float, float)
+            Parameter ranges.
+        chord_tol : float, optional
+            Chord tolerance [m].
+        max_triangles : int, optional
+            Resolution cap.
+        name : str, optional
+            Label.
+
+        Raises
+        ------
+        ValueError
+            On bad ranges, non-finite or wrongly shaped ``fn`` output, or when
+            ``chord_tol`` needs more than ``max_triangles`` triangles.
+        """
+        who = "Surface.parametric"
+        if not callable(fn):
+            raise ValueError(f"{who}: fn must be callable")
+        u_range, v_range = _range(u_range, "u_range", who), _range(v_range, "v_range", who)
+        chord_tol = _positive(chord_tol, "chord_tol", who)
+        build = lambda nu, nv: _grid(u_range, v_range, nu, nv)  # noqa: E731
+        xyz, faces = _refine(fn, build, 8, 8, chord_tol, max_triangles, who)
+        return cls(xyz, faces, name=name)
+
+    # ------------------------------------------------------------------ Warp
+
+    def wp_mesh(self, device=None) -> wp.Mesh:
+        """The surface as a :class:`warp.Mesh` in local coordinates.
+
+        Built once per device and cached, together with its point and index
+        arrays.
+
+        Parameters
+        ----------
+        device : warp device-like, optional
+            Defaults to Warp's current device.
+        """
+        device = wp.get_device(device)
+        entry = self._wp_meshes.get(device.alias)
+        if entry is None:
+            points = wp.array(self.vertices_local, dtype=wp.vec3, device=device)
+            indices = wp.array(self.faces.ravel(), dtype=wp.int32, device=device)
+            entry = (wp.Mesh(points=points, indices=indices), points, indices)
+            self._wp_meshes[device.alias] = entry
+        return entry[0]
+
+    def to_local(self, points) -> np.ndarray:
+        """World to local coordinates: ``points - origin``, float64 [m]."""
+        return np.asarray(points, dtype=np.float64) - self.origin
+
+    def to_world(self, points) -> np.ndarray:
+        """Local to world coordinates: ``points + origin``, float64 [m]."""
+        return np.asarray(points, dtype=np.float64) + self.origin
+
+    # ------------------------------------------------------------------ queries
+
+    def closest_point(self, points, *, max_dist: float | None = None, device=None):
+        """Closest surface point to each query point.
+
+        Parameters
+        ----------
+        points : array_like, shape (..., 3)
+            Query points, world [m].
+        max_dist : float, optional
+            Search radius [m]; the bounding-box diagonal by default.
+        device : warp device-like, optional
+            Where the Warp query runs.
+
+        Returns
+        -------
+        closest : ndarray, shape (..., 3), float64
+            Closest points, world [m]; NaN for a miss.
+        distance : ndarray, shape (...), float64
+            Distances [m]; ``inf`` for a miss.
+        face : ndarray, shape (...), int64
+            Face indices; -1 for a miss.
+        """
+        closest, face, _ = self._project(points, max_dist, device, "Surface.closest_point")
+        p = np.asarray(points, dtype=np.float64)
+        distance = np.where(face < 0, np.inf, np.linalg.norm(closest - p, axis=-1))
+        return closest, distance, face
+
+    def distance_to_boundary(self, points) -> np.ndarray:
+        """Distance from each point to the nearest boundary segment.
+
+        Parameters
+        ----------
+        points : array_like, shape (..., 3)
+            World [m].
+
+        Returns
+        -------
+        ndarray, shape (...), float64
+            Euclidean distance [m] to the boundary polylines; ``inf`` on a
+            closed surface.
+        """
+        p = _points(points, "Surface.distance_to_boundary")
+        flat = p.reshape(-1, 3)
+        out = np.full(len(flat), np.inf)
+        if len(self._segments):
+            a = self._segments[:, 0].T  # (3, S)
+            ab = self._segments[:, 1].T - a
+            inv_ab2 = 1.0 / np.maximum((ab * ab).sum(axis=0), np.finfo(float).tiny)
+            step = max(1, _CHUNK // a.shape[1])
+            for s in range(0, len(flat), step):
+                ap = [flat[s : s + step, k, None] - a[k] for k in range(3)]  # 3 x (n, S)
+                t = np.clip((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) * inv_ab2, 0.0, 1.0)
+                d2 = sum((ap[k] - t * ab[k]) ** 2 for k in range(3))
+                out[s : s + step] = np.sqrt(d2.min(axis=1))
+        return out.reshape(p.shape[:-1])
+
+    def mean_curvature(self, points, *, device=None) -> np.ndarray:
+        """Approximate absolute mean curvature at the closest surface points.
+
+        Per vertex, the normal curvature along each incident edge ij is
+        estimated from the vertex normals as
+        ``(n_j - n_i) . (x_j - x_i) / |x_j - x_i|^2`` (exact on a sphere), a
+        second fundamental form is fitted to these by least squares and
+        H = (k1 + k2) / 2 is half its trace (the plain average of the edge
+        curvatures where the edge directions are too few to fit). The
+        absolute value is interpolated barycentrically at the closest point.
+        Boundary normals are one-sided, so interior vertices ignore edges to
+        the boundary and boundary vertices take the mean of their interior
+        neighbours.
+
+        Parameters
+        ----------
+        points : array_like, shape (..., 3)
+            World [m].
+        device : warp device-like, optional
+            Where the closest-point query runs.
+
+        Returns
+        -------
+        ndarray, shape (...), float64
+            |H| [1/m].
+        """
+        _, face, bary = self._project(points, math.inf, device, "Surface.mean_curvature")
+        return np.einsum("...k,...k->...", self._vertex_curvature[self.faces[face]], bary)
+
+    def frame_at(self, point, *, device=None):
+        """Tangent frame at the surface point closest to ``point``.
+
+        Parameters
+        ----------
+        point : array_like, shape (3,)
+            World [m].
+        device : warp device-like, optional
+            Where the closest-point query runs.
+
+        Returns
+        -------
+        origin : ndarray, shape (3,)
+            Closest surface point, world [m].
+        normal : ndarray, shape (3,)
+            Unit normal, barycentric interpolation of the vertex normals.
+        x_axis : ndarray, shape (3,)
+            Global +X projected on the tangent plane, normalised (global +Y
+            where X is nearly normal to the surface).
+        y_axis : ndarray, shape (3,)
+            ``normal x x_axis``.
+
+        Raises
+        ------
+        ValueError
+            If ``point`` is not a single point.
+        """
+        p = _points(point, "Surface.frame_at")
+        if p.shape != (3,):
+            raise ValueError(f"Surface.frame_at: point must have shape (3,), got {p.shape}")
+        closest, face, bary = self._project(p, math.inf, device, "Surface.frame_at")
+        normal = bary @ self.vertex_normals[self.faces[face]]
+        normal /= np.linalg.norm(normal)
+        x_axis = np.array([1.0, 0.0, 0.0]) - normal[0] * normal
+        if np.linalg.norm(x_axis) < 1e-3:
+            x_axis = np.array([0.0, 1.0, 0.0]) - normal[1] * normal
+        x_axis /= np.linalg.norm(x_axis)
+        return closest, normal, x_axis, np.cross(normal, x_axis)
+
+    def centroid_point(self, *, device=None) -> np.ndarray:
+        """The surface point closest to the area-weighted centroid, (3,) world [m]."""
+        tri = self.vertices[self.faces]
+        centroid = (self.face_areas @ tri.mean(axis=1)) / self.area
+        return self._project(centroid, math.inf, device, "Surface.centroid_point")[0]
+
+    def __repr__(self) -> str:
+        return (
+            f"Surface(name={self.name!r}, vertices={len(self.vertices)}, faces={len(self.faces)}, "
+            f"area={self.area:.4g} m^2, boundary_loops={len(self.boundary_loops)})"
+        )
+
+    # ------------------------------------------------------------------ internals
+
+    @cached_property
+    def _vertex_curvature(self) -> np.ndarray:
+        """|H| per vertex from a least-squares fit of the second fundamental form."""
+        edges, _ = _unique_edges(self.faces.astype(np.int64))
+        i = np.concatenate([edges[:, 0], edges[:, 1]])
+        j = np.concatenate([edges[:, 1], edges[:, 0]])
+        x, n = self.vertices, self.vertex_normals
+        d = x[j] - x[i]
+        kappa = np.einsum("ij,ij->i", n[j] - n[i], d) / np.einsum("ij,ij->i", d, d)
+        # tangent frame per vertex, and each edge's direction in it
+        helper = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        e1 = np.cross(n, helper)
+        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+        e2 = np.cross(n, e1)
+        c, s = np.einsum("ij,ij->i", d, e1[i]), np.einsum("ij,ij->i", d, e2[i])
+        r = np.hypot(c, s)
+        c, s = c / r, s / r
+        rows = np.stack([c * c, 2.0 * c * s, s * s], axis=1)  # kappa = [a, b, c] . rows
+        nv = len(x)
+        # boundary normals are one-sided: interior vertices ignore edges to the boundary, and
+        # boundary vertices take the mean of their interior neighbours
+        boundary = np.zeros(nv, dtype=bool)
+        boundary[np.concatenate(self._boundary_vertex_loops or [np.zeros(0, int)])] = True
+        w = (~boundary[j] | boundary[i]).astype(np.float64)
+        normal = np.stack(
+            [np.bincount(i, w * rows[:, p] * rows[:, q], nv) for p in range(3) for q in range(3)], axis=1
+        ).reshape(nv, 3, 3)
+        rhs = np.stack([np.bincount(i, w * rows[:, p] * kappa, nv) for p in range(3)], axis=1)
+        mean = np.bincount(i, w * kappa, nv) / np.maximum(np.bincount(i, w, nv), 1.0)
+        eig = np.linalg.eigvalsh(normal)
+        ok = eig[:, 0] > 1e-6 * np.maximum(eig[:, 2], np.finfo(float).tiny)
+        fit = np.linalg.solve(normal[ok], rhs[ok][:, :, None])[:, :, 0]
+        h = mean.copy()  # too few edge directions to fit: plain average of the edge curvatures
+        h[ok] = 0.5 * (fit[:, 0] + fit[:, 2])
+        h = np.abs(h)
+        inner = ~boundary[j]
+        total, count = np.bincount(i, np.where(inner, h[j], 0.0), nv), np.bincount(i, inner, nv)
+        fix = boundary & (count > 0)
+        h[fix] = total[fix] / count[fix]
+        corner = boundary & (count == 0)  # e.g. a patch corner: mean of all its neighbours
+        h[corner] = (np.bincount(i, h[j], nv) / np.maximum(np.bincount(i, minlength=nv), 1))[corner]
+        return h
+
+    def _project(self, points, max_dist, device, who):
+        """Warp closest-point query: (closest world (...,3), face (...), barycentric (...,3))."""
+        p = _points(points, who)
+        max_dist = self.diagonal if max_dist is None else _positive(max_dist, "max_dist", who, allow_inf=True)
+        flat = self.to_local(p.reshape(-1, 3))
+        n = len(flat)
+        face = np.full(n, -1, dtype=np.int64)
+        closest = np.full((n, 3), np.nan)
+        bary = np.full((n, 3), np.nan)
+        if n:
+            mesh = self.wp_mesh(device)
+            q = wp.array(flat.astype(np.float32), dtype=wp.vec3, device=mesh.device)
+            out_p = wp.empty(n, dtype=wp.vec3, device=mesh.device)
+            out_f = wp.empty(n, dtype=wp.int32, device=mesh.device)
+            wp.launch(
+                closest_point_kernel,
+                dim=n,
+                inputs=[mesh.id, q, float(max_dist)],
+                outputs=[out_p, out_f],
+                device=mesh.device,
+            )
+            face[:] = out_f.numpy()
+            hit = face >= 0
+            closest[hit] = out_p.numpy()[hit].astype(np.float64) + self.origin
+            bary[hit] = _barycentric(closest[hit], self.vertices[self.faces[face[hit]]])
+        shape = p.shape[:-1]
+        return closest.reshape(*shape, 3), face.reshape(shape), bary.reshape(*shape, 3)
+
+
+# ---------------------------------------------------------------------- argument checks
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a)
+    a.flags.writeable = False
+    return a
+
+
+def _points(points, who: str) -> np.ndarray:
+    p = np.asarray(points, dtype=np.float64)
+    if p.ndim == 0 or p.shape[-1] != 3:
+        raise ValueError(f"{who}: points must have shape (..., 3), got {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError(f"{who}: points must be finite")
+    return p
+
+
+def _positive(x, label: str, who: str, *, allow_inf: bool = False) -> float:
+    x = float(x)
+    if not (x > 0 and (allow_inf or math.isfinite(x))):
+        raise ValueError(f"{who}: {label} must be > 0{'' if allow_inf else ' and finite'}, got {x}")
+    return x
+
+
+def _range(r, label: str, who: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(x) for x in r)
+    except (TypeError, ValueError):
+        raise ValueError(f"{who}: {label} must be a pair (min, max), got {r!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise ValueError(f"{who}: {label} must be finite with min < max, got {r!r}")
+    return lo, hi
+
+
+# ---------------------------------------------------------------------- cleaning
+
+
+def _clean(vertices, faces) -> tuple[np.ndarray, np.ndarray]:
+    """Merge close vertices, drop degenerate/duplicate faces and unused vertices."""
+    v = np.asarray(vertices, dtype=np.float64)
+    f = np.asarray(faces)
+    if v.size == 0:
+        raise ValueError("Surface: mesh has no vertices")
+    if f.size == 0:
+        raise ValueError("Surface: mesh has no faces")
+    if v.ndim != 2 or v.shape[1] != 3:
+        raise ValueError(f"Surface: vertices must have shape (V, 3), got {v.shape}")
+    if f.ndim != 2 or f.shape[1] != 3 or not np.issubdtype(f.dtype, np.integer):
+        raise ValueError(f"Surface: faces must be integer with shape (F, 3), got {f.dtype} {f.shape}")
+    f = f.astype(np.int64)
+    if f.min() < 0 or f.max() >= len(v):
+        raise ValueError(f"Surface: face indices must lie in [0, {len(v)})")
+    used = np.unique(f)
+    if not np.all(np.isfinite(v[used])):
+        raise ValueError("Surface: vertices must be finite")
+    v, f = v[used], np.searchsorted(used, f)
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    diagonal = float(np.linalg.norm(hi - lo))
+    if diagonal > 0:
+        rep = _merge_close(v - 0.5 * (lo + hi), _MERGE_REL * diagonal)
+        f = rep[f]
+    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
+    f = f[_face_areas(v, f) > _AREA_REL * diagonal**2]
+    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
+    f = f[np.sort(first)]
+    if len(f) == 0:
+        raise ValueError("Surface: mesh has no faces left after cleaning (all degenerate)")
+    used = np.unique(f)
+    return v[used], np.searchsorted(used, f)
+
+
+def _merge_close(v: np.ndarray, tol: float) -> np.ndarray:
+    """Representative index of each vertex, merging vertices within ~tol.
+
+    Vertices sharing a cell of either of two grids of pitch ``tol`` (the
+    second offset by half a cell) are merged, transitively; the offset grid
+    catches near-duplicates that straddle a cell boundary of the first.
+    """
+    n = len(v)
+    groups = [
+        np.unique(np.floor(v / tol + off).astype(np.int64), axis=0, return_inverse=True)[1].ravel()
+        for off in (0.0, 0.5)
+    ]
+    rep = np.arange(n)
+    while True:
+        prev = rep
+        for g in groups:
+            low = np.full(g.max() + 1, n)
+            np.minimum.at(low, g, rep)
+            rep = low[g]
+        rep = rep[rep]
+        if np.array_equal(rep, prev):
+            return rep
+
+
+def _face_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    tri = v[f]
+    return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+
+
+def _unique_edges(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Undirected edges (E, 2) and the edge index of each face side (F, 3)."""
+    a, b = f, np.roll(f, -1, axis=1)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    key = lo * (int(f.max()) + 1) + hi
+    _, first, inv = np.unique(key.ravel(), return_index=True, return_inverse=True)
+    return np.stack([lo.ravel()[first], hi.ravel()[first]], axis=1), inv.reshape(f.shape)
+
+
+def _orient(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Consistent winding per connected component; closed outwards, open towards +z."""
+    nf = len(f)
+    a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
+    key = np.minimum(a, b) * len(v) + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    _, start, count = np.unique(key[order], return_index=True, return_counts=True)
+    s1, s2 = order[start[count == 2]], order[start[count == 2] + 1]
+    nbr = np.full(3 * nf, -1)
+    nbr[s1], nbr[s2] = s2 // 3, s1 // 3
+    same = np.zeros(3 * nf, dtype=bool)  # neighbour traverses the shared edge the same way: flip it
+    same[s1] = same[s2] = a[s1] == a[s2]
+    nbr, same = nbr.reshape(nf, 3), same.reshape(nf, 3)
+
+    comp = np.full(nf, -1)
+    flip = np.zeros(nf, dtype=bool)
+    n_comp, seed = 0, 0
+    while True:
+        rest = np.flatnonzero(comp[seed:] < 0)
+        if rest.size == 0:
+            break
+        seed += int(rest[0])
+        comp[seed], frontier = n_comp, np.array([seed])
+        while frontier.size:
+            nb = nbr[frontier]
+            fl = flip[frontier, None] ^ same[frontier]
+            keep = nb >= 0
+            nb, fl = nb[keep], fl[keep]
+            keep = comp[nb] < 0
+            nb, idx = np.unique(nb[keep], return_index=True)
+            comp[nb], flip[nb] = n_comp, fl[keep][idx]
+            frontier = nb
+        n_comp += 1
+
+    f = np.where(flip[:, None], f[:, ::-1], f)
+    tri = v[f] - v.mean(axis=0)
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    closed = np.bincount(comp, (nbr < 0).any(axis=1), n_comp) == 0
+    volume = np.bincount(comp, np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])), n_comp)
+    up = np.bincount(comp, cross[:, 2], n_comp)
+    area2 = np.bincount(comp, np.linalg.norm(cross, axis=1), n_comp)
+    reverse = np.where(closed, volume < 0, up < -1e-6 * area2)
+    return np.where(reverse[comp][:, None], f[:, ::-1], f)
+
+
+def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    tri = v[f]
+    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+    acc = np.zeros((len(v), 3))
+    for k in range(3):
+        e1, e2 = tri[:, (k + 1) % 3] - tri[:, k], tri[:, (k + 2) % 3] - tri[:, k]
+        angle = np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.einsum("ij,ij->i", e1, e2))
+        for c in range(3):
+            acc[:, c] += np.bincount(f[:, k], angle * fn[:, c], len(v))
+    return acc / np.linalg.norm(acc, axis=1, keepdims=True)
+
+
+def _boundary_loops(f: np.ndarray, n_vertices: int) -> list[np.ndarray]:
+    """Vertex indices of each boundary loop, chained along the face winding."""
+    a, b = f.ravel().astype(np.int64), np.roll(f, -1, axis=1).ravel().astype(np.int64)
+    key = np.minimum(a, b) * n_vertices + np.maximum(a, b)
+    _, inv, count = np.unique(key, return_inverse=True, return_counts=True)
+    edge = count[inv] == 1
+    start, end = a[edge].tolist(), b[edge].tolist()
+    outgoing: dict[int, list[int]] = {}
+    for i, s in enumerate(start):
+        outgoing.setdefault(s, []).append(i)
+    used = [False] * len(start)
+    loops = []
+    for i0 in range(len(start)):
+        if used[i0]:
+            continue
+        loop, i = [], i0
+        while True:
+            used[i] = True
+            loop.append(start[i])
+            nxt = [j for j in outgoing.get(end[i], ()) if not used[j]]
+            if end[i] == start[i0] or not nxt:
+                break
+            i = nxt[0]
+        loops.append(np.array(loop))
+    return loops
+
+
+def _barycentric(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Barycentric coordinates (N, 3) of points p (N, 3) projected on triangles (N, 3, 3)."""
+    e1, e2, d = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], p - tri[:, 0]
+    d11, d12, d22 = (np.einsum("ij,ij->i", x, y) for x, y in ((e1, e1), (e1, e2), (e2, e2)))
+    d1, d2 = np.einsum("ij,ij->i", d, e1), np.einsum("ij,ij->i", d, e2)
+    det = d11 * d22 - d12 * d12
+    u, w = (d22 * d1 - d12 * d2) / det, (d11 * d2 - d12 * d1) / det
+    bary = np.clip(np.stack([1.0 - u - w, u, w], axis=1), 0.0, None)
+    return bary / bary.sum(axis=1, keepdims=True)
+
+
+# ---------------------------------------------------------------------- tessellation
+
+
+def _evaluate(fn, uv: np.ndarray, who: str) -> np.ndarray:
+    xyz = np.asarray(fn(uv[:, 0], uv[:, 1]), dtype=np.float64)
+    if xyz.shape != (len(uv), 3):
+        raise ValueError(
+            f"{who}: the surface function must return shape (N, 3) for N samples, got {xyz.shape}"
+        )
+    if not np.all(np.isfinite(xyz)):
+        raise ValueError(f"{who}: the surface function returned non-finite values")
+    return xyz
+
+
+def _refine(fn, build, nu: int, nv: int, chord_tol: float, max_triangles: int, who: str):
+    """Double the grid resolution per axis until the chord error is under tolerance."""
+    while True:
+        if 2 * nu * nv > max_triangles:
+            raise ValueError(
+                f"{who}: chord_tol={chord_tol:g} m needs more than max_triangles={max_triangles:,} "
+                "triangles; raise chord_tol or max_triangles"
+            )
+        uv, faces, h = build(nu, nv)
+        xyz = _evaluate(fn, uv, who)
+        refine_u, refine_v = _refine_axes(fn, uv, xyz, faces, h, chord_tol, who)
+        if not (refine_u or refine_v):
+            return xyz, faces
+        nu, nv = nu * (2 if refine_u else 1), nv * (2 if refine_v else 1)
+
+
+def _refine_axes(fn, uv, xyz, faces, h, chord_tol, who) -> tuple[bool, bool]:
+    """Which parameter axes to refine, from edge-midpoint and centroid chord errors.
+
+    Edges running mostly along one axis (in cells) measure that axis' error;
+    an axis is refined when its edges fail. When only the mixed samples
+    (diagonals, centroids) fail, the axis or axes with the larger edge error
+    are refined, or both when the error is mostly twist.
+    """
+    edges, _ = _unique_edges(faces)
+    i, j = edges[:, 0], edges[:, 1]
+    edge_err = np.linalg.norm(_evaluate(fn, 0.5 * (uv[i] + uv[j]), who) - 0.5 * (xyz[i] + xyz[j]), axis=1)
+    centre_err = np.linalg.norm(_evaluate(fn, uv[faces].mean(axis=1), who) - xyz[faces].mean(axis=1), axis=1)
+    if max(edge_err.max(), centre_err.max()) <= chord_tol:
+        return False, False
+    extent = np.abs(uv[j] - uv[i]) / np.asarray(h)
+    err_u = edge_err[extent[:, 0] >= 2.0 * extent[:, 1]].max(initial=0.0)
+    err_v = edge_err[extent[:, 1] >= 2.0 * extent[:, 0]].max(initial=0.0)
+    if err_u > chord_tol or err_v > chord_tol:
+        return err_u > chord_tol, err_v > chord_tol
+    top = max(err_u, err_v)
+    if top < 0.25 * max(edge_err.max(), centre_err.max()):
+        return True, True
+    return err_u >= 0.5 * top, err_v >= 0.5 * top
+
+
+def _grid(u_range, v_range, nu: int, nv: int):
+    """Regular grid: parameters (P, 2), triangles (F, 3), cell size (2,)."""
+    u = np.linspace(*u_range, nu + 1)
+    v = np.linspace(*v_range, nv + 1)
+    uv = np.stack(np.meshgrid(u, v, indexing="ij"), axis=-1).reshape(-1, 2)
+    vid = np.arange((nu + 1) * (nv + 1)).reshape(nu + 1, nv + 1)
+    v00, v10, v11, v01 = vid[:-1, :-1], vid[1:, :-1], vid[1:, 1:], vid[:-1, 1:]
+    faces = np.concatenate(
+        [np.stack([v00, v10, v11], -1).reshape(-1, 3), np.stack([v00, v11, v01], -1).reshape(-1, 3)]
+    )
+    return uv, faces, ((u_range[1] - u_range[0]) / nu, (v_range[1] - v_range[0]) / nv)
+
+
+# ---------------------------------------------------------------------- footprint clipping
+
+
+def _footprint(footprint, x_range, y_range, who: str) -> np.ndarray:
+    """Counter-clockwise polygon (K, 2) without repeated points."""
+    poly = np.asarray(footprint, dtype=np.float64)
+    if poly.ndim != 2 or poly.shape[1] != 2 or not np.all(np.isfinite(poly)):
+        raise ValueError(f"{who}: footprint must be a finite (K, 2) polygon, got shape {poly.shape}")
+    poly = poly[np.any(poly != np.roll(poly, 1, axis=0), axis=1)]
+    if len(poly) < 3:
+        raise ValueError(f"{who}: footprint needs at least 3 distinct points")
+    x, y = poly[:, 0], poly[:, 1]
+    area2 = float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    span = max(x_range[1] - x_range[0], y_range[1] - y_range[0])
+    if abs(area2) <= 1e-12 * span**2:
+        raise ValueError(f"{who}: footprint has zero area")
+    eps = 1e-9 * span
+    if (
+        x.min() < x_range[0] - eps
+        or x.max() > x_range[1] + eps
+        or y.min() < y_range[0] - eps
+        or y.max() > y_range[1] + eps
+    ):
+        raise ValueError(f"{who}: footprint must lie inside x_range x y_range")
+    crossing = _self_intersection(poly)
+    if crossing is not None:
+        raise ValueError(
+            f"{who}: footprint must be a simple polygon; edges {crossing[0]} and {crossing[1]} meet"
+        )
+    return poly if area2 > 0 else poly[::-1].copy()
+
+
+def _self_intersection(poly) -> tuple[int, int] | None:
+    """Two polygon edges that cross, touch or fold back on each other, or None."""
+    n = len(poly)
+    a, b = poly, np.roll(poly, -1, axis=0)
+
+    def orient(p, q, r):
+        return np.sign(
+            (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
+            - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+        )
+
+    def within(p, q, r):  # r in the bounding box of segment pq
+        return np.all((np.minimum(p, q) <= r) & (r <= np.maximum(p, q)), axis=-1)
+
+    # consecutive edges folding back on themselves
+    c = np.roll(poly, -2, axis=0)
+    fold = (orient(a, b, c) == 0) & (np.einsum("ij,ij->i", b - a, c - b) < 0)
+    if fold.any():
+        k = int(np.argmax(fold))
+        return k, (k + 1) % n
+    j = np.arange(n)
+    step = max(1, _CHUNK // (8 * n))
+    for s in range(0, n, step):
+        i = np.arange(s, min(n, s + step))[:, None]
+        ai, bi, aj, bj = a[i], b[i], a[None, :], b[None, :]
+        o1, o2, o3, o4 = orient(aj, bj, ai), orient(aj, bj, bi), orient(ai, bi, aj), orient(ai, bi, bj)
+        meet = ((o1 * o2 < 0) & (o3 * o4 < 0)) | (
+            ((o1 == 0) & within(aj, bj, ai))
+            | ((o2 == 0) & within(aj, bj, bi))
+            | ((o3 == 0) & within(ai, bi, aj))
+            | ((o4 == 0) & within(ai, bi, bj))
+        )
+        meet &= (j[None, :] > i + 1) & ~((i == 0) & (j[None, :] == n - 1))
+        if meet.any():
+            r, c = np.argwhere(meet)[0]
+            return int(s + r), int(c)
+    return None
+
+
+def _clipped_grid(poly, x_range, y_range, nx: int, ny: int):
+    """The regular grid clipped to the polygon: parameters (P, 2), triangles, cell size.
+
+    Cells the polygon does not touch are kept whole or dropped; each
+    triangle of a touched cell is intersected with the polygon exactly and
+    the pieces ear-clipped. Crossings are computed identically from both
+    sides of a grid edge, so the pieces conform once duplicates are merged.
+    """
+    hx, hy = (x_range[1] - x_range[0]) / nx, (y_range[1] - y_range[0]) / ny
+    ox, oy = _grid_offset(poly, x_range[0], y_range[0], hx, hy)
+    mx, my = nx + 1, ny + 1  # one spare cell: the grid is shifted to avoid polygon vertices on grid lines
+    xs = x_range[0] - ox * hx + hx * np.arange(mx + 1)
+    ys = y_range[0] - oy * hy + hy * np.arange(my + 1)
+    inside = _inside_columns(poly, xs, ys)
+    vid = np.arange((mx + 1) * (my + 1)).reshape(mx + 1, my + 1)
+    cell, edge = _touched_cells(poly, xs[0], ys[0], hx, hy, mx, my)
+    touched = np.zeros(mx * my, dtype=bool)
+    touched[cell] = True
+    whole = (~touched.reshape(mx, my)) & inside[:-1, :-1]
+    v00, v10, v11, v01 = (vid[:-1, :-1][whole], vid[1:, :-1][whole], vid[1:, 1:][whole], vid[:-1, 1:][whole])
+    faces = [np.stack([v00, v10, v11], -1), np.stack([v00, v11, v01], -1)]
+    points = [np.stack(np.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)]
+    n_points = len(points[0])
+    poly_list = [tuple(p) for p in poly.tolist()]
+    xl, yl = xs.tolist(), ys.tolist()
+    splits = np.flatnonzero(np.diff(cell)) + 1
+    for c, edges in zip(cell[np.r_[0, splits]].tolist(), np.split(edge, splits), strict=True):
+        i, j = divmod(c, my)
+        p00, p10, p11, p01 = (xl[i], yl[j]), (xl[i + 1], yl[j]), (xl[i + 1], yl[j + 1]), (xl[i], yl[j + 1])
+        # each side: corner-to-corner edge as (canonical start, canonical end, sign of the inside)
+        triangles = (
+            (
+                (p00, p10, p11),
+                ((p00, p10, 1.0), (p10, p11, 1.0), (p00, p11, -1.0)),
+                (vid[i, j], vid[i + 1, j], vid[i + 1, j + 1]),
+            ),
+            (
+                (p00, p11, p01),
+                ((p00, p11, 1.0), (p01, p11, -1.0), (p00, p01, -1.0)),
+                (vid[i, j], vid[i + 1, j + 1], vid[i, j + 1]),
+            ),
+        )
+        for corners, sides, ids in triangles:
+            loops = _clip_triangle(corners, sides, poly_list, edges.tolist())
+            if loops is None:
+                if inside[i, j]:  # untouched: all corners share the status of p00
+                    faces.append(np.array([ids]))
+                continue
+            for loop in loops:
+                tris = _ear_clip(loop)
+                if tris:
+                    points.append(np.array(loop))
+                    faces.append(np.array(tris) + n_points)
+                    n_points += len(loop)
+    uv, faces = np.concatenate(points), np.concatenate(faces).astype(np.int64)
+    used = np.unique(faces)
+    return uv[used], np.searchsorted(used, faces), (hx, hy)
+
+
+def _grid_offset(poly, x0, y0, hx, hy) -> tuple[float, float]:
+    """Grid shift (fractions of a cell) keeping polygon vertices off the grid lines."""
+    best, best_clear = (0.5, 0.5), -1.0
+    for k in range(1, 17):  # R2 low-discrepancy sequence
+        ox, oy = (0.5 + k * 0.7548776662466927) % 1.0, (0.5 + k * 0.5698402909980532) % 1.0
+        fx, fy = (poly[:, 0] - x0) / hx + ox, (poly[:, 1] - y0) / hy + oy
+        clear = min(np.abs(t - np.round(t)).min() for t in (fx, fy, fx - fy))
+        if clear > best_clear:
+            best, best_clear = (ox, oy), clear
+    return best
+
+
+def _inside_columns(poly, xs, ys) -> np.ndarray:
+    """Even-odd point-in-polygon for the grid points (len(xs), len(ys))."""
+    p, q = poly, np.roll(poly, -1, axis=0)
+    out = np.zeros((len(xs), len(ys)), dtype=bool)
+    for i, x in enumerate(xs):
+        span = (p[:, 0] <= x) != (q[:, 0] <= x)
+        a, b = p[span], q[span]
+        yc = np.sort(a[:, 1] + (x - a[:, 0]) * (b[:, 1] - a[:, 1]) / (b[:, 0] - a[:, 0]))
+        out[i] = np.searchsorted(yc, ys) % 2 == 1
+    return out
+
+
+def _touched_cells(poly, gx0, gy0, hx, hy, mx, my) -> tuple[np.ndarray, np.ndarray]:
+    """(cell, polygon edge) pairs, sorted by cell, of every cell an edge may touch."""
+    p = (poly - (gx0, gy0)) / (hx, hy)
+    q = np.roll(p, -1, axis=0)
+    pieces = np.maximum(1, np.ceil(2.0 * np.abs(q - p).max(axis=1)).astype(np.int64))  # <= half a cell each
+    edge = np.repeat(np.arange(len(p)), pieces)
+    k = np.arange(len(edge)) - np.repeat(np.cumsum(pieces) - pieces, pieces)
+    t0, t1 = (k / pieces[edge])[:, None], ((k + 1) / pieces[edge])[:, None]
+    a, b = p[edge] + t0 * (q - p)[edge], p[edge] + t1 * (q - p)[edge]
+    lo = np.floor(np.minimum(a, b) - 1e-6).astype(np.int64)
+    hi = np.floor(np.maximum(a, b) + 1e-6).astype(np.int64)
+    cells, owners = [], []
+    for di in (0, 1):
+        for dj in (0, 1):
+            ok = (lo[:, 0] + di <= hi[:, 0]) & (lo[:, 1] + dj <= hi[:, 1])
+            ci = np.clip(lo[ok, 0] + di, 0, mx - 1)
+            cj = np.clip(lo[ok, 1] + dj, 0, my - 1)
+            cells.append(ci * my + cj)
+            owners.append(edge[ok])
+    pairs = np.unique(np.stack([np.concatenate(cells), np.concatenate(owners)], axis=1), axis=0)
+    return pairs[:, 0], pairs[:, 1]
+
+
+def _clip_triangle(corners, sides, poly, edge_ids):
+    """Intersection of a CCW triangle with the CCW polygon, as CCW loops of (x, y).
+
+    ``sides[k]`` describes triangle edge k (corner k to k + 1) by its
+    canonical endpoints and the sign that makes the edge function positive
+    inside. ``edge_ids`` lists the polygon edges that may touch the
+    triangle. Returns None when the polygon boundary misses the triangle.
+    """
+    n = len(poly)
+    cache: dict[int, tuple[float, float, float]] = {}
+
+    def dist(i):
+        if i not in cache:
+            x, y = poly[i]
+            cache[i] = tuple(
+                s * ((bx - ax) * (y - ay) - (by - ay) * (x - ax)) for (ax, ay), (bx, by), s in sides
+            )
+        return cache[i]
+
+    def along(pt, k):
+        (ax, ay), (bx, by) = corners[k], corners[(k + 1) % 3]
+        dx, dy = bx - ax, by - ay
+        return k + min(1.0, max(0.0, ((pt[0] - ax) * dx + (pt[1] - ay) * dy) / (dx * dx + dy * dy)))
+
+    edge_ids = sorted(edge_ids)
+    first = next((k for k, e in enumerate(edge_ids) if min(dist(e)) <= 0.0), None)
+    if first is None:
+        return [list(poly)]  # the whole polygon lies inside the triangle
+    chains, current = [], None
+    for e in edge_ids[first:] + edge_ids[:first]:
+        dp, dq = dist(e), dist((e + 1) % n)
+        t0, t1, k_in, k_out = 0.0, 1.0, -1, -1
+        for k in range(3):
+            a, b = dp[k], dq[k]
+            if a <= 0.0 and b <= 0.0:
+                break
+            if a <= 0.0:
+                t = a / (a - b)
+                if k_in < 0 or t > t0:
+                    t0, k_in = t, k
+            elif b <= 0.0:
+                t = a / (a - b)
+                if k_out < 0 or t < t1:
+                    t1, k_out = t, k
+        else:
+            if t0 >= t1:
+                continue
+            (px, py), (qx, qy) = poly[e], poly[(e + 1) % n]
+            if k_in >= 0:
+                pt = (px + t0 * (qx - px), py + t0 * (qy - py))
+                current = (along(pt, k_in), [pt])
+            if k_out >= 0:
+                pt = (px + t1 * (qx - px), py + t1 * (qy - py))
+                current[1].append(pt)
+                chains.append((current[0], along(pt, k_out), current[1]))
+                current = None
+            else:
+                current[1].append((qx, qy))
+    if not chains:
+        return None
+    used = [False] * len(chains)
+    loops = []
+    for start in range(len(chains)):
+        if used[start]:
+            continue
+        loop, c = [], start
+        while True:
+            used[c] = True
+            loop.extend(chains[c][2])
+            s_out = chains[c][1]
+            gaps = [
+                ((s_in - s_out) % 3.0, j)
+                for j, (s_in, _, _) in enumerate(chains)
+                if j == start or not used[j]
+            ]
+            gap, c = min(gaps)
+            loop.extend(
+                corners[k]
+                for k in sorted(range(3), key=lambda k: (k - s_out) % 3.0)
+                if 0.0 < (k - s_out) % 3.0 < gap
+            )
+            if c == start:
+                break
+        loops.append(loop)
+    return loops
+
+
+def _ear_clip(loop) -> list[tuple[int, int, int]]:
+    """Triangulate a simple CCW polygon given as a list of (x, y)."""
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    idx = list(range(len(loop)))
+    tris = []
+    while len(idx) > 3:
+        m = len(idx)
+        pick, best = None, -math.inf
+        for k in range(m):
+            i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % m]
+            a, b, c = loop[i0], loop[i1], loop[i2]
+            area = cross(a, b, c)
+            if area > best:
+                pick, best = k, area  # fallback when rounding hides every ear
+            if area <= 0.0:
+                continue
+            if not any(
+                loop[j] not in (a, b, c)
+                and cross(a, b, loop[j]) >= 0
+                and cross(b, c, loop[j]) >= 0
+                and cross(c, a, loop[j]) >= 0
+                for j in idx
+                if j not in (i0, i1, i2)
+            ):
+                pick = k
+                break
+        m = len(idx)
+        tris.append((idx[pick - 1], idx[pick], idx[(pick + 1) % m]))
+        idx.pop(pick)
+    if len(idx) == 3:
+        tris.append(tuple(idx))
+    return tris
+
+
+# ---------------------------------------------------------------------- USD
+
+
+def _read_usd(path: Path, prim_path: str | None) -> tuple[np.ndarray, np.ndarray]:
+    """Triangles of a UsdGeom.Mesh in world metres, Z-up."""
+    from pxr import Usd, UsdGeom
+
+    stage = Usd.Stage.Open(str(path))
+    if stage is None:
+        raise ValueError(f"Surface.load: cannot open USD stage {path}")
+    if prim_path is not None:
+        prim = stage.GetPrimAtPath(prim_path)
+        if not prim.IsValid() or not prim.IsA(UsdGeom.Mesh):
+            raise ValueError(f"Surface.load: {path} has no UsdGeom.Mesh at {prim_path}")
+    else:
+        prim = next((p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh)), None)
+        if prim is None:
+            raise ValueError(f"Surface.load: {path} holds no UsdGeom.Mesh prim")
+    mesh = UsdGeom.Mesh(prim)
+    time = Usd.TimeCode.Default()
+    points = np.asarray(mesh.GetPointsAttr().Get(time) or [], dtype=np.float64).reshape(-1, 3)
+    counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(time) or [], dtype=np.int64)
+    indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(time) or [], dtype=np.int64)
+    if counts.sum() != len(indices):
+        raise ValueError(f"Surface.load: {prim.GetPath()} in {path} has inconsistent face vertex counts")
+    first = np.cumsum(counts) - counts
+    n_tri = np.maximum(counts - 2, 0)
+    poly = np.repeat(np.arange(len(counts)), n_tri)
+    k = np.arange(n_tri.sum()) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri) + 1
+    start = first[poly]
+    faces = np.stack([indices[start], indices[start + k], indices[start + k + 1]], axis=1)
+    if mesh.GetOrientationAttr().Get(time) == UsdGeom.Tokens.leftHanded:
+        faces = faces[:, ::-1]
+    m = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=np.float64)
+    points = points @ m[:3, :3] + m[3, :3]  # USD row-vector convention
+    if UsdGeom.StageHasAuthoredMetersPerUnit(stage):
+        points *= UsdGeom.GetStageMetersPerUnit(stage)
+    if stage.HasAuthoredMetadata(UsdGeom.Tokens.upAxis) and UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y:
+        points = np.stack([points[:, 0], -points[:, 2], points[:, 1]], axis=1)
+    if len(faces) == 0:
+        raise ValueError(f"Surface.load: {prim.GetPath()} in {path} has no faces")
+    return points, faces
