@@ -120,3 +120,15 @@ def test_bad_input_gets_a_clear_error(plane):
 def test_empty_mesh_is_refused():
     with pytest.raises(ValueError, match="(?i)empty|no faces|no vertices"):
         wg.Surface.from_trimesh(trimesh.Trimesh())
+
+
+def test_roof_scene_meets_the_quality_bar():
+    """The paper's case 3.3 at R = 2 m: interior alpha' <= 0.012, Qt >= 0.995, valence 6, on the surface."""
+    roof = builders.roof()
+    grid = wg.pbpm(roof, 2.0)
+    report = wg.evaluate(grid, roof)
+    assert report.interior.alpha_prime <= 0.012
+    assert report.interior.qt_mean >= 0.995
+    assert report.interior.regular_valence_share == 1.0
+    assert report.max_surface_distance <= 0.005
+    assert 200 <= len(grid.nodes) <= 320  # the paper's model: about 270 nodes

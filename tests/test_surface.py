@@ -204,6 +204,19 @@ def test_load_errors(tmp_path):
     stage.GetRootLayer().Save()
     with pytest.raises(ValueError, match="no UsdGeom.Mesh"):
         Surface.load(path)
+    broken = tmp_path / "broken.usda"
+    broken.write_text("#usda 1.0\ndef Mesh {{{\n")
+    with pytest.raises(ValueError, match="cannot open"):
+        Surface.load(broken)
+
+
+def test_load_scene_concatenates(tmp_path):
+    scene = trimesh.Scene(
+        [trimesh.creation.box(), trimesh.creation.icosphere(1).apply_translation([3, 0, 0])]
+    )
+    scene.export(tmp_path / "two.glb")
+    s = Surface.load(tmp_path / "two.glb")
+    assert len(s.faces) == 12 + 80 and s.boundary_loops == []
 
 
 # ---------------------------------------------------------------------- tessellation
@@ -270,6 +283,12 @@ def test_height_field_rejects_bad_input():
         Surface.height_field(lambda x, y: x, (1, 0), (0, 1))
     with pytest.raises(ValueError, match="inside x_range"):
         Surface.height_field(lambda x, y: x, (0, 1), (0, 1), footprint=[[0, 0], [2, 0], [0, 1]])
+    with pytest.raises(ValueError, match="simple polygon"):
+        Surface.height_field(lambda x, y: x, (0, 1), (0, 1), footprint=[[0, 0], [1, 1], [1, 0], [0, 0.5]])
+    with pytest.raises(TypeError, match="callable"):
+        Surface.height_field(1.0, (0, 1), (0, 1))
+    with pytest.raises(ValueError, match=r"shape \(N, 3\)"):
+        Surface.parametric(lambda u, v: np.stack([u, v], axis=-1), (0, 1), (0, 1))
     with pytest.raises(ValueError, match="non-finite"), np.errstate(divide="ignore"):
         Surface.height_field(lambda x, y: np.log(x), (0, 1), (0, 1))
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from functools import cached_property
+from functools import cached_property, partial
 from pathlib import Path
 
 import numpy as np
@@ -208,7 +208,7 @@ class Surface:
         """
         who = "Surface.height_field"
         if not callable(f):
-            raise ValueError(f"{who}: f must be callable")
+            raise TypeError(f"{who}: f must be callable")
         (x0, x1), (y0, y1) = _range(x_range, "x_range", who), _range(y_range, "y_range", who)
         chord_tol = _positive(chord_tol, "chord_tol", who)
 
@@ -219,10 +219,10 @@ class Surface:
         lx, ly = x1 - x0, y1 - y0
         nx, ny = max(2, round(8 * lx / max(lx, ly))), max(2, round(8 * ly / max(lx, ly)))
         if footprint is None:
-            build = lambda nu, nv: _grid((x0, x1), (y0, y1), nu, nv)  # noqa: E731
+            build = partial(_grid, (x0, x1), (y0, y1))
         else:
             poly = _footprint(footprint, (x0, x1), (y0, y1), who)
-            build = lambda nu, nv: _clipped_grid(poly, (x0, x1), (y0, y1), nu, nv)  # noqa: E731
+            build = partial(_clipped_grid, poly, (x0, x1), (y0, y1))
         xyz, faces = _refine(fn, build, nx, ny, chord_tol, max_triangles, who)
         return cls(xyz, faces, name=name)
 
@@ -267,11 +267,10 @@ class Surface:
         """
         who = "Surface.parametric"
         if not callable(fn):
-            raise ValueError(f"{who}: fn must be callable")
+            raise TypeError(f"{who}: fn must be callable")
         u_range, v_range = _range(u_range, "u_range", who), _range(v_range, "v_range", who)
         chord_tol = _positive(chord_tol, "chord_tol", who)
-        build = lambda nu, nv: _grid(u_range, v_range, nu, nv)  # noqa: E731
-        xyz, faces = _refine(fn, build, 8, 8, chord_tol, max_triangles, who)
+        xyz, faces = _refine(fn, partial(_grid, u_range, v_range), 8, 8, chord_tol, max_triangles, who)
         return cls(xyz, faces, name=name)
 
     # ------------------------------------------------------------------ Warp
@@ -467,14 +466,14 @@ class Surface:
         boundary = np.zeros(nv, dtype=bool)
         boundary[np.concatenate(self._boundary_vertex_loops or [np.zeros(0, int)])] = True
         w = (~boundary[j] | boundary[i]).astype(np.float64)
-        normal = np.stack(
+        ata = np.stack(
             [np.bincount(i, w * rows[:, p] * rows[:, q], nv) for p in range(3) for q in range(3)], axis=1
         ).reshape(nv, 3, 3)
-        rhs = np.stack([np.bincount(i, w * rows[:, p] * kappa, nv) for p in range(3)], axis=1)
+        atb = np.stack([np.bincount(i, w * rows[:, p] * kappa, nv) for p in range(3)], axis=1)
         mean = np.bincount(i, w * kappa, nv) / np.maximum(np.bincount(i, w, nv), 1.0)
-        eig = np.linalg.eigvalsh(normal)
+        eig = np.linalg.eigvalsh(ata)
         ok = eig[:, 0] > 1e-6 * np.maximum(eig[:, 2], np.finfo(float).tiny)
-        fit = np.linalg.solve(normal[ok], rhs[ok][:, :, None])[:, :, 0]
+        fit = np.linalg.solve(ata[ok], atb[ok][:, :, None])[:, :, 0]
         h = mean.copy()  # too few edge directions to fit: plain average of the edge curvatures
         h[ok] = 0.5 * (fit[:, 0] + fit[:, 2])
         h = np.abs(h)
@@ -642,11 +641,11 @@ def _orient(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     comp = np.full(nf, -1)
     flip = np.zeros(nf, dtype=bool)
     n_comp, seed = 0, 0
-    while True:
-        rest = np.flatnonzero(comp[seed:] < 0)
-        if rest.size == 0:
-            break
-        seed += int(rest[0])
+    while seed < nf:
+        if comp[seed] >= 0:  # skip to the next unvisited face, a window at a time
+            window = np.flatnonzero(comp[seed : seed + 4096] < 0)
+            seed += int(window[0]) if window.size else 4096
+            continue
         comp[seed], frontier = n_comp, np.array([seed])
         while frontier.size:
             nb = nbr[frontier]
@@ -1082,7 +1081,6 @@ def _ear_clip(loop) -> list[tuple[int, int, int]]:
             ):
                 pick = k
                 break
-        m = len(idx)
         tris.append((idx[pick - 1], idx[pick], idx[(pick + 1) % m]))
         idx.pop(pick)
     if len(idx) == 3:
@@ -1095,9 +1093,12 @@ def _ear_clip(loop) -> list[tuple[int, int, int]]:
 
 def _read_usd(path: Path, prim_path: str | None) -> tuple[np.ndarray, np.ndarray]:
     """Triangles of a UsdGeom.Mesh in world metres, Z-up."""
-    from pxr import Usd, UsdGeom
+    from pxr import Tf, Usd, UsdGeom
 
-    stage = Usd.Stage.Open(str(path))
+    try:
+        stage = Usd.Stage.Open(str(path))
+    except Tf.ErrorException as err:
+        raise ValueError(f"Surface.load: cannot open USD stage {path}: {err}") from None
     if stage is None:
         raise ValueError(f"Surface.load: cannot open USD stage {path}")
     if prim_path is not None:

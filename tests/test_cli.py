@@ -1,0 +1,89 @@
+"""The `warpgrid` command and scene files: the demo's four files, and clear errors for bad scenes."""
+
+import json
+import textwrap
+
+import numpy as np
+import pytest
+
+import warpgrid as wg
+from warpgrid.cli import main
+from warpgrid.scene import Scene, SceneError
+from warpgrid.usd import read_frame, read_time_codes
+
+SMALL_CAP = """
+[scene]
+name = "cap"
+
+[surface]
+builder = "sphere_cap"
+[surface.params]
+radius = 30.0
+footprint_radius = 8.0
+
+[pbpm]
+R = 2.5
+alpha = 90.0
+"""
+
+
+def write(tmp_path, text, name="scene.toml"):
+    path = tmp_path / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+def test_demo_writes_its_four_files(tmp_path):
+    assert main(["demo", "-o", str(tmp_path), "--quiet"]) == 0
+    for name in ("grid.json", "grid.obj", "grid.usdc", "report.md"):
+        assert (tmp_path / name).stat().st_size > 0
+    grid = wg.Grid.load(tmp_path / "grid.json")
+    assert grid.method == "pbpm" and len(grid.nodes) > 200
+    nodes, _, _ = read_frame(tmp_path / "grid.usdc", read_time_codes(tmp_path / "grid.usdc")[-1])
+    np.testing.assert_allclose(nodes, grid.nodes, atol=1e-4)
+    report = (tmp_path / "report.md").read_text()
+    assert "alpha'" in report and "roof" in report
+    obj = (tmp_path / "grid.obj").read_text().splitlines()
+    assert sum(line.startswith("v ") for line in obj) == len(grid.nodes)
+    assert sum(line.startswith("l ") for line in obj) == len(grid.rods)
+
+
+def test_run_a_scene_file(tmp_path, capsys):
+    scene = write(tmp_path, SMALL_CAP)
+    assert main(["run", str(scene), "-o", str(tmp_path / "out")]) == 0
+    data = json.loads((tmp_path / "out" / "grid.json").read_text())
+    assert data["meta"]["alpha"] == 90.0
+    assert "ring" in capsys.readouterr().err  # the progress bar
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda s: s.replace("R = 2.5", ""), "missing field pbpm.R"),
+        (lambda s: s.replace("alpha = 90.0", "alpah = 90.0"), "unknown field 'pbpm.alpah'; did you mean 'alpha'"),
+        (lambda s: s.replace("builder", "bulder"), "unknown field 'surface.bulder'"),
+        (lambda s: s.replace("[pbpm]", "[pbmp]"), "unknown field 'pbmp'"),
+        (lambda s: s.replace('builder = "sphere_cap"', 'builder = "blob"'), "blob"),
+        (lambda s: s.replace("radius = 30.0", "radios = 30.0"), "radios"),
+        (lambda s: s.replace("R = 2.5", "R = -1.0"), "R must be > 0"),
+        (lambda s: s + "\n[relax]\neta = 2.0\n", "eta"),
+        (lambda s: s.replace("[scene]", "[scene"), "not valid TOML"),
+    ],
+)
+def test_bad_scene_gets_an_error_naming_the_field(tmp_path, edit, message):
+    scene = write(tmp_path, edit(SMALL_CAP))
+    with pytest.raises(SceneError, match=message.replace("(", r"\(").replace("'", "'")):
+        loaded = Scene.load(scene)
+        loaded.run()
+
+
+def test_cli_reports_a_bad_scene_without_a_traceback(tmp_path, capsys):
+    scene = write(tmp_path, SMALL_CAP.replace("R = 2.5", ""))
+    assert main(["run", str(scene), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "missing field pbpm.R" in err and "Traceback" not in err
+
+
+def test_missing_scene_file(tmp_path):
+    with pytest.raises(SceneError, match="no such scene file"):
+        Scene.load(tmp_path / "nope.toml")
