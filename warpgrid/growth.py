@@ -73,14 +73,20 @@ class Growth:
 
     # ---- adding nodes ------------------------------------------------------------------------
 
-    def add(self, coords: np.ndarray, round_index: int, rest: np.ndarray) -> np.ndarray:
+    def add(self, coords: np.ndarray, round_index: int, rest) -> np.ndarray:
         """Create nodes at lattice `coords` (not yet placed: state unborn) and link them to every
-        existing or new lattice neighbour, with rest length `rest` (per new node) [m].
+        existing or new lattice neighbour.
+
+        rest : float, (M,) array or callable
+            Rest length [m] of the new rods: per new node (a rod to an older node takes the new
+            node's, a rod inside the batch the mean of both), or ``rest(coord_a, coord_b)`` per rod.
 
         Returns (M,) int64 node ids. Coordinates that already exist (or were dropped) are an error.
         """
         coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
-        rest = np.broadcast_to(np.asarray(rest, dtype=np.float32), (len(coords),))
+        rod_rest = rest if callable(rest) else None
+        rest = np.zeros(len(coords), np.float32) if rod_rest else np.broadcast_to(
+            np.asarray(rest, dtype=np.float32), (len(coords),))
         n0, n1 = self.count, self.count + len(coords)
         if n1 > self.capacity:
             self._allocate(max(2 * self.capacity, n1))
@@ -100,11 +106,15 @@ class Growth:
                     continue
                 back = (k + len(self.lattice.directions) // 2) % len(self.lattice.directions)
                 self.link[i, k], self.link[j, back] = j, i
-                if j < n0:  # a link to an older node takes the new node's rest length
-                    self.rest[i, k] = self.rest[j, back] = r
-                    touched.add(int(j))
+                if rod_rest is not None:
+                    value = rod_rest(tuple(c.tolist()), tuple(self.coords[j].tolist()))
+                elif j < n0:  # a link to an older node takes the new node's rest length
+                    value = r
                 else:  # a link inside the batch: the mean of both ends
-                    self.rest[i, k] = self.rest[j, back] = 0.5 * (r + rest[j - n0])
+                    value = 0.5 * (r + rest[j - n0])
+                self.rest[i, k] = self.rest[j, back] = value
+                if j < n0:
+                    touched.add(int(j))
         self._upload_links(np.array(sorted(touched), dtype=np.int32))
         return ids
 
@@ -120,13 +130,6 @@ class Growth:
             outputs=[self.node_link, self.node_rest],
             device=self.device,
         )
-
-    def set_rest(self, i: int, j: int, value: float):
-        """Set the rest length of the rod i-j (both directions) [m]."""
-        ki = int(np.flatnonzero(self.link[i] == j)[0])
-        kj = int(np.flatnonzero(self.link[j] == i)[0])
-        self.rest[i, ki] = self.rest[j, kj] = value
-        self._upload_links(np.array([i, j], dtype=np.int32))
 
     def place(self, ids: np.ndarray, x: np.ndarray, state: int):
         """Put nodes `ids` at positions x (local frame, (M, 3)); x is also their motion anchor."""

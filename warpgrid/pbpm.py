@@ -14,8 +14,10 @@ from collections.abc import Callable
 import numpy as np
 import warp as wp
 
+from .checks import positive
 from .growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth
 from .lattice import HexLattice
+from .recording import GrowthRecording
 from .relax import Relaxer, RelaxSettings
 from .sizing import as_schedule
 from .surface import Surface
@@ -89,7 +91,7 @@ def pbpm(
     """
     if not isinstance(surface, Surface):
         raise TypeError(f"pbpm: surface must be a warpgrid.Surface, got {type(surface).__name__}")
-    R = _positive(R, "R")
+    R = positive(R, "R", "pbpm")
     if mode not in MODES:
         raise ValueError(f"pbpm: mode must be one of {MODES}, got {mode!r}")
     if on_fold not in ("stop", "raise", "warn"):
@@ -111,7 +113,7 @@ def pbpm(
     mesh = surface.wp_mesh(device)
     growth = Growth(HexLattice, device=device)
     relaxer = Relaxer(growth, mesh, R, surface.to_local(surface.bounds), settings, seed=seed)
-    track = _Track(growth, surface, recorder)
+    track = GrowthRecording(growth, surface, recorder)
     ring_ids: list[np.ndarray] = []
     ring_info: list[dict] = []
     folds: list[dict] = []
@@ -209,16 +211,6 @@ def pbpm(
     return grid
 
 
-def _positive(value, name: str) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"pbpm: {name} must be a number, got {value!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"pbpm: {name} must be > 0, got {value}")
-    return value
-
-
 def _centre(surface: Surface, center, R: float) -> np.ndarray:
     if center is None:
         return surface.centroid_point()
@@ -235,29 +227,3 @@ def _ring_estimate(surface: Surface, origin: np.ndarray, R: float) -> int:
     """Rings needed to reach the farthest surface point: a length for progress bars."""
     reach = float(np.max(np.linalg.norm(surface.mesh.vertices - origin, axis=1)))
     return max(1, math.ceil(reach / (R * math.sqrt(3) / 2)))
-
-
-class _Track:
-    """Feeds a recorder: topology once per round, positions every iteration."""
-
-    def __init__(self, growth: Growth, surface: Surface, recorder):
-        self.growth, self.surface, self.recorder = growth, surface, recorder
-        self.alive = self.rods = self.faces = None
-        if recorder is not None:
-            recorder.set_surface(surface.mesh.vertices, surface.mesh.faces)
-
-    def begin(self, label: str):
-        if self.recorder is None:
-            return
-        self.alive, self.rods, _, self.faces = self.growth.topology()
-        self.recorder.begin_round(label)
-
-    def iteration(self, _iteration: int):
-        if self.recorder is None:
-            return
-        nodes = self.surface.to_world(self.growth.positions()[self.alive])
-        self.recorder.record(nodes, self.rods, self.faces)
-
-    def finish(self, grid):
-        if self.recorder is not None:
-            self.recorder.record(grid.nodes, grid.rods, grid.faces, force=True)
