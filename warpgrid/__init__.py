@@ -7,6 +7,8 @@
 """
 
 from . import sizing
+from .cbpm import cbpm
+from .curve import Curve
 from .grid import Grid
 from .metrics import QualityReport, evaluate
 from .pbpm import pbpm
@@ -16,6 +18,7 @@ from .usd import UsdRecorder
 from .watch import FoldError, GrowthWarning
 
 __all__ = [
+    "Curve",
     "FoldError",
     "Grid",
     "GrowthWarning",
@@ -23,6 +26,7 @@ __all__ = [
     "RelaxSettings",
     "Surface",
     "UsdRecorder",
+    "cbpm",
     "evaluate",
     "pbpm",
     "sizing",

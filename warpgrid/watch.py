@@ -8,7 +8,7 @@ import warp as wp
 
 from .kernels.surface import project_kernel
 
-__all__ = ["FoldError", "GrowthWarning", "project_front", "find_folds"]
+__all__ = ["FoldError", "GrowthWarning", "project_front", "find_folds", "surface_normals"]
 
 # Closer than this (times R) and not linked: two nodes overlap.
 OVERLAP_FRACTION = 0.5
@@ -57,6 +57,12 @@ def find_folds(growth, surface, ids: np.ndarray, R: float, context: np.ndarray) 
     return {"flipped": int(flipped), "overlaps": int(len(overlaps)), "nodes": overlaps.tolist()[:20]}
 
 
+def surface_normals(surface, points: np.ndarray) -> np.ndarray:
+    """(M, 3) unit normals of the surface faces closest to `points` (world, (M, 3))."""
+    _, _, face = surface.closest_point(points)
+    return surface.mesh.face_normals[np.maximum(face, 0)]
+
+
 def _flipped_faces(growth, surface, ids, x) -> int:
     lattice = growth.lattice
     template = lattice.cell_faces(np.zeros((1, 2), dtype=np.int64))
@@ -72,8 +78,7 @@ def _flipped_faces(growth, surface, ids, x) -> int:
     faces = np.array(sorted(faces), dtype=np.int64)
     p = x[faces]
     normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    _, _, face = surface.closest_point(surface.to_world(p.mean(axis=1)))
-    surface_normal = surface.mesh.face_normals[np.maximum(face, 0)]
+    surface_normal = surface_normals(surface, surface.to_world(p.mean(axis=1)))
     return int(np.sum(np.einsum("ij,ij->i", normal, surface_normal) <= 0.0))
 
 

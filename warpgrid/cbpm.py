@@ -1,0 +1,324 @@
+"""CBPM, the curve-based progressive method (paper section 4): a quad grid grown from two base curves.
+
+The base curves cross at O and split the surface into four quadrants. Each half curve is divided
+from O at equal chords (k_i R along B1, k_j R along B2). Node P(i, j) is predicted by mirroring
+P(i-1, j-1) across the line P(i, j-1)-P(i-1, j), pulled onto the surface and relaxed. P(i, j) needs
+only its three lower neighbours, so every node with |i| + |j| = k, in all four quadrants, is one
+front relaxed in parallel (the paper adds them one by one).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import warp as wp
+
+from .checks import positive
+from .curve import Curve, crossing
+from .growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth
+from .lattice import QuadLattice
+from .recording import GrowthRecording
+from .relax import Relaxer, RelaxSettings
+from .sizing import as_schedule
+from .surface import Surface
+from .watch import project_front, surface_normals
+
+__all__ = ["cbpm", "DIAGONALS"]
+
+DIAGONALS = ("consistent", "shorter")
+
+
+def cbpm(
+    surface: Surface,
+    R: float,
+    curves,
+    *,
+    triangulate: bool = False,
+    diagonal: str = "consistent",
+    seed: int = 0,
+    device=None,
+    recorder=None,
+    sizing_i=None,
+    sizing_j=None,
+    settings: RelaxSettings | None = None,
+    fold_angle: float = 15.0,
+    crossing_tolerance: float | None = None,
+    max_fronts: int | None = None,
+    progress: Callable[[dict], None] | None = None,
+):
+    """Grow a quad (or triangulated) grid on `surface` from two crossing base curves.
+
+    Parameters
+    ----------
+    surface : Surface
+    R : float
+        Specified rod length [m].
+    curves : (Curve, Curve) or ((K, 3), (K, 3))
+        Base curves B1 (lattice direction i) and B2 (direction j); pulled onto the surface.
+    triangulate : bool
+        Split every quad into two triangles.
+    diagonal : "consistent" or "shorter"
+        Which diagonal splits a quad: the same lattice diagonal everywhere (straight diagonal lines,
+        as in the paper's figures) or the shorter one of each quad.
+    seed, device, recorder, settings, progress
+        As for ``pbpm``; each front is one round of the recording ("front k").
+    sizing_i, sizing_j : Schedule, callable or dict, optional
+        Size control of eq. 17: rods along B1 in column i get k_i R, rods along B2 in row j get
+        k_j R, so cell (i, j) has the size k_i k_j R^2 and stays a parallelogram.
+    fold_angle : float
+        A node whose quad gets an angle under this [degrees], or turns over, stops its branch.
+    crossing_tolerance : float, optional
+        How close the curves must come to count as crossing [m] (default 0.05 R).
+    max_fronts : int, optional
+        Stop after this many fronts.
+
+    Returns
+    -------
+    Grid
+        Quads (or triangles), lattice coordinates (i, j), ``meta["stops"]`` listing where and why
+        branches stopped.
+    """
+    if not isinstance(surface, Surface):
+        raise TypeError(f"cbpm: surface must be a warpgrid.Surface, got {type(surface).__name__}")
+    R = positive(R, "R", "cbpm")
+    if diagonal not in DIAGONALS:
+        raise ValueError(f"cbpm: diagonal must be one of {DIAGONALS}, got {diagonal!r}")
+    fold_angle = positive(fold_angle, "fold_angle", "cbpm")
+    settings = settings or RelaxSettings(tolerance=1e-5)
+    schedule_i, schedule_j = as_schedule(sizing_i), as_schedule(sizing_j)
+    device = wp.get_device(device)
+    mesh = surface.wp_mesh(device)
+    b1, b2 = _base_curves(curves, surface, mesh, R, device)
+    tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", "cbpm")
+    origin, s1, s2 = crossing(b1, b2, tolerance=tolerance)
+
+    growth = Growth(QuadLattice, device=device)
+    relaxer = Relaxer(growth, mesh, R, surface.to_local(surface.bounds), settings, seed=seed)
+    track = GrowthRecording(growth, surface, recorder)
+    factor_i = _Factors(schedule_i, surface, R)
+    factor_j = _Factors(schedule_j, surface, R)
+
+    def rod_rest(a, b):
+        if a[0] != b[0]:  # a rod along B1, in column max(|i|)
+            return R * factor_i(max(abs(a[0]), abs(b[0])))
+        return R * factor_j(max(abs(a[1]), abs(b[1])))
+
+    stops: list[dict] = []
+    centre = growth.add(np.zeros((1, 2)), 0, rod_rest)
+    growth.place(centre, surface.to_local(origin[None]), NODE_FIXED)
+    base_counts = {}
+    for axis, curve, s, factor in ((0, b1, s1, factor_i), (1, b2, s2, factor_j)):
+        halves = curve.split_at(s)  # each starts at O: (towards the curve's start, towards its end)
+        factor.halves = [h for h in halves if h is not None]
+        for sign, half in zip((-1, 1), halves):
+            base_counts[(axis, sign)] = _place_base(growth, surface, mesh, half, origin, axis, sign, R, factor,
+                                                    rod_rest, device, stops)
+    track.begin("base curves")
+    track.iteration(0)
+
+    sign0 = _orientation(b1, b2, s1, s2, surface, origin)
+    fronts: dict[int, np.ndarray] = {}
+    ring_info = []
+    k = 1
+    while max_fronts is None or k < max_fronts + 1:
+        k += 1
+        coords = _front_coords(k)
+        stencils = growth.stencils(coords)
+        complete = (stencils[:, 0, 0] >= 0) & (stencils[:, 0, 2] >= 0)
+        coords, stencils = coords[complete], stencils[complete]
+        if not len(coords):
+            break
+        placed, on = project_front(mesh, growth.predict(stencils), R, device)
+        for c in coords[~on]:
+            stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
+        if not on.any():
+            break
+        ids = growth.add(coords[on], k, rod_rest)
+        growth.place(ids, placed[on], NODE_FREE)
+        nearby = [growth.index[tuple(c)] for c in _band_coords(k) if tuple(c) in growth.index]
+        track.begin(f"front {k}")
+        result = relaxer.relax(ids, np.array(nearby, dtype=np.int64), round_index=k, on_iteration=track.iteration)
+        growth.set_state(ids, NODE_FIXED)
+        folded = _folded(growth, surface, ids, sign0, fold_angle)
+        for i, angle in folded:
+            c = growth.coords[i]
+            stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "fold", "angle": angle})
+        growth.set_state(np.array([i for i, _ in folded], dtype=np.int64), NODE_UNBORN)
+        fronts[k] = ids
+        info = {"ring": k, "nodes": int(len(ids) - len(folded)), "dropped": int((~on).sum() + len(folded)),
+                "iterations": result.iterations, "energy": result.energy_end, "converged": result.converged,
+                "estimate": max(k, 2 * max(base_counts.values()))}
+        ring_info.append(info)
+        if progress is not None:
+            progress(dict(info, total_nodes=int(len(growth.alive()))))
+
+    meta = {
+        "method": "cbpm",
+        "R": R,
+        "seed": int(seed),
+        "origin": [float(v) for v in origin],
+        "triangulate": bool(triangulate),
+        "diagonal": diagonal,
+        "sizing_i": schedule_i.kind,
+        "sizing_j": schedule_j.kind,
+        "base_points": {f"{'ij'[a]}{'-' if s < 0 else '+'}": n for (a, s), n in base_counts.items()},
+        "fronts": ring_info,
+        "rings": ring_info,
+        "stops": stops,
+        "folds": [s for s in stops if s["reason"] == "fold"],
+        "iterations": int(sum(r["iterations"] for r in ring_info)),
+        "device": str(device),
+    }
+    grid = growth.to_grid(surface, R, method="cbpm", meta=meta)
+    if sign0 < 0:  # lattice (i, j) turns clockwise about the surface normal: flip the quads
+        grid.faces = grid.faces[:, ::-1].copy()
+    if triangulate:
+        grid = _triangulate(grid, diagonal, R)
+    track.finish(grid)
+    return grid
+
+
+class _Factors:
+    """Memoised size factors k_n of a base curve by 1-based index n; the curvature schedule looks
+    at the curve points near index n on both halves."""
+
+    def __init__(self, schedule, surface, R: float):
+        self.schedule, self.surface, self.R = schedule, surface, R
+        self.halves, self.values = [], {0: 1.0}
+
+    def __call__(self, n: int) -> float:
+        if n not in self.values:
+            arc = self.R * sum(self(m) for m in range(1, n))
+            points = np.array([h.point_at(min(arc, h.length)) for h in self.halves]) if self.halves else None
+            self.values[n] = self.schedule.factor(n, points=points, surface=self.surface)
+        return self.values[n]
+
+
+def _base_curves(curves, surface, mesh, R, device):
+    """Both curves pulled onto the surface; where a curve leaves the surface it is cut (not slid
+    along the boundary), keeping its longest stretch on the surface."""
+    try:
+        c1, c2 = curves
+    except (TypeError, ValueError):
+        raise ValueError("cbpm: curves must be a pair (B1, B2) of Curves or (K, 3) polylines") from None
+    out = []
+    for name, c in (("B1", c1), ("B2", c2)):
+        c = c if isinstance(c, Curve) else Curve(np.asarray(c, dtype=np.float64))
+        samples = c.point_at(np.linspace(0.0, c.length, max(2, int(np.ceil(c.length / (0.02 * R))) + 1)))
+        placed, on = project_front(mesh, surface.to_local(samples), R, device)
+        run = _longest_run(on)
+        if run is None or run[1] - run[0] < 2:
+            raise ValueError(f"cbpm: base curve {name} does not lie on the surface")
+        out.append(Curve(surface.to_world(placed[run[0]:run[1]])))
+    return out
+
+
+def _longest_run(mask: np.ndarray):
+    """(start, stop) of the longest run of True in mask, or None."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    if not len(edges):
+        return None
+    starts, stops = edges[::2], edges[1::2]
+    best = int(np.argmax(stops - starts))
+    return int(starts[best]), int(stops[best])
+
+
+def _place_base(growth, surface, mesh, half, origin, axis, sign, R, factor, rod_rest, device, stops) -> int:
+    """Divide a half base curve from O at chords k_n R and fix its nodes, up to where it leaves the
+    surface. Returns how many it placed."""
+    if half is None:
+        return 0
+    points = half.divide(lambda n: R * factor(n))[1:]
+    if not len(points):
+        return 0
+    placed, on = project_front(mesh, surface.to_local(points), R, device)
+    count = int(np.argmin(on)) if not on.all() else len(on)
+    if count < len(on):
+        stops.append({"node": _axis_coord(axis, sign, count + 1), "front": count + 1, "reason": "off_surface"})
+    coords = np.array([_axis_coord(axis, sign, n) for n in range(1, count + 1)], dtype=np.int64).reshape(-1, 2)
+    for c, x in zip(coords, placed[:count]):  # one by one: each links to the one before it
+        ids = growth.add(c[None], int(abs(c).sum()), rod_rest)
+        growth.place(ids, x[None], NODE_FIXED)
+    return count
+
+
+def _axis_coord(axis: int, sign: int, n: int) -> list[int]:
+    return [sign * n, 0] if axis == 0 else [0, sign * n]
+
+
+def _front_coords(k: int) -> np.ndarray:
+    """(M, 2) the nodes with |i| + |j| = k off the axes, in all four quadrants."""
+    a = np.arange(1, k)
+    out = [np.stack([si * a, sj * (k - a)], axis=1) for si in (1, -1) for sj in (1, -1)]
+    return np.concatenate(out).astype(np.int64)
+
+
+def _band_coords(k: int) -> np.ndarray:
+    """Coordinates with k - 2 <= |i| + |j| <= k: all a front can touch."""
+    out = []
+    for m in range(max(0, k - 2), k + 1):
+        out.append(_front_coords(m) if m > 1 else np.zeros((0, 2), np.int64))
+        if m > 0:
+            out.append(np.array([[m, 0], [-m, 0], [0, m], [0, -m]]))
+        else:
+            out.append(np.zeros((1, 2), np.int64))
+    return np.concatenate(out)
+
+
+def _orientation(b1, b2, s1, s2, surface, origin) -> float:
+    """+1 if (B1, B2) turn counter-clockwise about the surface normal at O, else -1."""
+    _, normal, _, _ = surface.frame_at(origin)
+    turn = np.cross(b1.tangent_at(s1), b2.tangent_at(s2)) @ normal
+    return 1.0 if turn >= 0 else -1.0
+
+
+def _folded(growth, surface, ids, sign0, fold_angle) -> list[tuple[int, float]]:
+    """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over."""
+    x = growth.positions()
+    c = growth.coords[ids]
+    s = np.sign(c)
+    lookup = growth.index
+    quads = np.array([[lookup[(i - si, j - sj)], lookup[(i - si, j)], d, lookup[(i, j - sj)]]
+                      for (i, j), (si, sj), d in zip(c.tolist(), s.tolist(), ids.tolist())], dtype=np.int64)
+    p = x[quads]  # A, B, D, C around the quad
+    angles = np.empty((len(ids), 4))
+    for corner in range(4):
+        u = p[:, (corner - 1) % 4] - p[:, corner]
+        v = p[:, (corner + 1) % 4] - p[:, corner]
+        cos = np.einsum("ij,ij->i", u, v) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
+        angles[:, corner] = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    normal = surface_normals(surface, surface.to_world(p[:, 2]))
+    turn = np.einsum("ij,ij->i", np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]), normal)
+    expected = -s[:, 0] * s[:, 1] * sign0
+    bad = (angles.min(axis=1) < fold_angle) | (turn * expected <= 0)
+    return [(int(i), float(a)) for i, a, b in zip(ids, angles.min(axis=1), bad) if b]
+
+
+def _triangulate(grid, diagonal: str, R: float):
+    """Split each quad (a, b, c, d) into two triangles and add the diagonal rods."""
+    from .grid import Grid
+
+    quads = grid.faces
+    p = grid.nodes[quads]
+    ac = np.linalg.norm(p[:, 2] - p[:, 0], axis=1)
+    bd = np.linalg.norm(p[:, 3] - p[:, 1], axis=1)
+    if diagonal == "consistent":
+        # Every quad starts at the same lattice corner, so a-c is the same lattice diagonal in all
+        # of them: one choice for the whole grid gives straight diagonal lines. Take the direction
+        # that is shorter over the grid (the short diagonal of a 60-degree rhombus: triangles).
+        use_ac = np.full(len(quads), np.median(ac) <= np.median(bd))
+    else:
+        use_ac = ac <= bd
+    a, b, c, d = quads.T
+    tris = np.where(use_ac[:, None, None],
+                    np.stack([np.stack([a, b, c], 1), np.stack([a, c, d], 1)], 1),
+                    np.stack([np.stack([a, b, d], 1), np.stack([b, c, d], 1)], 1)).reshape(-1, 3)
+    diagonals = np.where(use_ac[:, None], np.stack([a, c], 1), np.stack([b, d], 1))
+    diagonals = np.sort(diagonals, axis=1)
+    rods = np.concatenate([grid.rods, diagonals])
+    rest = np.concatenate([grid.rod_rest, np.full(len(diagonals), R)])
+    meta = dict(grid.meta, diagonal_rods=int(len(diagonals)))
+    return Grid(nodes=grid.nodes, rods=rods, faces=tris, R=grid.R, rod_rest=rest, lattice=grid.lattice,
+                rounds=grid.rounds, boundary_rods=np.zeros(len(rods), bool), method="cbpm", meta=meta)
