@@ -87,3 +87,58 @@ def test_cli_reports_a_bad_scene_without_a_traceback(tmp_path, capsys):
 def test_missing_scene_file(tmp_path):
     with pytest.raises(SceneError, match="no such scene file"):
         Scene.load(tmp_path / "nope.toml")
+
+
+CBPM_CAP = """
+[scene]
+name = "cap"
+
+[surface]
+builder = "sphere_cap"
+[surface.params]
+radius = 30.0
+footprint_radius = 8.0
+
+[cbpm]
+R = 2.5
+
+[cbpm.curves]
+kind = "plane_sections"
+angle = 90.0
+
+[variants.tri60.cbpm]
+triangulate = true
+[variants.tri60.cbpm.curves]
+angle = 60.0
+"""
+
+
+def test_cbpm_scene_and_its_variants(tmp_path):
+    scene = write(tmp_path, CBPM_CAP)
+    assert Scene.variants(scene) == ["tri60"]
+    assert main(["run", str(scene), "-o", str(tmp_path / "out"), "--all", "--quiet"]) == 0
+    quads = wg.Grid.load(tmp_path / "out" / "base" / "grid.json")
+    tris = wg.Grid.load(tmp_path / "out" / "tri60" / "grid.json")
+    assert quads.method == tris.method == "cbpm"
+    assert quads.faces.shape[1] == 4 and tris.faces.shape[1] == 3
+    assert "cap-tri60" in (tmp_path / "out" / "tri60" / "report.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda s: s.replace('kind = "plane_sections"', 'kind = "spline"'), "cbpm.curves.kind must be one of"),
+        (lambda s: s.replace("angle = 90.0", "angel = 90.0"), "unknown field 'cbpm.curves.angel'"),
+        (lambda s: s.replace("[variants.tri60.cbpm]\ntriangulate", "[variants.tri60.cbpm]\ntriangulat"),
+         "unknown field 'cbpm.triangulat'.*variant 'tri60'"),
+        (lambda s: s.replace("[cbpm.curves]", "[cbpm.curve]"), "unknown field 'cbpm.curve'"),
+    ],
+)
+def test_bad_cbpm_scene_names_the_field(tmp_path, edit, message):
+    with pytest.raises(SceneError, match=message):
+        Scene.load(write(tmp_path, edit(CBPM_CAP)))
+
+
+def test_unknown_variant(tmp_path):
+    with pytest.raises(SceneError, match="no variant 'nope'"):
+        Scene.load(write(tmp_path, CBPM_CAP), variant="nope")

@@ -257,6 +257,25 @@ def test_on_surface_pulls_curve_onto_plane():
     assert c.length == pytest.approx(above.length, rel=1e-9, abs=1e-5)
 
 
+@pytest.mark.parametrize("heading", [0.0, 60.0])
+def test_on_surface_cuts_where_the_curve_leaves_the_surface(heading):
+    surface = builders.plane(size=(20.0, 20.0))
+    d = np.array([math.cos(math.radians(heading)), math.sin(math.radians(heading)), 0.0])
+    line = Curve(np.stack([(0, 1, 1) - 30 * d, (0, 1, 1) + 30 * d]))
+    c = line.on_surface(surface)
+    assert surface.distance_to_boundary(c.points[[0, -1]]).max() < 1e-5
+    inside = 20.0 if heading == 0 else (20.0 - 1.0 + 1.0) / math.sin(math.radians(heading))
+    assert c.length == pytest.approx(inside, abs=1e-4)  # straight: not slid along the boundary
+    np.testing.assert_allclose((c.points[-1] - c.points[0]) / c.length, d, atol=1e-5)
+
+
+def test_on_surface_keeps_a_boundary_curve():
+    surface = builders.plane(size=(20.0, 20.0))
+    edge = Curve([(-10, -10, 0), (10, -10, 0), (10, 10, 0)])
+    c = edge.on_surface(surface)
+    assert c.length == pytest.approx(40.0, abs=1e-4)
+
+
 def test_extended_adds_length_along_tangents():
     c = Curve([(0, 0, 0), (1, 0, 0), (1, 1, 1)])
     e = c.extended(2.5)

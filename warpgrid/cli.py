@@ -16,6 +16,8 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="grow the grid of a scene file")
     run.add_argument("scene", type=Path, help="scene file (TOML)")
+    run.add_argument("--variant", default=None, help="run this named variant of the scene")
+    run.add_argument("--all", action="store_true", help="run the scene and all its variants, into OUT/<name>/")
     demo = sub.add_parser("demo", help="grow the built-in roof scene (the paper's case 3.3)")
     for p in (run, demo):
         p.add_argument("-o", "--out", type=Path, required=True, help="output folder")
@@ -29,15 +31,21 @@ def main(argv=None) -> int:
         if args.command == "demo":
             with resources.as_file(resources.files("warpgrid.scenes") / "roof.toml") as path:
                 run_scene(path, args.out, device=args.device, quiet=args.quiet)
+        elif args.all:
+            from .scene import Scene
+
+            for variant in [None, *Scene.variants(args.scene)]:
+                run_scene(args.scene, args.out / (variant or "base"), device=args.device, quiet=args.quiet,
+                          variant=variant)
         else:
-            run_scene(args.scene, args.out, device=args.device, quiet=args.quiet)
+            run_scene(args.scene, args.out, device=args.device, quiet=args.quiet, variant=args.variant)
     except SceneError as err:
         print(f"warpgrid: {err}", file=sys.stderr)
         return 2
     return 0
 
 
-def run_scene(scene_path, out: Path, *, device=None, quiet: bool = False) -> dict:
+def run_scene(scene_path, out: Path, *, device=None, quiet: bool = False, variant: str | None = None) -> dict:
     """Run a scene and write OUT/grid.json, grid.obj, grid.usdc and report.md; returns their paths."""
     import warp as wp
 
@@ -46,7 +54,7 @@ def run_scene(scene_path, out: Path, *, device=None, quiet: bool = False) -> dic
     from .scene import Scene
     from .usd import UsdRecorder
 
-    scene = Scene.load(scene_path)
+    scene = Scene.load(scene_path, variant=variant)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     bar = None if quiet else ProgressBar(scene.name)
@@ -91,8 +99,8 @@ def _report_markdown(scene, grid, report, seconds: float) -> str:
         "",
         scene.description,
         "",
-        f"- method: {grid.method} ({meta.get('mode', '')}), R = {grid.R:g} m, alpha = {meta.get('alpha', 0):g} deg, "
-        f"seed = {meta.get('seed')}",
+        f"- method: {grid.method}, R = {grid.R:g} m, seed = {meta.get('seed')}, parameters: "
+        + ", ".join(f"{k} = {v}" for k, v in scene.params.items() if k not in ("R", "seed")),
         f"- rounds: {len(meta.get('rings', []))}, relaxation iterations: {meta.get('iterations')}, "
         f"stopped by: {meta.get('stop')}, time: {seconds:.1f} s on {meta.get('device')}",
         "",

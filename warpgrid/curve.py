@@ -25,6 +25,8 @@ __all__ = ["Curve", "crossing"]
 
 _DUP_REL = 1e-12  # points closer than this fraction of the bbox diagonal to their predecessor are dropped
 _ARC_REL = 1e-9  # arc-length slack of point_at / split_at, as a fraction of the length
+_BOUNDARY_REL = 1e-6  # pulled points this close to the boundary (fraction of the diagonal) are on it
+_EXIT_BISECTIONS = 30  # bisections locating where a pulled curve reaches the boundary
 _NURBS_SPAN_SAMPLES = 50  # initial samples per knot span of an adaptively sampled NURBS
 _NURBS_MIN_SAMPLES = 200
 _NURBS_TOL_REL = 1e-6  # adaptive NURBS chord error, as a fraction of the control-polygon bbox diagonal
@@ -316,8 +318,13 @@ class Curve:
 
         The curve is resampled at (about) ``spacing`` arc length, keeping its
         own vertices, and every sample is replaced by its closest surface
-        point. Parts of the curve off the surface collapse onto the surface
-        boundary.
+        point. Where the curve runs past the surface boundary its samples
+        would slide along the boundary; instead the curve is cut where it
+        leaves the surface: the longest run of samples pulled into the
+        interior is kept, and ends where the pulled curve reaches the
+        boundary (located by bisection between samples; a curve pulled
+        entirely onto the boundary, such as a boundary chosen as base curve,
+        is kept whole). Extend the surface to keep an extended curve.
 
         Parameters
         ----------
@@ -335,8 +342,14 @@ class Curve:
         """
         who = "Curve.on_surface"
         spacing = surface.diagonal / 2000.0 if spacing is None else _positive(spacing, "spacing", who)
-        closest, _, _ = surface.closest_point(self.point_at(self._resampled_arc(spacing)), max_dist=math.inf)
-        return Curve(closest)
+        s = self._resampled_arc(spacing)
+        closest, interior = _pull(surface, self.point_at(s))
+        if not interior.any():
+            return Curve(closest)
+        start, stop = _longest_run(interior)
+        head = [self._boundary_exit(surface, s[start - 1], s[start])] if start > 0 else []
+        tail = [self._boundary_exit(surface, s[stop], s[stop - 1])] if stop < len(s) else []
+        return Curve(np.vstack([*head, closest[start:stop], *tail]))
 
     def extended(self, by: float) -> Curve:
         """The curve continued straight past both ends.
@@ -449,6 +462,17 @@ class Curve:
         i = np.clip(np.searchsorted(self.arc, s, side="right") - 1, 0, len(self.points) - 2)
         return s, i
 
+    def _boundary_exit(self, surface, outside: float, inside: float) -> np.ndarray:
+        """Where the pulled curve reaches the boundary between arc lengths `inside` (pulled into the
+        interior) and `outside` (pulled onto the boundary), by bisection: (3,) [m]."""
+        for _ in range(_EXIT_BISECTIONS):
+            mid = 0.5 * (outside + inside)
+            if _pull(surface, self.point_at(mid)[None])[1][0]:
+                inside = mid
+            else:
+                outside = mid
+        return _pull(surface, self.point_at(outside)[None])[0][0]
+
     def _resampled_arc(self, spacing: float) -> np.ndarray:
         """Arc lengths every ~spacing plus the inner vertices (samples within spacing/4 of one dropped)."""
         even = np.linspace(0.0, self.length, max(1, math.ceil(self.length / spacing)) + 1)
@@ -559,6 +583,23 @@ def _positive(x, label: str, who: str) -> float:
     if not (math.isfinite(x) and x > 0):
         raise ValueError(f"{who}: {label} must be > 0 and finite, got {x}")
     return x
+
+
+# ---------------------------------------------------------------------- surface
+
+
+def _pull(surface, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Closest surface points (N, 3) and whether each lies off the boundary (N,)."""
+    closest, _, _ = surface.closest_point(points, max_dist=math.inf)
+    return closest, surface.distance_to_boundary(closest) > _BOUNDARY_REL * surface.diagonal
+
+
+def _longest_run(mask: np.ndarray) -> tuple[int, int]:
+    """(start, stop) of the longest run of True in a mask with at least one True."""
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(np.int8), 0]))
+    starts, stops = edges[::2], edges[1::2]
+    k = int(np.argmax(stops - starts))
+    return int(starts[k]), int(stops[k])
 
 
 # ---------------------------------------------------------------------- NURBS

@@ -37,6 +37,12 @@ class Grid:
         "pbpm", "cbpm" or "mapping".
     meta : dict
         JSON-serialisable facts about the run (parameters, iteration counts, warnings).
+    boundary_faces : (B, 3) int64
+        Triangles along the trimmed boundary (``warpgrid.boundary.trim``): the parts of regular
+        faces cut by the surface boundary, as clipped polygons triangulated, counter-clockwise seen
+        from the surface normal like ``faces``. ``faces`` keeps only whole regular faces, so the
+        shape indices Qt / Qq stay meaningful; ``faces`` and ``boundary_faces`` together cover the
+        grid's part of the surface. Empty for an untrimmed grid.
     """
 
     nodes: np.ndarray
@@ -49,6 +55,7 @@ class Grid:
     boundary_rods: np.ndarray | None = None
     method: str = ""
     meta: dict = field(default_factory=dict)
+    boundary_faces: np.ndarray | None = None
 
     def __post_init__(self):
         self.nodes = np.asarray(self.nodes, dtype=np.float64).reshape(-1, 3)
@@ -60,9 +67,14 @@ class Grid:
         self.lattice = _or_default(self.lattice, np.zeros((n, 2)), np.int64, (n, 2))
         self.rounds = _or_default(self.rounds, np.zeros(n), np.int64, (n,))
         self.boundary_rods = _or_default(self.boundary_rods, np.zeros(e), bool, (e,))
+        bf = np.asarray(np.zeros((0, 3)) if self.boundary_faces is None else self.boundary_faces, dtype=np.int64)
+        bf = bf.reshape(0, 3) if bf.size == 0 else bf
+        if bf.ndim != 2 or bf.shape[1] != 3:
+            raise ValueError(f"Grid: boundary_faces must have shape (B, 3), got {bf.shape}")
+        self.boundary_faces = bf
         if self.R <= 0:
             raise ValueError(f"Grid: R must be > 0, got {self.R}")
-        for name, idx in (("rods", self.rods), ("faces", self.faces)):
+        for name, idx in (("rods", self.rods), ("faces", self.faces), ("boundary_faces", self.boundary_faces)):
             if idx.size and (idx.min() < 0 or idx.max() >= n):
                 raise ValueError(f"Grid: {name} index nodes outside 0..{n - 1}")
 
@@ -78,13 +90,16 @@ class Grid:
     def __repr__(self) -> str:
         kind = {3: "triangles", 4: "quads"}.get(self.faces.shape[1], "faces")
         return (f"Grid({self.method or 'grid'}: {len(self.nodes)} nodes, {len(self.rods)} rods, "
-                f"{len(self.faces)} {kind}, R={self.R:g} m)")
+                f"{len(self.faces)} {kind}"
+                + (f" + {len(self.boundary_faces)} boundary triangles" if len(self.boundary_faces) else "")
+                + f", R={self.R:g} m)")
 
     # ---- files -------------------------------------------------------------------------------
 
     def save(self, path) -> Path:
-        """Write the grid: ``.json`` (everything, reloadable), ``.obj`` (nodes, rods as lines, faces)
-        or ``.usd``/``.usda``/``.usdc`` (one frame)."""
+        """Write the grid: ``.json`` (everything, reloadable), ``.obj`` (nodes, faces then boundary
+        faces, rods as lines) or ``.usd``/``.usda``/``.usdc`` (one frame; boundary triangles are
+        included for triangle grids only)."""
         path = Path(path)
         suffix = path.suffix.lower()
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -95,7 +110,12 @@ class Grid:
         elif suffix in (".usd", ".usda", ".usdc"):
             from .usd import write_grid
 
-            write_grid(path, self.nodes, self.rods, self.faces)
+            faces = self.faces
+            if len(self.boundary_faces) and (faces.shape[1] == 3 or not len(faces)):
+                # one USD mesh holds one face width here: triangle grids carry their boundary
+                # triangles, quad grids write their whole quads only
+                faces = np.concatenate([faces.reshape(-1, 3), self.boundary_faces])
+            write_grid(path, self.nodes, self.rods, faces)
         else:
             raise ValueError(f"Grid.save: unknown file type {suffix!r} (use .json, .obj or .usd[a|c])")
         return path
@@ -119,6 +139,8 @@ class Grid:
                 boundary_rods=np.array(data["boundary_rods"], dtype=bool),
                 method=data.get("method", ""),
                 meta=data.get("meta", {}),
+                # files written before trimming existed have no boundary faces
+                boundary_faces=np.array(data.get("boundary_faces", []), dtype=np.int64).reshape(-1, 3),
             )
         except KeyError as err:
             raise ValueError(f"Grid.load: {path} is not a warpgrid grid file (missing {err})") from None
@@ -135,6 +157,7 @@ class Grid:
             "lattice": self.lattice.tolist(),
             "rounds": self.rounds.tolist(),
             "boundary_rods": self.boundary_rods.tolist(),
+            "boundary_faces": self.boundary_faces.tolist(),
             "meta": self.meta,
         }
 
@@ -142,6 +165,9 @@ class Grid:
         lines = [f"# warpgrid {self.method} grid, R = {self.R:g} m"]
         lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in self.nodes]
         lines += ["f " + " ".join(str(i + 1) for i in face) for face in self.faces]
+        if len(self.boundary_faces):
+            lines.append("# boundary faces (trimmed at the surface boundary)")
+            lines += ["f " + " ".join(str(i + 1) for i in face) for face in self.boundary_faces]
         lines += [f"l {a + 1} {b + 1}" for a, b in self.rods]
         return "\n".join(lines) + "\n"
 

@@ -20,6 +20,14 @@
     [record]                    # optional: the USD recording
     every = 1
 
+    [variants.alpha90.pbpm]     # optional: named variants override any field
+    alpha = 90.0
+
+A CBPM scene names its base curves in ``[cbpm.curves]``: ``kind = "plane_sections"`` (with
+optional ``point``, ``angle``, ``direction``), ``"polylines"`` (``b1``, ``b2`` point lists),
+``"nurbs"`` (``b1``, ``b2`` tables of ``control_points``, ``degree``, optional ``knots``,
+``weights``) or ``"usd"`` (``file``, optional prim paths ``b1``, ``b2``).
+
 A bad scene gets a ``SceneError`` that names the bad field.
 """
 
@@ -51,8 +59,19 @@ METHOD_FIELDS = {
         "optional": {"alpha", "center", "seed", "mode", "sizing", "keep_moving", "final_relax", "max_rings",
                      "on_fold"},
     },
+    "cbpm": {
+        "required": {"R", "curves"},
+        "optional": {"triangulate", "diagonal", "seed", "sizing_i", "sizing_j", "fold_angle", "crossing_tolerance",
+                     "max_fronts"},
+    },
 }
-TABLES = {"scene", "surface", "relax", "record", *METHOD_FIELDS}
+CURVE_FIELDS = {
+    "plane_sections": {"point", "angle", "direction"},
+    "polylines": {"b1", "b2"},
+    "nurbs": {"b1", "b2"},
+    "usd": {"file", "b1", "b2"},
+}
+TABLES = {"scene", "surface", "relax", "record", "variants", *METHOD_FIELDS}
 RELAX_FIELDS = {f.name for f in dataclasses.fields(RelaxSettings)}
 RECORD_FIELDS = {"every"}
 
@@ -72,8 +91,9 @@ class Scene:
     raw: dict = field(default_factory=dict)
 
     @classmethod
-    def load(cls, path) -> Scene:
-        """Read and check a scene file; raises SceneError naming any bad field."""
+    def load(cls, path, *, variant: str | None = None) -> Scene:
+        """Read and check a scene file (or one of its named variants); raises SceneError naming
+        any bad field."""
         path = Path(path)
         if not path.is_file():
             raise SceneError(f"{path}: no such scene file")
@@ -81,7 +101,24 @@ class Scene:
             data = tomllib.loads(path.read_text())
         except tomllib.TOMLDecodeError as err:
             raise SceneError(f"{path}: not valid TOML ({err})") from None
+        variants = data.get("variants", {})
+        if variant is not None:
+            if variant not in variants:
+                raise SceneError(f"{path}: no variant {variant!r} (variants: {', '.join(sorted(variants)) or 'none'})")
+            data = _merged(data, variants[variant])
+            data.setdefault("scene", {})["name"] = f"{data.get('scene', {}).get('name', path.stem)}-{variant}"
+        else:  # check every variant now, so a typo in one is found before a long run
+            for name, override in variants.items() if isinstance(variants, dict) else ():
+                try:
+                    cls.from_dict(_merged(data, override), path=path)
+                except SceneError as err:
+                    raise SceneError(f"{err} (in variant {name!r})") from None
         return cls.from_dict(data, path=path)
+
+    @staticmethod
+    def variants(path) -> list[str]:
+        """Names of the variants a scene file defines."""
+        return sorted(tomllib.loads(Path(path).read_text()).get("variants", {}))
 
     @classmethod
     def from_dict(cls, data: dict, *, path=Path("<scene>")) -> Scene:
@@ -97,6 +134,8 @@ class Scene:
         _unknown(where, method, params, spec["required"] | spec["optional"])
         for name in sorted(spec["required"] - set(params)):
             raise SceneError(f"{where}: missing field {method}.{name}")
+        if method == "cbpm":
+            _check_curves(where, params["curves"])
         surface = _table(where, data, "surface")
         _unknown(where, "surface", surface, {"builder", "file", "params", "prim"})
         if ("builder" in surface) == ("file" in surface):
@@ -114,6 +153,8 @@ class Scene:
         every = record.get("every", 1)
         if not isinstance(every, int) or every < 1:
             raise SceneError(f"{where}: record.every must be a whole number >= 1, got {every!r}")
+        if not isinstance(data.get("variants", {}), dict):
+            raise SceneError(f"{where}: variants must be a table of named tables")
         meta = _table(where, data, "scene", required=False)
         _unknown(where, "scene", meta, {"name", "description"})
         return cls(path=Path(path), name=str(meta.get("name", Path(path).stem)), surface_spec=surface,
@@ -143,16 +184,64 @@ class Scene:
 
     def run(self, *, device=None, recorder=None, progress=None, surface=None):
         """Grow the grid of this scene; returns (grid, surface)."""
+        from .cbpm import cbpm
         from .pbpm import pbpm
 
         surface = surface or self.build_surface()
-        methods = {"pbpm": pbpm}
+        params = dict(self.params)
+        if self.method == "cbpm":
+            params["curves"] = self.build_curves(surface)
+        methods = {"pbpm": pbpm, "cbpm": cbpm}
         try:
             grid = methods[self.method](surface, settings=self.relax, device=device, recorder=recorder,
-                                        progress=progress, **self.params)
+                                        progress=progress, **params)
         except (TypeError, ValueError) as err:
             raise SceneError(f"{self.path}: [{self.method}]: {err}") from None
         return grid, surface
+
+
+    def build_curves(self, surface):
+        """The two base curves of a CBPM scene."""
+        from .curve import Curve
+
+        spec = dict(self.params["curves"])
+        kind = spec.pop("kind")
+        where = f"{self.path}: cbpm.curves"
+        try:
+            if kind == "plane_sections":
+                point = spec.get("point")
+                point = surface.centroid_point() if point is None else surface.closest_point(point)[0]
+                return Curve.plane_sections(surface, point, angle=spec.get("angle", 90.0),
+                                            direction=spec.get("direction", 0.0))
+            if kind == "polylines":
+                return Curve.from_polyline(spec["b1"]), Curve.from_polyline(spec["b2"])
+            if kind == "nurbs":
+                return tuple(Curve.from_nurbs(**spec[b]) for b in ("b1", "b2"))
+            file = Path(spec["file"])
+            file = file if file.is_absolute() else self.path.parent / file
+            return Curve.from_usd(file, spec.get("b1")), Curve.from_usd(file, spec.get("b2"))
+        except (TypeError, ValueError, FileNotFoundError) as err:
+            raise SceneError(f"{where}: {err}") from None
+
+
+def _check_curves(where: str, curves):
+    if not isinstance(curves, dict):
+        raise SceneError(f"{where}: cbpm.curves must be a table")
+    kind = curves.get("kind")
+    if kind not in CURVE_FIELDS:
+        raise SceneError(f"{where}: cbpm.curves.kind must be one of {sorted(CURVE_FIELDS)}, got {kind!r}")
+    _unknown(where, "cbpm.curves", {k: v for k, v in curves.items() if k != "kind"}, CURVE_FIELDS[kind])
+    needed = {"polylines": {"b1", "b2"}, "nurbs": {"b1", "b2"}, "usd": {"file"}}.get(kind, set())
+    for name in sorted(needed - set(curves)):
+        raise SceneError(f"{where}: missing field cbpm.curves.{name}")
+
+
+def _merged(base: dict, override: dict) -> dict:
+    """base with override's fields laid over it, tables merged recursively."""
+    out = dict(base)
+    for key, value in override.items():
+        out[key] = _merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
 
 
 def _table(where: str, data: dict, name: str, *, required: bool = True) -> dict:
