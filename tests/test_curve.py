@@ -263,8 +263,8 @@ def test_on_surface_cuts_where_the_curve_leaves_the_surface(heading):
     d = np.array([math.cos(math.radians(heading)), math.sin(math.radians(heading)), 0.0])
     line = Curve(np.stack([(0, 1, 1) - 30 * d, (0, 1, 1) + 30 * d]))
     c = line.on_surface(surface)
-    assert surface.distance_to_boundary(c.points[[0, -1]]).max() < 1e-5
-    inside = 20.0 if heading == 0 else (20.0 - 1.0 + 1.0) / math.sin(math.radians(heading))
+    assert surface.distance_to_boundary(c.points[[0, -1]]).max() < 2e-6 * surface.diagonal
+    inside = 20.0 if heading == 0 else 20.0 / math.sin(math.radians(heading))
     assert c.length == pytest.approx(inside, abs=1e-4)  # straight: not slid along the boundary
     np.testing.assert_allclose((c.points[-1] - c.points[0]) / c.length, d, atol=1e-5)
 

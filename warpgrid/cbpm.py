@@ -90,7 +90,7 @@ def cbpm(
     schedule_i, schedule_j = as_schedule(sizing_i), as_schedule(sizing_j)
     device = wp.get_device(device)
     mesh = surface.wp_mesh(device)
-    b1, b2 = _base_curves(curves, surface, mesh, R, device)
+    b1, b2 = _base_curves(curves, surface)
     tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", "cbpm")
     origin, s1, s2 = crossing(b1, b2, tolerance=tolerance)
 
@@ -170,6 +170,8 @@ def cbpm(
         "folds": [s for s in stops if s["reason"] == "fold"],
         "iterations": int(sum(r["iterations"] for r in ring_info)),
         "device": str(device),
+        "relax_seconds": relaxer.seconds,
+        "launches": relaxer.launches,
     }
     grid = growth.to_grid(surface, R, method="cbpm", meta=meta)
     if sign0 < 0:  # lattice (i, j) turns clockwise about the surface normal: flip the quads
@@ -196,9 +198,8 @@ class _Factors:
         return self.values[n]
 
 
-def _base_curves(curves, surface, mesh, R, device):
-    """Both curves pulled onto the surface; where a curve leaves the surface it is cut (not slid
-    along the boundary), keeping its longest stretch on the surface."""
+def _base_curves(curves, surface):
+    """Both curves pulled onto the surface (cut where they leave it)."""
     try:
         c1, c2 = curves
     except (TypeError, ValueError):
@@ -206,23 +207,11 @@ def _base_curves(curves, surface, mesh, R, device):
     out = []
     for name, c in (("B1", c1), ("B2", c2)):
         c = c if isinstance(c, Curve) else Curve(np.asarray(c, dtype=np.float64))
-        samples = c.point_at(np.linspace(0.0, c.length, max(2, int(np.ceil(c.length / (0.02 * R))) + 1)))
-        placed, on = project_front(mesh, surface.to_local(samples), R, device)
-        run = _longest_run(on)
-        if run is None or run[1] - run[0] < 2:
-            raise ValueError(f"cbpm: base curve {name} does not lie on the surface")
-        out.append(Curve(surface.to_world(placed[run[0]:run[1]])))
+        try:
+            out.append(c.on_surface(surface))
+        except ValueError as err:
+            raise ValueError(f"cbpm: base curve {name} does not lie on the surface ({err})") from None
     return out
-
-
-def _longest_run(mask: np.ndarray):
-    """(start, stop) of the longest run of True in mask, or None."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    if not len(edges):
-        return None
-    starts, stops = edges[::2], edges[1::2]
-    best = int(np.argmax(stops - starts))
-    return int(starts[best]), int(stops[best])
 
 
 def _place_base(growth, surface, mesh, half, origin, axis, sign, R, factor, rod_rest, device, stops) -> int:

@@ -39,10 +39,9 @@ _MAX_DIVISIONS = 1_000_000
 
 # cubic segment basis matrices: point(t) = [1, t, t^2, t^3] @ M @ (P0, P1, P2, P3)
 _CUBIC_BASIS = {
-    "bezier": np.array([[1, 0, 0, 0], [-3, 3, 0, 0], [3, -6, 3, 0], [-1, 3, -3, 1]], dtype=np.float64),
-    "bspline": np.array([[1, 4, 1, 0], [-3, 0, 3, 0], [3, -6, 3, 0], [-1, 3, -3, 1]], dtype=np.float64) / 6,
-    "catmullRom": np.array([[0, 2, 0, 0], [-1, 0, 1, 0], [2, -5, 4, -1], [-1, 3, -3, 1]], dtype=np.float64)
-    / 2,
+    "bezier": np.array([[1, 0, 0, 0], [-3, 3, 0, 0], [3, -6, 3, 0], [-1, 3, -3, 1]]) / 1.0,
+    "bspline": np.array([[1, 4, 1, 0], [-3, 0, 3, 0], [3, -6, 3, 0], [-1, 3, -3, 1]]) / 6.0,
+    "catmullRom": np.array([[0, 2, 0, 0], [-1, 0, 1, 0], [2, -5, 4, -1], [-1, 3, -3, 1]]) / 2.0,
 }
 
 
@@ -321,8 +320,9 @@ class Curve:
         point. Where the curve runs past the surface boundary its samples
         would slide along the boundary; instead the curve is cut where it
         leaves the surface: the longest run of samples pulled into the
-        interior is kept, and ends where the pulled curve reaches the
-        boundary (located by bisection between samples; a curve pulled
+        interior is kept, and ends where the pulled curve comes within 1e-6
+        of the surface diagonal of the boundary (located by bisection between
+        samples; a curve pulled
         entirely onto the boundary, such as a boundary chosen as base curve,
         is kept whole). Extend the surface to keep an extended curve.
 

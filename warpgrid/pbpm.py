@@ -185,8 +185,11 @@ def pbpm(
         final_settings = RelaxSettings(**{**settings.__dict__,
                                           "max_iterations": max(settings.max_iterations, 2000),
                                           "tolerance": settings.tolerance * 0.1})
-        final = Relaxer(growth, mesh, R, surface.to_local(surface.bounds), final_settings, seed=seed + 1).relax(
-            everyone, np.concatenate(ring_ids), round_index=10**6, on_iteration=track.iteration)
+        final_relaxer = Relaxer(growth, mesh, R, surface.to_local(surface.bounds), final_settings, seed=seed + 1)
+        final = final_relaxer.relax(everyone, np.concatenate(ring_ids), round_index=10**6,
+                                    on_iteration=track.iteration)
+        relaxer.seconds += final_relaxer.seconds
+        relaxer.launches += final_relaxer.launches
         growth.set_state(everyone, NODE_FIXED)
 
     meta = {
@@ -205,6 +208,8 @@ def pbpm(
         "iterations": int(sum(r["iterations"] for r in ring_info) + (final.iterations if final else 0)),
         "final_iterations": final.iterations if final else 0,
         "device": str(device),
+        "relax_seconds": relaxer.seconds,
+        "launches": relaxer.launches,
     }
     grid = growth.to_grid(surface, R, method="pbpm", meta=meta)
     track.finish(grid)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -91,6 +92,7 @@ class Relaxer:
         dims = np.clip(np.ceil(extent / self.cell).astype(int), 1, 128)
         self.hash_grid = wp.HashGrid(int(dims[0]), int(dims[1]), int(dims[2]), device=self.device)
         self.launches = 0
+        self.seconds = 0.0  # wall time spent in relax(), for the run's report
         self._scratch = {}
 
     def _buffer(self, name: str, n: int, dtype):
@@ -109,6 +111,13 @@ class Relaxer:
 
         `on_iteration(iteration)` is called after every iteration (for recording).
         """
+        start = time.perf_counter()
+        result = self._relax(movers, context, round_index, on_iteration)
+        wp.synchronize_device(self.device)
+        self.seconds += time.perf_counter() - start
+        return result
+
+    def _relax(self, movers, context, round_index, on_iteration) -> RelaxResult:
         s = self.settings
         g = self.growth
         movers = np.asarray(movers, dtype=np.int32)
