@@ -9,7 +9,8 @@ from pathlib import Path
 
 import warp as wp
 
-RESULTS = Path(__file__).with_name("RESULTS.md")
+# WARPGRID_RESULTS redirects the output (e.g. on the GPU machine, whose files come back separately).
+RESULTS = Path(os.environ.get("WARPGRID_RESULTS", Path(__file__).with_name("RESULTS.md")))
 
 
 def machine(device=None) -> str:
