@@ -16,7 +16,7 @@ import numpy as np
 
 from warpgrid.surface import Surface
 
-__all__ = ["BUILDERS", "build", "plane", "roof", "sphere_cap"]
+__all__ = ["BUILDERS", "admirant", "build", "parabolic", "plane", "random_surface", "roof", "sphere_cap"]
 
 
 def _check_positive(who: str, **values: float) -> None:
@@ -109,7 +109,171 @@ def sphere_cap(*, radius: float = 30.0, footprint_radius: float = 15.0, chord_to
     return Surface.parametric(fn, (0.0, 1.0), (0.0, 2.0 * math.pi), chord_tol=chord_tol, name="sphere_cap")
 
 
-BUILDERS: dict[str, Callable[..., Surface]] = {"roof": roof, "plane": plane, "sphere_cap": sphere_cap}
+def random_surface(
+    *, size: float = 40.0, relief: float = 4.0, seed: int = 7, chord_tol: float = 0.005
+) -> Surface:
+    """Smooth random free-form surface of case 4.2.1: a height field over a square.
+
+    z is a sum of 6 to 10 Gaussian bumps and dips drawn from
+    ``numpy.random.default_rng(seed)``: centres uniform over the square
+    enlarged by 20 %, widths 2 sigma uniform in [8, 20] m (scaled with
+    ``size`` / 40), amplitudes of either sign with magnitude uniform in
+    [0.5, 1]. The sum is scaled so that its range (max - min) over the
+    footprint, sampled on a 201 x 201 grid, is ``relief``, and shifted so
+    that its minimum there is 0. The same seed gives the same surface;
+    ``f`` is defined everywhere, so :meth:`Surface.extended` grows the square.
+
+    Parameters
+    ----------
+    size : float, optional
+        Side of the square footprint, centred at the origin [m].
+    relief : float, optional
+        Height range of the surface [m].
+    seed : int, optional
+        Random seed.
+    chord_tol : float, optional
+        Chord tolerance of the tessellation [m].
+    """
+    _check_positive("random_surface", size=size, relief=relief, chord_tol=chord_tol)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"random_surface: seed must be an integer, got {seed!r}")
+    rng = np.random.default_rng(int(seed))
+    half, scale = 0.5 * size, size / 40.0
+    count = int(rng.integers(6, 11))
+    centres = rng.uniform(-1.2 * half, 1.2 * half, size=(count, 2))
+    sigmas = 0.5 * rng.uniform(8.0, 20.0, size=count) * scale
+    amplitudes = rng.choice([-1.0, 1.0], size=count) * rng.uniform(0.5, 1.0, size=count)
+
+    def bumps(x, y):
+        x, y = np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64)
+        z = np.zeros(np.broadcast(x, y).shape)
+        for (cx, cy), sg, amp in zip(centres, sigmas, amplitudes, strict=True):
+            z = z + amp * np.exp(-((x - cx) ** 2 + (y - cy) ** 2) / (2.0 * sg * sg))
+        return z
+
+    sample = np.linspace(-half, half, 201)
+    zs = bumps(*np.meshgrid(sample, sample, indexing="ij"))
+    lo, hi = float(zs.min()), float(zs.max())
+    k = relief / (hi - lo)
+
+    def f(x, y):
+        return k * (bumps(x, y) - lo)
+
+    return Surface.height_field(f, (-half, half), (-half, half), chord_tol=chord_tol, name="random_surface")
+
+
+def _admirant_shape(length: float, width: float, height: float):
+    """The Admirant shell's parametrisation fn(u, v) -> xyz, defined for all real u, v."""
+    # Size along the length: an asymmetric bump G (peak at u = 0.45, the u = 1 end bigger) over
+    # a floor, so the section shrinks to about 20 % (u = 0) and 25 % (u = 1) of the largest and,
+    # beyond the ends, levels off (the extension continues as a slim tube, never a point).
+    floor, peak, sigma0, skew = 0.12, 0.45, 0.3347, 0.314
+    # z_c / b of the section ellipse: well below the equator mid-length (an overhang: the
+    # section is widest at z_c above the ground), slightly above it at the ends.
+    ratio_mid, ratio_end = 0.527, -0.2
+
+    def bump(u):
+        return np.exp(-(((u - peak) / (sigma0 * np.exp(skew * (u - peak)))) ** 2))
+
+    def fn(u, v):
+        u, v = np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64)
+        g = bump(u)
+        size = floor + (1.0 - floor) * g
+        ratio = ratio_end + (ratio_mid - ratio_end) * g
+        b = height * size / (1.0 + ratio)  # section half-height: z_c + b = height * size
+        a = 0.5 * width * size  # section half-width
+        zc = ratio * b
+        yc = 0.06 * length * (2.0 * u - 1.0) ** 2  # a gentle sweep in plan
+        theta0 = np.arcsin(np.clip(-ratio, -1.0, 1.0))  # where the ellipse meets the ground
+        span = np.pi - 2.0 * theta0
+        # v in [0, 1] runs over the section from ground to ground; beyond, the section
+        # continues along its tangent at the ground (curvature fading out): a skirt below
+        # ground that neither closes the ellipse nor turns back on the other side
+        vc = np.clip(v, 0.0, 1.0)
+        theta = theta0 + span * vc
+        dt = span * (v - vc)
+        fade = 1.0 / (1.0 + (dt / 0.25) ** 2)
+        cos, sin = np.cos(theta), np.sin(theta)
+        y = yc + a * (cos - dt * sin - 0.5 * dt * dt * cos * fade)
+        z = zc + b * (sin + dt * cos - 0.5 * dt * dt * sin * fade)
+        x = length * (u - 0.5)
+        return np.stack([x, y, z], axis=-1)
+
+    return fn
+
+
+def admirant(
+    *, length: float = 40.0, width: float = 16.0, height: float = 12.0, chord_tol: float = 0.005
+) -> Surface:
+    """Entrance building of the Admirant, Eindhoven (M. Fuksas), case 4.2.2: a free-form shell.
+
+    A parametric surface, u in [0, 1] along the length (x from -length / 2
+    to length / 2), v in [0, 1] around the section from the ground on one
+    side over the top to the ground on the other. Each section is an
+    ellipse cut by the ground z = 0, scaled along the length by an
+    asymmetric bump: the largest section (``width`` wide, ``height`` tall)
+    sits at 45 % of the length and the sections shrink to about 20 % (at
+    x = -length / 2) and 25 % (at x = +length / 2) of its size. Mid-length
+    the ellipse is cut below its equator, so the shell bulges out over its
+    base (wider at mid-height than on the ground: not a height field); at
+    the ends it is cut slightly above. The plan sweeps gently sideways.
+    The ends are open: the boundary is one loop, two ground lines on z = 0
+    and two end arches in the planes x = +-length / 2.
+
+    Beyond its domain the parametrisation continues smoothly (a slim tube
+    past the ends, a skirt along the ground tangent below the ground), so
+    :meth:`Surface.extended` grows it through the generator.
+
+    Parameters
+    ----------
+    length : float, optional
+        Length along x [m].
+    width : float, optional
+        Largest width of the shell [m].
+    height : float, optional
+        Largest height of the shell [m].
+    chord_tol : float, optional
+        Chord tolerance of the tessellation [m].
+    """
+    _check_positive("admirant", length=length, width=width, height=height, chord_tol=chord_tol)
+    fn = _admirant_shape(length, width, height)
+    return Surface.parametric(fn, (0.0, 1.0), (0.0, 1.0), chord_tol=chord_tol, name="admirant")
+
+
+def parabolic(*, size: float = 30.0, rise: float = 10.0, chord_tol: float = 0.005) -> Surface:
+    """Parabolic shell of case 4.2.3, with a large local curvature: a height field over a square.
+
+    z = rise (1 - (x/a)^2) (1 - (y/a)^2), a = size / 2: z = rise at the
+    centre and 0 on the whole boundary. The crown's curvature radius is
+    a^2 / (2 rise) (11.25 m by default) and the corners twist with
+    principal radii a^2 / (4 rise) (5.6 m), against the roof's 30 m and more.
+
+    Parameters
+    ----------
+    size : float, optional
+        Side of the square footprint, centred at the origin [m].
+    rise : float, optional
+        Height at the centre [m].
+    chord_tol : float, optional
+        Chord tolerance of the tessellation [m].
+    """
+    _check_positive("parabolic", size=size, rise=rise, chord_tol=chord_tol)
+    a = 0.5 * size
+
+    def f(x, y):
+        return rise * (1.0 - (x / a) ** 2) * (1.0 - (y / a) ** 2)
+
+    return Surface.height_field(f, (-a, a), (-a, a), chord_tol=chord_tol, name="parabolic")
+
+
+BUILDERS: dict[str, Callable[..., Surface]] = {
+    "roof": roof,
+    "plane": plane,
+    "sphere_cap": sphere_cap,
+    "random_surface": random_surface,
+    "admirant": admirant,
+    "parabolic": parabolic,
+}
 """Surface builders by name."""
 
 

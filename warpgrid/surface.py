@@ -8,12 +8,20 @@ polylines, distances to the boundary and an estimate of the mean curvature.
 Warp works in float32, so the mesh is handed to Warp recentred on
 :attr:`Surface.origin` (the bounding-box centre): a roof 40 m wide placed at
 x = 1e5 m keeps micrometre precision in Warp instead of centimetres.
+
+A grid grows on the surface extended beyond its boundary (the paper extends
+by 2-3 R) and is trimmed at the true boundary afterwards:
+:meth:`Surface.extended` continues the surface, through the generator of
+:meth:`Surface.height_field` and :meth:`Surface.parametric` surfaces (a
+:class:`SurfaceGenerator`) or by extrapolating the mesh, and keeps the
+original as :attr:`Surface.core`, in the same local frame.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cached_property, partial
 from pathlib import Path
 
@@ -23,7 +31,7 @@ import warp as wp
 
 from warpgrid.kernels.mesh_query import closest_point_kernel
 
-__all__ = ["Surface"]
+__all__ = ["Surface", "SurfaceGenerator"]
 
 MAX_TRIANGLES = 2_000_000
 """Default cap on the triangles of a tessellated surface."""
@@ -32,6 +40,49 @@ _MERGE_REL = 1e-9  # vertices closer than this fraction of the bbox diagonal are
 _AREA_REL = 1e-12  # faces with area below this fraction of diagonal**2 are degenerate
 _USD_SUFFIXES = {".usd", ".usda", ".usdc", ".usdz"}
 _CHUNK = 1 << 22  # elements per block in the vectorised point/segment distances
+
+
+@dataclass(frozen=True, eq=False)
+class SurfaceGenerator:
+    """How :meth:`Surface.height_field` or :meth:`Surface.parametric` made a surface.
+
+    :meth:`Surface.extended` grows the generator's domain instead of
+    extrapolating the mesh.
+    """
+
+    kind: str
+    """``"height_field"`` or ``"parametric"``."""
+    fn: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    """``fn(u, v) -> (N, 3)`` xyz [m] for 1-d arrays; for a height field ``(x, y, f(x, y))``."""
+    u_range: tuple[float, float]
+    """Parameter (or x) range of the tessellated rectangle."""
+    v_range: tuple[float, float]
+    """Parameter (or y) range of the tessellated rectangle."""
+    resolution: tuple[int, int]
+    """Grid cells (nu, nv) of the final tessellation of the rectangle."""
+    chord_tol: float
+    """Chord tolerance the surface was tessellated to [m]."""
+    max_triangles: int
+    """Resolution cap it was tessellated with."""
+    height: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    """The height function ``f(x, y)`` of a height field; None for a parametric patch."""
+    footprint: np.ndarray | None = None
+    """Counter-clockwise footprint polygon (K, 2) of a clipped height field, else None."""
+
+    def coordinates(self) -> tuple[np.ndarray, np.ndarray]:
+        """The grid lines (nu + 1,), (nv + 1,) of the tessellation (rectangle, no footprint)."""
+        return (
+            np.linspace(*self.u_range, self.resolution[0] + 1),
+            np.linspace(*self.v_range, self.resolution[1] + 1),
+        )
+
+    def evaluate(self, u, v) -> np.ndarray:
+        """``fn`` at broadcast parameter arrays of any shape: (..., 3) float64."""
+        u, v = np.broadcast_arrays(np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64))
+        xyz = np.asarray(self.fn(u.ravel(), v.ravel()), dtype=np.float64)
+        if xyz.shape != (u.size, 3):
+            raise ValueError(f"SurfaceGenerator: fn returned shape {xyz.shape} for {u.size} samples")
+        return xyz.reshape(*u.shape, 3)
 
 
 class Surface:
@@ -49,6 +100,10 @@ class Surface:
         Triangle vertex indices.
     name : str, optional
         Label used in messages and ``repr``.
+    origin : array_like, shape (3,), optional
+        The recentring offset of the local float32 frame [m]; the
+        bounding-box centre by default. Surfaces that must share one local
+        frame (a surface and its :meth:`extended` copy) pass the same origin.
 
     Raises
     ------
@@ -65,17 +120,36 @@ class Surface:
     normal points to +z (left as is when the mean normal is horizontal).
     """
 
-    def __init__(self, vertices, faces, *, name: str = "surface"):
+    def __init__(self, vertices, faces, *, name: str = "surface", origin=None):
         vertices, faces = _clean(vertices, faces)
         faces = _orient(vertices, faces)
+        self._setup(vertices, faces, name, origin)
+
+    @classmethod
+    def _from_clean(cls, vertices, faces, name: str, origin) -> Surface:
+        """A surface from arrays that are already clean and consistently oriented."""
+        surface = cls.__new__(cls)
+        surface._setup(
+            np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64), name, origin
+        )
+        return surface
+
+    def _setup(self, vertices: np.ndarray, faces: np.ndarray, name: str, origin) -> None:
         self.name = str(name)
         lo, hi = vertices.min(axis=0), vertices.max(axis=0)
         self.bounds: np.ndarray = _frozen(np.stack([lo, hi]))
         """(2, 3) float64: min and max corners of the bounding box [m]."""
         self.diagonal: float = float(np.linalg.norm(hi - lo))
         """Bounding-box diagonal [m]."""
-        self.origin: np.ndarray = _frozen(0.5 * (lo + hi))
-        """(3,) float64: recentring offset [m], local = world - origin."""
+        if origin is None:
+            origin = 0.5 * (lo + hi)
+        else:
+            origin = np.asarray(origin, dtype=np.float64)
+            if origin.shape != (3,) or not np.all(np.isfinite(origin)):
+                raise ValueError(f"Surface: origin must be a finite (3,) point, got {origin!r}")
+        self.origin: np.ndarray = _frozen(origin.copy())
+        """(3,) float64: recentring offset [m], local = world - origin (the bounding-box
+        centre unless given)."""
         self.vertices: np.ndarray = _frozen(vertices)
         """(V, 3) float64: vertex positions, world [m]."""
         self.vertices_local: np.ndarray = _frozen((vertices - self.origin).astype(np.float32))
@@ -101,6 +175,11 @@ class Surface:
             else np.zeros((0, 2, 3))
         )
         self._wp_meshes: dict[str, tuple[wp.Mesh, wp.array, wp.array]] = {}
+        self._generator: SurfaceGenerator | None = None
+        self._core: Surface | None = None
+        self._margin = 0.0
+        self._extension_method: str | None = None
+        self._core_face_count = len(faces)
 
     # ------------------------------------------------------------------ constructors
 
@@ -223,8 +302,20 @@ class Surface:
         else:
             poly = _footprint(footprint, (x0, x1), (y0, y1), who)
             build = partial(_clipped_grid, poly, (x0, x1), (y0, y1))
-        xyz, faces = _refine(fn, build, nx, ny, chord_tol, max_triangles, who)
-        return cls(xyz, faces, name=name)
+        xyz, faces, resolution = _refine(fn, build, nx, ny, chord_tol, max_triangles, who)
+        surface = cls(xyz, faces, name=name)
+        surface._generator = SurfaceGenerator(
+            kind="height_field",
+            fn=fn,
+            u_range=(x0, x1),
+            v_range=(y0, y1),
+            resolution=resolution,
+            chord_tol=chord_tol,
+            max_triangles=int(max_triangles),
+            height=f,
+            footprint=None if footprint is None else _frozen(poly),
+        )
+        return surface
 
     @classmethod
     def parametric(
@@ -270,8 +361,20 @@ class Surface:
             raise TypeError(f"{who}: fn must be callable")
         u_range, v_range = _range(u_range, "u_range", who), _range(v_range, "v_range", who)
         chord_tol = _positive(chord_tol, "chord_tol", who)
-        xyz, faces = _refine(fn, partial(_grid, u_range, v_range), 8, 8, chord_tol, max_triangles, who)
-        return cls(xyz, faces, name=name)
+        xyz, faces, resolution = _refine(
+            fn, partial(_grid, u_range, v_range), 8, 8, chord_tol, max_triangles, who
+        )
+        surface = cls(xyz, faces, name=name)
+        surface._generator = SurfaceGenerator(
+            kind="parametric",
+            fn=fn,
+            u_range=u_range,
+            v_range=v_range,
+            resolution=resolution,
+            chord_tol=chord_tol,
+            max_triangles=int(max_triangles),
+        )
+        return surface
 
     # ------------------------------------------------------------------ Warp
 
@@ -346,19 +449,7 @@ class Surface:
             closed surface.
         """
         p = _points(points, "Surface.distance_to_boundary")
-        flat = p.reshape(-1, 3)
-        out = np.full(len(flat), np.inf)
-        if len(self._segments):
-            a = self._segments[:, 0].T  # (3, S)
-            ab = self._segments[:, 1].T - a
-            inv_ab2 = 1.0 / np.maximum((ab * ab).sum(axis=0), np.finfo(float).tiny)
-            step = max(1, _CHUNK // a.shape[1])
-            for s in range(0, len(flat), step):
-                ap = [flat[s : s + step, k, None] - a[k] for k in range(3)]  # 3 x (n, S)
-                t = np.clip((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) * inv_ab2, 0.0, 1.0)
-                d2 = sum((ap[k] - t * ab[k]) ** 2 for k in range(3))
-                out[s : s + step] = np.sqrt(d2.min(axis=1))
-        return out.reshape(p.shape[:-1])
+        return _segment_distance(p.reshape(-1, 3), self._segments).reshape(p.shape[:-1])
 
     def mean_curvature(self, points, *, device=None) -> np.ndarray:
         """Approximate absolute mean curvature at the closest surface points.
@@ -433,6 +524,142 @@ class Surface:
         tri = self.vertices[self.faces]
         centroid = (self.face_areas @ tri.mean(axis=1)) / self.area
         return self._project(centroid, math.inf, device, "Surface.centroid_point")[0]
+
+    # ------------------------------------------------------------------ extension
+
+    @property
+    def generator(self) -> SurfaceGenerator | None:
+        """How :meth:`height_field` or :meth:`parametric` made this surface; None otherwise."""
+        return self._generator
+
+    @property
+    def core(self) -> Surface:
+        """The true surface: the one this :meth:`extended` surface extends, else ``self``.
+
+        Its :attr:`boundary_loops` are the true boundary, where a grid grown on
+        the extension is trimmed.
+        """
+        return self if self._core is None else self._core
+
+    @property
+    def extension_margin(self) -> float:
+        """How far [m] this surface reaches beyond :attr:`core`'s boundary; 0 for a core."""
+        return self._margin
+
+    @property
+    def extension_method(self) -> str | None:
+        """How the extension was made: ``"domain"`` (the generator's parameter rectangle
+        grown), ``"footprint"`` (a height field's footprint offset), ``"band"``
+        (extrapolated from the mesh), ``"none"`` (closed core); None for a core."""
+        return self._extension_method
+
+    @property
+    def core_faces(self) -> np.ndarray:
+        """(F,) bool: which faces belong to :attr:`core` (all, for a core).
+
+        The core's faces come first, in the core's order and winding, so
+        ``face < len(core.faces)`` tells the same.
+        """
+        mask = np.zeros(len(self.faces), dtype=bool)
+        mask[: self._core_face_count] = True
+        return mask
+
+    def extended(self, margin: float, *, method: str = "auto") -> Surface:
+        """This surface continued ``margin`` metres beyond each boundary loop.
+
+        A grid grows on the extension (the paper extends by 2-3 R) and is
+        trimmed at :attr:`core`'s true boundary afterwards. The result keeps
+        this surface's vertices and faces unchanged, first and in order
+        (:attr:`core_faces`), shares its :attr:`origin` (one local float32
+        frame for both) and adds an extension attached along the boundary,
+        tangent-continuous with it. Extending an extension extends its core.
+
+        How the extension is made:
+
+        * ``"domain"``: a surface from :meth:`height_field` over a rectangle or
+          from :meth:`parametric` grows its parameter rectangle on the sides that
+          are mesh boundaries (not seams, not poles): a height field by
+          ``margin`` in x and y, a parametric patch per grid line by ``margin``
+          divided by the parametric speed, refined until the points reach
+          ``margin`` from the boundary. The extension is the same analytic
+          surface, tessellated on the same grid lines (its rows meet
+          ``chord_tol`` along the extension direction; across, the spacing is
+          the boundary's).
+        * ``"footprint"``: a height field over a footprint polygon offsets the
+          footprint outward by ``margin`` in xy (round joins at convex
+          corners, mitred concave ones) and evaluates ``f`` there.
+        * ``"band"``: any other mesh, and the fallback when the generator
+          returns non-finite values beyond its domain or the result creases or
+          folds: rows of vertices out to ``margin`` along each boundary
+          vertex's outward tangent (perpendicular to the boundary and to the
+          normal), bent by the normal curvature across the boundary from a
+          local quadric fit (second-order continuation, capped so the band
+          turns at most 45 degrees), straight where the fit is ill-posed. Row
+          spacing is about the boundary edge length, between margin/32 and
+          margin/4; convex corners get a fan of rays, concave ones a mitred ray.
+
+        Holes (a loop whose enclosed area faces against the surface normal)
+        are extended into the hole by at most half of the hole's inradius
+        estimate (the smaller of 2 area / perimeter and the centroid's
+        distance to the loop), so the band never closes over itself. A band
+        ray is also cut where it would come closer to another part of the
+        boundary than to its own vertex (concave corners, narrow bays); the
+        band does not overlap itself for convex and mildly concave boundaries
+        but can for strongly concave ones. On a closed surface the result is a
+        copy with method ``"none"``.
+
+        Parameters
+        ----------
+        margin : float
+            Extension width [m], typically 2-3 R.
+        method : {"auto", "domain", "band"}, optional
+            ``"auto"`` uses the generator where there is one and it works,
+            else the band; ``"domain"`` raises instead of falling back;
+            ``"band"`` always extrapolates the mesh.
+
+        Returns
+        -------
+        Surface
+            With :attr:`core` this surface, :attr:`extension_margin`,
+            :attr:`extension_method` and :attr:`core_faces` set.
+
+        Raises
+        ------
+        ValueError
+            On a bad ``margin`` or ``method``, or when ``method="domain"`` and
+            the generator cannot extend the surface.
+        """
+        if self._core is not None:
+            return self._core.extended(margin, method=method)
+        who = "Surface.extended"
+        margin = _positive(margin, "margin", who)
+        if method not in ("auto", "domain", "band"):
+            raise ValueError(f"{who}: method must be 'auto', 'domain' or 'band', got {method!r}")
+        name = f"{self.name}+{margin:g}m"
+        if not self.boundary_loops:
+            return _finish_extension(self, self.vertices, self.faces, name, margin, "none")
+        widths = _loop_widths(self, margin)
+        problem = "it has no generator"
+        if method != "band" and self._generator is not None:
+            gen = self._generator
+            kind = "footprint" if gen.kind == "height_field" and gen.footprint is not None else "domain"
+            part = None
+            with np.errstate(all="ignore"):
+                try:
+                    part = (_footprint_band if kind == "footprint" else _domain_extension)(self, gen, widths)
+                except _NoExtension as err:
+                    problem = str(err)
+                except (ArithmeticError, ValueError) as err:  # the generator fails beyond its domain
+                    problem = f"its generator fails beyond the domain ({err})"
+            if part is not None:
+                vertices, faces = _attach(self, *part)
+                problem = _extension_problem(self, vertices, faces, widths, check_reach=kind == "domain")
+                if problem is None:
+                    return _finish_extension(self, vertices, faces, name, margin, kind)
+        if method == "domain":
+            raise ValueError(f"{who}: cannot extend {self.name!r} through its generator: {problem}")
+        vertices, faces = _attach(self, *_mesh_band(self, widths))
+        return _finish_extension(self, vertices, faces, name, margin, "band")
 
     def __repr__(self) -> str:
         return (
@@ -624,8 +851,11 @@ def _unique_edges(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([lo.ravel()[first], hi.ravel()[first]], axis=1), inv.reshape(f.shape)
 
 
-def _orient(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """Consistent winding per connected component; closed outwards, open towards +z."""
+def _orient(v: np.ndarray, f: np.ndarray, *, components: bool = False):
+    """Consistent winding per connected component; closed outwards, open towards +z.
+
+    With ``components``, also returns the component label of each face.
+    """
     nf = len(f)
     a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
     key = np.minimum(a, b) * len(v) + np.maximum(a, b)
@@ -666,7 +896,8 @@ def _orient(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     up = np.bincount(comp, cross[:, 2], n_comp)
     area2 = np.bincount(comp, np.linalg.norm(cross, axis=1), n_comp)
     reverse = np.where(closed, volume < 0, up < -1e-6 * area2)
-    return np.where(reverse[comp][:, None], f[:, ::-1], f)
+    f = np.where(reverse[comp][:, None], f[:, ::-1], f)
+    return (f, comp) if components else f
 
 
 def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -735,7 +966,10 @@ def _evaluate(fn, uv: np.ndarray, who: str) -> np.ndarray:
 
 
 def _refine(fn, build, nu: int, nv: int, chord_tol: float, max_triangles: int, who: str):
-    """Double the grid resolution per axis until the chord error is under tolerance."""
+    """Double the grid resolution per axis until the chord error is under tolerance.
+
+    Returns the points, the triangles and the final grid resolution (nu, nv).
+    """
     while True:
         if 2 * nu * nv > max_triangles:
             raise ValueError(
@@ -746,7 +980,7 @@ def _refine(fn, build, nu: int, nv: int, chord_tol: float, max_triangles: int, w
         xyz = _evaluate(fn, uv, who)
         refine_u, refine_v = _refine_axes(fn, uv, xyz, faces, h, chord_tol, who)
         if not (refine_u or refine_v):
-            return xyz, faces
+            return xyz, faces, (nu, nv)
         nu, nv = nu * (2 if refine_u else 1), nv * (2 if refine_v else 1)
 
 
@@ -1086,6 +1320,669 @@ def _ear_clip(loop) -> list[tuple[int, int, int]]:
     if len(idx) == 3:
         tris.append(tuple(idx))
     return tris
+
+
+# ---------------------------------------------------------------------- extension
+
+_FAN_MIN = math.radians(35.0)  # convex turns above this get a fan of rays (round join)
+_FAN_STEP = math.radians(22.5)  # largest angle between two rays of a fan
+_MITER_CAP = 2.0  # longest mitred ray, in widths
+_VORONOI = (
+    1.0 - 1e-3
+)  # a band ray stops where it gets closer to another part of the boundary than this x its row distance
+_MAX_ROWS = 64
+_SMOOTH_TURN = math.radians(2.0)  # vertices turning less than this are smooth, not corners
+
+
+class _NoExtension(Exception):
+    """A generator cannot extend its surface; the message says why."""
+
+
+def _finite(points: np.ndarray) -> np.ndarray:
+    if not np.all(np.isfinite(points)):
+        raise _NoExtension("its generator returns non-finite points beyond the domain")
+    return points
+
+
+def _unit(a: np.ndarray) -> np.ndarray:
+    return a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), np.finfo(float).tiny)
+
+
+def _segment_distance(points: np.ndarray, segments: np.ndarray, skip: np.ndarray | None = None) -> np.ndarray:
+    """Distance from each point (N, 3) to the nearest segment (S, 2, 3); inf without segments.
+
+    ``skip`` (N, m) lists, per point, segment indices to leave out.
+    """
+    out = np.full(len(points), np.inf)
+    if len(segments) and len(points):
+        a = segments[:, 0].T  # (3, S)
+        ab = segments[:, 1].T - a
+        inv_ab2 = 1.0 / np.maximum((ab * ab).sum(axis=0), np.finfo(float).tiny)
+        step = max(1, _CHUNK // a.shape[1])
+        for s in range(0, len(points), step):
+            ap = [points[s : s + step, k, None] - a[k] for k in range(3)]  # 3 x (n, S)
+            t = np.clip((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) * inv_ab2, 0.0, 1.0)
+            d2 = sum((ap[k] - t * ab[k]) ** 2 for k in range(3))
+            if skip is not None:
+                rows = np.arange(len(d2))[:, None]
+                d2[rows, skip[s : s + step]] = np.inf
+            out[s : s + step] = np.sqrt(d2.min(axis=1))
+    return out
+
+
+def _near_segment_distance(points: np.ndarray, segments: np.ndarray, skip: np.ndarray, radius: float):
+    """:func:`_segment_distance` where only distances under ``radius`` matter (others: >= radius).
+
+    Points are taken in blocks of 1024; each block is measured against the
+    segments whose bounding boxes come within ``radius`` of the block's, so
+    a band along a long boundary costs about its length, not its square.
+    """
+    out = np.full(len(points), np.inf)
+    if not len(segments):
+        return out
+    seg_lo, seg_hi = segments.min(axis=1), segments.max(axis=1)
+    for s in range(0, len(points), 1024):
+        block = points[s : s + 1024]
+        lo, hi = block.min(axis=0) - radius, block.max(axis=0) + radius
+        pick = np.flatnonzero(np.all((seg_lo <= hi) & (seg_hi >= lo), axis=1))
+        if pick.size == 0:
+            continue
+        local = np.full(len(segments) + 1, pick.size, dtype=np.int64)  # unpicked -> a dummy column
+        local[pick] = np.arange(pick.size)
+        sub = np.concatenate([segments[pick], np.full((1, 2, 3), 1e100)])  # the dummy is far away
+        out[s : s + 1024] = _segment_distance(block, sub, local[skip[s : s + 1024]])
+    return out
+
+
+def _loop_segments(x: np.ndarray) -> np.ndarray:
+    return np.stack([x, np.roll(x, -1, axis=0)], axis=1)
+
+
+def _loop_widths(core: Surface, margin: float) -> np.ndarray:
+    """Band width per boundary loop: ``margin``, or at most half a hole's inradius estimate.
+
+    A loop is a hole when its vector area points against the mean normal
+    along it (boundary loops run with the surface on their left). The
+    inradius estimate is the smaller of 2 area / perimeter and the distance
+    from the loop's centroid to the loop.
+    """
+    widths = []
+    for loop in core._boundary_vertex_loops:
+        x = core.vertices[loop]
+        c = x.mean(axis=0)
+        area_vec = 0.5 * np.cross(x - c, np.roll(x, -1, axis=0) - c).sum(axis=0)
+        mean_normal = core.vertex_normals[loop].mean(axis=0)
+        area, nn = float(np.linalg.norm(area_vec)), float(np.linalg.norm(mean_normal))
+        width = margin
+        if len(x) >= 3 and area > 0 and nn > 0.3 and area_vec @ mean_normal < -0.25 * area * nn:
+            perimeter = float(np.linalg.norm(np.roll(x, -1, axis=0) - x, axis=1).sum())
+            inradius = min(2.0 * area / perimeter, float(_segment_distance(c[None], _loop_segments(x))[0]))
+            width = min(margin, 0.5 * inradius)
+        widths.append(width)
+    return np.array(widths)
+
+
+def _turns(x: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Signed turn [rad] of the closed loop x (K, 3) at each vertex, about the normals n (K, 3)."""
+    e_prev, e_next = x - np.roll(x, 1, axis=0), np.roll(x, -1, axis=0) - x
+    o_prev, o_next = np.cross(e_prev, n), np.cross(e_next, n)
+    return np.arctan2(
+        np.einsum("ij,ij->i", np.cross(o_prev, o_next), n), np.einsum("ij,ij->i", o_prev, o_next)
+    )
+
+
+def _band_columns(x: np.ndarray, n: np.ndarray):
+    """Rays of a band along the closed loop x (K, 3) with unit normals n (K, 3).
+
+    Returns, per ray, the loop index of its vertex, its unit direction in the
+    tangent plane (outward: the loop runs with the surface on its left) and
+    its length factor: convex turns over ``_FAN_MIN`` get a fan of rays from
+    one edge normal to the other, other vertices one ray along the bisector,
+    mitred (factor 1 / cos(turn / 2), at most ``_MITER_CAP``); at smooth
+    vertices (turning under ``_SMOOTH_TURN``) the ray is normal to the
+    tangent of the parabola through the vertex and its two neighbours.
+    """
+
+    def tangential(a):
+        return _unit(a - np.einsum("ij,ij->i", a, n)[:, None] * n)
+
+    e_prev, e_next = x - np.roll(x, 1, axis=0), np.roll(x, -1, axis=0) - x
+    o_prev, o_next = tangential(np.cross(e_prev, n)), tangential(np.cross(e_next, n))
+    turn = np.arctan2(
+        np.einsum("ij,ij->i", np.cross(o_prev, o_next), n), np.einsum("ij,ij->i", o_prev, o_next)
+    )
+    count = np.where(turn > _FAN_MIN, np.ceil(turn / _FAN_STEP).astype(np.int64) + 1, 1)
+    vert = np.repeat(np.arange(len(x)), count)
+    j = np.arange(len(vert)) - np.repeat(np.cumsum(count) - count, count)
+    fan = count[vert] > 1
+    alpha = np.where(fan, turn[vert] * j / np.maximum(count[vert] - 1, 1), 0.0)[:, None]
+    op, nv = o_prev[vert], n[vert]
+    rotated = np.cos(alpha) * op + np.sin(alpha) * np.cross(nv, op)
+    mid = o_prev + o_next
+    mid = _unit(np.where(np.linalg.norm(mid, axis=1, keepdims=True) > 1e-6, mid, o_next))
+    miter = np.minimum(1.0 / np.maximum(np.cos(0.5 * turn), 1e-9), _MITER_CAP)
+    # where the loop is smooth, the ray is normal to the tangent of the quadratic through the
+    # vertex and its neighbours: with uneven spacing the plain bisector of two chords of very
+    # different length is off by a fraction of their angle, and close rays would cross
+    h_prev = np.linalg.norm(e_prev, axis=1, keepdims=True)
+    h_next = np.linalg.norm(e_next, axis=1, keepdims=True)
+    tangent = (h_next * _unit(e_prev) + h_prev * _unit(e_next)) / np.maximum(h_prev + h_next, 1e-300)
+    smooth = np.abs(turn) <= _SMOOTH_TURN
+    mid = np.where(smooth[:, None], tangential(np.cross(tangent, n)), mid)
+    miter = np.where(smooth, 1.0, miter)
+    direction = np.where(fan[:, None], rotated, mid[vert])
+    factor = np.where(fan, 1.0, miter[vert])
+    return vert, _unit(direction), factor
+
+
+def _band_rows(x: np.ndarray, width: float) -> int:
+    """Rows of a band: spacing about the boundary edge length, between width/32 and width/4."""
+    h = float(np.median(np.linalg.norm(np.roll(x, -1, axis=0) - x, axis=1)))
+    return int(np.clip(math.ceil(width / max(h, 1e-12)), 4, 32))
+
+
+def _build_band(core: Surface, widths, normals, place, *, planar: bool, chord_tol: float | None = None):
+    """Triangle strips from every boundary loop outward: (points (P, 3), faces into [core; points]).
+
+    ``place(vertex ids (C,), directions (C, 3), distances (C, R)) -> (C, R, 3)``
+    positions the rows; ``planar`` measures rays and distances in xy. With
+    ``chord_tol`` the rows are doubled until the midpoints along each ray
+    are within it. Raises :class:`_NoExtension` when ``place`` gives
+    non-finite points.
+    """
+    base = len(core.vertices)
+    flatten = np.array([1.0, 1.0, 0.0]) if planar else np.ones(3)
+    segments = core._segments * flatten
+    points, faces, offset = [], [], 0  # offset: the loop's first segment in core._segments
+    for loop, width in zip(core._boundary_vertex_loops, widths, strict=True):
+        if len(loop) < 3 or width <= 0:
+            offset += len(loop)
+            continue
+        x = core.vertices[loop]
+        vert, direction, factor = _band_columns(x * flatten, normals[loop])
+        ids = loop[vert]
+        rows = _band_rows(x * flatten, width)
+        while True:
+            t = width * np.arange(1, rows + 1) / rows
+            dist = factor[:, None] * t[None, :]
+            pos = _finite(place(ids, direction, dist))
+            if chord_tol is None or rows >= _MAX_ROWS:
+                break
+            mid = _finite(place(ids, direction, dist - 0.5 * factor[:, None] * (width / rows)))
+            inner = np.concatenate([x[vert][:, None], pos[:, :-1]], axis=1)
+            if np.linalg.norm(mid - 0.5 * (inner + pos), axis=-1).max() <= chord_tol:
+                break
+            rows *= 2
+        # stop each ray where it comes closer to another part of the boundary (the segments at
+        # its own vertex left out) than its row distance: it crosses a Voronoi edge there
+        own = offset + vert
+        skip = np.stack([own, offset + (vert - 1) % len(loop)], axis=1)
+        reach = _near_segment_distance(
+            (pos * flatten).reshape(-1, 3), segments, np.repeat(skip, rows, axis=0), width
+        ).reshape(pos.shape[:2])
+        bad = reach < _VORONOI * t[None, :]
+        if bad.any():
+            cut = np.flatnonzero(bad.any(axis=1))
+            k = np.argmax(bad[cut], axis=1)  # first bad row, 0-based
+            lo, hi = k / rows, (k + 1) / rows  # in widths: ok at lo, bad at hi
+            for _ in range(40):  # bisect the crossing
+                mid = 0.5 * (lo + hi)
+                p = _finite(place(ids[cut], direction[cut], (factor[cut] * width * mid)[:, None]))
+                near = _near_segment_distance(p[:, 0] * flatten, segments, skip[cut], width)
+                ok = near >= _VORONOI * width * mid
+                lo, hi = np.where(ok, mid, lo), np.where(ok, hi, mid)
+            stop = np.full(len(ids), np.inf)  # in widths from the boundary
+            stop[cut] = (
+                0.99 * lo
+            )  # a hair short of the crossing: the bands facing it leave a gap, never overlap
+            pos = _finite(place(ids, direction, np.minimum(dist, (factor * width * stop)[:, None])))
+            # a ray on the Voronoi edge itself (a concave corner's bisector) ends where its
+            # nearer neighbour meets it, on that neighbour's last point
+            left, right = np.roll(stop, 1), np.roll(stop, -1)
+            ridge = np.flatnonzero((left < stop) & (right < stop))
+            if ridge.size:
+                near = np.where(left[ridge] <= right[ridge], (ridge - 1) % len(ids), (ridge + 1) % len(ids))
+                beyond = t[None, :] > width * stop[near][:, None]
+                pos[ridge] = np.where(beyond[..., None], pos[near, -1][:, None], pos[ridge])
+        first = base + sum(len(p) for p in points)
+        grid = np.empty((len(ids), rows + 1), dtype=np.int64)
+        grid[:, 0] = ids
+        grid[:, 1:] = first + np.arange(len(ids) * rows).reshape(len(ids), rows)
+        a, b = grid, np.roll(grid, -1, axis=0)
+        strip = np.concatenate(
+            [
+                np.stack([b[:, :-1], a[:, :-1], a[:, 1:]], axis=-1),
+                np.stack([b[:, :-1], a[:, 1:], b[:, 1:]], axis=-1),
+            ],
+            axis=1,
+        )  # (C, 2 rows, 3)
+        # drop the slivers that come out inverted where clipped rays meet
+        coords = np.concatenate([core.vertices, np.zeros((first - base, 3)), pos.reshape(-1, 3)])
+        tri = coords[np.where(strip >= base, strip - base + len(core.vertices), strip)]
+        facing = np.einsum(
+            "cfk,ck->cf",
+            np.cross(tri[..., 1, :] - tri[..., 0, :], tri[..., 2, :] - tri[..., 0, :]),
+            normals[ids],
+        )
+        faces.append(strip[facing > 0])
+        points.append(pos.reshape(-1, 3))
+        offset += len(loop)
+    if not points:
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=np.int64)
+    return np.concatenate(points), np.concatenate(faces)
+
+
+def _footprint_band(core: Surface, gen: SurfaceGenerator, widths):
+    """A clipped height field's footprint offset outward in xy, heights from f."""
+    normals = np.tile([0.0, 0.0, 1.0], (len(core.vertices), 1))
+
+    def place(ids, direction, dist):
+        xy = core.vertices[ids, None, :2] + dist[..., None] * direction[:, None, :2]
+        return gen.evaluate(xy[..., 0], xy[..., 1])
+
+    return _build_band(core, widths, normals, place, planar=True, chord_tol=gen.chord_tol)
+
+
+def _smooth_along(values: np.ndarray, x: np.ndarray, half: float) -> np.ndarray:
+    """Values (K, ...) on the closed loop x (K, 3) averaged twice over +-half of arc length."""
+    step = np.linalg.norm(np.roll(x, -1, axis=0) - x, axis=1)
+    total = float(step.sum())
+    half = min(half, 0.25 * total)
+    if half <= 0 or len(x) < 3:
+        return values
+    own = 0.5 * (step + np.roll(step, 1))  # arc length each vertex stands for
+    at = np.concatenate([[0.0], np.cumsum(step)[:-1]])
+    at3 = np.concatenate([at - total, at, at + total])
+    own3 = np.tile(own, 3)
+    mass = np.concatenate([[0.0], np.cumsum(own3)])
+    lo, hi = np.searchsorted(at3, at - half), np.searchsorted(at3, at + half, side="right")
+    out = values.reshape(len(x), -1)
+    for _ in range(2):
+        acc = np.concatenate(
+            [np.zeros((1, out.shape[1])), np.cumsum(np.tile(out, (3, 1)) * own3[:, None], axis=0)]
+        )
+        out = (acc[hi] - acc[lo]) / np.maximum(mass[hi] - mass[lo], np.finfo(float).tiny)[:, None]
+    return out.reshape(values.shape)
+
+
+def _mesh_band(core: Surface, widths):
+    """A band extrapolated from the mesh along each boundary's outward tangent.
+
+    Normals and curvatures come from :func:`_boundary_quadrics`; the
+    curvature tensors are then averaged along each loop over +-3 boundary
+    edge lengths, so neighbouring rays bend alike.
+    """
+    normals, e1, e2, quad = _boundary_quadrics(core)
+    tensor = _quadric_tensor(quad, e1, e2)  # world axes, so that they can be averaged along a loop
+    verts = core.vertices
+    cap = np.full(len(verts), np.inf)  # slope 2 q s at most 1 at the band's width: it turns <= 45 deg
+    for loop, width in zip(core._boundary_vertex_loops, widths, strict=True):
+        x = verts[loop]
+        tensor[loop] = _smooth_along(
+            tensor[loop], x, 3.0 * float(np.median(np.linalg.norm(np.roll(x, -1, axis=0) - x, axis=1)))
+        )
+        cap[loop] = 0.5 / max(width, 1e-12)
+
+    def place(ids, direction, dist):
+        q = np.clip(np.einsum("ij,ijk,ik->i", direction, tensor[ids], direction), -cap[ids], cap[ids])
+        return (
+            verts[ids, None]
+            + dist[..., None] * direction[:, None]
+            + (q[:, None] * dist**2)[..., None] * normals[ids, None]
+        )
+
+    return _build_band(core, widths, normals, place, planar=False)
+
+
+def _tangent_frame(n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(n, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(n, e1)
+
+
+def _boundary_quadrics(core: Surface):
+    """Normals and height quadrics at the boundary vertices, from a local least-squares fit.
+
+    At each boundary vertex the vertices within a ball of radius rho are
+    fitted with h = a x^2 + b x y + c y^2 + d x + e y in the tangent frame of
+    the vertex normal, least-squares weights (1 - r^2 / rho^2)^2; the normal is tilted
+    by the fitted gradient and the fit repeated in the new frame. rho is one
+    per loop (2.5 boundary edge lengths, grown by half until every vertex
+    has at least 6 vertices off the boundary within 0.7 rho). The fit is
+    made at anchors about rho / 2 apart along the loop and interpolated
+    linearly in arc length in between, so normals and curvatures change no
+    faster than the surface from one boundary vertex to the next, however
+    close two of them are.
+    Returns normals (V, 3) (vertex normals away from the boundary), frames
+    e1, e2 (V, 3) and (a, b, c) (V, 3); where the fit is ill-posed (too few
+    or collinear neighbours) the vertex normal is kept and the quadric is
+    zero (first-order continuation).
+    """
+    v, nv = core.vertices, len(core.vertices)
+    normals = core.vertex_normals.copy()
+    e1, e2, quad = np.zeros((nv, 3)), np.zeros((nv, 3)), np.zeros((nv, 3))
+    edges, _ = _unique_edges(core.faces.astype(np.int64))
+    both = np.concatenate([edges, edges[:, ::-1]])
+    both = both[np.argsort(both[:, 0], kind="stable")]
+    start = np.searchsorted(both[:, 0], np.arange(nv + 1))
+    nbr = both[:, 1]
+    is_rim = np.zeros(nv, dtype=bool)
+    is_rim[np.concatenate(core._boundary_vertex_loops)] = True
+
+    def ball(i, rho):
+        """Vertices within rho of vertex i (found ring by ring), without i."""
+        ring, frontier = np.array([i]), np.array([i])
+        for _ in range(64):
+            reached = np.unique(np.concatenate([nbr[start[k] : start[k + 1]] for k in frontier.tolist()]))
+            frontier = np.setdiff1d(reached, ring)
+            if frontier.size == 0:
+                break
+            ring = np.union1d(ring, frontier)
+            if np.linalg.norm(v[frontier] - v[i], axis=1).min() > rho:
+                break
+        ring = ring[ring != i]
+        return ring[np.linalg.norm(v[ring] - v[i], axis=1) < rho]
+
+    for loop in core._boundary_vertex_loops:
+        x = v[loop]
+        rho = 2.5 * float(np.median(np.linalg.norm(np.roll(x, -1, axis=0) - x, axis=1)))
+        for _ in range(8):
+            if all(
+                np.count_nonzero(~is_rim[b] & (np.linalg.norm(v[b] - v[i], axis=1) < 0.7 * rho)) >= 6
+                for i in loop[:: max(1, len(loop) // 64)].tolist()
+                for b in (ball(i, rho),)
+            ):
+                break
+            rho *= 1.5
+        # fit at anchors about rho / 2 apart along the loop (corners always) and interpolate in
+        # between: normals then turn no faster than the surface does, however close two
+        # boundary vertices are
+        kink = np.abs(_turns(x, normals[loop])) > _SMOOTH_TURN
+        first = int(np.argmax(kink))  # start at a corner if there is one
+        order = np.roll(np.arange(len(loop)), -first)
+        step = np.linalg.norm(np.roll(x, -1, axis=0) - x, axis=1)[order]
+        arc = np.concatenate([[0.0], np.cumsum(step)])  # from the first anchor, once round
+        anchors, last = [0], 0.0
+        for j in range(1, len(loop)):
+            if kink[order[j]] or (arc[j] - last >= 0.5 * rho and arc[-1] - arc[j] >= 0.25 * rho):
+                anchors.append(j)
+                last = arc[j]
+        anchors = order[np.array(anchors)]  # loop positions
+        for i in loop[anchors].tolist():
+            d = v[ball(i, rho)] - v[i]
+            weight = 1.0 - np.einsum("ij,ij->i", d, d) / rho**2
+            n, fit = normals[i], None
+            for it in range(2):
+                f1, f2 = _tangent_frame(n)
+                px, py, pz = d @ f1 / rho, d @ f2 / rho, d @ n
+                if len(d) < 6:
+                    break
+                a = np.stack([px * px, px * py, py * py, px, py], axis=1) * weight[:, None]
+                sol, _, rank, sv = np.linalg.lstsq(a, pz * weight, rcond=None)
+                if rank < 5 or sv[-1] < 1e-3 * sv[0]:
+                    break
+                sol = sol / np.array([rho**2, rho**2, rho**2, rho, rho])
+                if it == 0:
+                    n = _unit(n - sol[3] * f1 - sol[4] * f2)
+                else:
+                    fit = (n, f1, f2, sol[:3])
+            if fit is None:
+                e1[i], e2[i] = _tangent_frame(normals[i])
+            else:
+                normals[i], e1[i], e2[i], quad[i] = fit
+        if len(anchors) < len(loop):
+            a_ids = loop[anchors]
+            tensor = _quadric_tensor(quad[a_ids], e1[a_ids], e2[a_ids])
+            seat = np.empty(len(loop), dtype=np.int64)  # place of each loop vertex in `order`
+            seat[order] = np.arange(len(loop))
+            pos = np.concatenate([arc[seat[anchors]], [arc[-1]]])  # the first anchor again at the end
+            here = arc[seat]  # arc position of every loop vertex
+            k = np.clip(np.searchsorted(pos, here, side="right") - 1, 0, len(anchors) - 1)
+            w = ((here - pos[k]) / (pos[k + 1] - pos[k]))[:, None]
+            nxt = (k + 1) % len(anchors)
+            normals[loop] = _unit((1 - w) * normals[a_ids[k]] + w * normals[a_ids[nxt]])
+            blend = (1 - w[:, :, None]) * tensor[k] + w[:, :, None] * tensor[nxt]
+            for j, i in enumerate(loop.tolist()):  # back to a frame of the blended normal
+                e1[i], e2[i] = _tangent_frame(normals[i])
+                quad[i] = (e1[i] @ blend[j] @ e1[i], 2.0 * e1[i] @ blend[j] @ e2[i], e2[i] @ blend[j] @ e2[i])
+    return normals, e1, e2, quad
+
+
+def _quadric_tensor(quad: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
+    """Height quadrics a x^2 + b x y + c y^2 in frames (e1, e2) as symmetric world tensors (N, 3, 3)."""
+    return (
+        quad[:, 0, None, None] * e1[:, :, None] * e1[:, None, :]
+        + 0.5 * quad[:, 1, None, None] * (e1[:, :, None] * e2[:, None, :] + e2[:, :, None] * e1[:, None, :])
+        + quad[:, 2, None, None] * e2[:, :, None] * e2[:, None, :]
+    )
+
+
+def _domain_extension(core: Surface, gen: SurfaceGenerator, widths):
+    """The generator's rectangle grown on its boundary sides: (points, faces into [core; points]).
+
+    Each boundary side (its grid points all on the mesh boundary: no seam,
+    no pole) grows by K rows; a height field by its loop's width in x or y,
+    a parametric patch per grid line by the width over the parametric
+    speed, corrected until the far row reaches the width from the boundary.
+    The u sides grow first; a v side is then fitted along the u lines of the
+    grown rectangle, corner blocks included. Rows are doubled (up to 64)
+    until the chord error along them meets the generator's tolerance.
+    Raises :class:`_NoExtension` when no side is a boundary or the
+    generator gives non-finite points.
+    """
+    us, vs = gen.coordinates()
+    nu, nv = len(us) - 1, len(vs) - 1
+    tol = 1e-7 * core.diagonal
+    loop_segments = [_loop_segments(core.vertices[lp]) for lp in core._boundary_vertex_loops]
+
+    def at(axis, value, other):
+        return _finite(gen.evaluate(value, other) if axis == 0 else gen.evaluate(other, value))
+
+    def is_boundary(axis, c):
+        other = vs if axis == 0 else us
+        edge = at(axis, np.full(len(other), c), other)
+        return bool(core.distance_to_boundary(edge).max() <= tol), edge
+
+    def grow(axis, end, other, edge):
+        """Extension lengths along the lines ``other`` of the other axis, and the row count."""
+        coords = us if axis == 0 else vs
+        c, inner, sign = (coords[-1], coords[-2], 1.0) if end else (coords[0], coords[1], -1.0)
+        loop = int(np.argmin([_segment_distance(edge[len(edge) // 2][None], sg)[0] for sg in loop_segments]))
+        width = float(widths[loop])
+        base = at(axis, np.full(len(other), c), other)
+        if gen.kind == "height_field":
+            delta = np.full(len(other), width)
+        else:
+            h = 1e-4 * (coords[-1] - coords[0])
+            speed = np.linalg.norm(base - at(axis, np.full(len(other), c - sign * h), other), axis=1) / h
+            if speed.max() <= 0:
+                raise _NoExtension("a boundary side of its parameter rectangle collapses to a point")
+            delta = width / np.maximum(speed, 0.25 * np.median(speed))
+            for _ in range(8):
+                far = at(axis, c + sign * delta, other)
+                ratio = np.clip(1.02 * width / np.maximum(core.distance_to_boundary(far), 1e-12), 0.5, 2.0)
+                delta = delta * ratio
+                if np.abs(ratio - 1.0).max() < 0.01:
+                    break
+        spacing = float(
+            np.median(np.linalg.norm(edge - at(axis, np.full(len(edge), inner), edge_other(axis)), axis=1))
+        )
+        rows = int(np.clip(math.ceil(width / max(spacing, 1e-12)), 4, 32))
+        while True:
+            t = np.arange(rows + 1) / rows
+            pts = at(axis, c + sign * t[:, None] * delta[None, :], other[None, :])
+            mid = at(axis, c + sign * (t[:-1, None] + 0.5 / rows) * delta[None, :], other[None, :])
+            err = np.linalg.norm(mid - 0.5 * (pts[1:] + pts[:-1]), axis=-1).max()
+            if rows >= _MAX_ROWS or err <= gen.chord_tol:
+                return delta, rows
+            rows *= 2
+
+    def edge_other(axis):
+        return vs if axis == 0 else us
+
+    sides = {}
+    for end in (0, 1):  # u sides, along the v grid lines
+        c = us[-1] if end else us[0]
+        ok, edge = is_boundary(0, c)
+        if ok:
+            sides[0, end] = grow(0, end, vs, edge)
+    k_u0, k_u1 = sides.get((0, 0), (None, 0))[1], sides.get((0, 1), (None, 0))[1]
+    for end in (0, 1):  # v sides, along the u lines of the grown rectangle at that side's corners
+        c = vs[-1] if end else vs[0]
+        ok, edge = is_boundary(1, c)
+        if ok:
+            corner = nv if end else 0
+            lines = [us]
+            if (0, 0) in sides:
+                lines.insert(0, us[0] - np.arange(k_u0, 0, -1) / k_u0 * sides[0, 0][0][corner])
+            if (0, 1) in sides:
+                lines.append(us[-1] + np.arange(1, k_u1 + 1) / k_u1 * sides[0, 1][0][corner])
+            sides[1, end] = grow(1, end, np.concatenate(lines), edge)
+    if not sides:
+        raise _NoExtension("no side of its parameter rectangle is a boundary of the mesh")
+    k_v0, k_v1 = sides.get((1, 0), (None, 0))[1], sides.get((1, 1), (None, 0))[1]
+    ii, jj = np.meshgrid(np.arange(-k_u0, nu + k_u1 + 1), np.arange(-k_v0, nv + k_v1 + 1), indexing="ij")
+    ic, jc = np.clip(ii, 0, nu), np.clip(jj, 0, nv)
+    u, v = us[ic], vs[jc]
+    for end in (0, 1):
+        if (0, end) in sides:  # delta per v grid line, corner blocks on the corner line's
+            delta, rows = sides[0, end]
+            out = ii > nu if end else ii < 0
+            step = (ii[out] - nu) if end else ii[out]
+            u[out] += step / rows * delta[jc[out]]
+    for end in (0, 1):
+        if (1, end) in sides:  # delta per u line of the grown rectangle
+            delta, rows = sides[1, end]
+            out = jj > nv if end else jj < 0
+            step = (jj[out] - nv) if end else jj[out]
+            v[out] += step / rows * delta[ii[out] + k_u0]
+    ids = np.arange(ii.size).reshape(ii.shape)
+    ci, cj = ii[:-1, :-1], jj[:-1, :-1]
+    band = ~((ci >= 0) & (ci < nu) & (cj >= 0) & (cj < nv))
+    v00, v10, v11, v01 = ids[:-1, :-1][band], ids[1:, :-1][band], ids[1:, 1:][band], ids[:-1, 1:][band]
+    faces = np.concatenate([np.stack([v00, v10, v11], -1), np.stack([v00, v11, v01], -1)])
+    used = np.unique(faces)
+    points = _finite(gen.evaluate(u.ravel()[used], v.ravel()[used]))
+    return points, np.searchsorted(used, faces) + len(core.vertices)
+
+
+def _attach(core: Surface, points: np.ndarray, faces: np.ndarray):
+    """The core with extension points and faces (indices into [core; points]) attached.
+
+    Extension points on the core's boundary vertices are snapped to them
+    and coincident points merged; degenerate and duplicate faces are
+    dropped, unused points removed. The core's vertices and faces come
+    first and unchanged; the extension is wound consistently with them.
+    """
+    base, n_core = len(core.vertices), len(core.faces)
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if len(core._boundary_vertex_loops):
+        rim = np.unique(np.concatenate(core._boundary_vertex_loops))
+    else:
+        rim = np.zeros(0, dtype=np.int64)
+    rep = _merge_close(np.concatenate([core.vertices[rim], points]) - core.origin, _MERGE_REL * core.diagonal)
+    target = np.where(rep < len(rim), rim[np.minimum(rep, max(len(rim) - 1, 0))], base + rep - len(rim))
+    remap = np.concatenate([np.arange(base), target[len(rim) :]])
+    f = remap[faces]
+    every = np.concatenate([core.vertices, points])
+    keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])
+    keep &= _face_areas(every, f) > _AREA_REL * core.diagonal**2
+    f = f[keep]
+    keys = np.sort(np.concatenate([core.faces.astype(np.int64), f]), axis=1)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    fresh = np.zeros(len(keys), dtype=bool)
+    fresh[first] = True
+    f = f[fresh[n_core:]]
+    used = np.unique(f[f >= base])
+    lookup = np.full(len(every), -1, dtype=np.int64)
+    lookup[:base] = np.arange(base)
+    lookup[used] = base + np.arange(len(used))
+    vertices = np.concatenate([core.vertices, every[used]])
+    all_faces = np.concatenate([core.faces.astype(np.int64), lookup[f]])
+    oriented, comp = _orient(vertices, all_faces, components=True)
+    flipped = np.any(oriented[:n_core] != core.faces, axis=1)
+    flip_comp = np.zeros(comp.max() + 1, dtype=bool)
+    flip_comp[comp[:n_core][flipped]] = True
+    oriented = np.where(flip_comp[comp][:, None], oriented[:, ::-1], oriented)
+    oriented[:n_core] = core.faces  # unchanged, whatever the extension does
+    return vertices, oriented
+
+
+def _edge_table(faces: np.ndarray, n_vertices: int):
+    """Undirected edge key, directed key and face of every face side."""
+    faces = np.asarray(faces, dtype=np.int64)
+    a, b = faces.ravel(), np.roll(faces, -1, axis=1).ravel()
+    return (
+        np.minimum(a, b) * n_vertices + np.maximum(a, b),
+        a * n_vertices + b,
+        np.repeat(np.arange(len(faces)), 3),
+    )
+
+
+def _face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    tri = vertices[faces]
+    return _unit(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
+
+
+def _dihedrals(vertices: np.ndarray, faces: np.ndarray):
+    """Interior edges: their undirected keys, both faces and the angle between the face normals [rad]."""
+    key, _, face = _edge_table(faces, len(vertices))
+    order = np.argsort(key, kind="stable")
+    key, face = key[order], face[order]
+    pair = np.flatnonzero(key[1:] == key[:-1])  # edges of two faces (callers check there are no more)
+    fa, fb = face[pair], face[pair + 1]
+    normals = _face_normals(vertices, faces)
+    cos = np.clip(np.einsum("ij,ij->i", normals[fa], normals[fb]), -1.0, 1.0)
+    return key[pair], fa, fb, np.arccos(cos)
+
+
+def _extension_problem(core: Surface, vertices, faces, widths, *, check_reach: bool) -> str | None:
+    """Why an extension is unusable, or None: open core edges, bad winding, short reach, creases, folds."""
+    n_core, nv = len(core.faces), len(vertices)
+    key, directed, _ = _edge_table(faces, nv)
+    _, count = np.unique(key, return_counts=True)
+    if count.max() > 2:
+        return "the extension makes non-manifold edges"
+    if len(np.unique(directed)) != len(directed):
+        return "the extension is not wound consistently with the surface"
+    core_key, _, _ = _edge_table(core.faces.astype(np.int64), nv)
+    keys, counts = np.unique(key, return_counts=True)
+    rim = np.unique(core_key)[np.unique(core_key, return_counts=True)[1] == 1]
+    if np.any(counts[np.searchsorted(keys, rim)] != 2):
+        return "part of the boundary is not extended"
+    if check_reach:
+        loops = _boundary_loops(faces, nv)
+        outer = vertices[np.unique(np.concatenate(loops))] if loops else np.zeros((0, 3))
+        dist = np.stack(
+            [
+                _segment_distance(outer, _loop_segments(core.vertices[lp]))
+                for lp in core._boundary_vertex_loops
+            ]
+        )
+        need = 0.9 * np.asarray(widths)[np.argmin(dist, axis=0)]
+        if np.any(dist.min(axis=0) < need - 1e-9 * core.diagonal):
+            return (
+                f"the extension reaches only {float((dist.min(axis=0) / need * 0.9).min()):.2f} of its width"
+            )
+    edge, fa, fb, angle = _dihedrals(vertices, faces)
+    inside = (fa < n_core) & (fb < n_core)
+    crease = max(math.radians(10.0), 2.0 * float(angle[inside].max(initial=0.0)))
+    across = np.isin(edge, rim)
+    if angle[across].max(initial=0.0) > crease:
+        return f"the extension creases at the boundary ({math.degrees(angle[across].max()):.1f} deg)"
+    outside = (fa >= n_core) & (fb >= n_core)
+    if angle[outside].max(initial=0.0) > max(math.radians(30.0), crease):
+        return f"the extension folds ({math.degrees(angle[outside].max()):.1f} deg between faces)"
+    return None
+
+
+def _finish_extension(core: Surface, vertices, faces, name: str, margin: float, method: str) -> Surface:
+    ext = Surface._from_clean(vertices, faces, name, core.origin)
+    ext._core, ext._margin, ext._extension_method = core, float(margin), method
+    ext._core_face_count = len(core.faces)
+    return ext
 
 
 # ---------------------------------------------------------------------- USD

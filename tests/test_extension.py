@@ -1,0 +1,351 @@
+"""Tests of Surface.extended: the surface continued beyond its boundary (Warp CPU device)."""
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+from warpgrid.scenes.builders import plane, random_surface, roof, sphere_cap
+
+from warpgrid.surface import Surface
+
+# ---------------------------------------------------------------------- helpers
+
+
+def grid_patch(n, size, hole=None, z=None):
+    """n x n cells on [0, size]^2 (optionally without the cells in index range `hole`), height z(x, y)."""
+    x = np.linspace(0, size, n + 1)
+    xy = np.stack(np.meshgrid(x, x, indexing="ij"), -1).reshape(-1, 2)
+    v = np.c_[xy, np.zeros(len(xy)) if z is None else z(xy[:, 0], xy[:, 1])]
+    faces = []
+    for i in range(n):
+        for j in range(n):
+            if hole and hole[0] <= i < hole[1] and hole[0] <= j < hole[1]:
+                continue
+            a, b, c, d = (
+                i * (n + 1) + j,
+                (i + 1) * (n + 1) + j,
+                (i + 1) * (n + 1) + j + 1,
+                i * (n + 1) + j + 1,
+            )
+            faces += [(a, b, c), (a, c, d)]
+    return v, np.array(faces)
+
+
+SPHERE_R = 20.0
+
+
+def sphere_patch():
+    """A plain mesh (no generator): a 20 m square patch of a sphere of radius 20, via trimesh."""
+    v, f = grid_patch(
+        20, 20.0, z=lambda x, y: np.sqrt(SPHERE_R**2 - (x - 10) ** 2 - (y - 10) ** 2) - SPHERE_R
+    )
+    return Surface.from_trimesh(trimesh.Trimesh(v, f, process=False), name="sphere_patch")
+
+
+def face_normals(s):
+    tri = s.vertices[s.faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def edge_faces(faces):
+    """Undirected edge keys of every face side, with its face, sorted by key."""
+    f = faces.astype(np.int64)
+    a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
+    key = np.minimum(a, b) * (f.max() + 1) + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    return key[order], np.repeat(np.arange(len(f)), 3)[order]
+
+
+def dihedrals(s):
+    """Angle [deg] between the normals of the two faces of every interior edge, with the faces."""
+    key, face = edge_faces(s.faces)
+    pair = np.flatnonzero(key[1:] == key[:-1])
+    fa, fb = face[pair], face[pair + 1]
+    n = face_normals(s)
+    angle = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", n[fa], n[fb]), -1, 1)))
+    return angle, fa, fb
+
+
+def outer_vertices(ext):
+    return np.concatenate(ext.boundary_loops)
+
+
+def coverage(s, xy):
+    """How many faces of s contain each point xy (N, 2), in the xy projection (strictly inside)."""
+    tri = s.vertices[s.faces][:, :, :2]
+    out = np.zeros(len(xy), dtype=int)
+    for k in range(0, len(xy), 2000):
+        p = xy[k : k + 2000, None, :]
+        inside = np.ones((len(p), len(tri)), dtype=bool)
+        for i in range(3):
+            o, q = tri[None, :, i], tri[None, :, (i + 1) % 3]
+            cross = (q[..., 0] - o[..., 0]) * (p[..., 1] - o[..., 1]) - (q[..., 1] - o[..., 1]) * (
+                p[..., 0] - o[..., 0]
+            )
+            inside &= cross > 1e-12
+        out[k : k + 2000] = inside.sum(axis=1)
+    return out
+
+
+def check_valid(core, ext):
+    """Mesh validity: core kept first and unchanged, manifold, consistently wound, no flips or duplicates."""
+    n_v, n_f = len(core.vertices), len(core.faces)
+    assert np.array_equal(ext.vertices[:n_v], core.vertices)
+    assert np.array_equal(ext.faces[:n_f], core.faces)
+    assert np.array_equal(ext.core_faces, np.arange(len(ext.faces)) < n_f)
+    assert ext.face_areas[n_f:].min() > 1e-10 * ext.diagonal**2  # no degenerate extension face
+    assert len(np.unique(np.sort(ext.faces, axis=1), axis=0)) == len(ext.faces)
+    key, _ = edge_faces(ext.faces)
+    assert np.unique(key, return_counts=True)[1].max() <= 2
+    assert ext.mesh.is_winding_consistent
+    angle, fa, fb = dihedrals(ext)
+    band = (fa >= n_f) & (fb >= n_f)
+    assert angle[band].max() < 30.0  # no folds in the extension
+    return angle, fa, fb
+
+
+# ---------------------------------------------------------------------- the common cases
+
+CASES = {
+    "plane": (lambda: plane(), 5.0, "domain", 0.1),
+    "roof": (lambda: roof(), 5.0, "domain", 3.0),
+    "sphere_cap": (lambda: sphere_cap(), 6.0, "domain", 3.0),
+    "random_surface": (lambda: random_surface(), 6.0, "domain", 3.0),
+    "sphere_patch": (sphere_patch, 4.0, "band", 8.0),
+}
+
+
+@pytest.fixture(scope="module", params=list(CASES))
+def case(request):
+    make, margin, method, smooth_deg = CASES[request.param]
+    core = make()
+    return request.param, core, core.extended(margin), margin, method, smooth_deg
+
+
+def test_extension_contains_the_core_and_shares_its_frame(case):
+    _, core, ext, margin, method, _ = case
+    assert ext.extension_method == method and ext.extension_margin == margin
+    assert ext.core is core and core.core is core and core.extension_margin == 0.0
+    assert core.extension_method is None and ext.generator is None
+    assert np.array_equal(ext.origin, core.origin)
+    rng = np.random.default_rng(0)
+    sample = core.vertices[rng.choice(len(core.vertices), size=min(500, len(core.vertices)), replace=False)]
+    _, dist, _ = ext.closest_point(sample)
+    assert dist.max() < 1e-4
+    # same local float32 frame: the core's local coordinates are the extension's
+    assert np.array_equal(ext.vertices_local[: len(core.vertices)], core.vertices_local)
+    assert ext.area > core.area and len(ext.boundary_loops) == len(core.boundary_loops)
+
+
+def test_extension_reaches_the_margin(case):
+    _, core, ext, margin, _, _ = case
+    reach = core.distance_to_boundary(outer_vertices(ext))
+    assert reach.min() >= 0.9 * margin
+    assert reach.min() <= 1.2 * margin  # about the margin, not much more, along the straight parts
+
+
+def test_extension_is_valid_and_smooth(case):
+    name, core, ext, _, _, smooth_deg = case
+    angle, fa, fb = check_valid(core, ext)
+    across = (fa < len(core.faces)) != (fb < len(core.faces))
+    assert across.sum() == sum(len(lp) for lp in core.boundary_loops)  # the whole boundary is stitched
+    assert angle[across].max() < smooth_deg, name
+    # the true boundary stays on the core
+    assert all(
+        np.array_equal(a, b) for a, b in zip(ext.core.boundary_loops, core.boundary_loops, strict=True)
+    )
+
+
+# ---------------------------------------------------------------------- band specifics
+
+
+def test_band_continues_a_plain_mesh_to_second_order():
+    core = sphere_patch()
+    ext = core.extended(4.0)
+    band = ext.vertices[len(core.vertices) :]
+    off = np.abs(np.linalg.norm(band - [10.0, 10.0, -SPHERE_R], axis=1) - SPHERE_R)
+    assert off.max() < 0.05  # a straight (first-order) band would be ~0.4 m off
+    assert core.generator is None
+
+
+def test_forced_band_on_an_analytic_surface():
+    cap = sphere_cap()
+    ext = cap.extended(6.0, method="band")
+    assert ext.extension_method == "band"
+    check_valid(cap, ext)
+    band = ext.vertices[len(cap.vertices) :]
+    centre = [0.0, 0.0, -math.sqrt(30.0**2 - 15.0**2)]
+    assert np.abs(np.linalg.norm(band - centre, axis=1) - 30.0).max() < 0.05
+    assert cap.distance_to_boundary(outer_vertices(ext)).min() >= 0.9 * 6.0
+    # the domain extension follows the sphere exactly (up to the tessellation)
+    dom = cap.extended(6.0)
+    dband = dom.vertices[len(cap.vertices) :]
+    assert np.abs(np.linalg.norm(dband - centre, axis=1) - 30.0).max() < 1e-9
+
+
+def test_square_with_a_square_hole():
+    v, f = grid_patch(12, 12.0, hole=(4, 8))  # 12 x 12 m square, 4 x 4 m hole in the middle
+    core = Surface(v, f, name="holed")
+    margin = 3.0  # wider than half the hole: the hole band is clipped
+    ext = core.extended(margin)
+    assert ext.extension_method == "band"
+    check_valid(core, ext)
+    assert len(ext.boundary_loops) == 2
+    assert np.all(face_normals(ext)[:, 2] > 0.999)  # flat, all one way: no flipped face
+    outer = max(ext.boundary_loops, key=lambda lp: np.ptp(lp[:, 0]))
+    inner = min(ext.boundary_loops, key=lambda lp: np.ptp(lp[:, 0]))
+    assert core.distance_to_boundary(outer).min() >= 0.9 * margin
+    # the hole band stops at half the hole's inradius (2 m), well before it closes over itself
+    hole_loop = min(core.boundary_loops, key=lambda lp: np.ptp(lp[:, 0]))
+    seg = np.stack([hole_loop, np.roll(hole_loop, -1, axis=0)], axis=1)
+    ap = inner[:, None] - seg[None, :, 0]
+    ab = seg[None, :, 1] - seg[None, :, 0]
+    t = np.clip(np.sum(ap * ab, -1) / np.sum(ab * ab, -1), 0, 1)
+    to_hole = np.linalg.norm(ap - t[..., None] * ab, axis=-1).min(axis=1)
+    assert np.allclose(to_hole, 1.0, atol=1e-9)
+    # no overlap anywhere, the hole centre stays open
+    rng = np.random.default_rng(1)
+    assert coverage(ext, rng.uniform(-3.5, 15.5, size=(6000, 2))).max() == 1
+    assert coverage(ext, np.array([[6.0, 6.0]]))[0] == 0
+    # area: core 128, outer band with round corners, hole band 4^2 - 2^2
+    outer_band = 18.0**2 - 12.0**2 - 4 * margin**2 * (1 - math.pi / 4)
+    assert ext.area == pytest.approx(128.0 + outer_band + 12.0, rel=0.01)
+
+
+def test_concave_footprint_does_not_overlap():
+    # an L and a comb (a 0.2 m wide tine between two bays): rays stop where they would cross
+    for footprint in (
+        np.array([[0, 0], [8, 0], [8, 3], [3, 3], [3, 8], [0, 8]], float),
+        np.array(
+            [[0, 0], [9, 0], [9, 9], [8, 9], [8, 1], [5.1, 1], [5.1, 9], [4.9, 9], [4.9, 1], [0, 1]], float
+        ),
+    ):
+        core = Surface.height_field(lambda x, y: 0.5 * x - 0.25 * y, (0, 9), (0, 9), footprint=footprint)
+        for method in ("auto", "band"):
+            ext = core.extended(2.0, method=method)
+            assert ext.extension_method == ("footprint" if method == "auto" else "band")
+            check_valid(core, ext)
+            assert np.all(face_normals(ext)[:, 2] > 0)
+            rng = np.random.default_rng(2)
+            assert coverage(ext, rng.uniform(-2.5, 11.5, size=(8000, 2))).max() == 1
+
+
+# ---------------------------------------------------------------------- generators
+
+
+def test_footprint_height_field_offsets_its_footprint():
+    th = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+    ellipse = np.c_[10 * np.cos(th), 6 * np.sin(th)]
+
+    def f(x, y):
+        return 0.02 * x * x - 0.01 * y * y
+
+    core = Surface.height_field(f, (-10, 10), (-6, 6), footprint=ellipse, chord_tol=0.01)
+    assert core.generator.kind == "height_field" and core.generator.footprint.shape == (48, 2)
+    ext = core.extended(3.0)
+    assert ext.extension_method == "footprint"
+    check_valid(core, ext)
+    band = ext.vertices[len(core.vertices) :]
+    assert np.allclose(band[:, 2], f(band[:, 0], band[:, 1]), atol=1e-12)  # on the analytic surface
+    outer = outer_vertices(ext)
+    assert core.distance_to_boundary(outer).min() >= 0.9 * 3.0
+    # the footprint is offset by the margin in xy (round joins: not more than ~the margin either)
+    loop = core.boundary_loops[0][:, :2]
+    seg = np.stack([loop, np.roll(loop, -1, axis=0)], axis=1)
+    ap = outer[:, None, :2] - seg[None, :, 0]
+    ab = seg[None, :, 1] - seg[None, :, 0]
+    t = np.clip(np.sum(ap * ab, -1) / np.sum(ab * ab, -1), 0, 1)
+    xy_dist = np.linalg.norm(ap - t[..., None] * ab, axis=-1).min(axis=1)
+    assert xy_dist.min() == pytest.approx(3.0, abs=1e-6) and xy_dist.max() < 3.1
+
+
+def test_generator_undefined_outside_falls_back_to_the_band():
+    th = np.linspace(0, 2 * np.pi, 48, endpoint=False)
+    ellipse = np.c_[10 * np.cos(th), 6 * np.sin(th)]
+
+    def dome(x, y):  # NaN beyond the 10.5 x 6.5 ellipse
+        return 3.0 * np.sqrt(1 - (x / 10.5) ** 2 - (y / 6.5) ** 2)
+
+    core = Surface.height_field(dome, (-10, 10), (-6, 6), footprint=ellipse, chord_tol=0.02)
+    with np.errstate(invalid="raise"):  # the extension must not leak numpy warnings either
+        ext = core.extended(2.0)
+    assert ext.extension_method == "band"
+    check_valid(core, ext)
+    assert core.distance_to_boundary(outer_vertices(ext)).min() >= 0.9 * 2.0
+    with pytest.raises(ValueError, match="non-finite"):
+        core.extended(2.0, method="domain")
+
+
+def test_parametric_extends_only_boundary_sides():
+    # the roof: u = 0 is a pole, v = 0 / 2 pi a seam; only u = 1 is a boundary
+    r = roof(chord_tol=0.02)
+    ext = r.extended(5.0)
+    assert ext.extension_method == "domain"
+    check_valid(r, ext)
+    assert len(ext.boundary_loops) == 1
+    fn = r.generator.fn
+    # the extension lies on the analytic roof continued beyond u = 1
+    band = ext.vertices[len(r.vertices) :]
+    a, b = 20.0, 13.0
+    rho = np.sqrt((band[:, 0] / a) ** 2 + (band[:, 1] / b) ** 2)
+    exact = fn(rho, np.arctan2(band[:, 1] / b, band[:, 0] / a))
+    assert np.abs(exact[:, 2] - band[:, 2]).max() < 1e-9
+    assert rho.min() > 1.0 - 1e-9  # nothing grows across the seam or the pole
+
+
+def test_oculus_hole_is_clipped_in_the_domain():
+    # an annular roof (oculus of semi-axes 6 x 3.9 m): the inner edge u = 0.3 is a hole
+    def fn(u, v):
+        c = math.sqrt(1 - 0.36)
+        z = 4.0 * (np.sqrt(1 - (0.6 * u) ** 2) - c) / (1 - c)
+        return np.stack([20 * u * np.cos(v), 13 * u * np.sin(v), z], axis=-1)
+
+    core = Surface.parametric(fn, (0.3, 1.0), (0.0, 2 * np.pi), chord_tol=0.02, name="oculus")
+    assert len(core.boundary_loops) == 2
+    ext = core.extended(5.0)
+    assert ext.extension_method == "domain"
+    check_valid(core, ext)
+    inner = min(core.boundary_loops, key=lambda lp: np.ptp(lp[:, 0]))
+    inner_ext = min(ext.boundary_loops, key=lambda lp: np.ptp(lp[:, 0]))
+    # half the oculus' inradius estimate (about 4 m), far short of the margin
+    reach = core.distance_to_boundary(inner_ext)
+    assert 0.3 * 5.0 < reach.min() and reach.max() < 0.5 * 5.0
+    assert np.ptp(inner_ext[:, 0]) > 0.3 * np.ptp(inner[:, 0])
+
+
+def test_extending_again_and_closed_surfaces():
+    p = plane(size=(10.0, 10.0))
+    ext = p.extended(2.0)
+    again = ext.extended(3.0)
+    assert again.core is p and again.extension_margin == 3.0
+    assert p.distance_to_boundary(outer_vertices(again)).min() >= 0.9 * 3.0
+    ball = Surface.from_trimesh(trimesh.creation.icosphere(subdivisions=1))
+    closed = ball.extended(1.0)
+    assert closed.extension_method == "none" and closed.core is ball
+    assert np.array_equal(closed.faces, ball.faces) and closed.boundary_loops == []
+
+
+def test_bad_arguments():
+    p = plane(size=(4.0, 4.0))
+    for bad in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(ValueError, match="margin"):
+            p.extended(bad)
+    with pytest.raises(ValueError, match="method"):
+        p.extended(1.0, method="magic")
+    with pytest.raises(ValueError, match="no generator"):
+        sphere_patch().extended(1.0, method="domain")
+
+
+def test_origin_can_be_given():
+    v, f = grid_patch(2, 1.0)
+    s = Surface(v, f, origin=[100.0, 0.0, 0.0])
+    assert np.array_equal(s.origin, [100.0, 0.0, 0.0])
+    assert np.allclose(s.vertices_local, v - [100.0, 0.0, 0.0])
+    _, d, _ = s.closest_point([[0.5, 0.5, 1.0]])
+    assert d[0] == pytest.approx(1.0, abs=1e-4)
+    with pytest.raises(ValueError, match="origin"):
+        Surface(v, f, origin=[0.0, np.nan, 0.0])
+    with pytest.raises(ValueError, match="origin"):
+        Surface(v, f, origin=[0.0, 0.0])
