@@ -27,7 +27,7 @@ def cap():
 
 
 def test_plane_with_perpendicular_curves_gives_an_exact_square_grid(plane):
-    grid = wg.cbpm(plane, 2.0, curves=(line(0), line(90)))
+    grid = wg.cbpm(plane, 2.0, curves=(line(0), line(90)), trim=False)
     report = wg.evaluate(grid, plane)
     assert grid.faces.shape[1] == 4
     np.testing.assert_allclose(grid.rod_lengths, 2.0, atol=1e-4)
@@ -38,13 +38,13 @@ def test_plane_with_perpendicular_curves_gives_an_exact_square_grid(plane):
 
 
 def test_plane_with_a_sixty_degree_pair_gives_an_exact_rhombus_grid(plane):
-    grid = wg.cbpm(plane, 2.0, curves=(line(0), line(60)))
+    grid = wg.cbpm(plane, 2.0, curves=(line(0), line(60)), trim=False)
     np.testing.assert_allclose(grid.rod_lengths, 2.0, atol=1e-4)
     e1, e2 = np.array([2.0, 0.0]), 2.0 * np.array([0.5, math.sqrt(3) / 2])
     expected = grid.lattice[:, :1] * e1 + grid.lattice[:, 1:] * e2
     np.testing.assert_allclose(grid.nodes[:, :2], expected, atol=1e-4)
     # triangulated along the short diagonal: equilateral triangles
-    tri = wg.cbpm(plane, 2.0, curves=(line(0), line(60)), triangulate=True)
+    tri = wg.cbpm(plane, 2.0, curves=(line(0), line(60)), triangulate=True, trim=False)
     report = wg.evaluate(tri, plane)
     assert tri.faces.shape[1] == 3 and len(tri.faces) == 2 * len(grid.faces)
     assert report.full.qt_mean > 0.9999
@@ -58,7 +58,7 @@ def test_all_four_quadrants_grow(plane):
 
 
 def test_curved_cap_keeps_quad_rods_at_R(cap):
-    grid = wg.cbpm(cap, 2.0, curves=wg.Curve.plane_sections(cap, cap.centroid_point(), angle=90.0))
+    grid = wg.cbpm(cap, 2.0, curves=wg.Curve.plane_sections(cap, cap.centroid_point(), angle=90.0), trim=False)
     report = wg.evaluate(grid, cap)
     interior = report.interior
     assert interior.rods > 50
@@ -70,8 +70,8 @@ def test_curved_cap_keeps_quad_rods_at_R(cap):
 
 def test_shorter_diagonal_triangulation_picks_the_short_one(cap):
     curves = wg.Curve.plane_sections(cap, cap.centroid_point(), angle=70.0)
-    grid = wg.cbpm(cap, 2.5, curves=curves, triangulate=True, diagonal="shorter")
-    quads = wg.cbpm(cap, 2.5, curves=curves)
+    grid = wg.cbpm(cap, 2.5, curves=curves, triangulate=True, diagonal="shorter", trim=False)
+    quads = wg.cbpm(cap, 2.5, curves=curves, trim=False)
     p = quads.nodes[quads.faces]
     short = np.minimum(np.linalg.norm(p[:, 2] - p[:, 0], axis=1), np.linalg.norm(p[:, 3] - p[:, 1], axis=1))
     diagonals = grid.rod_lengths[len(quads.rods):]
@@ -79,7 +79,7 @@ def test_shorter_diagonal_triangulation_picks_the_short_one(cap):
 
 
 def test_size_control_eq17(plane):
-    grid = wg.cbpm(plane, 2.0, curves=(line(0), line(90)), sizing_i=wg.sizing.arithmetic(0.1))
+    grid = wg.cbpm(plane, 2.0, curves=(line(0), line(90)), sizing_i=wg.sizing.arithmetic(0.1), trim=False)
     d = grid.nodes[grid.rods[:, 1]] - grid.nodes[grid.rods[:, 0]]
     along_i = np.abs(d[:, 0]) > np.abs(d[:, 1])
     column = np.abs(grid.lattice[grid.rods]).max(axis=1)[:, 0]

@@ -23,7 +23,7 @@ def cap():
 
 @pytest.mark.parametrize("mode", ["paper", "default"])
 def test_plane_gives_an_exact_equilateral_lattice(plane, mode):
-    grid = wg.pbpm(plane, 2.0, mode=mode)
+    grid = wg.pbpm(plane, 2.0, mode=mode, trim=False)
     report = wg.evaluate(grid, plane)
     assert report.full.alpha_prime < 1e-4
     assert abs(report.full.rod_mean - 2.0) < 1e-4
@@ -61,15 +61,15 @@ def test_same_inputs_and_seed_give_the_same_grid(cap):
 
 def test_paper_mode_fixes_each_ring_once_relaxed(cap):
     """In the paper's mode an older ring never moves again: growing one more ring leaves it as it was."""
-    three = wg.pbpm(cap, 2.5, mode="paper", max_rings=3)
-    four = wg.pbpm(cap, 2.5, mode="paper", max_rings=4)
+    three = wg.pbpm(cap, 2.5, mode="paper", max_rings=3, trim=False)
+    four = wg.pbpm(cap, 2.5, mode="paper", max_rings=4, trim=False)
     np.testing.assert_array_equal(four.nodes[: len(three.nodes)], three.nodes)
-    default = wg.pbpm(cap, 2.5, max_rings=4)
+    default = wg.pbpm(cap, 2.5, max_rings=4, trim=False)
     assert not np.array_equal(default.nodes[: len(three.nodes)], three.nodes)
 
 
 def test_arithmetic_sizing_lengthens_rods_ring_by_ring(plane):
-    grid = wg.pbpm(plane, 2.0, mode="paper", sizing=wg.sizing.arithmetic(0.1), max_rings=4)
+    grid = wg.pbpm(plane, 2.0, mode="paper", sizing=wg.sizing.arithmetic(0.1), max_rings=4, trim=False)
     lengths = grid.rod_lengths
     outer = grid.rounds[grid.rods].max(axis=1)
     for k in range(1, 5):

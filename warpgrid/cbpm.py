@@ -15,9 +15,10 @@ from collections.abc import Callable
 import numpy as np
 import warp as wp
 
+from .boundary import trim as trim_grid
 from .checks import positive
 from .curve import Curve, crossing
-from .growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth
+from .growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth, growth_surface
 from .lattice import QuadLattice
 from .recording import GrowthRecording
 from .relax import Relaxer, RelaxSettings
@@ -46,6 +47,9 @@ def cbpm(
     fold_angle: float = 15.0,
     crossing_tolerance: float | None = None,
     max_fronts: int | None = None,
+    trim: bool = True,
+    merge: float = 0.3,
+    extension: float = 3.0,
     progress: Callable[[dict], None] | None = None,
 ):
     """Grow a quad (or triangulated) grid on `surface` from two crossing base curves.
@@ -73,6 +77,10 @@ def cbpm(
         How close the curves must come to count as crossing [m] (default 0.05 R).
     max_fronts : int, optional
         Stop after this many fronts.
+    trim, merge, extension
+        As for ``pbpm``: grow on the surface extended beyond its boundary (by ``extension * R``
+        divided by the sine of the base curves' angle, so the quadrants' parallelograms reach the
+        far corners), with the base curves continued onto it, then cut at the true boundary.
 
     Returns
     -------
@@ -89,14 +97,20 @@ def cbpm(
     settings = settings or RelaxSettings(tolerance=1e-5)
     schedule_i, schedule_j = as_schedule(sizing_i), as_schedule(sizing_j)
     device = wp.get_device(device)
-    mesh = surface.wp_mesh(device)
     b1, b2 = _base_curves(curves, surface)
     tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", "cbpm")
     origin, s1, s2 = crossing(b1, b2, tolerance=tolerance)
+    truth = surface
+    if trim:
+        margin = _covering_margin(truth, b1, b2, s1, s2, origin, extension * R)
+        surface = growth_surface(truth, margin)
+        b1, b2 = _base_curves((b1.extended(2 * margin), b2.extended(2 * margin)), surface)
+        origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
+    mesh = surface.wp_mesh(device)
 
     growth = Growth(QuadLattice, device=device)
     relaxer = Relaxer(growth, mesh, R, surface.to_local(surface.bounds), settings, seed=seed)
-    track = GrowthRecording(growth, surface, recorder)
+    track = GrowthRecording(growth, truth, recorder)
     factor_i = _Factors(schedule_i, surface, R)
     factor_j = _Factors(schedule_j, surface, R)
 
@@ -174,6 +188,7 @@ def cbpm(
         "folds": [s for s in stops if s["reason"] == "fold"],
         "iterations": int(sum(r["iterations"] for r in ring_info)),
         "device": str(device),
+        "trim": bool(trim),
         "relax_seconds": relaxer.seconds,
         "launches": relaxer.launches,
     }
@@ -182,6 +197,8 @@ def cbpm(
         grid.faces = grid.faces[:, ::-1].copy()
     if triangulate:
         grid = _triangulate(grid, diagonal, R)
+    if trim:
+        grid = trim_grid(grid, truth, merge=merge)
     track.finish(grid)
     return grid
 
@@ -216,6 +233,20 @@ def _base_curves(curves, surface):
         except ValueError as err:
             raise ValueError(f"cbpm: base curve {name} does not lie on the surface ({err})") from None
     return out
+
+
+def _covering_margin(surface, b1, b2, s1, s2, origin, band: float) -> float:
+    """How far the surface and the base curves must run past the boundary so that the four
+    quadrants' parallelograms reach every boundary point (far corners under a 60-degree pair),
+    estimated in the tangent plane at O; at least `band`."""
+    loops = [loop for loop in surface.boundary_loops if len(loop)]
+    if not loops:
+        return band
+    axes = np.stack([b1.tangent_at(s1), b2.tangent_at(s2)], axis=1)  # (3, 2)
+    ab = np.linalg.lstsq(axes, (np.concatenate(loops) - origin).T, rcond=None)[0].T
+    reach = [ab[:, 0].max() - (b1.length - s1), -ab[:, 0].min() - s1,
+             ab[:, 1].max() - (b2.length - s2), -ab[:, 1].min() - s2]
+    return float(max(band, max(reach) + band / 3.0))
 
 
 def _place_base(growth, surface, mesh, half, origin, axis, sign, R, factor, rod_rest, device, stops) -> int:

@@ -15,9 +15,18 @@ from .kernels import buffers
 from .kernels.coulomb import NODE_FIXED, NODE_FREE, NODE_UNBORN
 from .kernels.mirror import mirror_predict_kernel
 
-__all__ = ["Growth", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
+__all__ = ["Growth", "growth_surface", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
 
 NODE_UNBORN, NODE_FIXED, NODE_FREE = int(NODE_UNBORN), int(NODE_FIXED), int(NODE_FREE)
+
+
+def growth_surface(surface, margin: float):
+    """The surface a grid grows on: `surface` extended `margin` metres beyond its boundary (the
+    grid is trimmed at the true boundary afterwards), or `surface` itself for margin 0 or a closed
+    surface. Both share one local frame."""
+    if margin <= 0.0 or not surface.boundary_loops:
+        return surface
+    return surface.extended(margin)
 
 
 class Growth:

@@ -23,11 +23,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import warp as wp
 
+from .kernels import coverage as _coverage_kernels
 from .kernels import quality as _kernels
 
 __all__ = [
     "QualityFigures",
     "QualityReport",
+    "coverage",
     "evaluate",
     "quad_quality",
     "rod_lengths",
@@ -124,6 +126,10 @@ class QualityReport:
         Number of rods flagged in ``grid.boundary_rods`` (rods along the trimmed boundary).
     boundary_rod_min, boundary_rod_max : float or None
         Their length range [m]; None when there are none.
+    coverage : float or None
+        Share of the surface's area covered by the grid's faces and boundary faces (see
+        :func:`coverage`); None without a surface mesh (a Surface-like without ``vertices`` and
+        ``faces``) or without faces.
     """
 
     R: float
@@ -136,6 +142,7 @@ class QualityReport:
     boundary_rods: int = 0
     boundary_rod_min: float | None = None
     boundary_rod_max: float | None = None
+    coverage: float | None = None
 
     def table(self) -> str:
         """The figures as a Markdown table in the paper's style: one row a figure, columns full
@@ -183,6 +190,8 @@ class QualityReport:
         # grid-wide figures: one value, in the full column
         if self.max_surface_distance is not None:
             rows.append(("max node-surface distance (m)", _fmt(4)(self.max_surface_distance), ""))
+        if self.coverage is not None:
+            rows.append(("surface area covered", _fmt_pct(self.coverage), ""))
         if self.boundary_rods:
             rows.append(("boundary rods", _fmt_int(self.boundary_rods), ""))
             rows.append(
@@ -384,7 +393,8 @@ def quad_quality(nodes, quads, *, device=None) -> tuple[np.ndarray, np.ndarray]:
 
 
 def evaluate(
-    grid, surface=None, R=None, *, tolerances=(0.01, 0.03, 0.05, 0.08), device=None
+    grid, surface=None, R=None, *, tolerances=(0.01, 0.03, 0.05, 0.08), device=None,
+    coverage_samples: int = 20000,
 ) -> QualityReport:
     """Measure a grid with the paper's quality indices, for the full grid and its interior.
 
@@ -405,6 +415,9 @@ def evaluate(
         |l - rod_rest| <= mu.
     device : str or wp.Device, keyword-only, optional
         Warp device for the kernels; default ``wp.get_device()``.
+    coverage_samples : int, keyword-only
+        Surface samples of the ``coverage`` figure (needs a surface with ``vertices`` and
+        ``faces``, e.g. a :class:`warpgrid.Surface`); 0 skips it.
 
     Returns
     -------
@@ -547,6 +560,12 @@ def evaluate(
                              f"{distance.shape}, expected ({count},)")
         max_surface_distance = float(distance.max())
 
+    covered = None
+    if (surface is not None and coverage_samples and count
+            and hasattr(surface, "vertices") and hasattr(surface, "faces")):
+        if len(_grid_triangles(grid)):
+            covered = coverage(grid, surface, samples=int(coverage_samples), device=device)
+
     boundary_lengths = lengths[flagged]
     return QualityReport(
         R=R,
@@ -559,7 +578,116 @@ def evaluate(
         boundary_rods=int(flagged.sum()),
         boundary_rod_min=float(boundary_lengths.min()) if len(boundary_lengths) else None,
         boundary_rod_max=float(boundary_lengths.max()) if len(boundary_lengths) else None,
+        coverage=covered,
     )
+
+
+# ---- coverage -----------------------------------------------------------------------------------
+
+
+def _grid_triangles(grid) -> np.ndarray:
+    """(T, 3) int triangles of a grid: its faces (quads split along the 0-2 diagonal) and its
+    boundary faces."""
+    parts = []
+    faces = getattr(grid, "faces", None)
+    if faces is not None:
+        faces = np.asarray(faces, dtype=np.int64)
+        if faces.size:
+            faces = faces.reshape(len(faces), -1)
+            parts += [faces[:, [0, k, k + 1]] for k in range(1, faces.shape[1] - 1)]
+    extra = getattr(grid, "boundary_faces", None)
+    if extra is not None and np.asarray(extra).size:
+        parts.append(np.asarray(extra, dtype=np.int64).reshape(-1, 3))
+    return np.concatenate(parts) if parts else np.zeros((0, 3), dtype=np.int64)
+
+
+def _grid_offsets(points, nodes, triangles, max_dist: float, device=None):
+    """Closest-point offsets of points (P, 3) from a triangle mesh (nodes (N, 3), triangles
+    (T, 3)), in Warp: (|along the closest triangle's normal|, |in its plane|, triangle or -1), each
+    (P,). Misses (nothing within ``max_dist``) read max_dist, max_dist, -1."""
+    device = wp.get_device(device)
+    nodes = np.asarray(nodes, dtype=np.float64)
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    origin = 0.5 * (nodes.min(axis=0) + nodes.max(axis=0))  # float32 keeps precision near the grid
+    mesh_points = wp.array((nodes - origin).astype(np.float32), dtype=wp.vec3, device=device)
+    indices = wp.array(np.asarray(triangles, dtype=np.int32).ravel(), dtype=wp.int32, device=device)
+    mesh = wp.Mesh(points=mesh_points, indices=indices)
+    query = wp.array((points - origin).astype(np.float32), dtype=wp.vec3, device=device)
+    normal = wp.empty(len(points), dtype=float, device=device)
+    plane = wp.empty(len(points), dtype=float, device=device)
+    face = wp.empty(len(points), dtype=wp.int32, device=device)
+    wp.launch(_coverage_kernels.grid_offset_kernel, dim=len(points),
+              inputs=[mesh.id, query, float(max_dist)], outputs=[normal, plane, face], device=device)
+    return (normal.numpy().astype(np.float64), plane.numpy().astype(np.float64),
+            face.numpy().astype(np.int64))
+
+
+def coverage(grid, surface, *, samples: int = 20000, seed: int = 0, device=None) -> float:
+    """Share of a surface's area that a grid's faces cover.
+
+    Parameters
+    ----------
+    grid : Grid-like
+        ``nodes`` (N, 3), ``faces`` (F, 3) or (F, 4), ``R``; optionally ``boundary_faces`` (B, 3)
+        (the triangles :func:`warpgrid.boundary.trim` leaves along the boundary).
+    surface : Surface-like
+        ``vertices`` (V, 3), ``faces`` (F, 3) and ``closest_point``; e.g. a :class:`warpgrid.Surface`
+        (of an extended surface, its ``core``: the true surface).
+    samples : int, keyword-only
+        Points sampled uniformly by area on the surface.
+    seed : int, keyword-only
+        Seed of the sampling (``numpy.random.default_rng``); the figure is reproducible.
+    device : str or wp.Device, keyword-only, optional
+        Warp device of the closest-point queries.
+
+    Returns
+    -------
+    float
+        Covered samples / samples, in [0, 1]. Standard error about sqrt(c (1 - c) / samples).
+
+    Notes
+    -----
+    A sample is covered when its closest point on the grid's triangles (quads split in two) lies
+    over a triangle: the offset along that triangle's normal is within the grid's own deviation
+    from the surface, ``max(0.02 R, 2 * the largest distance of a face centroid from the
+    surface)`` over the faces less than R / 2 off it (a flat face of side R over a surface of
+    radius rho sits about R^2 / (8 rho) off it), and the offset in the triangle's plane, which
+    only a sample beyond the grid's edge has, is under ``1e-3 R`` plus half the normal offset
+    (the slack lets samples over a fold between two faces count). The closest points come from a Warp kernel (``wp.Mesh`` of the grid faces,
+    ``mesh_query_point_no_sign``).
+    """
+    samples = int(samples)
+    if samples <= 0:
+        raise ValueError(f"coverage: samples must be > 0, got {samples}")
+    nodes = _check_nodes(grid.nodes, "coverage")
+    R = float(grid.R)
+    tris = _grid_triangles(grid)
+    if len(tris) == 0 or len(nodes) == 0:
+        return 0.0
+    if tris.min() < 0 or tris.max() >= len(nodes):
+        raise ValueError("coverage: faces index nodes outside the grid")
+    surface = getattr(surface, "core", surface)  # an extended surface: the true one's area
+    v = np.asarray(surface.vertices, dtype=np.float64)
+    f = np.asarray(surface.faces, dtype=np.int64)
+    corners = v[f]
+    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    rng = np.random.default_rng(seed)
+    cdf = np.cumsum(area)
+    pick = np.minimum(np.searchsorted(cdf, rng.random(samples) * cdf[-1], side="right"), len(f) - 1)
+    r1, r2 = np.sqrt(rng.random(samples)), rng.random(samples)
+    points = ((1.0 - r1)[:, None] * corners[pick, 0] + (r1 * (1.0 - r2))[:, None] * corners[pick, 1]
+              + (r1 * r2)[:, None] * corners[pick, 2])
+
+    # the grid's own deviation from the surface: its face centroids' distances, of the faces over
+    # the surface (an untrimmed grid's faces beyond the boundary are far off it and say nothing)
+    off_surface = np.asarray(surface.closest_point(nodes[tris].mean(axis=1))[1], dtype=np.float64)
+    off_surface = off_surface[off_surface < 0.5 * R]
+    sagitta = float(off_surface.max()) if len(off_surface) else 0.0
+    tol_normal = max(0.02 * R, 2.0 * sagitta)
+    tol_plane = 1e-3 * R
+    normal, plane, face = _grid_offsets(points, nodes, tris, 2.0 * tol_normal + tol_plane, device)
+    covered = (face >= 0) & (normal <= tol_normal) & (plane <= tol_plane + 0.5 * normal)
+    return float(np.count_nonzero(covered)) / samples
 
 
 def _figures(lengths, rest, node_count, face_q, face_extra, width, valence, regular,

@@ -14,8 +14,9 @@ from collections.abc import Callable
 import numpy as np
 import warp as wp
 
+from .boundary import trim as trim_grid
 from .checks import positive
-from .growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth
+from .growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth, growth_surface
 from .lattice import HexLattice
 from .recording import GrowthRecording
 from .relax import Relaxer, RelaxSettings
@@ -44,6 +45,9 @@ def pbpm(
     settings: RelaxSettings | None = None,
     max_rings: int | None = None,
     on_fold: str = "stop",
+    trim: bool = True,
+    merge: float = 0.3,
+    extension: float = 3.0,
     progress: Callable[[dict], None] | None = None,
 ):
     """Grow a triangular grid on `surface` by PBPM.
@@ -81,6 +85,13 @@ def pbpm(
         What to do when a ring folds over itself or overlaps older rings (surfaces whose section
         shrinks strongly, paper 4.2.2): stop growing and keep the rings before it, raise FoldError,
         or only warn and go on. The fold is always reported in ``grid.meta["folds"]``.
+    trim : bool
+        Grow on the surface extended ``extension * R`` beyond its boundary, then cut the grid at the
+        true boundary (``warpgrid.boundary.trim``): boundary nodes and rods, no notches, no slivers.
+    merge : float
+        With trim: boundary nodes closer than ``merge * R`` to another node are merged.
+    extension : float
+        With trim: width of the growth band beyond the boundary, in rod lengths (paper: 2-3).
     progress : callable, optional
         Called after every ring with a dict (ring, nodes, iterations, energy, estimate).
 
@@ -105,6 +116,7 @@ def pbpm(
     device = wp.get_device(device)
 
     center_world = _centre(surface, center, R)
+    truth, surface = surface, growth_surface(surface, extension * R if trim else 0.0)
     origin, normal, x_axis, y_axis = surface.frame_at(center_world)
     a = math.radians(float(alpha))
     x_dir = math.cos(a) * x_axis + math.sin(a) * y_axis
@@ -113,7 +125,7 @@ def pbpm(
     mesh = surface.wp_mesh(device)
     growth = Growth(HexLattice, device=device)
     relaxer = Relaxer(growth, mesh, R, surface.to_local(surface.bounds), settings, seed=seed)
-    track = GrowthRecording(growth, surface, recorder)
+    track = GrowthRecording(growth, truth, recorder)
     ring_ids: list[np.ndarray] = []
     ring_info: list[dict] = []
     folds: list[dict] = []
@@ -208,10 +220,14 @@ def pbpm(
         "iterations": int(sum(r["iterations"] for r in ring_info) + (final.iterations if final else 0)),
         "final_iterations": final.iterations if final else 0,
         "device": str(device),
+        "trim": bool(trim),
+        "extension": float(extension) if trim else 0.0,
         "relax_seconds": relaxer.seconds,
         "launches": relaxer.launches,
     }
     grid = growth.to_grid(surface, R, method="pbpm", meta=meta)
+    if trim:
+        grid = trim_grid(grid, truth, merge=merge)
     track.finish(grid)
     return grid
 

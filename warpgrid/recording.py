@@ -31,4 +31,6 @@ class GrowthRecording:
     def finish(self, grid):
         """The final grid is the last time code."""
         if self.recorder is not None:
-            self.recorder.record(grid.nodes, grid.rods, grid.faces, force=True)
+            boundary = getattr(grid, "boundary_faces", None)
+            faces = (grid.faces, boundary) if boundary is not None and len(boundary) else grid.faces
+            self.recorder.record(grid.nodes, grid.rods, faces, force=True)

@@ -254,7 +254,7 @@ class _GridWriter:
         self._last[key] = value.copy()
 
     def write(self, nodes, rods, faces, time):
-        """Author one frame; ``nodes`` (N, 3) float32, ``rods`` (E, 2), ``faces`` (F, k) int32."""
+        """Author one frame; ``nodes`` (N, 3) float32, ``rods`` (E, 2), ``faces`` (counts, indices)."""
         width = _display_width(nodes, rods)
         node_extent = _extent(nodes)
         widths = Vt.FloatArray([width])
@@ -274,17 +274,25 @@ class _GridWriter:
 
         self._face_points.Set(vt_nodes, time)
         self._face_extent.Set(node_extent, time)
-        self._set_if_changed(
-            "face_counts", self._face_counts, np.full(len(faces), faces.shape[1], np.int32), time
-        )
-        self._set_if_changed("face_indices", self._face_indices, faces.reshape(-1), time)
+        counts, indices = faces
+        self._set_if_changed("face_counts", self._face_counts, counts, time)
+        self._set_if_changed("face_indices", self._face_indices, indices, time)
 
 
 def _check_grid(where, nodes, rods, faces):
     n = _check_points(where, "nodes", nodes)
     r = _check_indices(where, "rods", rods, len(n), width=2)
-    f = _check_indices(where, "faces", faces, len(n), min_width=3)
-    return n, r, f
+    return n, r, _check_faces(where, faces, len(n))
+
+
+def _check_faces(where, faces, n_points):
+    """Faces as flat (counts, indices): an (F, k) array, or a tuple of such blocks (a trimmed
+    grid's quads and its boundary triangles)."""
+    blocks = faces if isinstance(faces, tuple) else (faces,)
+    checked = [_check_indices(where, "faces", b, n_points, min_width=3) for b in blocks]
+    counts = np.concatenate([np.full(len(b), b.shape[1], np.int32) for b in checked])
+    indices = np.concatenate([b.reshape(-1) for b in checked]).astype(np.int32)
+    return counts, indices
 
 
 # --------------------------------------------------------------------------- recorder
@@ -430,7 +438,7 @@ class UsdRecorder:
             Node positions in metres (numpy, list or ``wp.array``).
         rods : array_like, shape (E, 2), int
             Node index pairs; ``None`` or empty for no rods.
-        faces : array_like, shape (F, 3) or (F, 4), int
+        faces : array_like, shape (F, 3) or (F, 4), int, or a tuple of such blocks (mixed polygons)
             Node indices per face; ``None`` or empty for no faces.
         force : bool, optional
             Write this call even if ``every`` would skip it (use it for the
@@ -524,7 +532,7 @@ def write_grid(path, nodes, rods, faces, *, surface=None):
         Node positions in metres.
     rods : array_like, shape (E, 2), int
         Node index pairs; ``None`` or empty for none.
-    faces : array_like, shape (F, 3) or (F, 4), int
+    faces : array_like, shape (F, 3) or (F, 4), int, or a tuple of such blocks (mixed polygons)
         Node indices per face; ``None`` or empty for none.
     surface : tuple of (array_like (V, 3), array_like (F, 3)), optional
         Surface vertices and triangles for ``/World/Surface``.
