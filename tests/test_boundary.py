@@ -369,6 +369,14 @@ def test_trimmed_grid_saves_and_loads(tmp_path):
     (tmp_path / "old.json").write_text(json.dumps(data))
     assert Grid.load(tmp_path / "old.json").boundary_faces.shape == (0, 3)
     assert "boundary triangles" in repr(out)
+    # USD: whole quads and boundary triangles in one mesh
+    from warpgrid.usd import read_frame
+
+    quads = trim(quad_lattice(8.0, 17.0, (0.13, 0.29)), surface_named("square"))
+    path = quads.save(tmp_path / "g.usda")
+    nodes, _, faces = read_frame(path)
+    assert len(nodes) == len(quads.nodes)
+    assert len(faces) == len(quads.faces) + len(quads.boundary_faces)
 
 
 # ---- inside ---------------------------------------------------------------------------------------

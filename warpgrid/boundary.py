@@ -564,7 +564,8 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
     ----------
     grid : Grid
         Nodes on (an extension of) ``surface``; faces counter-clockwise seen from the surface normal
-        (triangles or quads; a grid wound the other way is handled and keeps its winding).
+        (triangles or quads; a grid wound the other way is handled and keeps its winding). Trim an
+        untrimmed grid: the ``boundary_faces`` of an input grid are not carried over.
     surface : Surface
         The true surface, world coordinates, with its ``boundary_loops``. Given an extended
         surface (``Surface.extended``), its ``core`` is the true one.

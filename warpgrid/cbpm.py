@@ -24,7 +24,7 @@ from .recording import GrowthRecording
 from .relax import Relaxer, RelaxSettings
 from .sizing import as_schedule
 from .surface import Surface
-from .watch import project_front, surface_normals
+from .watch import pinned_at_boundary, project_front, surface_normals
 
 __all__ = ["cbpm", "DIAGONALS"]
 
@@ -159,7 +159,7 @@ def cbpm(
         for i, angle in folded:
             c = growth.coords[i]
             stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "fold", "angle": angle})
-        for i in (pinned := _pinned_at_boundary(growth, surface, ids, R)):
+        for i in (pinned := pinned_at_boundary(growth, surface, ids, R, error=1e-3 * R)):
             c = growth.coords[i]
             stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
         folded = folded + [(int(i), 0.0) for i in pinned if int(i) not in {j for j, _ in folded}]
@@ -318,19 +318,6 @@ def _folded(growth, surface, ids, sign0, fold_angle) -> list[tuple[int, float]]:
     expected = -s[:, 0] * s[:, 1] * sign0
     bad = (angles.min(axis=1) < fold_angle) | (turn * expected <= 0)
     return [(int(i), float(a)) for i, a, b in zip(ids, angles.min(axis=1), bad) if b]
-
-
-def _pinned_at_boundary(growth, surface, ids, R) -> np.ndarray:
-    """New nodes held on the surface boundary with rods they cannot satisfy: their place lies
-    beyond the boundary, so their branch ends there."""
-    x = growth.positions()
-    on_edge = surface.distance_to_boundary(surface.to_world(x[ids])) < 1e-3 * R
-    if not on_edge.any():
-        return np.zeros(0, dtype=np.int64)
-    link = growth.link[ids]
-    ends = np.where(link >= 0, link, ids[:, None])
-    error = np.abs(np.linalg.norm(x[ends] - x[ids][:, None], axis=2) - growth.rest[ids]) * (link >= 0)
-    return ids[on_edge & (error.max(axis=1) > 1e-3 * R)]
 
 
 def _triangulate(grid, diagonal: str, R: float):

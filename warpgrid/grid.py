@@ -98,8 +98,8 @@ class Grid:
 
     def save(self, path) -> Path:
         """Write the grid: ``.json`` (everything, reloadable), ``.obj`` (nodes, faces then boundary
-        faces, rods as lines) or ``.usd``/``.usda``/``.usdc`` (one frame; boundary triangles are
-        included for triangle grids only)."""
+        faces, rods as lines) or ``.usd``/``.usda``/``.usdc`` (one frame; faces then boundary
+        faces in one mesh)."""
         path = Path(path)
         suffix = path.suffix.lower()
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -110,11 +110,8 @@ class Grid:
         elif suffix in (".usd", ".usda", ".usdc"):
             from .usd import write_grid
 
-            faces = self.faces
-            if len(self.boundary_faces) and (faces.shape[1] == 3 or not len(faces)):
-                # one USD mesh holds one face width here: triangle grids carry their boundary
-                # triangles, quad grids write their whole quads only
-                faces = np.concatenate([faces.reshape(-1, 3), self.boundary_faces])
+            # whole faces and boundary triangles, one mesh of mixed polygons
+            faces = (self.faces, self.boundary_faces) if len(self.boundary_faces) else self.faces
             write_grid(path, self.nodes, self.rods, faces)
         else:
             raise ValueError(f"Grid.save: unknown file type {suffix!r} (use .json, .obj or .usd[a|c])")

@@ -14,6 +14,7 @@ from collections.abc import Callable
 import numpy as np
 import warp as wp
 
+from .boundary import inside
 from .boundary import trim as trim_grid
 from .checks import positive
 from .growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth, growth_surface
@@ -22,7 +23,7 @@ from .recording import GrowthRecording
 from .relax import Relaxer, RelaxSettings
 from .sizing import as_schedule
 from .surface import Surface
-from .watch import FoldError, GrowthWarning, find_folds, project_front
+from .watch import FoldError, GrowthWarning, find_folds, pinned_at_boundary, project_front
 
 __all__ = ["pbpm"]
 
@@ -164,10 +165,15 @@ def pbpm(
         track.begin(f"ring {k}")
         result = relaxer.relax(movers, context, round_index=k, on_iteration=track.iteration)
         growth.set_state(movers, NODE_FIXED)
+        # A node stuck on the edge of the growth surface cannot reach its place; it would pull the
+        # grid towards the edge. On an extended surface that edge is never the true boundary.
+        pinned = pinned_at_boundary(growth, surface, ids, R, error=0.0 if surface is not truth else 0.01 * R)
+        growth.set_state(pinned, NODE_UNBORN)
+        ids = np.setdiff1d(ids, pinned)
         ring_ids.append(ids)
 
         fold = find_folds(growth, surface, ids, R, np.concatenate(ring_ids[-(keep_moving + 3):]))
-        info = {"ring": k, "nodes": int(len(ids)), "dropped": int((~on).sum()), "rest": rest,
+        info = {"ring": k, "nodes": int(len(ids)), "dropped": int((~on).sum() + len(pinned)), "rest": rest,
                 "iterations": result.iterations, "energy": result.energy_end, "converged": result.converged,
                 "estimate": estimate}
         ring_info.append(info)
@@ -191,6 +197,13 @@ def pbpm(
     final = None
     if final_relax:
         everyone = np.concatenate(ring_ids[1:]) if len(ring_ids) > 1 else np.zeros(0, np.int64)
+        if surface is not truth:
+            # Nodes deep in the growth band only pad the grid for trimming; relaxed with the rest
+            # they would bend it over a larger, more curved patch. Keep one band of them.
+            x = surface.to_world(growth.positions()[everyone])
+            far = ~inside(x, truth, R) & (truth.distance_to_boundary(x) > 1.05 * R)
+            growth.set_state(everyone[far], NODE_UNBORN)
+            everyone = everyone[~far]
         growth.set_state(everyone, NODE_FREE)
         growth.anchor_here(everyone)
         track.begin("final relaxation")
@@ -198,7 +211,7 @@ def pbpm(
                                           "max_iterations": max(settings.max_iterations, 2000),
                                           "tolerance": settings.tolerance * 0.1})
         final_relaxer = Relaxer(growth, mesh, R, surface.to_local(surface.bounds), final_settings, seed=seed + 1)
-        final = final_relaxer.relax(everyone, np.concatenate(ring_ids), round_index=10**6,
+        final = final_relaxer.relax(everyone, np.concatenate([centre_id, everyone]), round_index=10**6,
                                     on_iteration=track.iteration)
         relaxer.seconds += final_relaxer.seconds
         relaxer.launches += final_relaxer.launches

@@ -8,7 +8,7 @@ import warp as wp
 
 from .kernels.surface import project_kernel
 
-__all__ = ["FoldError", "GrowthWarning", "project_front", "find_folds", "surface_normals"]
+__all__ = ["FoldError", "GrowthWarning", "project_front", "find_folds", "pinned_at_boundary", "surface_normals"]
 
 # Closer than this (times R) and not linked: two nodes overlap.
 OVERLAP_FRACTION = 0.5
@@ -61,6 +61,21 @@ def surface_normals(surface, points: np.ndarray) -> np.ndarray:
     """(M, 3) unit normals of the surface faces closest to `points` (world, (M, 3))."""
     _, _, face = surface.closest_point(points)
     return surface.mesh.face_normals[np.maximum(face, 0)]
+
+
+def pinned_at_boundary(growth, surface, ids: np.ndarray, R: float, *, error: float) -> np.ndarray:
+    """Nodes of `ids` held on the surface's boundary with a rod more than `error` [m] off its rest
+    length: their place lies beyond the boundary (they would drag the grid towards it), so their
+    branch ends there."""
+    ids = np.asarray(ids, dtype=np.int64)
+    x = growth.positions()
+    on_edge = surface.distance_to_boundary(surface.to_world(x[ids])) < 1e-3 * R
+    if not on_edge.any():
+        return np.zeros(0, dtype=np.int64)
+    link = growth.link[ids]
+    ends = np.where(link >= 0, link, ids[:, None])
+    off = np.abs(np.linalg.norm(x[ends] - x[ids][:, None], axis=2) - growth.rest[ids]) * (link >= 0)
+    return ids[on_edge & (off.max(axis=1) > error)]
 
 
 def _flipped_faces(growth, surface, ids, x) -> int:
