@@ -188,7 +188,7 @@ def cbpm(
         "folds": [s for s in stops if s["reason"] == "fold"],
         "iterations": int(sum(r["iterations"] for r in ring_info)),
         "device": str(device),
-        "trim": bool(trim),
+        "trimmed": bool(trim),
         "relax_seconds": relaxer.seconds,
         "launches": relaxer.launches,
     }

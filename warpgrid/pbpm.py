@@ -233,7 +233,7 @@ def pbpm(
         "iterations": int(sum(r["iterations"] for r in ring_info) + (final.iterations if final else 0)),
         "final_iterations": final.iterations if final else 0,
         "device": str(device),
-        "trim": bool(trim),
+        "trimmed": bool(trim),
         "extension": float(extension) if trim else 0.0,
         "relax_seconds": relaxer.seconds,
         "launches": relaxer.launches,
