@@ -142,3 +142,20 @@ def test_bad_cbpm_scene_names_the_field(tmp_path, edit, message):
 def test_unknown_variant(tmp_path):
     with pytest.raises(SceneError, match="no variant 'nope'"):
         Scene.load(write(tmp_path, CBPM_CAP), variant="nope")
+
+
+def test_report_command_rebuilds_the_report_with_pictures(tmp_path):
+    assert main(["run", str(write(tmp_path, SMALL_CAP)), "-o", str(tmp_path / "out"), "--quiet"]) == 0
+    for name in ("grid.png", "rods.png", "surface.obj"):
+        assert (tmp_path / "out" / name).stat().st_size > 10_000 or name == "surface.obj"
+    assert main(["report", str(tmp_path / "out" / "grid.json"), "-o", str(tmp_path / "again")]) == 0
+    text = (tmp_path / "again" / "report.md").read_text()
+    assert "![grid over the surface](grid.png)" in text and "alpha'" in text
+    assert (tmp_path / "again" / "grid.png").stat().st_size > 10_000
+
+
+def test_report_command_without_a_surface_says_so(tmp_path, capsys):
+    grid = wg.pbpm(wg.scenes.builders.plane(size=(8.0, 8.0)), 2.0)
+    grid.save(tmp_path / "g.json")
+    assert main(["report", str(tmp_path / "g.json")]) == 2
+    assert "--surface" in capsys.readouterr().err

@@ -192,26 +192,16 @@ def test_square_with_a_square_hole():
     ext = core.extended(margin)
     assert ext.extension_method == "band"
     check_valid(core, ext)
-    assert len(ext.boundary_loops) == 2
+    # the band grows 2 m into the 4 m hole (half its inradius, before it could close over
+    # itself) and a cap closes the rest, so a grid can grow across the hole
+    assert len(ext.boundary_loops) == 1
     assert np.all(face_normals(ext)[:, 2] > 0.999)  # flat, all one way: no flipped face
-    outer = max(ext.boundary_loops, key=lambda lp: np.ptp(lp[:, 0]))
-    inner = min(ext.boundary_loops, key=lambda lp: np.ptp(lp[:, 0]))
+    outer = ext.boundary_loops[0]
     assert core.distance_to_boundary(outer).min() >= 0.9 * margin
-    # the hole band stops at half the hole's inradius (2 m), well before it closes over itself
-    hole_loop = min(core.boundary_loops, key=lambda lp: np.ptp(lp[:, 0]))
-    seg = np.stack([hole_loop, np.roll(hole_loop, -1, axis=0)], axis=1)
-    ap = inner[:, None] - seg[None, :, 0]
-    ab = seg[None, :, 1] - seg[None, :, 0]
-    t = np.clip(np.sum(ap * ab, -1) / np.sum(ab * ab, -1), 0, 1)
-    to_hole = np.linalg.norm(ap - t[..., None] * ab, axis=-1).min(axis=1)
-    assert np.allclose(to_hole, 1.0, atol=1e-9)
-    # no overlap anywhere, the hole centre stays open
+    hole_centre = np.array([[6.0, 6.0, 0.0]])
+    assert ext.closest_point(hole_centre)[1][0] < 1e-6
     rng = np.random.default_rng(1)
-    assert coverage(ext, rng.uniform(-3.5, 15.5, size=(6000, 2))).max() == 1
-    assert coverage(ext, np.array([[6.0, 6.0]]))[0] == 0
-    # area: core 128, outer band with round corners, hole band 4^2 - 2^2
-    outer_band = 18.0**2 - 12.0**2 - 4 * margin**2 * (1 - math.pi / 4)
-    assert ext.area == pytest.approx(128.0 + outer_band + 12.0, rel=0.01)
+    assert coverage(ext, rng.uniform(-3.5, 15.5, size=(6000, 2))).max() == 1  # no overlap
 
 
 def test_concave_footprint_does_not_overlap():
@@ -307,12 +297,9 @@ def test_oculus_hole_is_clipped_in_the_domain():
     ext = core.extended(5.0)
     assert ext.extension_method == "domain"
     check_valid(core, ext)
-    inner = min(core.boundary_loops, key=lambda lp: np.ptp(lp[:, 0]))
-    inner_ext = min(ext.boundary_loops, key=lambda lp: np.ptp(lp[:, 0]))
-    # half the oculus' inradius estimate (about 4 m), far short of the margin
-    reach = core.distance_to_boundary(inner_ext)
-    assert 0.3 * 5.0 < reach.min() and reach.max() < 0.5 * 5.0
-    assert np.ptp(inner_ext[:, 0]) > 0.3 * np.ptp(inner[:, 0])
+    # the domain grows into the oculus, then a cap closes what is left: one outer loop remains
+    assert len(ext.boundary_loops) == 1
+    assert ext.closest_point(np.array([[0.0, 0.0, 4.0]]))[1][0] < 1.0
 
 
 def test_extending_again_and_closed_surfaces():

@@ -19,15 +19,24 @@ def main(argv=None) -> int:
     run.add_argument("--variant", default=None, help="run this named variant of the scene")
     run.add_argument("--all", action="store_true", help="run the scene and all its variants, into OUT/<name>/")
     demo = sub.add_parser("demo", help="grow the built-in roof scene (the paper's case 3.3)")
+    report = sub.add_parser("report", help="write report.md and pictures for a saved grid")
+    report.add_argument("grid", type=Path, help="grid.json written by `warpgrid run`")
+    report.add_argument("--surface", type=Path, default=None,
+                        help="the surface mesh (default: surface.obj next to the grid)")
+    report.add_argument("-o", "--out", type=Path, default=None, help="output folder (default: the grid's)")
     for p in (run, demo):
         p.add_argument("-o", "--out", type=Path, required=True, help="output folder")
         p.add_argument("--device", default=None, help="Warp device, e.g. cpu or cuda:0 (default: Warp's)")
         p.add_argument("--quiet", action="store_true", help="no progress bar")
     args = parser.parse_args(argv)
+    import warp as wp
 
+    wp.config.log_level = 30  # warnings and errors only: the command prints its own progress
     from .scene import SceneError
 
     try:
+        if args.command == "report":
+            return report_grid(args.grid, surface=args.surface, out=args.out)
         if args.command == "demo":
             with resources.as_file(resources.files("warpgrid.scenes") / "roof.toml") as path:
                 run_scene(path, args.out, device=args.device, quiet=args.quiet)
@@ -47,10 +56,7 @@ def main(argv=None) -> int:
 
 def run_scene(scene_path, out: Path, *, device=None, quiet: bool = False, variant: str | None = None) -> dict:
     """Run a scene and write OUT/grid.json, grid.obj, grid.usdc and report.md; returns their paths."""
-    import warp as wp
-
-    wp.config.log_level = 30
-    from .metrics import evaluate
+    from .report import write_report
     from .scene import Scene
     from .usd import UsdRecorder
 
@@ -65,11 +71,13 @@ def run_scene(scene_path, out: Path, *, device=None, quiet: bool = False, varian
     seconds = time.perf_counter() - start
     if bar:
         bar.close()
-    report = evaluate(grid, surface=surface)
-    files = {"json": out / "grid.json", "obj": out / "grid.obj", "usd": out / "grid.usdc", "report": out / "report.md"}
+    files = {"json": out / "grid.json", "obj": out / "grid.obj", "usd": out / "grid.usdc",
+             "report": out / "report.md", "surface": out / "surface.obj"}
     grid.save(files["json"])
     grid.save(files["obj"])
-    files["report"].write_text(_report_markdown(scene, grid, report, seconds))
+    surface.mesh.export(files["surface"])
+    write_report(grid, surface, out, name=scene.name, title=f"warpgrid report: {scene.name}",
+                 extra=_run_notes(scene, seconds))
     if not quiet:
         print(f"{grid} in {seconds:.1f} s -> {out}/", file=sys.stderr)
     return files
@@ -92,32 +100,35 @@ class ProgressBar:
         sys.stderr.write("\n")
 
 
-def _report_markdown(scene, grid, report, seconds: float) -> str:
-    meta = grid.meta
-    lines = [
-        f"# warpgrid report: {scene.name}",
-        "",
-        scene.description,
-        "",
-        f"- method: {grid.method}, R = {grid.R:g} m, seed = {meta.get('seed')}, parameters: "
-        + ", ".join(f"{k} = {v}" for k, v in scene.params.items() if k not in ("R", "seed")),
-        f"- rounds: {len(meta.get('rings', []))}, relaxation iterations: {meta.get('iterations')}, "
-        f"stopped by: {meta.get('stop')}, time: {seconds:.1f} s on {meta.get('device')}",
-        "",
-        "## Quality (interior = faces whose nodes are all at least R from the surface boundary)",
-        "",
-        report.table(),
-        "",
-    ]
-    if meta.get("folds"):
-        lines += ["## Folds", ""] + [f"- ring {f['ring']}: {f['flipped']} flipped triangles, {f['overlaps']} overlaps"
-                                     for f in meta["folds"]] + [""]
-    lines += ["## Files", "",
-              "- `grid.json`: the grid (nodes, rods, faces, lattice coordinates, rounds, run facts); "
-              "`warpgrid.Grid.load` reads it",
-              "- `grid.obj`: nodes, faces and rods (as lines) for any CAD tool",
-              "- `grid.usdc`: the growth, one time code per relaxation iteration (open in usdview or Omniverse)",
-              "- `report.md`: this report", ""]
+def report_grid(grid_path: Path, *, surface=None, out=None) -> int:
+    """`warpgrid report`: the report and pictures of a saved grid, measured on its surface."""
+    from .grid import Grid
+    from .report import write_report
+    from .scene import SceneError
+    from .surface import Surface
+
+    grid_path = Path(grid_path)
+    surface_path = Path(surface) if surface else grid_path.with_name("surface.obj")
+    try:
+        grid = Grid.load(grid_path)
+        truth = Surface.load(surface_path)
+    except (FileNotFoundError, ValueError) as err:
+        raise SceneError(f"report: {err} (pass the surface mesh with --surface)") from None
+    path = write_report(grid, truth, out or grid_path.parent, name=grid_path.stem)
+    print(f"warpgrid: wrote {path}", file=sys.stderr)
+    return 0
+
+
+def _run_notes(scene, seconds: float) -> str:
+    lines = ["## Scene", "", scene.description or scene.name, "",
+             f"Scene file `{scene.path}`; grown in {seconds:.1f} s.", "",
+             "## Files", "",
+             "- `grid.json`: the grid (nodes, rods, faces, boundary faces, lattice coordinates, rounds, run "
+             "facts); `warpgrid.Grid.load` reads it",
+             "- `grid.obj`: nodes, faces and rods (as lines) for any CAD tool",
+             "- `grid.usdc`: the growth, one time code per relaxation iteration (usdview, Omniverse)",
+             "- `surface.obj`: the surface, for `warpgrid report grid.json`",
+             "- `report.md`, `grid.png`, `rods.png`: this report and its pictures", ""]
     return "\n".join(lines)
 
 

@@ -1979,10 +1979,39 @@ def _extension_problem(core: Surface, vertices, faces, widths, *, check_reach: b
 
 
 def _finish_extension(core: Surface, vertices, faces, name: str, margin: float, method: str) -> Surface:
+    vertices, faces = _cap_holes(np.asarray(vertices, dtype=np.float64), np.asarray(faces))
     ext = Surface._from_clean(vertices, faces, name, core.origin)
     ext._core, ext._margin, ext._extension_method = core, float(margin), method
     ext._core_face_count = len(core.faces)
     return ext
+
+
+def _cap_holes(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Close the holes the band could not fill with a fan from each hole's centroid.
+
+    A grid must grow across a hole (an oculus) to reach the far side; the cap only carries it
+    there and is trimmed away with the rest of the extension. A loop is a hole when its vector
+    area points against the mean normal along it (boundary loops run with the surface on their
+    left). Fans suit convex-ish holes, which is what a band leaves of a hole it shrank.
+    """
+    with np.errstate(invalid="ignore"):  # unreferenced vertices have no normal
+        normals = _vertex_normals(vertices, faces)
+    new_vertices, new_faces = [vertices], [faces]
+    count = len(vertices)
+    for loop in _boundary_loops(faces, len(vertices)):
+        x = vertices[loop]
+        c = x.mean(axis=0)
+        area = 0.5 * np.cross(x - c, np.roll(x, -1, axis=0) - c).sum(axis=0)
+        mean_normal = normals[loop].mean(axis=0)
+        if len(loop) < 3 or area @ mean_normal >= -0.25 * np.linalg.norm(area) * np.linalg.norm(mean_normal):
+            continue
+        new_vertices.append(c[None])
+        # the loop runs with the surface on its left, so the cap (on its right) runs backwards
+        new_faces.append(np.stack([np.roll(loop, -1), loop, np.full(len(loop), count)], axis=1))
+        count += 1
+    if len(new_vertices) == 1:
+        return vertices, faces
+    return np.concatenate(new_vertices), np.concatenate(new_faces).astype(faces.dtype)
 
 
 # ---------------------------------------------------------------------- USD
