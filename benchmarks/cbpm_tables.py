@@ -85,9 +85,9 @@ def main():
                     f"| {fmt(*q_mean, '{:.4f}')} | {fmt(*q_std, '{:.4f}')} | {shares} | {share} | {seconds:.1f} |")
                 print(rows[-1], flush=True)
     body = ("CBPM, default settings, plane-section base curves through the surface point nearest the "
-            "centroid, no boundary trimming yet (the paper's grids were extended and trimmed by hand; "
-            "compare the interior figures, in parentheses: faces whose nodes are all >= R from the "
-            "boundary). Triangulated grids split each quad along the consistent diagonal that is "
+            "centroid, grown on the extended surface and trimmed at the true boundary (the paper "
+            "extended and trimmed by hand); full grid with boundary rods, interior in parentheses "
+            "(faces whose nodes are all >= R from the boundary). Triangulated grids split each quad along the consistent diagonal that is "
             "shorter over the grid; their shares count the diagonals against R, as the paper does. "
             "Paper Table 6 row 15 says alpha = 60 for its first triangular grid; the text reads it as "
             "the 90-degree pair triangulated, and we list it there.\n\n" + "\n".join(rows))

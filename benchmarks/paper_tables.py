@@ -232,15 +232,28 @@ def pct(v):
     return "-" if v is None else f"{v:.1f}%"
 
 
+NEGLIGIBLE = 1e-3  # both figures below this: a percentage of nothing, not shown
+
+
+def reduction_cell(ours, base):
+    """'ours / base: reduction %' or why there is none."""
+    if ours is None or base is None:
+        return "-"
+    text = f"{ours:.4f} / {base:.4f}"
+    if max(ours, base) < NEGLIGIBLE:
+        return f"{text}: both ~0"
+    return f"{text}: {pct(reduction(ours, base))}"
+
+
 def reductions(key, base_key, part):
-    """(alpha' reduction, Q std reduction) in % of RUNS[key] against RUNS[base_key], for
-    part "full" or "interior"."""
+    """(alpha' cell, Q std cell) of RUNS[key] against RUNS[base_key] for part "full" or
+    "interior": both values and the reduction in %."""
     a, b = RUNS.get(key), RUNS.get(base_key)
     if not (a and b and a.ok and b.ok):
-        return None, None
+        return "failed", "failed"
     fa, fb = getattr(a.report, part), getattr(b.report, part)
-    return (reduction(fa.alpha_prime, fb.alpha_prime),
-            reduction(q_figures(fa, a.grid)[1], q_figures(fb, b.grid)[1]))
+    return (reduction_cell(fa.alpha_prime, fb.alpha_prime),
+            reduction_cell(q_figures(fa, a.grid)[1], q_figures(fb, b.grid)[1]))
 
 
 def picture(kind, key, name, title):
@@ -258,10 +271,24 @@ def picture(kind, key, name, title):
     except Exception as err:
         print(f"  picture {name} FAILED: {err}", flush=True)
         return f"*(picture {name} failed: {type(err).__name__}: {err})*"
+    _shrink(path)
     size = path.stat().st_size / 1024
     print(f"  picture {name:<36} {time.perf_counter() - start:4.1f} s  {size:5.0f} kB", flush=True)
     PICTURE_SIZES[name] = size
     return f"![{title}](paper/{name})"
+
+
+def _shrink(path):
+    """Re-save a PNG with a 256-colour palette (plots have few colours: 4-5 times smaller, same
+    look); left as it is without Pillow."""
+    try:
+        from PIL import Image
+    except ImportError:
+        return
+    with Image.open(path) as image:
+        small = image.convert("RGB").quantize(colors=256, method=Image.Quantize.FASTOCTREE,
+                                              dither=Image.Dither.NONE)
+    small.save(path, optimize=True)
 
 
 SURFACES: dict[str, object] = {}
@@ -332,7 +359,8 @@ def roof_section():
     lines += ["**PBPM against mapping at R = 2 m** (the text of 3.3: interior alpha' reduced by more "
               "than 58 %, Q std by more than 83 %; from Table 1 the paper's figures are 80.5 % / 58.4 % "
               "and 91.9 % / 83.8 % for alpha = 90 / 0, against its one mapping grid):", "",
-              "| alpha | part | paper alpha' reduction | ours | paper Qt std reduction | ours |",
+              "| alpha | part | paper alpha' reduction | ours: PBPM / mapping: reduction "
+              "| paper Qt std reduction | ours: PBPM / mapping: reduction |",
               "| ---: | :--- | ---: | ---: | ---: | ---: |"]
     paper_red = {90: {"interior": (80.5, 91.9), "full": (40.4, 19.8)},
                  0: {"interior": (58.4, 83.8), "full": (49.7, 38.5)}}
@@ -340,7 +368,7 @@ def roof_section():
         for part in ("interior", "full"):
             a, q = reductions(("roof", "pbpm", 2.0, alpha), ("roof", "mapping", 2.0, alpha), part)
             pa, pq = paper_red[alpha][part]
-            lines.append(f"| {alpha} | {part} | {pa:.1f}% | {pct(a)} | {pq:.1f}% | {pct(q)} |")
+            lines.append(f"| {alpha} | {part} | {pa:.1f}% | {a} | {pq:.1f}% | {q} |")
     lines += ["", f"*Differs:* {COMMON_NOTE} The paper's mapping grid (model 1) has no stated direction; "
               "we map at both alphas. Model 2 is the built grid and has no counterpart here. "
               "`mode=\"paper\"` fixes each ring once relaxed (the paper's procedure); the default "
@@ -430,10 +458,12 @@ SCENE_NOTES = {
 
 
 def reduction_table(name):
-    lines = [f"**CBPM against mapping on {name}** (reduction of alpha' and of Q std; positive: CBPM "
-             "is more uniform):", "",
-             "| grid | paper alpha' reduction | ours full (interior) | paper Q std reduction | ours full (interior) |",
-             "| :--- | ---: | ---: | ---: | ---: |"]
+    lines = [f"**CBPM against mapping on {name}**: alpha' and Q std of CBPM / of the mapping grid "
+             "of the same lattice, and the reduction (positive: CBPM is more uniform; the paper's "
+             "figures are full-grid ones):", "",
+             "| grid | paper alpha' reduction | ours full | ours interior "
+             "| paper Q std reduction | ours full | ours interior |",
+             "| :--- | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for angle in (90, 60):
         for kind in ("quad", "tri"):
             key, base = (name, "cbpm", kind, angle), (name, "mapping", kind, angle)
@@ -445,7 +475,7 @@ def reduction_table(name):
             elif name == "admirant" and angle == 90:
                 # quad 13 vs 14: the text's 78.67 % and 86.9 %; tri 15 vs 16: from Table 6 (not in the text)
                 pa, pq = ("78.67%", "86.9%") if kind == "quad" else ("49.8%", "32.3%")
-            lines.append(f"| {kind} {angle} | {pa} | {pct(af)} ({pct(ai)}) | {pq} | {pct(qf)} ({pct(qi)}) |")
+            lines.append(f"| {kind} {angle} | {pa} | {af} | {ai} | {pq} | {qf} | {qi} |")
     if name == "parabolic":
         a90, q90 = PARABOLIC_CBPM_90_PAPER
         ra, rq = PARABOLIC_REDUCTIONS_PAPER[90]

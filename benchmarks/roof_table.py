@@ -59,10 +59,10 @@ def main():
                     f"| {grid.meta['iterations']} | {seconds:.1f} |")
                 if R == 2.0 and alpha == 0:
                     tables.append(f"### R = 2.0 m, alpha = 0, mode = {mode}\n\n{r.table()}\n")
-    body = ("PBPM on `builders.roof()` (ellipsoid cap 40 m x 26 m, rise 4 m), no boundary trimming yet: "
-            "full grid (interior in parentheses: faces whose nodes are all >= R from the boundary). "
-            "The paper's grids were extended and trimmed at the boundary by hand, so its full-grid "
-            "figures include boundary rods that ours do not have; compare the interior figures.\n\n"
+    body = ("PBPM on `builders.roof()` (ellipsoid cap 40 m x 26 m, rise 4 m), grown on the surface "
+            "extended 3 R and trimmed at the true boundary (both automatic): full grid, boundary rods "
+            "included (interior in parentheses: faces whose nodes are all >= R from the boundary). "
+            "The paper extended and trimmed by hand.\n\n"
             + header + "\n" + "\n".join(rows) + "\n\n" + "\n".join(tables))
     print(body)
     if not args.no_append:

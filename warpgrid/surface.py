@@ -910,7 +910,9 @@ def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
         angle = np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.einsum("ij,ij->i", e1, e2))
         for c in range(3):
             acc[:, c] += np.bincount(f[:, k], angle * fn[:, c], len(v))
-    return acc / np.linalg.norm(acc, axis=1, keepdims=True)
+    norm = np.linalg.norm(acc, axis=1, keepdims=True)
+    # a vertex no face uses keeps a zero normal rather than NaN
+    return np.divide(acc, norm, out=np.zeros_like(acc), where=norm > 0)
 
 
 def _boundary_loops(f: np.ndarray, n_vertices: int) -> list[np.ndarray]:
@@ -1994,8 +1996,7 @@ def _cap_holes(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.
     area points against the mean normal along it (boundary loops run with the surface on their
     left). Fans suit convex-ish holes, which is what a band leaves of a hole it shrank.
     """
-    with np.errstate(invalid="ignore"):  # unreferenced vertices have no normal
-        normals = _vertex_normals(vertices, faces)
+    normals = _vertex_normals(vertices, faces)
     new_vertices, new_faces = [vertices], [faces]
     count = len(vertices)
     for loop in _boundary_loops(faces, len(vertices)):
