@@ -70,8 +70,7 @@ COMMON_NOTE = ("The paper extended and trimmed its grids at the boundary by hand
                "the surface extended by 3 R and cut at the true boundary automatically "
                "(`trim=True`), which leaves short cut rods along the boundary in the full-grid "
                "figures. Our surfaces are reconstructions from the paper's descriptions and "
-               "pictures, not its exact geometry, so compare trends and the interior figures "
-               "(in parentheses: faces whose nodes all lie >= R from the surface boundary), not "
+               "pictures, not its exact geometry, so compare trends and the interior figures, not "
                "digits.")
 
 
@@ -369,10 +368,12 @@ def roof_section():
             a, q = reductions(("roof", "pbpm", 2.0, alpha), ("roof", "mapping", 2.0, alpha), part)
             pa, pq = paper_red[alpha][part]
             lines.append(f"| {alpha} | {part} | {pa:.1f}% | {a} | {pq:.1f}% | {q} |")
-    lines += ["", f"*Differs:* {COMMON_NOTE} The paper's mapping grid (model 1) has no stated direction; "
-              "we map at both alphas. Model 2 is the built grid and has no counterpart here. "
-              "`mode=\"paper\"` fixes each ring once relaxed (the paper's procedure); the default "
-              "also lets the previous ring move and relaxes all nodes at the end.", ""]
+    lines += ["", "*Differs:* paper boundary trimmed by hand, ours cut automatically (short cut rods in "
+              "the full grid); our roof is a reconstruction (ellipsoid cap 40 x 26 m, rise 4 m); the "
+              "paper's mapping grid has no stated direction, so we map at both alphas; model 2 (the "
+              "built grid) has no counterpart. `mode=\"paper\"` fixes each ring once relaxed (the "
+              "paper's procedure); the default also lets the previous ring move and relaxes all nodes "
+              "at the end.", ""]
     lines += [picture("grid", ("roof", "pbpm", 2.0, 0), "roof_pbpm_R2_a0.png", "roof: PBPM R = 2 m, alpha = 0 (ours)"),
               "",
               picture("grid", ("roof", "mapping", 2.0, 0), "roof_mapping_R2_a0.png",
@@ -421,7 +422,7 @@ def cbpm_section(name, R):
             lines.append(our_row(f"mapping {case}", (name, "mapping", kind, angle), "ours, mapping"))
     lines.append("")
     lines += reduction_table(name)
-    lines += ["", "*Differs:* " + COMMON_NOTE + " " + SCENE_NOTES[name], ""]
+    lines += ["", "*Differs:* paper boundary trimmed by hand, ours cut automatically; " + SCENE_NOTES[name], ""]
     main = (name, "cbpm", "quad", 90)
     lines += [picture("grid", main, f"{name}_cbpm_quad90.png", f"{name}: CBPM quads, 90 deg, R = {R:g} m (ours)"),
               "",
@@ -441,19 +442,18 @@ def cbpm_section(name, R):
 EXTRA_PICTURES = {"random_surface": ("tri", 60), "parabolic": ("quad", 60)}
 
 SCENE_NOTES = {
-    "random_surface": ("Our random surface is a sum of Gaussian bumps with 4 m relief over 40 m x 40 m "
-                       "(seed 7), a guess at the paper's Fig. 11; the paper gives no mapping grid for "
-                       "this case, so the mapping rows have no paper counterpart."),
-    "admirant": ("Our Admirant shell is a reconstruction (40 m long, sections shrinking to 20-25 % at "
-                 "the ends, bulging over its base mid-length). The paper's row 15 says alpha = 60 for "
-                 "its first triangular grid; the text reads it as the 90-degree grid triangulated, and "
-                 "we list it there. The paper's mapping grids (rows 14, 16) are its map-guideline "
-                 "method; ours is a straight projection from above, which cannot reach the walls "
-                 "under the bulge (see the coverage column)."),
-    "parabolic": ("Our parabolic shell is z = 10 (1 - (x/15)^2)(1 - (y/15)^2) over 30 m x 30 m. "
-                  "Table 7 itself is not in the paper's text; only the quoted alpha' / Q std of CBPM "
-                  "at 90 degrees and the reductions against mapping are, without saying whether the "
-                  "quad or the triangulated grid is meant, so we set them beside both."),
+    "random_surface": ("our random surface is a guess at the paper's Fig. 11 (Gaussian bumps, 4 m relief "
+                       "over 40 x 40 m, seed 7) and milder than it looks there; the paper has no "
+                       "mapping grid for this case."),
+    "admirant": ("our shell is a reconstruction (40 m long, sections shrinking to 20-25 % at the ends, "
+                 "bulging over its base); the paper's mapping rows are its map-guideline method, ours a "
+                 "projection from above that misses the walls under the bulge (coverage ~0.5); paper "
+                 "row 15 says alpha = 60, the text reads it as the 90-degree grid triangulated, and we "
+                 "list it there."),
+    "parabolic": ("our shell is z = 10 (1 - (x/15)^2)(1 - (y/15)^2) over 30 x 30 m, a guess; Table 7 "
+                  "itself is missing from the paper's text, which quotes only CBPM's alpha' / Q std at "
+                  "90 degrees and the reductions against mapping, without saying quad or triangulated, "
+                  "so we set them beside both."),
 }
 
 
@@ -494,6 +494,131 @@ def _own_reduction(name):
     if not (a and b and a.ok and b.ok):
         return None
     return reduction(a.report.full.qt_std, b.report.full.qt_std)
+
+
+def untouched_alpha(run):
+    """alpha' and count of the rods the trimming left alone: neither end on the surface boundary
+    (within 1e-4 R: cut ends, boundary nodes, inside nodes snapped onto it by a merge), not a
+    boundary rod. Between the full grid and the interior; (None, 0) without such rods."""
+    g = run.grid
+    on_edge = np.asarray(SURFACES[run.key[0]].distance_to_boundary(g.nodes)).reshape(-1) < 1e-4 * g.R
+    keep = ~on_edge[g.rods].any(axis=1) & ~np.asarray(g.boundary_rods, dtype=bool)
+    lengths = g.rod_lengths[keep]
+    if not len(lengths):
+        return None, 0
+    return float(lengths.std() / lengths.mean()), int(keep.sum())
+
+
+def observations():
+    """Remarks computed from this run's numbers (what the tables alone do not say)."""
+    out = []
+    ok = {k: r for k, r in RUNS.items() if r.ok}
+
+    # 1. the full-grid figures are the trimming's
+    parts = []
+    for key in (("roof", "pbpm", 2.0, 0), ("random_surface", "cbpm", "quad", 90), ("admirant", "cbpm", "quad", 90),
+                ("parabolic", "cbpm", "quad", 90), ("parabolic", "mapping", "quad", 90)):
+        if key in ok:
+            run = ok[key]
+            a, n = untouched_alpha(run)
+            parts.append(f"{run.label}: full {run.report.full.alpha_prime:.4f}, the {n} of {run.report.full.rods} "
+                         f"rods not touching the boundary {_num(a, 4)}, interior {run.report.interior.alpha_prime:.4f}")
+    if parts:
+        out.append("**Full-grid alpha' is set by the automatic trim.** Rods cut at the boundary and rods "
+                   "of inside nodes that the trim snaps onto the boundary (merge = 0.3 R: up to about "
+                   "+30-40 % long, the red rods along the edges in the pictures) dominate it; without "
+                   "them the figure drops to near the interior's: " + "; ".join(parts) + ". The paper's "
+                   "full-grid figures come from a hand-cleaned boundary, so our full-grid columns (and "
+                   "the full-grid reductions) are not like-for-like; the interior ones are.")
+
+    # 2. where the mapping lattice fits the boundary exactly
+    fits = [r.label for k, r in ok.items() if k[1] == "mapping" and len(r.grid.boundary_faces) == 0]
+    if fits:
+        text = "The mapping grid fits the boundary exactly (no clipped face) in: " + ", ".join(fits) + "."
+        if any(label.startswith("parabolic") for label in fits):
+            text += (" On the parabolic shell the 30 m square footprint is 12 x 2.5 m and z = 0 along the "
+                     "whole boundary, so the projected squares have no cut rods at all, while CBPM's "
+                     "spacing along the surface is cut at the edges: this alone makes CBPM's full-grid "
+                     "alpha' look worse than mapping's there.")
+        out.append(text)
+
+    # 3. coverage of the mapping baseline
+    low = [f"{r.label} {r.report.coverage:.2f}" for r in ok.values()
+           if r.report.coverage is not None and r.report.coverage < COVERAGE_MIN]
+    if low:
+        out.append("Coverage below 0.99: " + ", ".join(low) + ". The Admirant shell bulges over its base, "
+                   "and a projection from above (`baselines.mapping`'s default direction) ends at the "
+                   "silhouette: about half of the surface (the walls under the bulge) gets no grid, and "
+                   "the figures of these mapping rows describe only the upper half. The paper's "
+                   "map-guideline grids (rows 14, 16) cover the whole shell; our Admirant mapping rows "
+                   "are therefore not a fair stand-in for them.")
+
+    # 4. CBPM rods are exactly R; shape quality is where the claims differ
+    worse, compared = [], 0
+    for k, r in ok.items():
+        if k[1] == "cbpm":
+            base = ok.get((k[0], "mapping", k[2], k[3]))
+            if base is None:
+                continue
+            a, b = q_figures(r.report.interior, r.grid)[1], q_figures(base.report.interior, base.grid)[1]
+            if a is None or b is None or max(a, b) < NEGLIGIBLE:
+                continue
+            compared += 1
+            if a > 1.05 * b:  # more than 5 % worse
+                worse.append(f"{r.label} {a:.4f} vs {b:.4f}")
+    out.append("CBPM's interior quad rods are R to float precision (interior alpha' 0.0000: each node "
+               "sits at R from both its predecessors), which is where its interior alpha' reductions "
+               "of ~100 % come from. Its interior shape quality is more than 5 % worse than the "
+               f"mapping grid's in {len(worse)} of the {compared} cases where Q std is not ~0"
+               + (": " + ", ".join(worse) if worse else "") + " (interior Q std, CBPM vs "
+               "mapping): a net of equal rods must shear on a doubly curved surface, and our "
+               "mapping grids are milder than the paper's (on the parabolic shell the paper's mapping "
+               "had alpha' ~0.29 and Q std ~0.076, derived from its text; ours 0.14 and 0.026). So "
+               "the paper's Q std reductions (72.4 %, 56.0 %, 86.9 %) are not reproduced on our "
+               "surfaces. Its alpha' reductions are (exceeded) in the interior of the quad grids; "
+               "the triangulated grids' alpha' is set by their diagonals (sqrt(2) R at 90 degrees, "
+               "free at 60) and lands near the mapping's.")
+
+    # 5. the roof's 1 cm share
+    run = ok.get(("roof", "pbpm", 2.0, 0))
+    if run:
+        g = run.grid
+        on_edge = np.asarray(SURFACES["roof"].distance_to_boundary(g.nodes)).reshape(-1) < 1e-4 * g.R
+        keep = ~on_edge[g.rods].any(axis=1) & ~np.asarray(g.boundary_rods, dtype=bool)
+        dev = g.rod_lengths[keep] - g.R
+        out.append(f"Roof, PBPM R = 2 m, alpha = 0: the rods off the boundary are {100 * np.median(dev):+.1f} cm "
+                   f"long in the median (spread {100 * dev.std():.1f} cm), so only "
+                   f"{100 * run.report.full.tolerance_shares[0.01]:.0f} % of all rods fall within 1 cm "
+                   "(paper 60.1 %) while "
+                   f"{100 * run.report.full.tolerance_shares[0.03]:.0f} % fall within 3 cm (paper 63.8 %): "
+                   "a systematic offset of the relaxed rods above R (its cause is not examined here).")
+        paper = ok.get(("roof", "pbpm-paper", 2.0, 0))
+        if paper:
+            out.append(f"Roof, mode=\"paper\" vs default at R = 2 m, alpha = 0: interior alpha' "
+                       f"{paper.report.interior.alpha_prime:.4f} vs {run.report.interior.alpha_prime:.4f}, "
+                       f"within 1 cm {100 * paper.report.full.tolerance_shares[0.01]:.1f} % vs "
+                       f"{100 * run.report.full.tolerance_shares[0.01]:.1f} %, "
+                       f"{paper.seconds:.1f} s vs {run.seconds:.1f} s.")
+        counts = ROOF_COUNTS_PAPER[0]
+        f = run.report.full
+        out.append(f"Roof counts at R = 2 m, alpha = 0: ours {f.nodes} nodes / {f.rods} rods / "
+                   f"{f.faces} + {len(g.boundary_faces)} faces / {f.total_rod_length:.0f} m against the "
+                   f"paper's {counts[0]} / {counts[1]} / {counts[2]} / {counts[3]:.0f} m: our trim puts a "
+                   "node wherever a rod crosses the boundary and runs boundary rods along it, which the "
+                   "paper's hand-made boundary (and its Table 3 counts) may not; our roof is also only a "
+                   "reconstruction of its size.")
+
+    # 6. rod_rest precision quirk
+    mixed = [r.label for r in ok.values()
+             if 0 < np.ptp(r.grid.rod_rest) < 1e-6 * r.grid.R]
+    if mixed:
+        out.append("Library quirk: in " + ", ".join(mixed) + " `grid.rod_rest` mixes R in float32 (grown "
+                   "rods) and float64 (the trim's boundary rods), 1e-7 m apart (R = 2.1 m is not exact in float32), so `plot_rod_lengths` "
+                   "takes the targets for size control and draws l - target instead of l. Harmless for "
+                   "the figures; worth a fix in warpgrid (not in this script).")
+    out.append("Each picture scales its colours to its own rods (99th percentile of |l - R| / R), so "
+               "compare colours within a picture, not across pictures.")
+    return out
 
 
 def anomalies():
@@ -568,13 +693,14 @@ def main():
             "",
             "Every table sets the paper's numbers (plain rows) beside ours (**ours** rows): full grid, "
             "and in parentheses the interior (the paper's parentheses: its grid after culling the "
-            "boundary; ours: faces whose nodes all lie >= R from the surface boundary). Shares within "
+            "boundary; ours: faces whose nodes all lie >= R from the surface boundary). " + COMMON_NOTE
+            + " Shares within "
             "mu are over all rods of the full grid, as the paper's Tables 2 and 4. Coverage is the "
             "share of the surface's area under the grid's faces (1 = the whole surface; bold when "
             f"< {COVERAGE_MIN}). Times are the grid generation alone, on this CPU.", "",
             "Pictures: rods coloured by (l - R) / R (blue short, red long, dark grey on target), "
             "boundary rods near-black; rod length histograms with the rods within mu in green.", ""]
-    tail = ["## Anomalies found in the numbers", ""]
+    tail = ["## Observations", ""] + [f"- {o}" for o in observations()] + ["", "## Anomalies found in the numbers", ""]
     tail += [f"- {a}" for a in found] if found else ["- none: every run finished, coverage >= 0.99, no NaN."]
     tail += [""]
     text = "\n".join(head + body + tail) + "\n"

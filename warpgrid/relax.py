@@ -133,7 +133,27 @@ class Relaxer:
         candidate = self._buffer("candidate", len(movers), wp.vec3)
         energy = self._buffer("energy", len(movers), float)
 
-        self._rebuild(context_dev, points)
+        # Launches are recorded once per front and replayed: only the seed changes between
+        # iterations, and a replay skips the per-launch argument packing.
+        gather = wp.launch(gather_points_kernel, dim=len(context), inputs=[g.node_x, context_dev],
+                           outputs=[points], device=self.device, record_cmd=True)
+        moves, commits = [], []
+        for cls in classes:
+            moves.append(wp.launch(coulomb_move_kernel, dim=cls.shape[0], device=self.device, record_cmd=True,
+                                   inputs=[self.mesh.id, self.hash_grid.id, g.node_x, g.node_anchor, g.node_link,
+                                           g.node_rest, g.node_state, context_dev, cls, self.overlap_radius,
+                                           self.query_radius, s.eta, s.attraction, s.motion_limit, self.max_dist,
+                                           s.tries, 0],
+                                   outputs=[candidate, energy]))
+            commits.append(wp.launch(commit_kernel, dim=cls.shape[0], inputs=[cls, candidate], outputs=[g.node_x],
+                                     device=self.device, record_cmd=True))
+
+        def rebuild():
+            gather.launch()
+            self.hash_grid.build(points[: len(context)], self.cell)
+            self.launches += 2
+
+        rebuild()
         e_start = self._energy(movers_dev, context_dev, energy)
         e_last, e = e_start, e_start
         floor = len(movers) * (1e-5 * self.overlap_radius) ** 2  # float32 round-off
@@ -141,17 +161,11 @@ class Relaxer:
         iteration = 0
         while not converged and iteration < s.max_iterations:
             if iteration:
-                self._rebuild(context_dev, points)
-            for c, cls in enumerate(classes):
-                seed = _mix(self.seed, round_index, iteration, c)
-                wp.launch(coulomb_move_kernel, dim=cls.shape[0], device=self.device,
-                          inputs=[self.mesh.id, self.hash_grid.id, g.node_x, g.node_anchor, g.node_link,
-                                  g.node_rest, g.node_state, context_dev, cls, self.overlap_radius,
-                                  self.query_radius, s.eta, s.attraction, s.motion_limit, self.max_dist,
-                                  s.tries, seed],
-                          outputs=[candidate, energy])
-                wp.launch(commit_kernel, dim=cls.shape[0], inputs=[cls, candidate], outputs=[g.node_x],
-                          device=self.device)
+                rebuild()
+            for c, (move, commit) in enumerate(zip(moves, commits)):
+                move.set_param_by_name("seed", _mix(self.seed, round_index, iteration, c))
+                move.launch()
+                commit.launch()
                 self.launches += 2
             iteration += 1
             if on_iteration is not None:
@@ -163,13 +177,6 @@ class Relaxer:
         if iteration % s.check_every:
             e = self._energy(movers_dev, context_dev, energy)
         return RelaxResult(iteration, e_start, e, converged)
-
-    def _rebuild(self, context_dev, points):
-        n = context_dev.shape[0]
-        wp.launch(gather_points_kernel, dim=n, inputs=[self.growth.node_x, context_dev], outputs=[points],
-                  device=self.device)
-        self.hash_grid.build(points[:n], self.cell)
-        self.launches += 2
 
     def _energy(self, movers_dev, context_dev, energy) -> float:
         g = self.growth
