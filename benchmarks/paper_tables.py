@@ -443,8 +443,8 @@ EXTRA_PICTURES = {"random_surface": ("tri", 60), "parabolic": ("quad", 60)}
 
 SCENE_NOTES = {
     "random_surface": ("our random surface is a guess at the paper's Fig. 11 (Gaussian bumps, 4 m relief "
-                       "over 40 x 40 m, seed 7) and milder than it looks there; the paper has no "
-                       "mapping grid for this case."),
+                       "over 40 x 40 m, seed 7), mild enough that our mapping grid is already "
+                       "near-uniform on it; the paper has no mapping grid for this case."),
     "admirant": ("our shell is a reconstruction (40 m long, sections shrinking to 20-25 % at the ends, "
                  "bulging over its base); the paper's mapping rows are its map-guideline method, ours a "
                  "projection from above that misses the walls under the bulge (coverage ~0.5); paper "
