@@ -11,11 +11,10 @@ import time
 
 import numpy as np
 import warp as wp
-
-import warpgrid as wg
+from common import append
 from warpgrid.scenes import builders
 
-from common import append
+import warpgrid as wg
 
 # The paper's figures: mean rod (m), alpha', Q mean, Q std (interior in parentheses where given)
 # and tolerance shares (%, mu = 1/3/5/8 cm). Table 7 gives only alpha' and Q std for 90 degrees.

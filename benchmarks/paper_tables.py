@@ -35,13 +35,13 @@ if str(HERE) not in sys.path:
 from cbpm_tables import PAPER as CBPM_PAPER  # noqa: E402
 from common import machine  # noqa: E402
 from roof_table import PAPER as ROOF_PAPER  # noqa: E402
+from warpgrid.scenes import builders  # noqa: E402
 
 import warpgrid as wg  # noqa: E402
 from warpgrid import baselines  # noqa: E402
 from warpgrid.boundary import trim as trim_grid  # noqa: E402
 from warpgrid.cbpm import _triangulate  # noqa: E402
 from warpgrid.report import plot_grid, plot_rod_lengths  # noqa: E402
-from warpgrid.scenes import builders  # noqa: E402
 
 OUT = HERE / "PAPER.md"
 PICTURES = HERE / "paper"

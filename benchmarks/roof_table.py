@@ -9,11 +9,10 @@ import argparse
 import time
 
 import warp as wp
-
-import warpgrid as wg
+from common import append
 from warpgrid.scenes import builders
 
-from common import append
+import warpgrid as wg
 
 # The paper's Table 1 rows 3-8 (full grid, interior in parentheses) and Table 2 shares (full grid).
 PAPER = {

@@ -10,15 +10,13 @@ A sphere cap (radius 4 x footprint) gridded at R = 1 m: footprint radius F gives
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 import warp as wp
-
-import warpgrid as wg
+from common import append
 from warpgrid.scenes import builders
 
-from common import append
+import warpgrid as wg
 
 
 def main():
@@ -39,10 +37,12 @@ def main():
     for size in args.sizes:
         surface = builders.sphere_cap(radius=4.0 * size, footprint_radius=size, chord_tol=max(0.005, size / 4000))
         curves = wg.Curve.plane_sections(surface, surface.centroid_point())
-        for name, run in (("pbpm", lambda: wg.pbpm(surface, 1.0, device=device)),
-                          ("cbpm", lambda: wg.cbpm(surface, 1.0, curves=curves, device=device))):
+        for name in ("pbpm", "cbpm"):
             start = time.perf_counter()
-            grid = run()
+            if name == "pbpm":
+                grid = wg.pbpm(surface, 1.0, device=device)
+            else:
+                grid = wg.cbpm(surface, 1.0, curves=curves, device=device)
             wp.synchronize_device(device)
             total = time.perf_counter() - start
             meta = grid.meta

@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 import trimesh
 import warp as wp
+from warpgrid.kernels import projection
+from warpgrid.scenes import builders
 
 import warpgrid
 from warpgrid import baselines
 from warpgrid.baselines import mapping
-from warpgrid.kernels import projection
 from warpgrid.lattice import HexLattice, QuadLattice
-from warpgrid.scenes import builders
 
 try:
     from warpgrid.boundary import trim as _trim

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 import trimesh
 import warp as wp
+from warpgrid.kernels import coverage as coverage_kernels  # noqa: F401  (the module under test)
 
 from warpgrid import metrics
 from warpgrid.boundary import inside, trim
 from warpgrid.grid import Grid
-from warpgrid.kernels import coverage as coverage_kernels  # noqa: F401  (the module under test)
 from warpgrid.metrics import coverage, evaluate
 from warpgrid.surface import Surface
 

@@ -5,9 +5,9 @@ import warnings
 
 import numpy as np
 import pytest
+from warpgrid.scenes import builders
 
 import warpgrid as wg
-from warpgrid.scenes import builders
 
 
 def face_area(grid):

@@ -5,9 +5,9 @@ import math
 
 import numpy as np
 import pytest
+from warpgrid.scenes import builders
 
 import warpgrid as wg
-from warpgrid.scenes import builders
 from warpgrid.usd import read_frame, read_rounds, read_time_codes
 
 

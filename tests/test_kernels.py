@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 import warp as wp
-
 from warpgrid.kernels.coulomb import (
     NODE_FREE,
     NODE_UNBORN,

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 import warp as wp
-
 from warpgrid.kernels import quality as qk
 
 DEVICE = "cpu"

@@ -5,11 +5,11 @@ import sys
 
 import numpy as np
 import pytest
+from warpgrid.scenes import builders
 
 import warpgrid
 from warpgrid import report
 from warpgrid.baselines import mapping
-from warpgrid.scenes import builders
 
 matplotlib = pytest.importorskip("matplotlib", reason="pictures need matplotlib: pip install warpgrid[plot]")
 from matplotlib import colors as mcolors  # noqa: E402

@@ -6,10 +6,10 @@ import math
 import numpy as np
 import pytest
 import trimesh
+from warpgrid.scenes import builders
 
 import warpgrid as wg
 from warpgrid.boundary import inside
-from warpgrid.scenes import builders
 
 R = 1.5
 

@@ -103,9 +103,10 @@ def mapping(
     (turned by alpha), plus 3 R on every side. Rays start beyond the highest point of the
     projection target (seen against ``direction``) and the first hit is kept, so on a surface
     that folds over itself the upper sheet wins, and parts hidden under an overhang (the walls
-    of a bulging vault seen from above) get no nodes: the grid ends at the silhouette. Positions are the ray starts in float64 plus the
-    float32 hit distance along the unit direction: the lattice position across the direction is
-    exact and only the height carries the float32 round-off of the local frame.
+    of a bulging vault seen from above) get no nodes: the grid ends at the silhouette.
+    Positions are the ray starts in float64 plus the float32 hit distance along the unit
+    direction: the lattice position across the direction is exact and only the height carries
+    the float32 round-off of the local frame.
 
     Examples
     --------

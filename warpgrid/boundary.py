@@ -178,7 +178,8 @@ def _corners(loop, corner_angle: float, window: float) -> np.ndarray:
     for i in np.flatnonzero(corner):  # keep the sharpest of close candidates
         gap = np.abs(s - s[i])
         close = corner & (np.minimum(gap, total - gap) < window)
-        if turn[i] < turn[close].max() or (turn[i] == turn[close].max() and i != np.flatnonzero(close & (turn == turn[i]))[0]):
+        sharpest = turn[close].max()
+        if turn[i] < sharpest or (turn[i] == sharpest and i != np.flatnonzero(close & (turn == turn[i]))[0]):
             corner[i] = False
     return corner
 
@@ -759,7 +760,9 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
             h_u.append(u[keep])
             h_x.append(xh[keep])
             h_left.append(sq[keep] < sp[keep])
-    cat = (lambda parts, shape: np.concatenate(parts) if parts else np.zeros(shape))
+    def cat(parts, shape):
+        return np.concatenate(parts) if parts else np.zeros(shape)
+
     h_edge = cat(h_edge, (0,)).astype(np.int64)
     h_t, h_seg, h_u = cat(h_t, (0,)), cat(h_seg, (0,)).astype(np.int64), cat(h_u, (0,))
     h_x, h_left = cat(h_x, (0, 3)), cat(h_left, (0,)).astype(bool)
@@ -1068,7 +1071,7 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
             s_bnd = bnd[s] or bnd[o]
             new_polys = {p: _split(_dedupe([s if w == o else w for w in polys[p]]), s) for p in affected}
 
-            def bad(p, ids):
+            def bad(p, ids, s=s, s_bnd=s_bnd, before=before):
                 area = _project(ids, pos, ref_normal(p))[1]
                 if all(s_bnd if w == s else bnd[w] for w in ids) and _thin(ids, pos, area):
                     # a sliver between boundary chords goes at the end, unless it folds back

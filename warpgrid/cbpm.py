@@ -9,7 +9,6 @@ front relaxed in parallel (the paper adds them one by one).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import numpy as np

@@ -92,7 +92,8 @@ class ProgressBar:
     def __call__(self, info: dict):
         total = max(info.get("estimate", 1), info["ring"])
         filled = int(self.width * info["ring"] / total)
-        sys.stderr.write(f"\r{self.label}: ring {info['ring']:>3}/~{total} [{'#' * filled}{'.' * (self.width - filled)}] "
+        bar = "#" * filled + "." * (self.width - filled)
+        sys.stderr.write(f"\r{self.label}: ring {info['ring']:>3}/~{total} [{bar}] "
                          f"{info['total_nodes']} nodes, {info['iterations']} it ")
         sys.stderr.flush()
 

@@ -653,8 +653,8 @@ def coverage(grid, surface, *, samples: int = 20000, seed: int = 0, device=None)
     surface)`` over the faces less than R / 2 off it (a flat face of side R over a surface of
     radius rho sits about R^2 / (8 rho) off it), and the offset in the triangle's plane, which
     only a sample beyond the grid's edge has, is under ``1e-3 R`` plus half the normal offset
-    (the slack lets samples over a fold between two faces count). The closest points come from a Warp kernel (``wp.Mesh`` of the grid faces,
-    ``mesh_query_point_no_sign``).
+    (the slack lets samples over a fold between two faces count). The closest points come from
+    a Warp kernel (``wp.Mesh`` of the grid faces, ``mesh_query_point_no_sign``).
     """
     samples = int(samples)
     if samples <= 0:

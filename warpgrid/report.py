@@ -128,7 +128,7 @@ def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Pat
         ax3.add_collection3d(Poly3DCollection(tri, facecolors=colours, edgecolors="none",
                                               linewidths=0.0, zorder=1))
     normal = ~flagged
-    level = np.clip(np.rint((norm(error) * (_LEVELS - 1))), 0, _LEVELS - 1).astype(np.int64)
+    level = np.clip(np.rint(norm(error) * (_LEVELS - 1)), 0, _LEVELS - 1).astype(np.int64)
     lines = list(_rod_polylines(segments, np.where(normal, level, -1)))
     for k, xyz in lines:
         ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color=cmap(k / (_LEVELS - 1)), lw=width,
