@@ -9,6 +9,7 @@ front relaxed in parallel (the paper adds them one by one).
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 
 import numpy as np
@@ -23,7 +24,7 @@ from .recording import GrowthRecording
 from .relax import Relaxer, RelaxSettings
 from .sizing import as_schedule
 from .surface import Surface
-from .watch import pinned_at_boundary, project_front, surface_normals
+from .watch import GrowthWarning, pinned_at_boundary, project_front, surface_normals
 
 __all__ = ["cbpm", "DIAGONALS"]
 
@@ -191,6 +192,11 @@ def cbpm(
         "relax_seconds": relaxer.seconds,
         "launches": relaxer.launches,
     }
+    if meta["folds"]:
+        first = meta["folds"][0]
+        warnings.warn(f"cbpm: {len(meta['folds'])} nodes would fold their quad (first {first['node']} in front "
+                      f"{first['front']}, angle {first['angle']:.1f} deg); their branches stop there "
+                      "(grid.meta['stops'])", GrowthWarning, stacklevel=2)
     grid = growth.to_grid(surface, R, method="cbpm", meta=meta)
     if sign0 < 0:  # lattice (i, j) turns clockwise about the surface normal: flip the quads
         grid.faces = grid.faces[:, ::-1].copy()

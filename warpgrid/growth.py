@@ -66,7 +66,7 @@ class Growth:
         grow("rounds", (), np.int64, -1)
         grow("state", (), np.int32, NODE_UNBORN)
         grow("link", (m,), np.int32, -1)
-        grow("rest", (m,), np.float32, 0.0)
+        grow("rest", (m,), np.float64, 0.0)  # float64 on the host: the grid's rod_rest is exact
         d = self.device
         dev = {
             "node_x": wp.zeros(capacity, dtype=wp.vec3, device=d),
@@ -94,8 +94,8 @@ class Growth:
         """
         coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
         rod_rest = rest if callable(rest) else None
-        rest = np.zeros(len(coords), np.float32) if rod_rest else np.broadcast_to(
-            np.asarray(rest, dtype=np.float32), (len(coords),))
+        rest = np.zeros(len(coords)) if rod_rest else np.broadcast_to(
+            np.asarray(rest, dtype=np.float64), (len(coords),))
         n0, n1 = self.count, self.count + len(coords)
         if n1 > self.capacity:
             self._allocate(max(2 * self.capacity, n1))
@@ -245,7 +245,7 @@ class Growth:
         keep[keep] &= remap[j[keep]] >= 0
         rods = np.stack([remap[i[keep]], remap[j[keep]]], axis=1)
         faces = self._faces(alive, remap)
-        return alive, rods, rest[keep].astype(np.float64), faces
+        return alive, rods, rest[keep], faces
 
     def _faces(self, alive: np.ndarray, remap: np.ndarray) -> np.ndarray:
         corners = self.lattice.cell_faces(self.coords[alive])
