@@ -133,7 +133,8 @@ def test_write_report_without_matplotlib(tmp_path, pbpm_grid, cap, monkeypatch):
         report.plot_grid(pbpm_grid, cap, tmp_path / "grid.png")
 
 
-def test_importing_report_does_not_import_matplotlib():
+def test_importing_report_does_not_import_matplotlib(tmp_path):
     code = "import sys, warpgrid.report; print('matplotlib' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    # run outside the checkout, so the installed package is imported (as in the other tests)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp_path)
     assert out.stdout.strip() == "False"
