@@ -5,31 +5,12 @@ import math
 import numpy as np
 import pytest
 import trimesh
+from meshes import grid_patch
 from warpgrid.scenes.builders import plane, random_surface, roof, sphere_cap
 
 from warpgrid.surface import Surface
 
 # ---------------------------------------------------------------------- helpers
-
-
-def grid_patch(n, size, hole=None, z=None):
-    """n x n cells on [0, size]^2 (optionally without the cells in index range `hole`), height z(x, y)."""
-    x = np.linspace(0, size, n + 1)
-    xy = np.stack(np.meshgrid(x, x, indexing="ij"), -1).reshape(-1, 2)
-    v = np.c_[xy, np.zeros(len(xy)) if z is None else z(xy[:, 0], xy[:, 1])]
-    faces = []
-    for i in range(n):
-        for j in range(n):
-            if hole and hole[0] <= i < hole[1] and hole[0] <= j < hole[1]:
-                continue
-            a, b, c, d = (
-                i * (n + 1) + j,
-                (i + 1) * (n + 1) + j,
-                (i + 1) * (n + 1) + j + 1,
-                i * (n + 1) + j + 1,
-            )
-            faces += [(a, b, c), (a, c, d)]
-    return v, np.array(faces)
 
 
 SPHERE_R = 20.0

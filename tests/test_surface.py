@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 import warp as wp
+from meshes import grid_patch
 from warpgrid.kernels.mesh_query import closest_point_kernel
 
 from warpgrid.surface import Surface
@@ -67,22 +68,7 @@ def perimeter(loop):
 
 def grid_plane(n, size, hole=None):
     """n x n cells on [0, size]^2, optionally without the cells in the index range `hole`."""
-    x = np.linspace(0, size, n + 1)
-    v = np.stack(np.meshgrid(x, x, indexing="ij"), -1).reshape(-1, 2)
-    v = np.c_[v, np.zeros(len(v))]
-    faces = []
-    for i in range(n):
-        for j in range(n):
-            if hole and hole[0] <= i < hole[1] and hole[0] <= j < hole[1]:
-                continue
-            a, b, c, d = (
-                i * (n + 1) + j,
-                (i + 1) * (n + 1) + j,
-                (i + 1) * (n + 1) + j + 1,
-                i * (n + 1) + j + 1,
-            )
-            faces += [(a, b, c), (a, c, d)]
-    return v, np.array(faces)
+    return grid_patch(n, size, hole=hole)
 
 
 def polygon_area(p):
