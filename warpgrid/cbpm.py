@@ -305,13 +305,12 @@ def _orientation(b1, b2, s1, s2, surface, origin) -> float:
 
 def _folded(growth, surface, ids, sign0, fold_angle) -> list[tuple[int, float]]:
     """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over."""
-    x = growth.positions()
     c = growth.coords[ids]
     s = np.sign(c)
     lookup = growth.index
     quads = np.array([[lookup[(i - si, j - sj)], lookup[(i - si, j)], d, lookup[(i, j - sj)]]
                       for (i, j), (si, sj), d in zip(c.tolist(), s.tolist(), ids.tolist())], dtype=np.int64)
-    p = x[quads]  # A, B, D, C around the quad
+    p = growth.positions(quads)  # A, B, D, C around the quad
     angles = np.empty((len(ids), 4))
     for corner in range(4):
         u = p[:, (corner - 1) % 4] - p[:, corner]

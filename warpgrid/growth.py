@@ -12,7 +12,7 @@ import warp as wp
 
 from .grid import Grid
 from .kernels import buffers
-from .kernels.coulomb import NODE_FIXED, NODE_FREE, NODE_UNBORN
+from .kernels.coulomb import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
 from .kernels.mirror import mirror_predict_kernel
 
 __all__ = ["Growth", "growth_surface", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
@@ -227,9 +227,20 @@ class Growth:
         """(N,) ids of placed nodes."""
         return np.flatnonzero(self.state[: self.count] != NODE_UNBORN)
 
-    def positions(self) -> np.ndarray:
-        """(count, 3) float64 positions of all slots (local frame); copied, not a view."""
-        return np.array(self.node_x.numpy()[: self.count], dtype=np.float64)
+    def positions(self, ids=None) -> np.ndarray:
+        """float64 positions (local frame), copied: of all slots (count, 3), or of node `ids`
+        (any shape -> shape + (3,)), gathered on the device so only those travel to the host."""
+        if ids is None:
+            return np.array(self.node_x.numpy()[: self.count], dtype=np.float64)
+        ids = np.asarray(ids, dtype=np.int64)
+        unique, inverse = np.unique(ids, return_inverse=True)
+        if not len(unique):
+            return np.zeros(ids.shape + (3,))
+        out = wp.empty(len(unique), dtype=wp.vec3, device=self.device)
+        wp.launch(gather_points_kernel, dim=len(unique), device=self.device,
+                  inputs=[self.node_x, wp.array(unique.astype(np.int32), dtype=wp.int32, device=self.device)],
+                  outputs=[out])
+        return out.numpy().astype(np.float64)[inverse.reshape(-1)].reshape(ids.shape + (3,))
 
     def topology(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(alive ids, rods, rod rest lengths, faces) of the placed nodes, with rods and faces

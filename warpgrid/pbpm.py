@@ -140,7 +140,7 @@ def pbpm(
     k = 0
     while max_rings is None or k < max_rings:
         k += 1
-        previous = surface.to_world(growth.positions()[ring_ids[-1]])
+        previous = surface.to_world(growth.positions(ring_ids[-1]))
         rest = R * schedule.factor(k, points=previous, surface=surface)
         coords = HexLattice.ring_coords(k)
         if k == 1:
@@ -200,7 +200,7 @@ def pbpm(
         if surface is not truth:
             # Nodes deep in the growth band only pad the grid for trimming; relaxed with the rest
             # they would bend it over a larger, more curved patch. Keep one band of them.
-            x = surface.to_world(growth.positions()[everyone])
+            x = surface.to_world(growth.positions(everyone))
             far = ~inside(x, truth, R) & (truth.distance_to_boundary(x) > 1.05 * R)
             growth.set_state(everyone[far], NODE_UNBORN)
             everyone = everyone[~far]

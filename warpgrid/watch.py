@@ -49,9 +49,8 @@ def find_folds(growth, surface, ids: np.ndarray, R: float, context: np.ndarray) 
     ids = np.asarray(ids, dtype=np.int64)
     if not len(ids):
         return None
-    x = growth.positions()
-    flipped = _flipped_faces(growth, surface, ids, x)
-    overlaps = _overlapping_nodes(growth, ids, np.asarray(context, dtype=np.int64), x, OVERLAP_FRACTION * R)
+    flipped = _flipped_faces(growth, surface, ids)
+    overlaps = _overlapping_nodes(growth, ids, np.asarray(context, dtype=np.int64), OVERLAP_FRACTION * R)
     if not flipped and not len(overlaps):
         return None
     return {"flipped": int(flipped), "overlaps": int(len(overlaps)), "nodes": overlaps.tolist()[:20]}
@@ -68,17 +67,17 @@ def pinned_at_boundary(growth, surface, ids: np.ndarray, R: float, *, error: flo
     length: their place lies beyond the boundary (they would drag the grid towards it), so their
     branch ends there."""
     ids = np.asarray(ids, dtype=np.int64)
-    x = growth.positions()
-    on_edge = surface.distance_to_boundary(surface.to_world(x[ids])) < 1e-3 * R
+    x = growth.positions(ids)
+    on_edge = surface.distance_to_boundary(surface.to_world(x)) < 1e-3 * R
     if not on_edge.any():
         return np.zeros(0, dtype=np.int64)
     link = growth.link[ids]
     ends = np.where(link >= 0, link, ids[:, None])
-    off = np.abs(np.linalg.norm(x[ends] - x[ids][:, None], axis=2) - growth.rest[ids]) * (link >= 0)
+    off = np.abs(np.linalg.norm(growth.positions(ends) - x[:, None], axis=2) - growth.rest[ids]) * (link >= 0)
     return ids[on_edge & (off.max(axis=1) > error)]
 
 
-def _flipped_faces(growth, surface, ids, x) -> int:
+def _flipped_faces(growth, surface, ids) -> int:
     lattice = growth.lattice
     template = lattice.cell_faces(np.zeros((1, 2), dtype=np.int64))
     offsets = np.unique(template.reshape(-1, 2), axis=0)
@@ -91,18 +90,19 @@ def _flipped_faces(growth, surface, ids, x) -> int:
     if not faces:
         return 0
     faces = np.array(sorted(faces), dtype=np.int64)
-    p = x[faces]
+    p = growth.positions(faces)
     normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     surface_normal = surface_normals(surface, surface.to_world(p.mean(axis=1)))
     return int(np.sum(np.einsum("ij,ij->i", normal, surface_normal) <= 0.0))
 
 
-def _overlapping_nodes(growth, ids, context, x, radius, chunk=256) -> np.ndarray:
+def _overlapping_nodes(growth, ids, context, radius, chunk=256) -> np.ndarray:
     others = np.concatenate([ids, np.setdiff1d(context, ids)])
+    x_ids, x_others = growth.positions(ids), growth.positions(others)
     hits = []
     for start in range(0, len(ids), chunk):  # chunks bound the (chunk, others) distance matrix
         part = ids[start:start + chunk]
-        d = np.linalg.norm(x[part][:, None, :] - x[others][None, :, :], axis=2)
+        d = np.linalg.norm(x_ids[start:start + chunk][:, None, :] - x_others[None, :, :], axis=2)
         linked = (growth.link[part][:, :, None] == others[None, None, :]).any(axis=1)
         linked |= part[:, None] == others[None, :]
         hits.append(part[((d < radius) & ~linked).any(axis=1)])
