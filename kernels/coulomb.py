@@ -157,8 +157,9 @@ def coulomb_move_kernel(
     best_e = e0
     for _attempt in range(tries):
         c = pull_back(mesh, p + lam * d, attraction, max_dist)
-        c = limit_motion(c, node_anchor[i], limit)
-        c = pull_back(mesh, c, attraction, max_dist)
+        clamped = limit_motion(c, node_anchor[i], limit)
+        if wp.length_sq(clamped - c) > 0.0:  # the clamp moved it off the surface again
+            c = pull_back(mesh, clamped, attraction, max_dist)
         e = node_energy(i, c, node_x, node_link, node_rest, node_state, grid, context_node,
                         overlap_radius, query_radius)
         if e < best_e:

@@ -86,7 +86,9 @@ class Relaxer:
         self.device = growth.device
         self.overlap_radius = settings.overlap * R
         self.query_radius = 1.25 * self.overlap_radius  # slack for moves since the last build
-        self.max_dist = 3.0 * R
+        # A move starts on the surface and steps a fraction of a rod: its closest surface point is
+        # well within R, and a short query radius keeps the BVH traversal short.
+        self.max_dist = R
         self.cell = 2.0 * self.query_radius
         extent = np.asarray(bounds[1]) - np.asarray(bounds[0]) + 2.0 * self.max_dist
         dims = np.clip(np.ceil(extent / self.cell).astype(int), 1, 128)
