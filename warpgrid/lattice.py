@@ -18,19 +18,12 @@ class HexLattice:
 
     directions = np.array([(1, 0), (0, 1), (-1, 1), (-1, 0), (0, -1), (1, -1)], dtype=np.int64)
     colours = 3
-    regular_valence = 6
 
     @staticmethod
     def colour(coords: np.ndarray) -> np.ndarray:
         """(N,) colour in {0, 1, 2}: (q - r) mod 3 differs between any two neighbours."""
         coords = np.asarray(coords).reshape(-1, 2)
         return (coords[:, 0] - coords[:, 1]) % 3
-
-    @staticmethod
-    def ring(coords: np.ndarray) -> np.ndarray:
-        """(N,) hex distance from the origin."""
-        q, r = np.asarray(coords).reshape(-1, 2).T
-        return (np.abs(q) + np.abs(r) + np.abs(q + r)) // 2
 
     @classmethod
     def ring_coords(cls, k: int) -> np.ndarray:
@@ -66,7 +59,6 @@ class QuadLattice:
 
     directions = np.array([(1, 0), (0, 1), (-1, 0), (0, -1)], dtype=np.int64)
     colours = 2
-    regular_valence = 4
 
     @staticmethod
     def colour(coords: np.ndarray) -> np.ndarray:
