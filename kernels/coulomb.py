@@ -64,7 +64,7 @@ def node_energy(
 
 
 @wp.func
-def coulomb_direction(
+def energy_and_direction(
     i: int,
     p: wp.vec3,
     node_x: wp.array(dtype=wp.vec3),
@@ -75,9 +75,11 @@ def coulomb_direction(
     context_node: wp.array(dtype=wp.int32),
     overlap_radius: float,
     query_radius: float,
-) -> wp.vec3:
-    """Search direction d_i = sum_j (R_ij / L_ij)^2 (L_ij - R_ij) u_ij: a pair closer than its
-    threshold repels, a farther one attracts, with a Coulomb weight."""
+):
+    """E_s at p (as node_energy) and the search direction d_i = sum_j (R_ij / L_ij)^2 (L_ij - R_ij)
+    u_ij, in one pass: a pair closer than its threshold repels, a farther one attracts, with a
+    Coulomb weight."""
+    e = float(0.0)
     d = wp.vec3(0.0)
     for k in range(node_link.shape[1]):
         j = node_link[i, k]
@@ -85,8 +87,9 @@ def coulomb_direction(
             if node_state[j] != NODE_UNBORN:
                 delta = node_x[j] - p
                 l = wp.length(delta)
+                rest = node_rest[i, k]
+                e += (l - rest) * (l - rest)
                 if l > 0.0:
-                    rest = node_rest[i, k]
                     w = (rest / l) * (rest / l)
                     d += w * (l - rest) * (delta / l)
     query = wp.hash_grid_query(grid, p, query_radius)
@@ -96,11 +99,13 @@ def coulomb_direction(
         if j != i:
             delta = node_x[j] - p
             l = wp.length(delta)
-            if l < overlap_radius and l > 0.0:
+            if l < overlap_radius:
                 if not is_linked(i, j, node_link):
-                    w = (overlap_radius / l) * (overlap_radius / l)
-                    d += w * (l - overlap_radius) * (delta / l)
-    return d
+                    e += (l - overlap_radius) * (l - overlap_radius)
+                    if l > 0.0:
+                        w = (overlap_radius / l) * (overlap_radius / l)
+                        d += w * (l - overlap_radius) * (delta / l)
+    return e, d
 
 
 @wp.func
@@ -145,10 +150,8 @@ def coulomb_move_kernel(
     t = wp.tid()
     i = movers[t]
     p = node_x[i]
-    e0 = node_energy(i, p, node_x, node_link, node_rest, node_state, grid, context_node,
-                     overlap_radius, query_radius)
-    d = coulomb_direction(i, p, node_x, node_link, node_rest, node_state, grid, context_node,
-                          overlap_radius, query_radius)
+    e0, d = energy_and_direction(i, p, node_x, node_link, node_rest, node_state, grid, context_node,
+                                 overlap_radius, query_radius)
     # Seeded by node id, not thread id: the same node draws the same numbers on any device.
     rng = wp.rand_init(seed, i)
     lam = eta * (1.0 - wp.randf(rng))
