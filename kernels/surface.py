@@ -73,3 +73,20 @@ def project_kernel(
     elif is_off_surface(mesh, p, cp, face, min_offset):
         off = 1
     off_surface[t] = off
+
+
+@wp.kernel
+def closest_point_kernel(
+    mesh: wp.uint64,
+    points: wp.array(dtype=wp.vec3),
+    max_dist: float,
+    # outputs
+    closest: wp.array(dtype=wp.vec3),
+    face: wp.array(dtype=wp.int32),
+):
+    """Closest mesh point to each query point within ``max_dist``; a miss writes ``face = -1``
+    and leaves the query point itself in ``closest``."""
+    t = wp.tid()
+    cp, f, hit = closest_on_mesh(mesh, points[t], max_dist)
+    closest[t] = cp
+    face[t] = f

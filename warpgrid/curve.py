@@ -193,18 +193,20 @@ class Curve:
         """
         from pxr import Usd, UsdGeom
 
+        from .usd import open_stage, to_world_metres
+
         who = "Curve.from_usd"
         path = Path(path)
         if not path.is_file():
             raise FileNotFoundError(f"{who}: no such file: {path}")
-        stage = _open_stage(path, who)
+        stage = open_stage(path, who)
         curve_prim = _curve_prim(stage, path, prim, who)
         time = Usd.TimeCode.Default()
         if curve_prim.IsA(UsdGeom.NurbsCurves):
             local = _usd_nurbs(UsdGeom.NurbsCurves(curve_prim), time, f"{who}: {curve_prim.GetPath()}")
         else:
             local = _usd_basis(UsdGeom.BasisCurves(curve_prim), time, f"{who}: {curve_prim.GetPath()}")
-        return cls(_usd_to_world(stage, curve_prim, local, time))
+        return cls(to_world_metres(stage, curve_prim, local, time))
 
     @classmethod
     def plane_sections(
@@ -671,18 +673,6 @@ def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
 # ---------------------------------------------------------------------- USD
 
 
-def _open_stage(path: Path, who: str):
-    from pxr import Tf, Usd
-
-    try:
-        stage = Usd.Stage.Open(str(path))
-    except Tf.ErrorException as err:
-        raise ValueError(f"{who}: cannot open USD stage {path}: {err}") from None
-    if stage is None:
-        raise ValueError(f"{who}: cannot open USD stage {path}")
-    return stage
-
-
 def _curve_prim(stage, path: Path, prim_path: str | None, who: str):
     from pxr import UsdGeom
 
@@ -759,19 +749,6 @@ def _cubic_windows(points: np.ndarray, basis: str, wrap: str) -> np.ndarray:
             p = points
         starts = np.arange(len(p) - 3)
     return p[starts[:, None] + np.arange(4)]
-
-
-def _usd_to_world(stage, prim, points: np.ndarray, time) -> np.ndarray:
-    """Local points to world metres, Z-up (the rules of Surface.load)."""
-    from pxr import UsdGeom
-
-    m = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=np.float64)
-    points = points @ m[:3, :3] + m[3, :3]  # USD row-vector convention
-    if UsdGeom.StageHasAuthoredMetersPerUnit(stage):
-        points = points * UsdGeom.GetStageMetersPerUnit(stage)
-    if stage.HasAuthoredMetadata(UsdGeom.Tokens.upAxis) and UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y:
-        points = np.stack([points[:, 0], -points[:, 2], points[:, 1]], axis=1)
-    return points
 
 
 # ---------------------------------------------------------------------- plane sections

@@ -52,7 +52,7 @@ class Schedule:
         if points is None or surface is None or not len(points):
             return 1.0
         local = float(np.mean(surface.mean_curvature(np.asarray(points))))
-        reference = float(np.mean(surface.mean_curvature(surface.mesh.vertices)))
+        reference = surface.mean_abs_curvature
         if local <= 0.0 or reference <= 0.0:
             return self.k_max if local <= 0.0 < reference else 1.0
         return float(np.clip((reference / local) ** self.strength, self.k_min, self.k_max))

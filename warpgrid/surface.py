@@ -29,7 +29,7 @@ import numpy as np
 import trimesh
 import warp as wp
 
-from warpgrid.kernels.mesh_query import closest_point_kernel
+from warpgrid.kernels.surface import closest_point_kernel
 
 __all__ = ["Surface", "SurfaceGenerator"]
 
@@ -479,6 +479,13 @@ class Surface:
         """
         _, face, bary = self._project(points, math.inf, device, "Surface.mean_curvature")
         return np.einsum("...k,...k->...", self._vertex_curvature[self.faces[face]], bary)
+
+    @cached_property
+    def mean_abs_curvature(self) -> float:
+        """Area-weighted average of the absolute mean curvature over the surface [1/m] (the
+        reference of the curvature-driven size schedule); computed once."""
+        per_face = self._vertex_curvature[self.faces].mean(axis=1)
+        return float(per_face @ self.face_areas / self.area)
 
     def frame_at(self, point, *, device=None):
         """Tangent frame at the surface point closest to ``point``.
@@ -2020,14 +2027,11 @@ def _cap_holes(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.
 
 def _read_usd(path: Path, prim_path: str | None) -> tuple[np.ndarray, np.ndarray]:
     """Triangles of a UsdGeom.Mesh in world metres, Z-up."""
-    from pxr import Tf, Usd, UsdGeom
+    from pxr import Usd, UsdGeom
 
-    try:
-        stage = Usd.Stage.Open(str(path))
-    except Tf.ErrorException as err:
-        raise ValueError(f"Surface.load: cannot open USD stage {path}: {err}") from None
-    if stage is None:
-        raise ValueError(f"Surface.load: cannot open USD stage {path}")
+    from .usd import open_stage, to_world_metres
+
+    stage = open_stage(path, "Surface.load")
     if prim_path is not None:
         prim = stage.GetPrimAtPath(prim_path)
         if not prim.IsValid() or not prim.IsA(UsdGeom.Mesh):
@@ -2051,12 +2055,7 @@ def _read_usd(path: Path, prim_path: str | None) -> tuple[np.ndarray, np.ndarray
     faces = np.stack([indices[start], indices[start + k], indices[start + k + 1]], axis=1)
     if mesh.GetOrientationAttr().Get(time) == UsdGeom.Tokens.leftHanded:
         faces = faces[:, ::-1]
-    m = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=np.float64)
-    points = points @ m[:3, :3] + m[3, :3]  # USD row-vector convention
-    if UsdGeom.StageHasAuthoredMetersPerUnit(stage):
-        points *= UsdGeom.GetStageMetersPerUnit(stage)
-    if stage.HasAuthoredMetadata(UsdGeom.Tokens.upAxis) and UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y:
-        points = np.stack([points[:, 0], -points[:, 2], points[:, 1]], axis=1)
+    points = to_world_metres(stage, prim, points, time)
     if len(faces) == 0:
         raise ValueError(f"Surface.load: {prim.GetPath()} in {path} has no faces")
     return points, faces

@@ -38,6 +38,8 @@ __all__ = [
     "read_rounds",
     "read_frame",
     "read_time_codes",
+    "open_stage",
+    "to_world_metres",
 ]
 
 _EXTENSIONS = (".usdc", ".usda", ".usd")
@@ -556,12 +558,31 @@ def write_grid(path, nodes, rods, faces, *, surface=None):
 # --------------------------------------------------------------------------- reading back
 
 
-def _open(path):
+def open_stage(path, who: str = "warpgrid.usd"):
+    """Open a USD stage for reading; ValueError naming `who` if it cannot be opened."""
+    from pxr import Tf
+
     path = os.path.abspath(os.fspath(path))
-    stage = Usd.Stage.Open(path)
+    try:
+        stage = Usd.Stage.Open(path)
+    except Tf.ErrorException as err:
+        raise ValueError(f"{who}: cannot open USD stage {path}: {err}") from None
     if stage is None:
-        raise OSError(f"cannot open USD stage {path!r}")
+        raise ValueError(f"{who}: cannot open USD stage {path}")
     return stage
+
+
+def to_world_metres(stage, prim, points, time) -> np.ndarray:
+    """A prim's local points (K, 3) in world metres, Z up: its local-to-world transform, the
+    stage's authored metersPerUnit, and a turn to Z up when the authored upAxis is Y (unauthored
+    metadata reads as metres, Z up)."""
+    m = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(time), dtype=np.float64)
+    points = np.asarray(points, dtype=np.float64) @ m[:3, :3] + m[3, :3]  # USD row-vector convention
+    if UsdGeom.StageHasAuthoredMetersPerUnit(stage):
+        points = points * UsdGeom.GetStageMetersPerUnit(stage)
+    if stage.HasAuthoredMetadata(UsdGeom.Tokens.upAxis) and UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y:
+        points = np.stack([points[:, 0], -points[:, 2], points[:, 1]], axis=1)
+    return points
 
 
 def read_rounds(path):
@@ -595,7 +616,7 @@ def read_time_codes(path):
     list of int
         Sorted time codes; empty for a single-frame file from :func:`write_grid`.
     """
-    stage = _open(path)
+    stage = open_stage(path)
     attr = UsdGeom.Points.Get(stage, NODES_PATH).GetPointsAttr()
     return [int(round(t)) for t in attr.GetTimeSamples()]
 
@@ -620,7 +641,7 @@ def read_frame(path, time=None):
     faces : numpy.ndarray, shape (F, k), int32, or list of numpy.ndarray
         Node indices per face; a list of 1-D arrays when face sizes are mixed.
     """
-    stage = _open(path)
+    stage = open_stage(path)
     nodes_prim = UsdGeom.Points.Get(stage, NODES_PATH)
     points_attr = nodes_prim.GetPointsAttr()
     if time is None:
