@@ -6,12 +6,10 @@ parabolic shell), quads and triangulated, base curves at 90 and 60 degrees.
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
-import warp as wp
-from common import append
+from common import append, arguments
 from warpgrid.scenes import builders
 
 import warpgrid as wg
@@ -51,11 +49,7 @@ def fmt(full, interior, spec):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--device", default=None)
-    parser.add_argument("--no-append", action="store_true")
-    args = parser.parse_args()
-    wp.config.log_level = 30
+    args = arguments(__doc__)
     rows = ["| scene | alpha | grid | source | nodes | faces | mean rod (m) | alpha' | Q mean | Q std | "
             "within 1 / 3 / 5 / 8 cm (%) | interior quad rods within 1 mm | time (s) |",
             "| :--- | ---: | :--- | :--- | ---: | ---: | ---: | ---: | ---: | ---: | :--- | ---: | ---: |"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import datetime
 import os
 import platform
@@ -27,3 +28,15 @@ def append(title: str, body: str, *, device=None) -> None:
     stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     with RESULTS.open("a") as f:
         f.write(f"\n## {title}\n\n{stamp}, {machine(device)}\n\n{body.rstrip()}\n")
+
+
+def arguments(description: str, **extra) -> argparse.Namespace:
+    """The options every benchmark takes (--device, --no-append) plus `extra` (name -> add_argument
+    keywords), parsed; Warp is set to print warnings and errors only."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--device", default=None)
+    parser.add_argument("--no-append", action="store_true")
+    for name, options in extra.items():
+        parser.add_argument(name, **options)
+    wp.config.log_level = 30
+    return parser.parse_args()

@@ -5,11 +5,9 @@
 
 from __future__ import annotations
 
-import argparse
 import time
 
-import warp as wp
-from common import append
+from common import append, arguments
 from warpgrid.scenes import builders
 
 import warpgrid as wg
@@ -30,11 +28,7 @@ def pair(full, interior, fmt):
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--device", default=None)
-    parser.add_argument("--no-append", action="store_true")
-    args = parser.parse_args()
-    wp.config.log_level = 30
+    args = arguments(__doc__)
     surface = builders.roof()
     header = ("| R (m) | alpha | source | nodes | triangles | mean rod (m) | alpha' | Qt mean | Qt std | "
               "within 1 / 3 / 5 / 8 cm (%) | valence-6 interior | iterations | time (s) |\n"

@@ -9,23 +9,17 @@ A sphere cap (radius 4 x footprint) gridded at R = 1 m: footprint radius F gives
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import warp as wp
-from common import append
+from common import append, arguments
 from warpgrid.scenes import builders
 
 import warpgrid as wg
 
 
 def main():
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--device", default=None)
-    parser.add_argument("--sizes", type=float, nargs="+", default=[5.0, 10.0, 20.0])
-    parser.add_argument("--no-append", action="store_true")
-    args = parser.parse_args()
-    wp.config.log_level = 30
+    args = arguments(__doc__, **{"--sizes": {"type": float, "nargs": "+", "default": [5.0, 10.0, 20.0]}})
     wp.init()
     device = wp.get_device(args.device)
     warm = builders.sphere_cap(radius=20.0, footprint_radius=4.0, chord_tol=0.01)
@@ -46,7 +40,7 @@ def main():
             wp.synchronize_device(device)
             total = time.perf_counter() - start
             meta = grid.meta
-            rounds = meta["rings"]
+            rounds = meta["rings"] if name == "pbpm" else meta["fronts"]
             node_iterations = sum(r["iterations"] * r["nodes"] for r in rounds)
             if name == "pbpm" and meta.get("final_iterations"):
                 node_iterations += meta["final_iterations"] * len(grid.nodes)

@@ -146,8 +146,10 @@ def test_unknown_variant(tmp_path):
 
 def test_report_command_rebuilds_the_report_with_pictures(tmp_path):
     assert main(["run", str(write(tmp_path, SMALL_CAP)), "-o", str(tmp_path / "out"), "--quiet"]) == 0
-    for name in ("grid.png", "rods.png", "surface.obj"):
-        assert (tmp_path / "out" / name).stat().st_size > 10_000 or name == "surface.obj"
+    for name in ("grid.png", "rods.png"):
+        assert (tmp_path / "out" / name).stat().st_size > 10_000
+    surface = wg.Surface.load(tmp_path / "out" / "surface.obj")
+    assert len(surface.boundary_loops) == 1 and surface.area > 150.0  # the 8 m footprint cap
     assert main(["report", str(tmp_path / "out" / "grid.json"), "-o", str(tmp_path / "again")]) == 0
     text = (tmp_path / "again" / "report.md").read_text()
     assert "![grid over the surface](grid.png)" in text and "alpha'" in text

@@ -3,9 +3,9 @@ curvature-driven schedule on surfaces whose curvature is known."""
 
 import numpy as np
 import pytest
+from warpgrid.scenes import builders
 
 import warpgrid as wg
-from warpgrid.scenes import builders
 from warpgrid.sizing import as_schedule
 
 

@@ -133,8 +133,7 @@ def cbpm(
     track.iteration(0)
 
     sign0 = _orientation(b1, b2, s1, s2, surface, origin)
-    fronts: dict[int, np.ndarray] = {}
-    ring_info = []
+    front_info = []
     k = 1
     while max_fronts is None or k < max_fronts + 1:
         k += 1
@@ -164,11 +163,10 @@ def cbpm(
             stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
         folded = folded + [(int(i), 0.0) for i in pinned if int(i) not in {j for j, _ in folded}]
         growth.set_state(np.array([i for i, _ in folded], dtype=np.int64), NODE_UNBORN)
-        fronts[k] = ids
         info = {"ring": k, "nodes": int(len(ids) - len(folded)), "dropped": int((~on).sum() + len(folded)),
                 "iterations": result.iterations, "energy": result.energy_end, "converged": result.converged,
                 "estimate": max(k, 2 * max(base_counts.values()))}
-        ring_info.append(info)
+        front_info.append(info)
         if progress is not None:
             progress(dict(info, total_nodes=int(len(growth.alive()))))
 
@@ -182,11 +180,10 @@ def cbpm(
         "sizing_i": schedule_i.kind,
         "sizing_j": schedule_j.kind,
         "base_points": {f"{'ij'[a]}{'-' if s < 0 else '+'}": n for (a, s), n in base_counts.items()},
-        "fronts": ring_info,
-        "rings": ring_info,
+        "fronts": front_info,
         "stops": stops,
         "folds": [s for s in stops if s["reason"] == "fold"],
-        "iterations": int(sum(r["iterations"] for r in ring_info)),
+        "iterations": int(sum(r["iterations"] for r in front_info)),
         "device": str(device),
         "trimmed": bool(trim),
         "relax_seconds": relaxer.seconds,

@@ -93,10 +93,7 @@ def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Pat
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
     path = Path(path)
-    nodes = np.asarray(grid.nodes, dtype=np.float64).reshape(-1, 3)
-    rods = np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2)
-    target = _targets(grid, R)
-    flagged = _flags(grid, len(rods))
+    nodes, rods, target, flagged = _rod_data(grid, R)
     segments = nodes[rods]
     error = _relative_error(segments, target)
     limit = _colour_limit(error[~flagged])
@@ -244,10 +241,7 @@ def plot_rod_lengths(grid, path, *, tolerances=(0.01, 0.03, 0.05, 0.08), title=N
     from matplotlib.patches import Patch
 
     path = Path(path)
-    nodes = np.asarray(grid.nodes, dtype=np.float64).reshape(-1, 3)
-    rods = np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2)
-    target = _targets(grid, None)
-    flagged = _flags(grid, len(rods))
+    nodes, rods, target, flagged = _rod_data(grid, None)
     lengths = np.linalg.norm(nodes[rods[:, 1]] - nodes[rods[:, 0]], axis=1)
     uniform = len(target) == 0 or np.ptp(target) <= 1e-9 * max(float(target.max()), 1.0)
     centre = float(target[0]) if uniform and len(target) else (float(grid.R) if uniform else 0.0)
@@ -402,7 +396,7 @@ def _summary(grid) -> list[str]:
               if key not in _SHOWN and key not in _HIDDEN and _short(value)]
     if params:
         items.append("parameters: " + ", ".join(params))
-    rounds = meta.get("rings", meta.get("fronts"))
+    rounds = meta.get("fronts", meta.get("rings"))
     if isinstance(rounds, list):
         kind = "fronts" if "fronts" in meta else "rings"
         unconverged = sum(1 for r in rounds if isinstance(r, dict) and r.get("converged") is False)
@@ -449,6 +443,13 @@ def _value(value) -> str:
     if isinstance(value, (list, tuple)):
         return "(" + ", ".join(f"{v:.4g}" for v in value) + ")"
     return str(value)
+
+
+def _rod_data(grid, R):
+    """Nodes (N, 3), rods (E, 2), each rod's target length and its boundary flag."""
+    nodes = np.asarray(grid.nodes, dtype=np.float64).reshape(-1, 3)
+    rods = np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2)
+    return nodes, rods, _targets(grid, R), _flags(grid, len(rods))
 
 
 def _targets(grid, R) -> np.ndarray:
