@@ -10,17 +10,8 @@ from warpgrid.kernels import projection
 from warpgrid.scenes import builders
 
 import warpgrid
-from warpgrid import baselines
 from warpgrid.baselines import mapping
 from warpgrid.lattice import HexLattice, QuadLattice
-
-try:
-    from warpgrid.boundary import trim as _trim
-except ImportError:
-    _trim = None
-
-needs_trim = pytest.mark.skipif(_trim is None, reason="warpgrid.boundary.trim is not available yet: "
-                                "the trimmed mapping grid cannot be checked")
 
 R = 2.0
 
@@ -119,7 +110,6 @@ def test_plane_untrimmed_is_the_planar_lattice(plane, lattice, alpha):
     assert np.all(normal_z > 0)
 
 
-@needs_trim
 @pytest.mark.parametrize("lattice", ["tri", "quad"])
 @pytest.mark.parametrize("alpha", [0.0, 30.0])
 def test_plane_trimmed_is_exact_inside(plane, lattice, alpha):
@@ -158,12 +148,10 @@ def test_any_direction_projects_the_plane(plane):
     np.testing.assert_allclose(grid.rod_lengths[~along_y], R / math.cos(tilt), rtol=1e-5)
 
 
-def test_without_trim_projects_onto_the_surface_itself(plane, monkeypatch):
-    """Where warpgrid.boundary.trim is missing, trim=True warns and keeps the nodes whose ray hits
-    the surface itself: no extension, no boundary rods."""
-    monkeypatch.setattr(baselines, "_trim_function", lambda: None)
-    with pytest.warns(UserWarning, match="trim is not available"):
-        grid = mapping(plane, R, lattice="quad")
+def test_without_trim_projects_onto_the_surface_itself(plane):
+    """trim=False keeps the nodes whose ray hits the surface itself: no extension, no boundary
+    rods."""
+    grid = mapping(plane, R, lattice="quad", trim=False)
     assert grid.meta["extension"] == 0.0 and grid.meta["trimmed"] is False
     assert not grid.boundary_rods.any()
     assert np.all(np.abs(grid.nodes[:, :2]) <= 10.0 + 1e-6)
@@ -188,8 +176,7 @@ def test_curved_shell_stretches_rods_where_steep(cap):
     interior = ~grid.boundary_rods & (cap.distance_to_boundary(mid) > 1.5)
     crown, rim = interior & (rho < 3.0), interior & (rho > 8.0)
     assert grid.rod_lengths[rim].mean() > grid.rod_lengths[crown].mean() + 0.05
-    if _trim is not None:
-        assert report.coverage > 0.97
+    assert report.coverage > 0.97
 
 
 def test_parabolic_quad_mapping_is_distorted():

@@ -10,13 +10,14 @@ tables compare against (models 1, 14, 16 and the mapping grids of Table 7).
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 import warp as wp
 
+from .boundary import trim as trim_grid
 from .checks import positive
 from .grid import Grid
+from .growth import growth_surface
 from .kernels import projection as _kernels
 from .lattice import HexLattice, QuadLattice
 from .surface import Surface
@@ -132,13 +133,8 @@ def mapping(
     device = wp.get_device(device)
 
     # ---- what the rays hit: the extension, when it can be trimmed back afterwards
-    trim_fn = _trim_function() if trim else None
-    if trim and trim_fn is None:
-        warnings.warn(f"{where}: warpgrid.boundary.trim is not available; projecting onto the surface "
-                      "itself, untrimmed", stacklevel=2)
     margin = FOOTPRINT_MARGIN * R
-    extend = trim_fn is not None and hasattr(surface, "extended") and bool(surface.boundary_loops)
-    target = surface.extended(margin) if extend else surface
+    target = growth_surface(surface, margin if trim else 0.0)
 
     # ---- the planar lattice over the footprint
     centre = 0.5 * (surface.bounds[0] + surface.bounds[1])
@@ -196,8 +192,8 @@ def mapping(
         "R": R,
         "cast": int(len(coords)),
         "hit": int(hit.sum()),
-        "extension": margin if extend else 0.0,
-        "trimmed": trim_fn is not None,
+        "extension": margin if target is not surface else 0.0,
+        "trimmed": bool(trim),
         "device": str(device),
     }
     grid = Grid(
@@ -210,21 +206,12 @@ def mapping(
         method="mapping",
         meta=meta,
     )
-    if trim_fn is not None:
-        grid = trim_fn(grid, surface)
+    if trim:
+        grid = trim_grid(grid, surface)
     return grid
 
 
 # ---- helpers -----------------------------------------------------------------------------------
-
-
-def _trim_function():
-    """``warpgrid.boundary.trim``, or None where the boundary module lacks it."""
-    try:
-        from .boundary import trim as trim_fn
-    except ImportError:
-        return None
-    return trim_fn
 
 
 def _unit_direction(direction, where: str) -> np.ndarray:
