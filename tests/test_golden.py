@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from golden import DATA, SCENES, arrays, grow
 
 

@@ -9,18 +9,19 @@
 from . import sizing
 from .cbpm import cbpm
 from .curve import Curve
+from .errors import FoldError, GridError, GrowthWarning
 from .grid import Grid
 from .metrics import QualityReport, evaluate
 from .pbpm import pbpm
 from .relax import RelaxSettings
 from .surface import Surface
 from .usd import UsdRecorder
-from .watch import FoldError, GrowthWarning
 
 __all__ = [
     "Curve",
     "FoldError",
     "Grid",
+    "GridError",
     "GrowthWarning",
     "QualityReport",
     "RelaxSettings",

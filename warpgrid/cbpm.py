@@ -18,13 +18,14 @@ import warp as wp
 from .boundary import trim as trim_grid
 from .checks import positive
 from .curve import Curve, crossing
+from .errors import GrowthWarning
 from .growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth, growth_surface
 from .lattice import QuadLattice
 from .recording import GrowthRecording
 from .relax import Relaxer, RelaxSettings
 from .sizing import as_schedule
 from .surface import Surface
-from .watch import GrowthWarning, pinned_at_boundary, project_front, surface_normals
+from .watch import pinned_at_boundary, project_front, surface_normals
 
 __all__ = ["cbpm", "DIAGONALS"]
 

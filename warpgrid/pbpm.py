@@ -17,13 +17,14 @@ import warp as wp
 from .boundary import inside
 from .boundary import trim as trim_grid
 from .checks import positive
+from .errors import FoldError, GrowthWarning
 from .growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth, growth_surface
 from .lattice import HexLattice
 from .recording import GrowthRecording
 from .relax import Relaxer, RelaxSettings
 from .sizing import as_schedule
 from .surface import Surface
-from .watch import FoldError, GrowthWarning, find_folds, pinned_at_boundary, project_front
+from .watch import find_folds, pinned_at_boundary, project_front
 
 __all__ = ["pbpm"]
 

@@ -8,22 +8,10 @@ import warp as wp
 
 from .kernels.surface import project_kernel
 
-__all__ = ["FoldError", "GrowthWarning", "project_front", "find_folds", "pinned_at_boundary", "surface_normals"]
+__all__ = ["project_front", "find_folds", "pinned_at_boundary", "surface_normals"]
 
 # Closer than this (times R) and not linked: two nodes overlap.
 OVERLAP_FRACTION = 0.5
-
-
-class GrowthWarning(UserWarning):
-    """Growth stopped or went on past a problem (a fold, an overlap)."""
-
-
-class FoldError(RuntimeError):
-    """A front folded over itself or overlapped the grid; `ring` says which round."""
-
-    def __init__(self, message: str, *, ring: int):
-        super().__init__(message)
-        self.ring = ring
 
 
 def project_front(mesh: wp.Mesh, points: np.ndarray, R: float, device) -> tuple[np.ndarray, np.ndarray]:
