@@ -38,9 +38,9 @@ from roof_table import PAPER as ROOF_PAPER  # noqa: E402
 from warpgrid.scenes import builders  # noqa: E402
 
 import warpgrid as wg  # noqa: E402
-from warpgrid import baselines  # noqa: E402
 from warpgrid.boundary import trim as trim_grid  # noqa: E402
-from warpgrid.cbpm import _triangulate  # noqa: E402
+from warpgrid.methods.cbpm import _triangulate  # noqa: E402
+from warpgrid.methods.mapping import FOOTPRINT_MARGIN, mapping  # noqa: E402
 from warpgrid.report import plot_grid, plot_rod_lengths  # noqa: E402
 
 OUT = HERE / "PAPER.md"
@@ -125,23 +125,23 @@ def execute(key, label, make, surface):
 def mapping_grid(surface, R, *, kind: str, angle: int):
     """The mapping baseline in the direction of CBPM's base curves at `angle` degrees.
 
-    90 quad: ``baselines.mapping(lattice="quad")`` (squares along x and y);
-    60 tri: ``baselines.mapping(lattice="tri")`` (equilateral triangles, rows at 0, 60, 120 deg);
+    90 quad: ``mapping(lattice="quad")`` (squares along x and y);
+    60 tri: ``mapping(lattice="tri")`` (equilateral triangles, rows at 0, 60, 120 deg);
     90 tri: the square lattice triangulated along one consistent diagonal, as CBPM triangulates;
     60 quad: the 60-degree rhombi (lattice axes at 0 and 60 degrees), the triangle lattice
     without its third rod direction. The last two are built here from the untrimmed mapping on
     the surface extended by 3 R, then cut with ``warpgrid.boundary.trim`` as the API does.
     """
     if (kind, angle) == ("quad", 90):
-        return baselines.mapping(surface, R, lattice="quad")
+        return mapping(surface, R, lattice="quad")
     if (kind, angle) == ("tri", 60):
-        return baselines.mapping(surface, R, lattice="tri")
-    extended = surface.extended(baselines.FOOTPRINT_MARGIN * R)
+        return mapping(surface, R, lattice="tri")
+    extended = surface.extended(FOOTPRINT_MARGIN * R)
     if angle == 90:  # triangulated squares
-        raw = baselines.mapping(extended, R, lattice="quad", trim=False)
+        raw = mapping(extended, R, lattice="quad", trim=False)
         grid = _triangulate(raw, "consistent", R)
     else:  # 60-degree rhombi from the triangle lattice's (q, r) coordinates
-        raw = baselines.mapping(extended, R, lattice="tri", trim=False)
+        raw = mapping(extended, R, lattice="tri", trim=False)
         grid = _rhombi(raw, R)
     grid.method = "mapping"
     grid.meta = dict(raw.meta, lattice=f"{kind} {angle}")
@@ -308,7 +308,7 @@ def run_roof():
         execute(("roof", "pbpm-paper", 2.0, alpha), f"roof PBPM paper mode R=2 alpha={alpha}",
                 lambda a=alpha: wg.pbpm(surface, 2.0, alpha=a, mode="paper"), surface)
         execute(("roof", "mapping", 2.0, alpha), f"roof mapping tri R=2 alpha={alpha}",
-                lambda a=alpha: baselines.mapping(surface, 2.0, lattice="tri", alpha=a), surface)
+                lambda a=alpha: mapping(surface, 2.0, lattice="tri", alpha=a), surface)
 
 
 CBPM_SCENES = (("random_surface", 2.5), ("admirant", 2.1), ("parabolic", 2.5))

@@ -1,8 +1,12 @@
-"""Scatter updates into capacity-sized node buffers (rows that a new round touched)."""
+"""Node states, and scatter/gather between capacity-sized node buffers and the rows a round touches."""
 
 import warp as wp
 
 wp.set_module_options({"enable_backward": False})
+
+NODE_UNBORN = wp.constant(0)  # never placed, or dropped off the surface
+NODE_FIXED = wp.constant(1)
+NODE_FREE = wp.constant(2)
 
 
 @wp.kernel
@@ -60,3 +64,15 @@ def anchor_here_kernel(
     """Re-anchor the motion limit of nodes `ids` at their current position."""
     t = wp.tid()
     node_anchor[ids[t]] = node_x[ids[t]]
+
+
+@wp.kernel
+def gather_points_kernel(
+    node_x: wp.array(dtype=wp.vec3),
+    ids: wp.array(dtype=wp.int32),
+    # outputs
+    points: wp.array(dtype=wp.vec3),
+):
+    """Copy the positions of a node subset into a contiguous buffer (for the hash grid)."""
+    t = wp.tid()
+    points[t] = node_x[ids[t]]

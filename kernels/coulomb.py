@@ -11,13 +11,10 @@ hash grid finds closer than the overlap radius r_o (they only repel).
 
 import warp as wp
 
-from .surface import limit_motion, pull_back
+from .buffers import NODE_UNBORN
+from .closest import limit_motion, pull_back
 
 wp.set_module_options({"enable_backward": False})
-
-NODE_UNBORN = wp.constant(0)  # never placed, or dropped off the surface
-NODE_FIXED = wp.constant(1)
-NODE_FREE = wp.constant(2)
 
 
 @wp.func
@@ -29,7 +26,7 @@ def is_linked(i: int, j: int, node_link: wp.array2d(dtype=wp.int32)) -> bool:
 
 
 @wp.func
-def node_energy(
+def neighbour_terms(
     i: int,
     p: wp.vec3,
     node_x: wp.array(dtype=wp.vec3),
@@ -40,45 +37,12 @@ def node_energy(
     context_node: wp.array(dtype=wp.int32),
     overlap_radius: float,
     query_radius: float,
-) -> float:
-    """E_s of eq. 7 at position p: sum of (L_ij - R_ij)^2 over links, plus (L - r_o)^2 for each
-    unlinked node inside the overlap radius."""
-    e = float(0.0)
-    for k in range(node_link.shape[1]):
-        j = node_link[i, k]
-        if j >= 0:
-            if node_state[j] != NODE_UNBORN:
-                d = wp.length(p - node_x[j]) - node_rest[i, k]
-                e += d * d
-    query = wp.hash_grid_query(grid, p, query_radius)
-    c = int(0)
-    while wp.hash_grid_query_next(query, c):
-        j = context_node[c]
-        if j != i:
-            l = wp.length(p - node_x[j])
-            if l < overlap_radius:
-                if not is_linked(i, j, node_link):
-                    d = l - overlap_radius
-                    e += d * d
-    return e
-
-
-@wp.func
-def energy_and_direction(
-    i: int,
-    p: wp.vec3,
-    node_x: wp.array(dtype=wp.vec3),
-    node_link: wp.array2d(dtype=wp.int32),
-    node_rest: wp.array2d(dtype=float),
-    node_state: wp.array(dtype=wp.int32),
-    grid: wp.uint64,
-    context_node: wp.array(dtype=wp.int32),
-    overlap_radius: float,
-    query_radius: float,
+    with_direction: bool,
 ):
-    """E_s at p (as node_energy) and the search direction d_i = sum_j (R_ij / L_ij)^2 (L_ij - R_ij)
-    u_ij, in one pass: a pair closer than its threshold repels, a farther one attracts, with a
-    Coulomb weight."""
+    """The one neighbour walk of node i placed at p: E_s of eq. 7 (sum of (L_ij - R_ij)^2 over its
+    links, plus (L - r_o)^2 for each unlinked node inside the overlap radius) and, if
+    `with_direction`, the search direction d_i = sum_j (R_ij / L_ij)^2 (L_ij - R_ij) u_ij: a pair
+    closer than its threshold repels, a farther one attracts, with a Coulomb weight."""
     e = float(0.0)
     d = wp.vec3(0.0)
     for k in range(node_link.shape[1]):
@@ -89,7 +53,7 @@ def energy_and_direction(
                 l = wp.length(delta)
                 rest = node_rest[i, k]
                 e += (l - rest) * (l - rest)
-                if l > 0.0:
+                if with_direction and l > 0.0:
                     w = (rest / l) * (rest / l)
                     d += w * (l - rest) * (delta / l)
     query = wp.hash_grid_query(grid, p, query_radius)
@@ -102,7 +66,7 @@ def energy_and_direction(
             if l < overlap_radius:
                 if not is_linked(i, j, node_link):
                     e += (l - overlap_radius) * (l - overlap_radius)
-                    if l > 0.0:
+                    if with_direction and l > 0.0:
                         w = (overlap_radius / l) * (overlap_radius / l)
                         d += w * (l - overlap_radius) * (delta / l)
     return e, d
@@ -150,8 +114,8 @@ def coulomb_move_kernel(
     t = wp.tid()
     i = movers[t]
     p = node_x[i]
-    e0, d = energy_and_direction(i, p, node_x, node_link, node_rest, node_state, grid, context_node,
-                                 overlap_radius, query_radius)
+    e0, d = neighbour_terms(i, p, node_x, node_link, node_rest, node_state, grid, context_node,
+                            overlap_radius, query_radius, True)
     # Seeded by node id, not thread id: the same node draws the same numbers on any device.
     rng = wp.rand_init(seed, i)
     lam = eta * (1.0 - wp.randf(rng))
@@ -163,8 +127,8 @@ def coulomb_move_kernel(
         clamped = limit_motion(c, node_anchor[i], limit)
         if wp.length_sq(clamped - c) > 0.0:  # the clamp moved it off the surface again
             c = pull_back(mesh, clamped, attraction, max_dist)
-        e = node_energy(i, c, node_x, node_link, node_rest, node_state, grid, context_node,
-                        overlap_radius, query_radius)
+        e, _d = neighbour_terms(i, c, node_x, node_link, node_rest, node_state, grid, context_node,
+                                overlap_radius, query_radius, False)
         if e < best_e:
             best = c
             best_e = e
@@ -203,17 +167,6 @@ def energy_kernel(
     """E_s of each mover at its current position."""
     t = wp.tid()
     i = movers[t]
-    energy[t] = node_energy(i, node_x[i], node_x, node_link, node_rest, node_state, grid, context_node,
-                            overlap_radius, query_radius)
-
-
-@wp.kernel
-def gather_points_kernel(
-    node_x: wp.array(dtype=wp.vec3),
-    ids: wp.array(dtype=wp.int32),
-    # outputs
-    points: wp.array(dtype=wp.vec3),
-):
-    """Copy the positions of a node subset into a contiguous buffer (for the hash grid)."""
-    t = wp.tid()
-    points[t] = node_x[ids[t]]
+    e, _d = neighbour_terms(i, node_x[i], node_x, node_link, node_rest, node_state, grid, context_node,
+                            overlap_radius, query_radius, False)
+    energy[t] = e

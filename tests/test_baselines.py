@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 import trimesh
 import warp as wp
-from warpgrid.kernels import projection
+from warpgrid.kernels import raycast as projection
 from warpgrid.scenes import builders
 
 import warpgrid
-from warpgrid.baselines import mapping
-from warpgrid.lattice import HexLattice, QuadLattice
+from warpgrid.growth.lattice import HexLattice, QuadLattice
+from warpgrid.methods.mapping import mapping
 
 R = 2.0
 

@@ -3,16 +3,10 @@
 import numpy as np
 import pytest
 import warp as wp
-from warpgrid.kernels.coulomb import (
-    NODE_FREE,
-    NODE_UNBORN,
-    commit_kernel,
-    coulomb_move_kernel,
-    energy_kernel,
-    gather_points_kernel,
-)
+from warpgrid.kernels.closest import project_kernel
+from warpgrid.kernels.buffers import NODE_FREE, NODE_UNBORN, gather_points_kernel
+from warpgrid.kernels.coulomb import commit_kernel, coulomb_move_kernel, energy_kernel
 from warpgrid.kernels.mirror import mirror_predict_kernel
-from warpgrid.kernels.surface import project_kernel
 
 DEVICE = "cpu"
 

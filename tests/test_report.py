@@ -9,7 +9,7 @@ from warpgrid.scenes import builders
 
 import warpgrid
 from warpgrid import report
-from warpgrid.baselines import mapping
+from warpgrid.methods.mapping import mapping
 
 matplotlib = pytest.importorskip("matplotlib", reason="pictures need matplotlib: pip install warpgrid[plot]")
 from matplotlib import colors as mcolors  # noqa: E402

@@ -7,7 +7,7 @@ import pytest
 import trimesh
 import warp as wp
 from meshes import grid_patch
-from warpgrid.kernels.surface import closest_point_kernel
+from warpgrid.kernels.closest import closest_point_kernel
 
 from warpgrid.surface import Surface
 

@@ -7,13 +7,12 @@
 """
 
 from . import sizing
-from .cbpm import cbpm
 from .curve import Curve
 from .errors import FoldError, GridError, GrowthWarning
 from .grid import Grid
+from .growth import RelaxSettings
+from .methods import cbpm, mapping, pbpm
 from .metrics import QualityReport, evaluate
-from .pbpm import pbpm
-from .relax import RelaxSettings
 from .surface import Surface
 from .usd import UsdRecorder
 
@@ -29,6 +28,7 @@ __all__ = [
     "UsdRecorder",
     "cbpm",
     "evaluate",
+    "mapping",
     "pbpm",
     "sizing",
 ]

@@ -38,7 +38,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .relax import RelaxSettings
+from .growth import RelaxSettings
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -184,8 +184,7 @@ class Scene:
 
     def run(self, *, device=None, recorder=None, progress=None, surface=None):
         """Grow the grid of this scene; returns (grid, surface)."""
-        from .cbpm import cbpm
-        from .pbpm import pbpm
+        from .methods import cbpm, pbpm
 
         surface = surface or self.build_surface()
         params = dict(self.params)

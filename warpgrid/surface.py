@@ -29,7 +29,7 @@ import numpy as np
 import trimesh
 import warp as wp
 
-from warpgrid.kernels.surface import closest_point_kernel
+from warpgrid.kernels.closest import closest_point_kernel
 
 __all__ = ["Surface", "SurfaceGenerator"]
 

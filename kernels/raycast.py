@@ -1,6 +1,6 @@
 """Ray casts onto a :class:`warp.Mesh`: the projection of the mapping method (paper 3.3, 4.2.2).
 
-Used by :func:`warpgrid.baselines.mapping`: each planar lattice node is cast along one direction
+Used by :func:`warpgrid.methods.mapping.mapping`: each planar lattice node is cast along one direction
 onto the surface, and the first hit is the node. Coordinates are the surface's local (recentred)
 frame, in metres, float32.
 """

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from .kernels.surface import project_kernel
+from ..kernels.closest import project_kernel
 
 __all__ = ["project_front", "find_folds", "pinned_at_boundary", "surface_normals"]
 

@@ -11,21 +11,18 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
-import warp as wp
 
-from .boundary import trim as trim_grid
-from .checks import positive
-from .curve import Curve, crossing
-from .errors import GrowthWarning
-from .growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth, growth_surface
-from .lattice import QuadLattice
-from .recording import GrowthRecording
-from .relax import Relaxer, RelaxSettings
-from .sizing import as_schedule
-from .surface import Surface
-from .watch import pinned_at_boundary, project_front, surface_normals
+from ..checks import positive
+from ..curve import Curve, crossing
+from ..errors import GrowthWarning
+from ..grid import Grid
+from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, QuadLattice, RelaxSettings, pinned_at_boundary, surface_normals
+from ..sizing import as_schedule
+from ..surface import Surface
+from .run import GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["cbpm", "DIAGONALS"]
 
@@ -89,88 +86,31 @@ def cbpm(
         Quads (or triangles), lattice coordinates (i, j), ``meta["stops"]`` listing where and why
         branches stopped.
     """
-    if not isinstance(surface, Surface):
-        raise TypeError(f"cbpm: surface must be a warpgrid.Surface, got {type(surface).__name__}")
-    R = positive(R, "R", "cbpm")
+    R = check_surface_and_R(surface, R, "cbpm")
     if diagonal not in DIAGONALS:
         raise ValueError(f"cbpm: diagonal must be one of {DIAGONALS}, got {diagonal!r}")
     fold_angle = positive(fold_angle, "fold_angle", "cbpm")
     settings = settings or RelaxSettings(tolerance=1e-5)
     schedule_i, schedule_j = as_schedule(sizing_i), as_schedule(sizing_j)
-    device = wp.get_device(device)
     b1, b2 = _base_curves(curves, surface)
     tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", "cbpm")
     origin, s1, s2 = crossing(b1, b2, tolerance=tolerance)
-    truth = surface
+    grow_on = surface
     if trim:
-        margin = _covering_margin(truth, b1, b2, s1, s2, origin, extension * R)
-        surface = growth_surface(truth, margin)
-        b1, b2 = _base_curves((b1.extended(2 * margin), b2.extended(2 * margin)), surface)
+        margin = _covering_margin(surface, b1, b2, s1, s2, origin, extension * R)
+        grow_on = growth_surface(surface, margin)
+        b1, b2 = _base_curves((b1.extended(2 * margin), b2.extended(2 * margin)), grow_on)
         origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
-    mesh = surface.wp_mesh(device)
-
-    growth = Growth(QuadLattice, device=device)
-    relaxer = Relaxer(growth, mesh, R, surface.to_local(surface.bounds), settings, seed=seed)
-    track = GrowthRecording(growth, truth, recorder)
-    factor_i = _Factors(schedule_i, surface, R)
-    factor_j = _Factors(schedule_j, surface, R)
-
-    def rod_rest(a, b):
-        if a[0] != b[0]:  # a rod along B1, in column max(|i|)
-            return R * factor_i(max(abs(a[0]), abs(b[0])))
-        return R * factor_j(max(abs(a[1]), abs(b[1])))
-
-    stops: list[dict] = []
-    centre = growth.add(np.zeros((1, 2)), 0, rod_rest)
-    growth.place(centre, surface.to_local(origin[None]), NODE_FIXED)
-    base_counts = {}
-    for axis, curve, s, factor in ((0, b1, s1, factor_i), (1, b2, s2, factor_j)):
-        halves = curve.split_at(s)  # each starts at O: (towards the curve's start, towards its end)
-        factor.halves = [h for h in halves if h is not None]
-        for sign, half in zip((-1, 1), halves):
-            base_counts[(axis, sign)] = _place_base(growth, surface, mesh, half, origin, axis, sign, R, factor,
-                                                    rod_rest, device, stops)
-    track.begin("base curves")
-    track.iteration(0)
-
-    sign0 = _orientation(b1, b2, s1, s2, surface, origin)
-    front_info = []
-    k = 1
-    while max_fronts is None or k < max_fronts + 1:
-        k += 1
-        coords = _front_coords(k)
-        stencils = growth.stencils(coords)
-        complete = (stencils[:, 0, 0] >= 0) & (stencils[:, 0, 2] >= 0)
-        coords, stencils = coords[complete], stencils[complete]
-        if not len(coords):
+    run = GrowthRun(surface, grow_on, R, QuadLattice, settings=settings, seed=seed, device=device,
+                    recorder=recorder)
+    fronts = _Fronts(run, _Factors(schedule_i, grow_on, R), _Factors(schedule_j, grow_on, R), fold_angle, progress)
+    fronts.place_base_curves(b1, b2, s1, s2, origin)
+    fronts.sign0 = _orientation(b1, b2, s1, s2, grow_on, origin)
+    while max_fronts is None or fronts.k < max_fronts + 1:
+        if not fronts.grow():
             break
-        placed, on = project_front(mesh, growth.predict(stencils), R, device)
-        for c in coords[~on]:
-            stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
-        if not on.any():
-            break
-        ids = growth.add(coords[on], k, rod_rest)
-        growth.place(ids, placed[on], NODE_FREE)
-        nearby = [growth.index[tuple(c)] for c in _band_coords(k) if tuple(c) in growth.index]
-        track.begin(f"front {k}")
-        result = relaxer.relax(ids, np.array(nearby, dtype=np.int64), round_index=k, on_iteration=track.iteration)
-        growth.set_state(ids, NODE_FIXED)
-        folded = _folded(growth, surface, ids, sign0, fold_angle)
-        for i, angle in folded:
-            c = growth.coords[i]
-            stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "fold", "angle": angle})
-        for i in (pinned := pinned_at_boundary(growth, surface, ids, R, error=1e-3 * R)):
-            c = growth.coords[i]
-            stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
-        folded = folded + [(int(i), 0.0) for i in pinned if int(i) not in {j for j, _ in folded}]
-        growth.set_state(np.array([i for i, _ in folded], dtype=np.int64), NODE_UNBORN)
-        info = {"ring": k, "nodes": int(len(ids) - len(folded)), "dropped": int((~on).sum() + len(folded)),
-                "iterations": result.iterations, "energy": result.energy_end, "converged": result.converged,
-                "estimate": max(k, 2 * max(base_counts.values()))}
-        front_info.append(info)
-        if progress is not None:
-            progress(dict(info, total_nodes=int(len(growth.alive()))))
 
+    stops = fronts.stops
     meta = {
         "method": "cbpm",
         "R": R,
@@ -180,30 +120,106 @@ def cbpm(
         "diagonal": diagonal,
         "sizing_i": schedule_i.kind,
         "sizing_j": schedule_j.kind,
-        "base_points": {f"{'ij'[a]}{'-' if s < 0 else '+'}": n for (a, s), n in base_counts.items()},
-        "fronts": front_info,
+        "base_points": {f"{'ij'[a]}{'-' if s < 0 else '+'}": n for (a, s), n in fronts.base_counts.items()},
+        "fronts": fronts.info,
         "stops": stops,
         "folds": [s for s in stops if s["reason"] == "fold"],
-        "iterations": int(sum(r["iterations"] for r in front_info)),
-        "device": str(device),
-        "trimmed": bool(trim),
-        "relax_seconds": relaxer.seconds,
-        "launches": relaxer.launches,
+        "iterations": int(sum(r["iterations"] for r in fronts.info)),
     }
+    meta.update(run.run_meta(trim))
     if meta["folds"]:
         first = meta["folds"][0]
         warnings.warn(f"cbpm: {len(meta['folds'])} nodes would fold their quad (first {first['node']} in front "
                       f"{first['front']}, angle {first['angle']:.1f} deg); their branches stop there "
                       "(grid.meta['stops'])", GrowthWarning, stacklevel=2)
-    grid = growth.to_grid(surface, R, method="cbpm", meta=meta)
-    if sign0 < 0:  # lattice (i, j) turns clockwise about the surface normal: flip the quads
+    grid = run.grid("cbpm", meta)
+    if fronts.sign0 < 0:  # lattice (i, j) turns clockwise about the surface normal: flip the quads
         grid.faces = grid.faces[:, ::-1].copy()
     if triangulate:
         grid = _triangulate(grid, diagonal, R)
-    if trim:
-        grid = trim_grid(grid, truth, merge=merge)
-    track.finish(grid)
-    return grid
+    return run.finish(grid, trim=trim, merge=merge)
+
+
+@dataclass
+class _Fronts:
+    """The anti-diagonal fronts |i| + |j| = k of one CBPM run, over all four quadrants."""
+
+    run: GrowthRun
+    factor_i: _Factors
+    factor_j: _Factors
+    fold_angle: float
+    progress: Callable[[dict], None] | None
+    k: int = 1
+    sign0: float = 1.0
+    stops: list = field(default_factory=list)
+    info: list = field(default_factory=list)
+    base_counts: dict = field(default_factory=dict)
+
+    def rod_rest(self, a, b) -> float:
+        """Rest length of the rod between lattice nodes a and b (eq. 17)."""
+        R = self.run.R
+        if a[0] != b[0]:  # a rod along B1, in column max(|i|)
+            return R * self.factor_i(max(abs(a[0]), abs(b[0])))
+        return R * self.factor_j(max(abs(a[1]), abs(b[1])))
+
+    def place_base_curves(self, b1, b2, s1, s2, origin):
+        """Fix the crossing O and the nodes along both base curves, divided at chords k_n R."""
+        run = self.run
+        centre = run.growth.add(np.zeros((1, 2)), 0, self.rod_rest)
+        run.growth.place(centre, run.surface.to_local(origin[None]), NODE_FIXED)
+        for axis, curve, s, factor in ((0, b1, s1, self.factor_i), (1, b2, s2, self.factor_j)):
+            halves = curve.split_at(s)  # each starts at O: (towards the curve's start, towards its end)
+            factor.halves = [h for h in halves if h is not None]
+            for sign, half in zip((-1, 1), halves):
+                self.base_counts[(axis, sign)] = _place_base(run, half, axis, sign, factor, self.rod_rest, self.stops)
+        run.track.begin("base curves")
+        run.track.iteration(0)
+
+    def grow(self) -> bool:
+        """Predict, relax and check front k + 1; False when no node of it can be placed."""
+        run, growth = self.run, self.run.growth
+        self.k += 1
+        k = self.k
+        coords = _front_coords(k)
+        stencils = growth.stencils(coords)
+        complete = (stencils[:, 0, 0] >= 0) & (stencils[:, 0, 2] >= 0)
+        coords, stencils = coords[complete], stencils[complete]
+        if not len(coords):
+            return False
+        placed, on = run.project(growth.predict(stencils))
+        for c in coords[~on]:
+            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
+        if not on.any():
+            return False
+        ids = growth.add(coords[on], k, self.rod_rest)
+        growth.place(ids, placed[on], NODE_FREE)
+        nearby = [growth.index[tuple(c)] for c in _band_coords(k) if tuple(c) in growth.index]
+        result = run.relax(ids, np.array(nearby, dtype=np.int64), round_index=k, label=f"front {k}")
+        growth.set_state(ids, NODE_FIXED)
+        dropped = self._stop_branches(ids, k)
+        growth.set_state(np.array(dropped, dtype=np.int64), NODE_UNBORN)
+        info = {"ring": k, "nodes": int(len(ids) - len(dropped)), "dropped": int((~on).sum() + len(dropped)),
+                "iterations": result.iterations, "energy": result.energy_end, "converged": result.converged,
+                "estimate": max(k, 2 * max(self.base_counts.values()))}
+        self.info.append(info)
+        if self.progress is not None:
+            self.progress(dict(info, total_nodes=int(len(growth.alive()))))
+        return True
+
+    def _stop_branches(self, ids: np.ndarray, k: int) -> list[int]:
+        """Nodes of front k whose quad folds, or that are held on the growth surface's edge: their
+        branches stop there (listed in ``stops``)."""
+        run = self.run
+        folded = _folded(run.growth, run.surface, ids, self.sign0, self.fold_angle)
+        for i, angle in folded:
+            c = run.growth.coords[i]
+            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "fold", "angle": angle})
+        pinned = pinned_at_boundary(run.growth, run.surface, ids, run.R, error=1e-3 * run.R)
+        for i in pinned:
+            c = run.growth.coords[i]
+            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
+        folded = folded + [(int(i), 0.0) for i in pinned if int(i) not in {j for j, _ in folded}]
+        return [i for i, _ in folded]
 
 
 class _Factors:
@@ -252,22 +268,22 @@ def _covering_margin(surface, b1, b2, s1, s2, origin, band: float) -> float:
     return float(max(band, max(reach) + band / 3.0))
 
 
-def _place_base(growth, surface, mesh, half, origin, axis, sign, R, factor, rod_rest, device, stops) -> int:
+def _place_base(run: GrowthRun, half, axis, sign, factor, rod_rest, stops) -> int:
     """Divide a half base curve from O at chords k_n R and fix its nodes, up to where it leaves the
     surface. Returns how many it placed."""
     if half is None:
         return 0
-    points = half.divide(lambda n: R * factor(n))[1:]
+    points = half.divide(lambda n: run.R * factor(n))[1:]
     if not len(points):
         return 0
-    placed, on = project_front(mesh, surface.to_local(points), R, device)
+    placed, on = run.project(run.surface.to_local(points))
     count = int(np.argmin(on)) if not on.all() else len(on)
     if count < len(on):
         stops.append({"node": _axis_coord(axis, sign, count + 1), "front": count + 1, "reason": "off_surface"})
     coords = np.array([_axis_coord(axis, sign, n) for n in range(1, count + 1)], dtype=np.int64).reshape(-1, 2)
     for c, x in zip(coords, placed[:count]):  # one by one: each links to the one before it
-        ids = growth.add(c[None], int(abs(c).sum()), rod_rest)
-        growth.place(ids, x[None], NODE_FIXED)
+        ids = run.growth.add(c[None], int(abs(c).sum()), rod_rest)
+        run.growth.place(ids, x[None], NODE_FIXED)
     return count
 
 
@@ -324,8 +340,6 @@ def _folded(growth, surface, ids, sign0, fold_angle) -> list[tuple[int, float]]:
 
 def _triangulate(grid, diagonal: str, R: float):
     """Split each quad (a, b, c, d) into two triangles and add the diagonal rods."""
-    from .grid import Grid
-
     quads = grid.faces
     p = grid.nodes[quads]
     ac = np.linalg.norm(p[:, 2] - p[:, 0], axis=1)

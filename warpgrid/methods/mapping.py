@@ -14,13 +14,12 @@ import math
 import numpy as np
 import warp as wp
 
-from .boundary import trim as trim_grid
-from .checks import positive
-from .grid import Grid
-from .growth import growth_surface
-from .kernels import projection as _kernels
-from .lattice import HexLattice, QuadLattice
-from .surface import Surface
+from ..boundary import trim as trim_grid
+from ..grid import Grid
+from ..growth import HexLattice, QuadLattice
+from ..kernels import raycast as _kernels
+from ..surface import Surface
+from .run import check_surface_and_R, growth_surface
 
 __all__ = ["mapping"]
 
@@ -117,9 +116,7 @@ def mapping(
     >>> print(evaluate(grid, shell).table())                         # doctest: +SKIP
     """
     where = "mapping"
-    if not isinstance(surface, Surface):
-        raise TypeError(f"{where}: surface must be a warpgrid.Surface, got {type(surface).__name__}")
-    R = positive(R, "R", where)
+    R = check_surface_and_R(surface, R, where)
     if lattice not in LATTICES:
         raise ValueError(f"{where}: lattice must be 'tri' or 'quad', got {lattice!r}")
     try:
@@ -158,23 +155,7 @@ def mapping(
         )
     nodes = starts + t_hit[:, None] * down
 
-    # ---- topology: the lattice's rods and faces between nodes that hit
-    index = _CoordIndex(coords, hit)
-    rods = []
-    for step in _ROD_DIRECTIONS[lattice]:
-        a = np.flatnonzero(hit)
-        b = index.lookup(coords[a] + step)
-        rods.append(np.stack([a[b >= 0], b[b >= 0]], axis=1))
-    rods = np.concatenate(rods)
-    corners = LATTICES[lattice].cell_faces(coords[hit])
-    face_ids = index.lookup(corners.reshape(-1, 2)).reshape(corners.shape[:2])
-    faces = face_ids[(face_ids >= 0).all(axis=1)]
-
-    # faces are counter-clockwise seen against `down` (axis_1 x axis_2 = -down); follow the
-    # surface normal instead where the surface faces the other way
-    facing = target.mesh.face_normals[face[hit]] @ (-down)
-    if facing.sum() < 0.0:
-        faces = faces[:, ::-1]
+    rods, faces = _topology(lattice, coords, hit, target.mesh.face_normals[face[hit]] @ (-down))
 
     # ---- keep the nodes that hit and carry a rod
     keep = np.zeros(len(coords), dtype=bool)
@@ -212,6 +193,27 @@ def mapping(
 
 
 # ---- helpers -----------------------------------------------------------------------------------
+
+
+def _topology(lattice: str, coords: np.ndarray, hit: np.ndarray, facing: np.ndarray):
+    """The lattice's rods and faces between the nodes that hit (indices into ``coords``); faces
+    counter-clockwise seen from the surface normal (``facing``: the hit faces' normals along the
+    rays' reverse, one per hit)."""
+    index = _CoordIndex(coords, hit)
+    rods = []
+    for step in _ROD_DIRECTIONS[lattice]:
+        a = np.flatnonzero(hit)
+        b = index.lookup(coords[a] + step)
+        rods.append(np.stack([a[b >= 0], b[b >= 0]], axis=1))
+    rods = np.concatenate(rods)
+    corners = LATTICES[lattice].cell_faces(coords[hit])
+    face_ids = index.lookup(corners.reshape(-1, 2)).reshape(corners.shape[:2])
+    faces = face_ids[(face_ids >= 0).all(axis=1)]
+    # faces are counter-clockwise seen against `down` (axis_1 x axis_2 = -down); follow the
+    # surface normal instead where the surface faces the other way
+    if facing.sum() < 0.0:
+        faces = faces[:, ::-1]
+    return rods, faces
 
 
 def _unit_direction(direction, where: str) -> np.ndarray:

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from .kernels.coulomb import commit_kernel, coulomb_move_kernel, energy_kernel, gather_points_kernel
+from ..kernels.buffers import gather_points_kernel
+from ..kernels.coulomb import commit_kernel, coulomb_move_kernel, energy_kernel
 
 __all__ = ["RelaxSettings", "RelaxResult", "Relaxer"]
 

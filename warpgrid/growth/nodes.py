@@ -10,23 +10,14 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from .grid import Grid
-from .kernels import buffers
-from .kernels.coulomb import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
-from .kernels.mirror import mirror_predict_kernel
+from ..grid import Grid
+from ..kernels import buffers
+from ..kernels.buffers import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
+from ..kernels.mirror import mirror_predict_kernel
 
-__all__ = ["Growth", "growth_surface", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
+__all__ = ["Growth", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
 
 NODE_UNBORN, NODE_FIXED, NODE_FREE = int(NODE_UNBORN), int(NODE_FIXED), int(NODE_FREE)
-
-
-def growth_surface(surface, margin: float):
-    """The surface a grid grows on: `surface` extended `margin` metres beyond its boundary (the
-    grid is trimmed at the true boundary afterwards), or `surface` itself for margin 0 or a closed
-    surface. Both share one local frame."""
-    if margin <= 0.0 or not surface.boundary_loops:
-        return surface
-    return surface.extended(margin)
 
 
 class Growth:
@@ -41,44 +32,57 @@ class Growth:
         Initial number of node slots; doubled whenever it runs out.
     """
 
+    # device buffers, one row per node slot (capacity rows); what the kernels read and write
+    node_x: wp.array  # (capacity,) vec3: positions [m], the surface's local frame
+    node_anchor: wp.array  # (capacity,) vec3: centre of each node's motion limit (eq. 15) [m]
+    node_state: wp.array  # (capacity,) int32: NODE_UNBORN, NODE_FIXED or NODE_FREE
+    node_link: wp.array  # (capacity, links_per_node) int32: lattice neighbour per direction, -1 none
+    node_rest: wp.array  # (capacity, links_per_node) float32: rest length R_ij of each link [m]
+    # host bookkeeping, the same rows
+    coords: np.ndarray  # (capacity, 2) int64: lattice coordinates
+    rounds: np.ndarray  # (capacity,) int64: the ring or front that created the node, -1 unused
+    state: np.ndarray  # (capacity,) int32: as node_state
+    link: np.ndarray  # (capacity, links_per_node) int32: as node_link
+    rest: np.ndarray  # (capacity, links_per_node) float64: as node_rest, exact
+
     def __init__(self, lattice, *, device, capacity: int = 1024):
         self.lattice = lattice
         self.device = device
         self.links_per_node = len(lattice.directions)
         self.count = 0
         self.index: dict[tuple[int, int], int] = {}
+        self.coords = self.rounds = self.state = self.link = self.rest = None
+        self.node_x = self.node_anchor = self.node_state = self.node_link = self.node_rest = None
         self._allocate(max(int(capacity), 16))
 
     # ---- storage -----------------------------------------------------------------------------
 
     def _allocate(self, capacity: int):
-        old = getattr(self, "capacity", 0)
+        """(Re)allocate every buffer for `capacity` nodes, keeping the first `count` rows."""
+        old, m, d = self.count, self.links_per_node, self.device
         self.capacity = capacity
-        m = self.links_per_node
 
-        def grow(name, host_shape_tail, dtype, fill):
-            array = np.full((capacity, *host_shape_tail), fill, dtype=dtype)
-            if old:
-                array[:old] = getattr(self, name)
-            setattr(self, name, array)
+        def host(previous, shape_tail, dtype, fill):
+            array = np.full((capacity, *shape_tail), fill, dtype=dtype)
+            if previous is not None:
+                array[:old] = previous[:old]
+            return array
 
-        grow("coords", (2,), np.int64, 0)
-        grow("rounds", (), np.int64, -1)
-        grow("state", (), np.int32, NODE_UNBORN)
-        grow("link", (m,), np.int32, -1)
-        grow("rest", (m,), np.float64, 0.0)  # float64 on the host: the grid's rod_rest is exact
-        d = self.device
-        dev = {
-            "node_x": wp.zeros(capacity, dtype=wp.vec3, device=d),
-            "node_anchor": wp.zeros(capacity, dtype=wp.vec3, device=d),
-            "node_state": wp.zeros(capacity, dtype=wp.int32, device=d),
-            "node_link": wp.full((capacity, m), -1, dtype=wp.int32, device=d),
-            "node_rest": wp.zeros((capacity, m), dtype=float, device=d),
-        }
-        for name, array in dev.items():
-            if old:
-                wp.copy(array, getattr(self, name), count=old * (m if array.ndim == 2 else 1))
-            setattr(self, name, array)
+        def device(previous, array):
+            if previous is not None and old:
+                wp.copy(array, previous, count=old * (m if array.ndim == 2 else 1))
+            return array
+
+        self.coords = host(self.coords, (2,), np.int64, 0)
+        self.rounds = host(self.rounds, (), np.int64, -1)
+        self.state = host(self.state, (), np.int32, NODE_UNBORN)
+        self.link = host(self.link, (m,), np.int32, -1)
+        self.rest = host(self.rest, (m,), np.float64, 0.0)  # float64 on the host: rod_rest is exact
+        self.node_x = device(self.node_x, wp.zeros(capacity, dtype=wp.vec3, device=d))
+        self.node_anchor = device(self.node_anchor, wp.zeros(capacity, dtype=wp.vec3, device=d))
+        self.node_state = device(self.node_state, wp.zeros(capacity, dtype=wp.int32, device=d))
+        self.node_link = device(self.node_link, wp.full((capacity, m), -1, dtype=wp.int32, device=d))
+        self.node_rest = device(self.node_rest, wp.zeros((capacity, m), dtype=float, device=d))
 
     # ---- adding nodes ------------------------------------------------------------------------
 

@@ -1,0 +1,282 @@
+"""PBPM, the point-based progressive method (paper section 3): hexagonal rings from a centre point.
+
+Ring 1 is placed at angle alpha in the surface's tangent frame at the centre; every later ring is
+predicted by mirroring (Fig. 4b), pulled onto the surface, and relaxed as one parallel front with
+the older rings fixed. Growth ends when a ring has no node left on the surface.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..boundary import inside
+from ..errors import FoldError, GrowthWarning
+from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, HexLattice, RelaxSettings, find_folds, pinned_at_boundary
+from ..sizing import as_schedule
+from ..surface import Surface
+from .run import GrowthRun, check_surface_and_R, growth_surface
+
+__all__ = ["pbpm", "MODES"]
+
+MODES = ("default", "paper")
+ON_FOLD = ("stop", "raise", "warn")
+
+FINAL_BAND = 1.05
+"""The final relaxation keeps the growth-band nodes within this many R of the true boundary: one
+band of them, so trimming has rods to cut, without bending the grid over the extension."""
+
+
+def pbpm(
+    surface: Surface,
+    R: float,
+    *,
+    alpha: float = 0.0,
+    center=None,
+    seed: int = 0,
+    device=None,
+    recorder=None,
+    mode: str = "default",
+    sizing=None,
+    keep_moving: int | None = None,
+    final_relax: bool | None = None,
+    settings: RelaxSettings | None = None,
+    max_rings: int | None = None,
+    on_fold: str = "stop",
+    trim: bool = True,
+    merge: float = 0.3,
+    extension: float = 3.0,
+    progress: Callable[[dict], None] | None = None,
+):
+    """Grow a triangular grid on `surface` by PBPM.
+
+    Parameters
+    ----------
+    surface : Surface
+    R : float
+        Specified rod length [m].
+    alpha : float
+        Grid direction [degrees]: ring 1 starts at this angle from the global x axis, measured in
+        the tangent plane at the centre (paper 3.2).
+    center : (3,) array, optional
+        Centre point [m]; default the surface point nearest the centroid. It must lie within R of
+        the surface.
+    seed : int
+        Seed of the Monte Carlo steps; the same inputs and seed give the same grid.
+    device : warp device, optional
+        Where the kernels run (default Warp's default device).
+    recorder : UsdRecorder, optional
+        Receives every relaxation iteration as a time code.
+    mode : "default" or "paper"
+        "paper" fixes each ring once it is in equilibrium (the paper's method). "default" lets the
+        previous ring keep moving with the new one and ends with a relaxation of all nodes.
+    sizing : Schedule, callable or dict, optional
+        Size control of eq. 16, R_k = k_k R for ring k (see ``warpgrid.sizing``).
+    keep_moving, final_relax : optional
+        Override the mode: how many older rings move with a new one, and whether all nodes are
+        relaxed together at the end.
+    settings : RelaxSettings, optional
+        Relaxation parameters (eta, k_s, k_l, ...).
+    max_rings : int, optional
+        Stop after this many rings.
+    on_fold : "stop", "raise" or "warn"
+        What to do when a ring folds over itself or overlaps older rings (surfaces whose section
+        shrinks strongly, paper 4.2.2): stop growing and keep the rings before it, raise FoldError,
+        or only warn and go on. The fold is always reported in ``grid.meta["folds"]``.
+    trim : bool
+        Grow on the surface extended ``extension * R`` beyond its boundary, then cut the grid at the
+        true boundary (``warpgrid.boundary.trim``): boundary nodes and rods, no notches, no slivers.
+    merge : float
+        With trim: boundary nodes closer than ``merge * R`` to another node are merged.
+    extension : float
+        With trim: width of the growth band beyond the boundary, in rod lengths (paper: 2-3).
+    progress : callable, optional
+        Called after every ring with a dict (ring, nodes, iterations, energy, estimate).
+
+    Returns
+    -------
+    Grid
+        Triangles, with ``grid.meta`` describing the run.
+    """
+    R = check_surface_and_R(surface, R, "pbpm")
+    if mode not in MODES:
+        raise ValueError(f"pbpm: mode must be one of {MODES}, got {mode!r}")
+    if on_fold not in ON_FOLD:
+        raise ValueError(f"pbpm: on_fold must be 'stop', 'raise' or 'warn', got {on_fold!r}")
+    if not math.isfinite(float(alpha)):
+        raise ValueError(f"pbpm: alpha must be a finite angle in degrees, got {alpha}")
+    keep_moving = (1 if mode == "default" else 0) if keep_moving is None else int(keep_moving)
+    final_relax = (mode == "default") if final_relax is None else bool(final_relax)
+    settings = settings or RelaxSettings()
+    schedule = as_schedule(sizing)
+
+    center_world = _centre(surface, center, R)
+    run = GrowthRun(surface, growth_surface(surface, extension * R if trim else 0.0), R, HexLattice,
+                    settings=settings, seed=seed, device=device, recorder=recorder)
+    rings = _Rings(run, schedule, keep_moving, on_fold, progress)
+    rings.start(center_world, alpha)
+    while max_rings is None or rings.k < max_rings:
+        if not rings.grow():
+            break
+    final = _final_relaxation(run, rings, settings, seed) if final_relax else None
+
+    meta = {
+        "method": "pbpm",
+        "mode": mode,
+        "R": R,
+        "alpha": float(alpha),
+        "seed": int(seed),
+        "center": [float(v) for v in rings.origin],
+        "keep_moving": keep_moving,
+        "final_relax": final_relax,
+        "sizing": schedule.kind,
+        "rings": rings.info,
+        "folds": rings.folds,
+        "stop": rings.stop_reason,
+        "iterations": int(sum(r["iterations"] for r in rings.info) + (final.iterations if final else 0)),
+        "final_iterations": final.iterations if final else 0,
+    }
+    meta.update(run.run_meta(trim))
+    meta["extension"] = float(extension) if trim else 0.0
+    return run.finish(run.grid("pbpm", meta), trim=trim, merge=merge)
+
+
+@dataclass
+class _Rings:
+    """The rings of one PBPM run, grown one at a time."""
+
+    run: GrowthRun
+    schedule: object
+    keep_moving: int
+    on_fold: str
+    progress: Callable[[dict], None] | None
+    k: int = 0
+    ids: list = field(default_factory=list)  # node ids per ring, ring 0 the centre
+    info: list = field(default_factory=list)
+    folds: list = field(default_factory=list)
+    stop_reason: str = "max_rings"
+
+    def start(self, center_world: np.ndarray, alpha: float):
+        """Place the fixed centre node and the tangent frame ring 1 is laid out in."""
+        surface = self.run.surface
+        self.origin, normal, x_axis, y_axis = surface.frame_at(center_world)
+        a = math.radians(float(alpha))
+        self.x_dir = math.cos(a) * x_axis + math.sin(a) * y_axis
+        self.y_dir = np.cross(normal, self.x_dir)
+        self.estimate = _ring_estimate(surface, self.origin, self.run.R)
+        growth = self.run.growth
+        centre_id = growth.add(np.zeros((1, 2)), 0, self.run.R)
+        growth.place(centre_id, surface.to_local(self.origin[None]), NODE_FIXED)
+        self.ids.append(centre_id)
+
+    def grow(self) -> bool:
+        """Add, relax and check ring k + 1; False when growth ends (off the surface, or a fold)."""
+        run, growth, surface, R = self.run, self.run.growth, self.run.surface, self.run.R
+        self.k += 1
+        k, keep = self.k, self.keep_moving
+        previous = surface.to_world(growth.positions(self.ids[-1]))
+        rest = R * self.schedule.factor(k, points=previous, surface=surface)
+        coords, guess = self._predict(k, rest)
+        placed, on = run.project(guess)
+        if not on.any():
+            self.stop_reason = "off_surface"
+            return False
+        ids = growth.add(coords[on], k, rest)
+        growth.place(ids, placed[on], NODE_FREE)
+
+        older = np.concatenate(self.ids[-keep:]) if keep and k > 1 else np.zeros(0, np.int64)
+        older = older[older != self.ids[0][0]]
+        movers = np.concatenate([older, ids])
+        growth.set_state(older, NODE_FREE)
+        context = np.concatenate(self.ids[-(keep + 2):] + [ids])
+        result = run.relax(movers, context, round_index=k, label=f"ring {k}")
+        growth.set_state(movers, NODE_FIXED)
+        # A node stuck on the edge of the growth surface cannot reach its place; it would pull the
+        # grid towards the edge. On an extended surface that edge is never the true boundary.
+        pinned = pinned_at_boundary(growth, surface, ids, R, error=0.0 if surface is not run.truth else 0.01 * R)
+        growth.set_state(pinned, NODE_UNBORN)
+        ids = np.setdiff1d(ids, pinned)
+        self.ids.append(ids)
+
+        fold = find_folds(growth, surface, ids, R, np.concatenate(self.ids[-(keep + 3):]))
+        info = {"ring": k, "nodes": int(len(ids)), "dropped": int((~on).sum() + len(pinned)), "rest": rest,
+                "iterations": result.iterations, "energy": result.energy_end, "converged": result.converged,
+                "estimate": self.estimate}
+        self.info.append(info)
+        if self.progress is not None:
+            self.progress(dict(info, total_nodes=int(len(growth.alive()))))
+        return not fold or self._on_fold(fold, ids)
+
+    def _predict(self, k: int, rest: float) -> tuple[np.ndarray, np.ndarray]:
+        """Lattice coordinates of ring k and their predicted positions (local frame): ring 1 laid
+        out in the tangent frame, later rings mirrored from the fixed ones (Fig. 4b)."""
+        growth, surface = self.run.growth, self.run.surface
+        coords = HexLattice.ring_coords(k)
+        if k == 1:
+            planar = HexLattice.planar(coords) * rest
+            return coords, surface.to_local(self.origin + planar[:, :1] * self.x_dir + planar[:, 1:] * self.y_dir)
+        stencils = growth.stencils(coords)
+        has = stencils[:, 0, 0] >= 0
+        return coords[has], growth.predict(stencils[has])
+
+    def _on_fold(self, fold: dict, ids: np.ndarray) -> bool:
+        """Report a fold of ring k; True to go on growing."""
+        k = self.k
+        fold["ring"] = k
+        self.folds.append(fold)
+        message = (f"pbpm: ring {k} folds or overlaps the grid ({fold['flipped']} flipped triangles, "
+                   f"{fold['overlaps']} overlapping nodes); the surface's shape defeats PBPM here "
+                   "(try cbpm)")
+        if self.on_fold == "raise":
+            raise FoldError(message, ring=k)
+        warnings.warn(message, GrowthWarning, stacklevel=4)
+        if self.on_fold == "stop":
+            self.run.growth.set_state(ids, NODE_UNBORN)
+            self.ids.pop()
+            self.stop_reason = "fold"
+            return False
+        return True
+
+
+def _final_relaxation(run: GrowthRun, rings: _Rings, settings: RelaxSettings, seed: int):
+    """Relax all nodes together (default mode), with longer and finer settings."""
+    growth, surface, truth, R = run.growth, run.surface, run.truth, run.R
+    everyone = np.concatenate(rings.ids[1:]) if len(rings.ids) > 1 else np.zeros(0, np.int64)
+    if surface is not truth:
+        # Nodes deep in the growth band only pad the grid for trimming; relaxed with the rest
+        # they would bend it over a larger, more curved patch. Keep one band of them.
+        x = surface.to_world(growth.positions(everyone))
+        far = ~inside(x, truth, R) & (truth.distance_to_boundary(x) > FINAL_BAND * R)
+        growth.set_state(everyone[far], NODE_UNBORN)
+        everyone = everyone[~far]
+    growth.set_state(everyone, NODE_FREE)
+    growth.anchor_here(everyone)
+    final_settings = RelaxSettings(**{**settings.__dict__,
+                                      "max_iterations": max(settings.max_iterations, 2000),
+                                      "tolerance": settings.tolerance * 0.1})
+    result = run.relax(everyone, np.concatenate([rings.ids[0], everyone]), round_index=10**6,
+                       label="final relaxation", relaxer=run.new_relaxer(final_settings, seed + 1))
+    growth.set_state(everyone, NODE_FIXED)
+    return result
+
+
+def _centre(surface: Surface, center, R: float) -> np.ndarray:
+    if center is None:
+        return surface.centroid_point()
+    center = np.asarray(center, dtype=np.float64)
+    if center.shape != (3,) or not np.all(np.isfinite(center)):
+        raise ValueError(f"pbpm: center must be a finite (3,) point, got {center!r}")
+    _, dist, _ = surface.closest_point(center[None])
+    if not dist[0] <= R:
+        raise ValueError(f"pbpm: center {center.tolist()} is {dist[0]:.3f} m from the surface, more than R = {R} m")
+    return center
+
+
+def _ring_estimate(surface: Surface, origin: np.ndarray, R: float) -> int:
+    """Rings needed to reach the farthest surface point: a length for progress bars."""
+    reach = float(np.max(np.linalg.norm(surface.mesh.vertices - origin, axis=1)))
+    return max(1, math.ceil(reach / (R * math.sqrt(3) / 2)))
