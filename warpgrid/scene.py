@@ -34,11 +34,13 @@ A bad scene gets a ``SceneError`` that names the bad field.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from .growth import RelaxSettings
+from .methods import cbpm, pbpm
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -52,19 +54,20 @@ class SceneError(ValueError):
     """A scene file that cannot be run; the message names the file and the field."""
 
 
-# Fields each method table accepts, and which of them are required.
-METHOD_FIELDS = {
-    "pbpm": {
-        "required": {"R"},
-        "optional": {"alpha", "center", "seed", "mode", "sizing", "keep_moving", "final_relax", "max_rings",
-                     "on_fold"},
-    },
-    "cbpm": {
-        "required": {"R", "curves"},
-        "optional": {"triangulate", "diagonal", "seed", "sizing_i", "sizing_j", "fold_angle", "crossing_tolerance",
-                     "max_fronts"},
-    },
-}
+# Arguments of a method that a scene file does not set: the surface is the [surface] table, the
+# relaxation settings the [relax] table, the rest belongs to the run, not to the scene.
+NOT_SCENE_FIELDS = {"surface", "device", "recorder", "settings", "progress"}
+
+
+def _method_fields(method) -> dict:
+    """The fields a method table accepts, derived from the method's signature (so scene files
+    follow the API): those without a default are required."""
+    params = [p for p in inspect.signature(method).parameters.values() if p.name not in NOT_SCENE_FIELDS]
+    return {"required": {p.name for p in params if p.default is inspect.Parameter.empty},
+            "optional": {p.name for p in params if p.default is not inspect.Parameter.empty}}
+
+
+METHOD_FIELDS = {"pbpm": _method_fields(pbpm), "cbpm": _method_fields(cbpm)}
 CURVE_FIELDS = {
     "plane_sections": {"point", "angle", "direction"},
     "polylines": {"b1", "b2"},
@@ -184,8 +187,6 @@ class Scene:
 
     def run(self, *, device=None, recorder=None, progress=None, surface=None):
         """Grow the grid of this scene; returns (grid, surface)."""
-        from .methods import cbpm, pbpm
-
         surface = surface or self.build_surface()
         params = dict(self.params)
         if self.method == "cbpm":
