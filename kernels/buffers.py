@@ -8,6 +8,12 @@ NODE_UNBORN = wp.constant(0)  # never placed, or dropped off the surface
 NODE_FIXED = wp.constant(1)
 NODE_FREE = wp.constant(2)
 
+# Slots of a relaxation round's `counts` array (int32): movers per colour class first, then these.
+SLOT_ALL = wp.constant(3)  # all movers
+SLOT_CONTEXT = wp.constant(4)  # the nodes the movers can meet
+SLOT_ROUND = wp.constant(5)  # the round's index, for the random seeds
+COUNT_SLOTS = 8
+
 
 @wp.kernel
 def scatter_links_kernel(
@@ -76,3 +82,18 @@ def gather_points_kernel(
     """Copy the positions of a node subset into a contiguous buffer (for the hash grid)."""
     t = wp.tid()
     points[t] = node_x[ids[t]]
+
+
+@wp.kernel
+def fill_ids_kernel(
+    ids: wp.array(dtype=wp.int32),
+    counts: wp.array(dtype=wp.int32),
+    slot: int,
+    value: int,
+    # outputs
+    values: wp.array(dtype=wp.int32),
+):
+    """values[ids[t]] = value for the first counts[slot] ids."""
+    t = wp.tid()
+    if t < counts[slot]:
+        values[ids[t]] = value

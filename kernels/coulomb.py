@@ -5,24 +5,38 @@ all nodes and writes its candidate to a front-sized buffer; `commit_kernel` copi
 candidates back, so a launch never reads what another thread of it writes (same result on CPU
 and CUDA, whatever the thread order).
 
-Interaction set of node i: its lattice links (rest length R_ij each) plus every unlinked node the
-hash grid finds closer than the overlap radius r_o (they only repel).
+Interaction set of node i: its lattice links (rest length R_ij each) plus the unlinked nodes of
+its neighbour list (``kernels.neighbours``) closer than the overlap radius r_o (they only repel).
+
+A node moves only while its neighbourhood does: it is *active* when it, or a node it interacts
+with, moved more than the standstill distance within the last `patience` iterations. A node at
+equilibrium among still neighbours costs one check, not four surface queries per iteration.
+
+Launch sizes are buckets (powers of two) so that one captured graph serves many rounds: threads
+at or beyond ``count[colour]`` return at once.
 """
 
 import warp as wp
 
-from .buffers import NODE_UNBORN
+from .buffers import NODE_UNBORN, SLOT_ROUND
 from .closest import limit_motion, pull_back
 
 wp.set_module_options({"enable_backward": False})
 
+NEVER_MOVED = wp.constant(-(1 << 30))  # moved_at of a node that has not moved in this round
+FNV_OFFSET = wp.constant(wp.uint32(0x811C9DC5))
+FNV_PRIME = wp.constant(wp.uint32(0x01000193))
+
 
 @wp.func
-def is_linked(i: int, j: int, node_link: wp.array2d(dtype=wp.int32)) -> bool:
-    for k in range(node_link.shape[1]):
-        if node_link[i, k] == j:
-            return True
-    return False
+def mix_seed(seed: int, round_index: int, iteration: int, colour: int) -> int:
+    """A deterministic 31-bit seed from four integers (FNV-1a), the same on every device."""
+    h = FNV_OFFSET
+    h = (h ^ wp.uint32(seed)) * FNV_PRIME
+    h = (h ^ wp.uint32(round_index)) * FNV_PRIME
+    h = (h ^ wp.uint32(iteration)) * FNV_PRIME
+    h = (h ^ wp.uint32(colour)) * FNV_PRIME
+    return int(h >> wp.uint32(1))
 
 
 @wp.func
@@ -33,14 +47,13 @@ def neighbour_terms(
     node_link: wp.array2d(dtype=wp.int32),
     node_rest: wp.array2d(dtype=float),
     node_state: wp.array(dtype=wp.int32),
-    grid: wp.uint64,
-    context_node: wp.array(dtype=wp.int32),
+    node_near: wp.array2d(dtype=wp.int32),
+    node_near_count: wp.array(dtype=wp.int32),
     overlap_radius: float,
-    query_radius: float,
     with_direction: bool,
 ):
     """The one neighbour walk of node i placed at p: E_s of eq. 7 (sum of (L_ij - R_ij)^2 over its
-    links, plus (L - r_o)^2 for each unlinked node inside the overlap radius) and, if
+    links, plus (L - r_o)^2 for each unlinked neighbour inside the overlap radius) and, if
     `with_direction`, the search direction d_i = sum_j (R_ij / L_ij)^2 (L_ij - R_ij) u_ij: a pair
     closer than its threshold repels, a farther one attracts, with a Coulomb weight."""
     e = float(0.0)
@@ -56,20 +69,35 @@ def neighbour_terms(
                 if with_direction and l > 0.0:
                     w = (rest / l) * (rest / l)
                     d += w * (l - rest) * (delta / l)
-    query = wp.hash_grid_query(grid, p, query_radius)
-    c = int(0)
-    while wp.hash_grid_query_next(query, c):
-        j = context_node[c]
-        if j != i:
-            delta = node_x[j] - p
-            l = wp.length(delta)
-            if l < overlap_radius:
-                if not is_linked(i, j, node_link):
-                    e += (l - overlap_radius) * (l - overlap_radius)
-                    if with_direction and l > 0.0:
-                        w = (overlap_radius / l) * (overlap_radius / l)
-                        d += w * (l - overlap_radius) * (delta / l)
+    for k in range(node_near_count[i]):
+        j = node_near[i, k]
+        delta = node_x[j] - p
+        l = wp.length(delta)
+        if l < overlap_radius:
+            e += (l - overlap_radius) * (l - overlap_radius)
+            if with_direction and l > 0.0:
+                w = (overlap_radius / l) * (overlap_radius / l)
+                d += w * (l - overlap_radius) * (delta / l)
     return e, d
+
+
+@wp.func
+def last_move_around(
+    i: int,
+    node_link: wp.array2d(dtype=wp.int32),
+    node_near: wp.array2d(dtype=wp.int32),
+    node_near_count: wp.array(dtype=wp.int32),
+    node_moved_at: wp.array(dtype=wp.int32),
+) -> int:
+    """The latest iteration at which node i or a node it interacts with moved."""
+    last = node_moved_at[i]
+    for k in range(node_link.shape[1]):
+        j = node_link[i, k]
+        if j >= 0:
+            last = wp.max(last, node_moved_at[j])
+    for k in range(node_near_count[i]):
+        last = wp.max(last, node_moved_at[node_near[i, k]])
+    return last
 
 
 @wp.func
@@ -88,85 +116,128 @@ def mean_rest(i: int, node_link: wp.array2d(dtype=wp.int32), node_rest: wp.array
 @wp.kernel
 def coulomb_move_kernel(
     mesh: wp.uint64,
-    grid: wp.uint64,
     node_x: wp.array(dtype=wp.vec3),
     node_anchor: wp.array(dtype=wp.vec3),
     node_link: wp.array2d(dtype=wp.int32),
     node_rest: wp.array2d(dtype=float),
     node_state: wp.array(dtype=wp.int32),
-    context_node: wp.array(dtype=wp.int32),
+    node_near: wp.array2d(dtype=wp.int32),
+    node_near_count: wp.array(dtype=wp.int32),
+    node_moved_at: wp.array(dtype=wp.int32),
     movers: wp.array(dtype=wp.int32),
+    counts: wp.array(dtype=wp.int32),
+    colour: int,
+    iteration: wp.array(dtype=wp.int32),
     overlap_radius: float,
-    query_radius: float,
     eta: float,
     attraction: float,
     motion_limit: float,
     max_dist: float,
     tries: int,
+    patience: int,
     seed: int,
     # outputs
     candidate: wp.array(dtype=wp.vec3),
     energy: wp.array(dtype=float),
+    accepted: wp.array(dtype=wp.int32),
+    active: wp.array(dtype=wp.int32),
 ):
-    """One Monte Carlo step of each mover (eq. 10): x' = x + lambda d with lambda in (0, eta],
-    pulled back onto the surface (k_s), clamped to k_l R round its anchor (eq. 15), accepted only
-    if E_s drops; otherwise retried with half the step."""
+    """One Monte Carlo step of each active mover (eq. 10): x' = x + lambda d with lambda in
+    (0, eta], pulled back onto the surface (k_s), clamped to k_l R round its anchor (eq. 15),
+    accepted only if E_s drops; otherwise retried with half the step. ``accepted[t]`` is 1 for a
+    move to commit, 2 for no move (``energy[t]`` then holds E_s where the node stands), 0 for an
+    inactive mover; ``active[0]`` counts the movers that tried."""
     t = wp.tid()
+    if t >= counts[colour]:
+        return
     i = movers[t]
+    it = iteration[0]
+    accepted[t] = 0
+    if last_move_around(i, node_link, node_near, node_near_count, node_moved_at) < it - patience:
+        return  # at rest among resting neighbours
+    wp.atomic_add(active, 0, 1)
     p = node_x[i]
-    e0, d = neighbour_terms(i, p, node_x, node_link, node_rest, node_state, grid, context_node,
-                            overlap_radius, query_radius, True)
+    e0, d = neighbour_terms(i, p, node_x, node_link, node_rest, node_state, node_near, node_near_count,
+                            overlap_radius, True)
     # Seeded by node id, not thread id: the same node draws the same numbers on any device.
-    rng = wp.rand_init(seed, i)
+    rng = wp.rand_init(mix_seed(seed, counts[SLOT_ROUND], it, colour), i)
     lam = eta * (1.0 - wp.randf(rng))
     limit = motion_limit * mean_rest(i, node_link, node_rest)
-    best = p
-    best_e = e0
     for _attempt in range(tries):
         c = pull_back(mesh, p + lam * d, attraction, max_dist)
         clamped = limit_motion(c, node_anchor[i], limit)
         if wp.length_sq(clamped - c) > 0.0:  # the clamp moved it off the surface again
             c = pull_back(mesh, clamped, attraction, max_dist)
-        e, _d = neighbour_terms(i, c, node_x, node_link, node_rest, node_state, grid, context_node,
-                                overlap_radius, query_radius, False)
-        if e < best_e:
-            best = c
-            best_e = e
-            break
+        e, _d = neighbour_terms(i, c, node_x, node_link, node_rest, node_state, node_near, node_near_count,
+                                overlap_radius, False)
+        if e < e0:
+            candidate[t] = c
+            energy[t] = e
+            accepted[t] = 1
+            return
         lam = 0.5 * lam
-    candidate[t] = best
-    energy[t] = best_e
+    energy[t] = e0
+    accepted[t] = 2
 
 
 @wp.kernel
 def commit_kernel(
     movers: wp.array(dtype=wp.int32),
+    counts: wp.array(dtype=wp.int32),
+    colour: int,
     candidate: wp.array(dtype=wp.vec3),
+    energy: wp.array(dtype=float),
+    accepted: wp.array(dtype=wp.int32),
+    iteration: wp.array(dtype=wp.int32),
+    node_x_built: wp.array(dtype=wp.vec3),
+    still: float,
+    half_skin: float,
     # outputs
     node_x: wp.array(dtype=wp.vec3),
+    node_energy: wp.array(dtype=float),
+    node_moved_at: wp.array(dtype=wp.int32),
+    rebuild: wp.array(dtype=wp.int32),
 ):
-    """Write each mover's accepted candidate back to the node positions."""
+    """Write each accepted candidate back, and the energy of every active mover; a move longer than
+    `still` [m] marks the node as moved in this iteration, one farther than half the skin from
+    where the neighbour lists were built asks for new lists."""
     t = wp.tid()
-    node_x[movers[t]] = candidate[t]
+    if t >= counts[colour]:
+        return
+    if accepted[t] == 0:
+        return
+    i = movers[t]
+    node_energy[i] = energy[t]
+    if accepted[t] != 1:
+        return
+    c = candidate[t]
+    if wp.length(c - node_x[i]) > still:
+        node_moved_at[i] = iteration[0]
+    if wp.length(c - node_x_built[i]) > half_skin:
+        rebuild[0] = 1
+    node_x[i] = c
 
 
 @wp.kernel
 def energy_kernel(
-    grid: wp.uint64,
     node_x: wp.array(dtype=wp.vec3),
     node_link: wp.array2d(dtype=wp.int32),
     node_rest: wp.array2d(dtype=float),
     node_state: wp.array(dtype=wp.int32),
-    context_node: wp.array(dtype=wp.int32),
+    node_near: wp.array2d(dtype=wp.int32),
+    node_near_count: wp.array(dtype=wp.int32),
     movers: wp.array(dtype=wp.int32),
+    counts: wp.array(dtype=wp.int32),
+    slot: int,
     overlap_radius: float,
-    query_radius: float,
     # outputs
-    energy: wp.array(dtype=float),
+    node_energy: wp.array(dtype=float),
 ):
     """E_s of each mover at its current position."""
     t = wp.tid()
+    if t >= counts[slot]:
+        return
     i = movers[t]
-    e, _d = neighbour_terms(i, node_x[i], node_x, node_link, node_rest, node_state, grid, context_node,
-                            overlap_radius, query_radius, False)
-    energy[t] = e
+    e, _d = neighbour_terms(i, node_x[i], node_x, node_link, node_rest, node_state, node_near, node_near_count,
+                            overlap_radius, False)
+    node_energy[i] = e

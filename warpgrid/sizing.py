@@ -30,6 +30,12 @@ class Schedule:
     k_max: float = 2.0
     function: Callable[[int], float] | None = None
 
+    @property
+    def needs_points(self) -> bool:
+        """Whether `factor` looks at where on the surface index k is (only the curvature-driven
+        schedule does; the others need no positions read back)."""
+        return self.kind == "curvature"
+
     def factor(self, k: int, *, points: np.ndarray | None = None, surface=None) -> float:
         """Factor of index k (>= 1). `points` (M, 3) world positions near index k and `surface`
         are needed by the curvature-driven schedule only."""

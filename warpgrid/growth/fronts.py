@@ -31,14 +31,15 @@ def project_front(mesh: wp.Mesh, points: np.ndarray, R: float, device) -> tuple[
     return projected.numpy().astype(np.float64), off.numpy() == 0
 
 
-def find_folds(growth, surface, ids: np.ndarray, R: float, context: np.ndarray) -> dict | None:
+def find_folds(growth, surface, ids: np.ndarray, R: float, relaxer) -> dict | None:
     """Faces of the new nodes `ids` turned against the surface normal, and new nodes closer than
-    half a rod to an unlinked node of `context`. Returns None when there is neither."""
+    half a rod to an unlinked node they met in their last relaxation (`relaxer`'s neighbour lists).
+    Returns None when there is neither."""
     ids = np.asarray(ids, dtype=np.int64)
     if not len(ids):
         return None
     flipped = _flipped_faces(growth, surface, ids)
-    overlaps = _overlapping_nodes(growth, ids, np.asarray(context, dtype=np.int64), OVERLAP_FRACTION * R)
+    overlaps = ids[relaxer.overlapping(ids, OVERLAP_FRACTION * R)]
     if not flipped and not len(overlaps):
         return None
     return {"flipped": int(flipped), "overlaps": int(len(overlaps)), "nodes": overlaps.tolist()[:20]}
@@ -66,32 +67,15 @@ def pinned_at_boundary(growth, surface, ids: np.ndarray, R: float, *, error: flo
 
 
 def _flipped_faces(growth, surface, ids) -> int:
+    """How many faces touching nodes `ids` turn against the surface normal."""
     lattice = growth.lattice
-    template = lattice.cell_faces(np.zeros((1, 2), dtype=np.int64))
-    offsets = np.unique(template.reshape(-1, 2), axis=0)
-    faces = set()
-    for c in growth.coords[ids]:
-        for face in lattice.cell_faces(c[None] - offsets).tolist():
-            members = [growth._placed(q, r) for q, r in face]
-            if all(m is not None for m in members):
-                faces.add(tuple(members))
-    if not faces:
+    offsets = np.unique(lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)).reshape(-1, 2), axis=0)
+    anchors = (growth.coords[ids][:, None, :] - offsets[None]).reshape(-1, 2)  # cells holding a node
+    members = growth.placed(lattice.cell_faces(anchors))
+    faces = np.unique(members[(members >= 0).all(axis=1)], axis=0)
+    if not len(faces):
         return 0
-    faces = np.array(sorted(faces), dtype=np.int64)
     p = growth.positions(faces)
     normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
     surface_normal = surface_normals(surface, surface.to_world(p.mean(axis=1)))
     return int(np.sum(np.einsum("ij,ij->i", normal, surface_normal) <= 0.0))
-
-
-def _overlapping_nodes(growth, ids, context, radius, chunk=256) -> np.ndarray:
-    others = np.concatenate([ids, np.setdiff1d(context, ids)])
-    x_ids, x_others = growth.positions(ids), growth.positions(others)
-    hits = []
-    for start in range(0, len(ids), chunk):  # chunks bound the (chunk, others) distance matrix
-        part = ids[start:start + chunk]
-        d = np.linalg.norm(x_ids[start:start + chunk][:, None, :] - x_others[None, :, :], axis=2)
-        linked = (growth.link[part][:, :, None] == others[None, None, :]).any(axis=1)
-        linked |= part[:, None] == others[None, :]
-        hits.append(part[((d < radius) & ~linked).any(axis=1)])
-    return np.concatenate(hits)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["HexLattice", "QuadLattice"]
+__all__ = ["HexLattice", "LatticeIndex", "QuadLattice"]
 
 
 class HexLattice:
@@ -76,3 +76,50 @@ class QuadLattice:
         """(N, 4, 2) the quad anchored at each node, counter-clockwise."""
         c = np.asarray(coords).reshape(-1, 1, 2)
         return c + np.array([(0, 0), (1, 0), (1, 1), (0, 1)])
+
+
+class LatticeIndex:
+    """Node id by lattice coordinate: a dense table that grows with the lattice, -1 for none.
+
+    Look-ups and updates are vectorised over (N, 2) coordinate arrays, so per-round bookkeeping
+    costs numpy calls over the front, not Python loops.
+    """
+
+    def __init__(self, lo=(-8, -8), hi=(8, 8)):
+        self.lo = np.asarray(lo, dtype=np.int64)
+        self.table = np.full(tuple(np.asarray(hi, dtype=np.int64) - self.lo + 1), -1, dtype=np.int64)
+
+    @classmethod
+    def of(cls, coords: np.ndarray, ids: np.ndarray) -> LatticeIndex:
+        """An index holding node `ids` (M,) at `coords` (M, 2)."""
+        coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
+        index = cls(coords.min(axis=0), coords.max(axis=0)) if len(coords) else cls()
+        index.set(coords, ids)
+        return index
+
+    def get(self, coords: np.ndarray) -> np.ndarray:
+        """Ids at `coords` (..., 2): shape (...), -1 where there is no node."""
+        c = np.asarray(coords, dtype=np.int64)
+        flat = c.reshape(-1, 2) - self.lo
+        ok = (flat >= 0).all(axis=1) & (flat < self.table.shape).all(axis=1)
+        out = np.full(len(flat), -1, dtype=np.int64)
+        out[ok] = self.table[flat[ok, 0], flat[ok, 1]]
+        return out.reshape(c.shape[:-1])
+
+    def set(self, coords: np.ndarray, ids: np.ndarray):
+        """Store `ids` (M,) at `coords` (M, 2), growing the table (doubling) to hold them."""
+        coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
+        if not len(coords):
+            return
+        lo, hi = coords.min(axis=0), coords.max(axis=0)
+        old_hi = self.lo + self.table.shape - 1
+        if (lo < self.lo).any() or (hi > old_hi).any():
+            span = np.asarray(self.table.shape)
+            new_lo = np.where(lo < self.lo, np.minimum(lo, self.lo - span), self.lo)
+            new_hi = np.where(hi > old_hi, np.maximum(hi, old_hi + span), old_hi)
+            table = np.full(tuple(new_hi - new_lo + 1), -1, dtype=np.int64)
+            at = self.lo - new_lo
+            table[at[0]:at[0] + span[0], at[1]:at[1] + span[1]] = self.table
+            self.lo, self.table = new_lo, table
+        flat = coords - self.lo
+        self.table[flat[:, 0], flat[:, 1]] = ids

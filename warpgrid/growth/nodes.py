@@ -14,6 +14,7 @@ from ..grid import Grid
 from ..kernels import buffers
 from ..kernels.buffers import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
 from ..kernels.mirror import mirror_predict_kernel
+from .lattice import LatticeIndex
 
 __all__ = ["Growth", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
 
@@ -50,7 +51,8 @@ class Growth:
         self.device = device
         self.links_per_node = len(lattice.directions)
         self.count = 0
-        self.index: dict[tuple[int, int], int] = {}
+        self.alive_count = 0  # placed nodes (not unborn)
+        self.index = LatticeIndex()
         self.coords = self.rounds = self.state = self.link = self.rest = None
         self.node_x = self.node_anchor = self.node_state = self.node_link = self.node_rest = None
         self._allocate(max(int(capacity), 16))
@@ -86,49 +88,49 @@ class Growth:
 
     # ---- adding nodes ------------------------------------------------------------------------
 
-    def add(self, coords: np.ndarray, round_index: int, rest) -> np.ndarray:
+    def add(self, coords: np.ndarray, round_index, rest) -> np.ndarray:
         """Create nodes at lattice `coords` (not yet placed: state unborn) and link them to every
         existing or new lattice neighbour.
 
+        round_index : int or (M,) ints
+            The round (ring, front) that creates each node.
         rest : float, (M,) array or callable
             Rest length [m] of the new rods: per new node (a rod to an older node takes the new
-            node's, a rod inside the batch the mean of both), or ``rest(coord_a, coord_b)`` per rod.
+            node's, a rod inside the batch the mean of both), or ``rest(coords_a, coords_b)`` per
+            rod, vectorised over (P, 2) coordinate arrays.
 
         Returns (M,) int64 node ids. Coordinates that already exist (or were dropped) are an error.
         """
         coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
         rod_rest = rest if callable(rest) else None
-        rest = np.zeros(len(coords)) if rod_rest else np.broadcast_to(
-            np.asarray(rest, dtype=np.float64), (len(coords),))
+        rest = None if rod_rest else np.broadcast_to(np.asarray(rest, dtype=np.float64), (len(coords),))
         n0, n1 = self.count, self.count + len(coords)
         if n1 > self.capacity:
             self._allocate(max(2 * self.capacity, n1))
         ids = np.arange(n0, n1)
-        for c, i in zip(map(tuple, coords.tolist()), ids):
-            if c in self.index:
-                raise ValueError(f"lattice node {c} exists already")
-            self.index[c] = int(i)
+        taken = self.index.get(coords) >= 0
+        if taken.any() or len(np.unique(coords, axis=0)) < len(coords):
+            first = coords[np.argmax(taken)] if taken.any() else coords[0]
+            raise ValueError(f"lattice node {tuple(first.tolist())} exists already")
+        self.index.set(coords, ids)
         self.coords[n0:n1] = coords
         self.rounds[n0:n1] = round_index
         self.count = n1
-        touched = set(ids.tolist())
-        for i, c, r in zip(ids, coords, rest):
-            for k, step in enumerate(self.lattice.directions):
-                j = self.index.get((int(c[0] + step[0]), int(c[1] + step[1])))
-                if j is None:
-                    continue
-                back = (k + len(self.lattice.directions) // 2) % len(self.lattice.directions)
-                self.link[i, k], self.link[j, back] = j, i
-                if rod_rest is not None:
-                    value = rod_rest(tuple(c.tolist()), tuple(self.coords[j].tolist()))
-                elif j < n0:  # a link to an older node takes the new node's rest length
-                    value = r
-                else:  # a link inside the batch: the mean of both ends
-                    value = 0.5 * (r + rest[j - n0])
-                self.rest[i, k] = self.rest[j, back] = value
-                if j < n0:
-                    touched.add(int(j))
-        self._upload_links(np.array(sorted(touched), dtype=np.int32))
+        m = self.links_per_node
+        older = []
+        for k, step in enumerate(self.lattice.directions):
+            j = self.index.get(coords + step)
+            has = j >= 0
+            i, j = ids[has], j[has]
+            back = (k + m // 2) % m
+            self.link[i, k], self.link[j, back] = j, i
+            if rod_rest is not None:
+                value = np.asarray(rod_rest(self.coords[i], self.coords[j]), dtype=np.float64)
+            else:  # to an older node the new node's rest length, inside the batch the mean of both
+                value = np.where(j < n0, rest[i - n0], 0.5 * (rest[i - n0] + rest[np.maximum(j - n0, 0)]))
+            self.rest[i, k] = self.rest[j, back] = value
+            older.append(j[j < n0])
+        self._upload_links(np.union1d(ids, np.concatenate(older)).astype(np.int32))
         return ids
 
     def _upload_links(self, ids: np.ndarray):
@@ -149,7 +151,7 @@ class Growth:
         ids = np.asarray(ids, dtype=np.int32)
         if not len(ids):
             return
-        self.state[ids] = state
+        self._count_alive(ids, state)
         wp.launch(
             buffers.scatter_nodes_kernel,
             dim=len(ids),
@@ -165,10 +167,16 @@ class Growth:
         ids = np.asarray(ids, dtype=np.int32)
         if not len(ids):
             return
-        self.state[ids] = state
+        self._count_alive(ids, state)
         wp.launch(buffers.set_state_kernel, dim=len(ids),
                   inputs=[wp.array(ids, dtype=wp.int32, device=self.device), state],
                   outputs=[self.node_state], device=self.device)
+
+    def _count_alive(self, ids: np.ndarray, state: int):
+        """Set the host state of `ids` and keep `alive_count` in step."""
+        before = np.count_nonzero(self.state[ids] != NODE_UNBORN)
+        self.state[ids] = state
+        self.alive_count += np.count_nonzero(self.state[ids] != NODE_UNBORN) - before
 
     def anchor_here(self, ids: np.ndarray):
         """Re-centre the motion limit of nodes `ids` on where they are now."""
@@ -185,37 +193,33 @@ class Growth:
 
         Rhombus rule: B and C are neighbours of D in consecutive directions and A = B + C - D
         (Fig. 4b, Fig. 11d). Without any rhombus, line continuation (A, B, -1) with B = D + s and
-        A = D + 2 s. Unused slots have A = -1.
+        A = D + 2 s. Used slots come first, in direction order; unused slots have A = -1.
         """
+        coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
         dirs = self.lattice.directions
         m = len(dirs)
+        b = self.placed(coords[:, None, :] + dirs[None])  # (M, m): neighbour in direction k
+        c = np.roll(b, -1, axis=1)  # neighbour in direction k + 1
+        a = self.placed(coords[:, None, :] + (dirs + np.roll(dirs, -1, axis=0))[None])
+        rhombus = np.stack([a, b, c], axis=2)
+        use = (a >= 0) & (b >= 0) & (c >= 0)
+        line = np.stack([self.placed(coords[:, None, :] + 2 * dirs[None]), b, np.full_like(b, -1)], axis=2)
+        none = ~use.any(axis=1)
+        use_line = none[:, None] & (line[:, :, 0] >= 0) & (b >= 0)
+        choice = np.where(none[:, None, None], line, rhombus)
+        valid = np.where(none[:, None], use_line, use)
         out = np.full((len(coords), m, 3), -1, dtype=np.int32)
-        for t, (q, r) in enumerate(np.asarray(coords).tolist()):
-            found = 0
-            for k in range(m):
-                b = self._placed(q + dirs[k][0], r + dirs[k][1])
-                c = self._placed(q + dirs[(k + 1) % m][0], r + dirs[(k + 1) % m][1])
-                if b is None or c is None:
-                    continue
-                a = self._placed(q + dirs[k][0] + dirs[(k + 1) % m][0], r + dirs[k][1] + dirs[(k + 1) % m][1])
-                if a is not None:
-                    out[t, found] = (a, b, c)
-                    found += 1
-            if found:
-                continue
-            for k in range(m):
-                b = self._placed(q + dirs[k][0], r + dirs[k][1])
-                a = self._placed(q + 2 * dirs[k][0], r + 2 * dirs[k][1])
-                if a is not None and b is not None:
-                    out[t, found] = (a, b, -1)
-                    found += 1
+        row, k = np.nonzero(valid)
+        slot = np.cumsum(valid, axis=1)[row, k] - 1  # used stencils first, in direction order
+        out[row, slot] = choice[row, k]
         return out
 
-    def _placed(self, q: int, r: int):
-        i = self.index.get((q, r))
-        if i is None or self.state[i] == NODE_UNBORN:
-            return None
-        return i
+    def placed(self, coords: np.ndarray) -> np.ndarray:
+        """Ids of the placed nodes at `coords` (..., 2), -1 where none is (or it was dropped)."""
+        ids = self.index.get(coords)
+        ok = ids >= 0
+        ids[ok] = np.where(self.state[ids[ok]] == NODE_UNBORN, -1, ids[ok])
+        return ids
 
     def predict(self, stencils: np.ndarray) -> np.ndarray:
         """(M, 3) predicted positions (local frame) from stencils."""
@@ -263,16 +267,8 @@ class Growth:
         return alive, rods, rest[keep], faces
 
     def _faces(self, alive: np.ndarray, remap: np.ndarray) -> np.ndarray:
-        corners = self.lattice.cell_faces(self.coords[alive])
-        width = corners.shape[1]
-        ids = np.full(corners.shape[:2], -1, dtype=np.int64)
-        for t, face in enumerate(corners.tolist()):
-            for k, (q, r) in enumerate(face):
-                i = self._placed(q, r)
-                if i is None:
-                    break
-                ids[t, k] = remap[i]
-        return ids[(ids >= 0).all(axis=1)].reshape(-1, width)
+        ids = self.placed(self.lattice.cell_faces(self.coords[alive]))
+        return remap[ids[(ids >= 0).all(axis=1)]]
 
     def to_grid(self, surface, R: float, *, method: str, meta: dict) -> Grid:
         """The placed nodes as a Grid in world coordinates."""

@@ -14,6 +14,11 @@ class GrowthRecording:
         if recorder is not None:
             recorder.set_surface(surface.mesh.vertices, surface.mesh.faces)
 
+    @property
+    def recording(self) -> bool:
+        """Whether there is a recorder (iterations then run one at a time, to be recorded)."""
+        return self.recorder is not None
+
     def begin(self, label: str):
         """A new round (ring, front, final relaxation) starts with the nodes placed now."""
         if self.recorder is None:

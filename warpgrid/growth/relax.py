@@ -1,4 +1,13 @@
-"""One front's equilibration: launch the threshold Coulomb kernels until E_s plateaus."""
+"""One front's equilibration on the device: the threshold Coulomb kernels until E_s plateaus.
+
+A round (a ring or front) is one captured graph: its prologue (neighbour lists, starting energy)
+and a device-side loop (``wp.capture_while``) of iterations, each a move and a commit per colour
+class, new neighbour lists when a node has moved more than half the skin, an energy sum and the
+plateau test. The host uploads the round's movers and context, launches one graph and reads back
+four numbers. Graphs are cached by launch sizes (powers of two), so rounds of similar size share
+one. With a per-iteration callback (recording) the same kernels run eagerly, one iteration at a
+time, and give the same result.
+"""
 
 from __future__ import annotations
 
@@ -9,10 +18,21 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from ..kernels.buffers import gather_points_kernel
-from ..kernels.coulomb import commit_kernel, coulomb_move_kernel, energy_kernel
+from ..errors import GridError
+from ..kernels import buffers
+from ..kernels.buffers import COUNT_SLOTS, SLOT_ALL, SLOT_CONTEXT, SLOT_ROUND
+from ..kernels.convergence import HISTORY, energy_sum_kernel, plateau_kernel, start_kernel
+from ..kernels.coulomb import NEVER_MOVED, commit_kernel, coulomb_move_kernel, energy_kernel
+from ..kernels.neighbours import gather_context_kernel, neighbour_list_kernel, overlap_kernel
 
 __all__ = ["RelaxSettings", "RelaxResult", "Relaxer"]
+
+NEAR_SLOTS = 16
+"""Unlinked neighbours listed per node. A regular grid has none within the overlap radius plus
+skin (its nearest unlinked nodes are sqrt(3) R or sqrt(2) R away); only a fold crowds more in."""
+
+MIN_BUCKET = 32
+"""Smallest launch size: rounds of up to this many movers share one graph."""
 
 
 @dataclass(frozen=True)
@@ -25,8 +45,14 @@ class RelaxSettings:
     overlap : overlap radius as a multiple of R; unlinked nodes closer than that repel.
     tries : step halvings tried before a node stays put in one iteration.
     max_iterations : iteration cap per front.
-    check_every : iterations between two energy checks (one host read each).
-    tolerance : relative drop of the front's total E_s below which it has reached equilibrium.
+    check_every : the plateau test compares the front's total E_s with its value this many
+        iterations earlier (every iteration, on the device).
+    tolerance : relative drop of the front's total E_s over `check_every` iterations below which
+        it has reached equilibrium.
+    still : a move shorter than this (times R) leaves a node at rest.
+    patience : a node whose neighbourhood has been at rest for this many iterations stops trying.
+    skin : neighbour lists reach this far (times R) beyond the overlap radius; they are rebuilt
+        when a node has moved half of it.
     """
 
     eta: float = 0.5
@@ -37,6 +63,9 @@ class RelaxSettings:
     max_iterations: int = 400
     check_every: int = 10
     tolerance: float = 1e-3
+    still: float = 3e-4
+    patience: int = 2
+    skin: float = 0.2
 
     def __post_init__(self):
         checks = {
@@ -46,13 +75,17 @@ class RelaxSettings:
             "overlap": 0.0 < self.overlap < 1.0,
             "tries": self.tries >= 1,
             "max_iterations": self.max_iterations >= 1,
-            "check_every": self.check_every >= 1,
+            "check_every": 1 <= self.check_every < int(HISTORY),
             "tolerance": self.tolerance >= 0.0,
+            "still": self.still >= 0.0,
+            "patience": self.patience >= 1,
+            "skin": self.skin > 0.0,
         }
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
-            raise ValueError(f"RelaxSettings: out of range: {', '.join(f'{b}={getattr(self, b)}' for b in bad)} "
-                             "(eta in (0, 0.5], attraction in (0, 1], overlap in (0, 1), others positive)")
+            raise GridError(f"RelaxSettings: out of range: {', '.join(f'{b}={getattr(self, b)}' for b in bad)} "
+                            f"(eta in (0, 0.5], attraction in (0, 1], overlap in (0, 1), check_every in "
+                            f"[1, {int(HISTORY) - 1}], others positive)")
 
 
 @dataclass(frozen=True)
@@ -63,10 +96,47 @@ class RelaxResult:
     energy_start: float
     energy_end: float
     converged: bool
+    node_iterations: int = 0  # movers that tried, summed over the iterations
+
+
+def _bucket(n: int) -> int:
+    """Launch size for n items: the next power of two, at least MIN_BUCKET."""
+    return max(MIN_BUCKET, 1 << max(0, int(n) - 1).bit_length())
+
+
+class _RoundBuffers:
+    """Device buffers of one launch-size key: the round's ids (packed), candidates, the hash-grid
+    points. A captured graph holds their addresses, so they live as long as the graph."""
+
+    def __init__(self, sizes: tuple[int, ...], device):
+        self.sizes = sizes  # (colour buckets..., all movers, context)
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        self.offsets = offsets
+        self.ids = wp.zeros(int(offsets[-1]), dtype=wp.int32, device=device)
+        self.slices = [self.ids[int(offsets[k]):int(offsets[k + 1])] for k in range(len(sizes))]
+        widest = max(sizes[:-2])
+        self.candidate = wp.zeros(widest, dtype=wp.vec3, device=device)
+        self.energy = wp.zeros(widest, dtype=float, device=device)
+        self.accepted = wp.zeros(widest, dtype=wp.int32, device=device)
+        self.points = wp.zeros(sizes[-1], dtype=wp.vec3, device=device)
+        self.graph = None
+
+    @property
+    def colours(self) -> list:
+        return self.slices[:-2]
+
+    @property
+    def movers(self):
+        return self.slices[-2]
+
+    @property
+    def context(self):
+        return self.slices[-1]
 
 
 class Relaxer:
-    """Relaxes fronts of a Growth on a surface; owns the hash grid and scratch buffers.
+    """Relaxes fronts of a Growth on a surface; owns the neighbour lists, the hash grid and the
+    captured round graphs.
 
     Parameters
     ----------
@@ -74,128 +144,198 @@ class Relaxer:
     mesh : wp.Mesh
         The surface in its local frame.
     R : float
-        The specified rod length [m] (sets the overlap radius and the query distance).
+        The specified rod length [m] (sets the overlap radius, skin and query distances).
     bounds : (2, 3) array
         Local-frame bounding box of the surface, to size the hash grid.
+    settings : RelaxSettings
+    seed : int
+        Seed of the Monte Carlo steps.
     """
 
     def __init__(self, growth, mesh: wp.Mesh, R: float, bounds: np.ndarray, settings: RelaxSettings, *, seed: int):
-        self.growth = growth
-        self.mesh = mesh
-        self.settings = settings
+        self.growth, self.mesh, self.settings = growth, mesh, settings
         self.seed = int(seed)
         self.device = growth.device
+        self.R = float(R)
         self.overlap_radius = settings.overlap * R
-        self.query_radius = 1.25 * self.overlap_radius  # slack for moves since the last build
+        self.list_radius = self.overlap_radius + settings.skin * R
         # A move starts on the surface and steps a fraction of a rod: its closest surface point is
         # well within R, and a short query radius keeps the BVH traversal short.
         self.max_dist = R
-        self.cell = 2.0 * self.query_radius
+        self.cell = 2.0 * self.list_radius
         extent = np.asarray(bounds[1]) - np.asarray(bounds[0]) + 2.0 * self.max_dist
         dims = np.clip(np.ceil(extent / self.cell).astype(int), 1, 128)
         self.hash_grid = wp.HashGrid(int(dims[0]), int(dims[1]), int(dims[2]), device=self.device)
-        self.launches = 0
+        self.graph_launches = 0
+        self.node_iterations = 0
         self.seconds = 0.0  # wall time spent in relax(), for the run's report
-        self._scratch = {}
+        self._capacity = 0
+        self._rounds: dict[tuple[int, ...], _RoundBuffers] = {}
+        d = self.device
+        self.counts = wp.zeros(COUNT_SLOTS, dtype=wp.int32, device=d)
+        self.floor = wp.zeros(1, dtype=wp.float64, device=d)
+        self.iteration = wp.zeros(1, dtype=wp.int32, device=d)
+        self.total = wp.zeros(1, dtype=wp.int64, device=d)
+        self.active = wp.zeros(1, dtype=wp.int32, device=d)
+        self.rebuild = wp.zeros(1, dtype=wp.int32, device=d)
+        self.overflow = wp.zeros(1, dtype=wp.int32, device=d)
+        self.keep_going = wp.zeros(1, dtype=wp.int32, device=d)
+        self.history = wp.zeros(int(HISTORY), dtype=wp.float64, device=d)
+        self.status = wp.zeros(5, dtype=wp.float64, device=d)
 
-    def _buffer(self, name: str, n: int, dtype):
-        """A scratch device array of at least n items, grown geometrically."""
-        array = self._scratch.get(name)
-        if array is None or array.shape[0] < n:
-            array = wp.zeros(max(n, 2 * (array.shape[0] if array is not None else 64)), dtype=dtype,
-                             device=self.device)
-            self._scratch[name] = array
-        return array
+    @property
+    def launches(self) -> int:
+        """Graph launches so far (one per round on the graph path)."""
+        return self.graph_launches
+
+    # ---- per node buffers, as long as the growth's ----------------------------------------------
+
+    def _fit_capacity(self):
+        """Node-indexed buffers as large as the growth's; reallocating them (and the growth's own
+        arrays) invalidates every captured graph."""
+        capacity = self.growth.capacity
+        if capacity == self._capacity:
+            return
+        d = self.device
+        self._capacity = capacity
+        self.node_near = wp.zeros((capacity, NEAR_SLOTS), dtype=wp.int32, device=d)
+        self.node_near_count = wp.zeros(capacity, dtype=wp.int32, device=d)
+        self.node_x_built = wp.zeros(capacity, dtype=wp.vec3, device=d)
+        self.node_energy = wp.zeros(capacity, dtype=float, device=d)
+        self.node_moved_at = wp.full(capacity, int(NEVER_MOVED), dtype=wp.int32, device=d)
+        self.hash_grid.reserve(_bucket(capacity))  # any round's context fits: no reallocation in a graph
+        self._rounds.clear()
+
+    def overlapping(self, ids: np.ndarray, radius: float) -> np.ndarray:
+        """(M,) bool: which nodes of `ids` (movers of this relaxer's last round) have a placed,
+        unlinked neighbour closer than `radius` [m] (from the round's neighbour lists, which hold
+        every such node within the overlap radius plus half the skin)."""
+        ids = np.asarray(ids, dtype=np.int32)
+        if not len(ids) or not self._capacity:
+            return np.zeros(len(ids), dtype=bool)
+        out = wp.zeros(len(ids), dtype=wp.int32, device=self.device)
+        g = self.growth
+        wp.launch(overlap_kernel, dim=len(ids), device=self.device,
+                  inputs=[g.node_x, g.node_state, self.node_near, self.node_near_count,
+                          wp.array(ids, dtype=wp.int32, device=self.device), float(radius)],
+                  outputs=[out])
+        return out.numpy() > 0
+
+    # ---- one round -----------------------------------------------------------------------------
 
     def relax(self, movers: np.ndarray, context: np.ndarray, *, round_index: int,
               on_iteration: Callable[[int], None] | None = None) -> RelaxResult:
         """Move `movers` (node ids, free) among `context` (the ids they can meet: movers plus the
         fixed nodes near them) until the movers' total E_s stops dropping.
 
-        `on_iteration(iteration)` is called after every iteration (for recording).
+        `on_iteration(iteration)` is called after every iteration (for recording); without it the
+        whole round runs on the device as one graph.
         """
         start = time.perf_counter()
-        result = self._relax(movers, context, round_index, on_iteration)
-        wp.synchronize_device(self.device)
-        self.seconds += time.perf_counter() - start
-        return result
-
-    def _relax(self, movers, context, round_index, on_iteration) -> RelaxResult:
-        s = self.settings
-        g = self.growth
         movers = np.asarray(movers, dtype=np.int32)
-        context = np.asarray(context, dtype=np.int32)
         if not len(movers):
             return RelaxResult(0, 0.0, 0.0, True)
-        colour = g.lattice.colour(g.coords[movers])
-        classes = [wp.array(movers[colour == c], dtype=wp.int32, device=self.device)
-                   for c in range(g.lattice.colours) if np.any(colour == c)]
-        movers_dev = wp.array(movers, dtype=wp.int32, device=self.device)
-        context_dev = wp.array(context, dtype=wp.int32, device=self.device)
-        points = self._buffer("points", len(context), wp.vec3)
-        candidate = self._buffer("candidate", len(movers), wp.vec3)
-        energy = self._buffer("energy", len(movers), float)
-
-        # Launches are recorded once per front and replayed: only the seed changes between
-        # iterations, and a replay skips the per-launch argument packing.
-        gather = wp.launch(gather_points_kernel, dim=len(context), inputs=[g.node_x, context_dev],
-                           outputs=[points], device=self.device, record_cmd=True)
-        moves, commits = [], []
-        for cls in classes:
-            moves.append(wp.launch(coulomb_move_kernel, dim=cls.shape[0], device=self.device, record_cmd=True,
-                                   inputs=[self.mesh.id, self.hash_grid.id, g.node_x, g.node_anchor, g.node_link,
-                                           g.node_rest, g.node_state, context_dev, cls, self.overlap_radius,
-                                           self.query_radius, s.eta, s.attraction, s.motion_limit, self.max_dist,
-                                           s.tries, 0],
-                                   outputs=[candidate, energy]))
-            commits.append(wp.launch(commit_kernel, dim=cls.shape[0], inputs=[cls, candidate], outputs=[g.node_x],
-                                     device=self.device, record_cmd=True))
-
-        def rebuild():
-            gather.launch()
-            self.hash_grid.build(points[: len(context)], self.cell)
-            self.launches += 2
-
-        rebuild()
-        e_start = self._energy(movers_dev, context_dev, energy)
-        e_last, e = e_start, e_start
-        floor = len(movers) * (1e-5 * self.overlap_radius) ** 2  # float32 round-off
-        converged = e_start <= floor
-        iteration = 0
-        while not converged and iteration < s.max_iterations:
-            if iteration:
-                rebuild()
-            for c, (move, commit) in enumerate(zip(moves, commits)):
-                move.set_param_by_name("seed", _mix(self.seed, round_index, iteration, c))
-                move.launch()
-                commit.launch()
-                self.launches += 2
-            iteration += 1
-            if on_iteration is not None:
+        self._fit_capacity()
+        bufs = self._upload(movers, np.asarray(context, dtype=np.int32), round_index)
+        if on_iteration is None:
+            if bufs.graph is None:
+                with wp.ScopedCapture(device=self.device) as capture:
+                    self._round(bufs)
+                bufs.graph = capture.graph
+            wp.capture_launch(bufs.graph)
+            self.graph_launches += 1
+        else:
+            self._prologue(bufs)
+            iteration = 0
+            while self.keep_going.numpy()[0]:
+                self._iteration(bufs)
+                iteration += 1
                 on_iteration(iteration)
-            if iteration % s.check_every == 0:
-                e = self._energy(movers_dev, context_dev, energy)
-                converged = e <= floor or (e_last - e) <= s.tolerance * e_last
-                e_last = e
-        if iteration % s.check_every:
-            e = self._energy(movers_dev, context_dev, energy)
-        return RelaxResult(iteration, e_start, e, converged)
+        iterations, e_start, e_end, converged, node_iterations = self.status.numpy().tolist()
+        self.seconds += time.perf_counter() - start
+        self.node_iterations += int(node_iterations)
+        return RelaxResult(int(iterations), e_start, e_end, bool(converged), int(node_iterations))
 
-    def _energy(self, movers_dev, context_dev, energy) -> float:
-        g = self.growth
-        n = movers_dev.shape[0]
-        wp.launch(energy_kernel, dim=n, device=self.device,
-                  inputs=[self.hash_grid.id, g.node_x, g.node_link, g.node_rest, g.node_state, context_dev,
-                          movers_dev, self.overlap_radius, self.query_radius],
-                  outputs=[energy])
-        self.launches += 1
-        # A host sum in a fixed order: reproducible, unlike float atomics on a GPU.
-        return float(np.sum(energy.numpy()[:n], dtype=np.float64))
+    def _upload(self, movers: np.ndarray, context: np.ndarray, round_index: int) -> _RoundBuffers:
+        """The round's ids into the buffers of its launch-size key (one copy), and its counts."""
+        colours = self.growth.lattice.colours
+        colour = self.growth.lattice.colour(self.growth.coords[movers])
+        classes = [movers[colour == c] for c in range(colours)]
+        parts = classes + [movers, context]
+        sizes = tuple(_bucket(len(p)) for p in parts)
+        bufs = self._rounds.get(sizes)
+        if bufs is None:
+            bufs = self._rounds[sizes] = _RoundBuffers(sizes, self.device)
+        packed = np.zeros(int(bufs.offsets[-1]), dtype=np.int32)
+        for part, offset in zip(parts, bufs.offsets[:-1]):
+            packed[int(offset):int(offset) + len(part)] = part
+        counts = np.zeros(COUNT_SLOTS, dtype=np.int32)
+        counts[:colours] = [len(c) for c in classes]
+        counts[int(SLOT_ALL)], counts[int(SLOT_CONTEXT)], counts[int(SLOT_ROUND)] = len(movers), len(context), round_index
+        wp.copy(bufs.ids, wp.array(packed, dtype=wp.int32, device="cpu"))
+        wp.copy(self.counts, wp.array(counts, dtype=wp.int32, device="cpu"))
+        floor = len(movers) * (1e-5 * self.overlap_radius) ** 2  # float32 round-off
+        wp.copy(self.floor, wp.array([floor], dtype=wp.float64, device="cpu"))
+        return bufs
 
+    def _round(self, bufs: _RoundBuffers):
+        """The whole round, as captured: prologue, then iterations while the plateau test says so."""
+        self._prologue(bufs)
+        wp.capture_while(self.keep_going, self._iteration, bufs=bufs)
 
-def _mix(*values: int) -> int:
-    """A deterministic 31-bit seed from integers (the same on every run and device)."""
-    h = 0x811C9DC5
-    for v in values:
-        h = ((h ^ (int(v) & 0xFFFFFFFF)) * 0x01000193) & 0xFFFFFFFF
-    return h & 0x7FFFFFFF
+    def _prologue(self, bufs: _RoundBuffers):
+        """Mark the movers as just moved (the context as never), list their neighbours and take
+        the starting energy."""
+        d, all_movers = self.device, bufs.sizes[-2]
+        wp.launch(buffers.fill_ids_kernel, dim=bufs.sizes[-1], device=d,
+                  inputs=[bufs.context, self.counts, int(SLOT_CONTEXT), int(NEVER_MOVED)], outputs=[self.node_moved_at])
+        wp.launch(buffers.fill_ids_kernel, dim=all_movers, device=d,
+                  inputs=[bufs.movers, self.counts, int(SLOT_ALL), 0], outputs=[self.node_moved_at])
+        self._neighbour_lists(bufs)
+        wp.launch(energy_kernel, dim=all_movers, device=d,
+                  inputs=[self.growth.node_x, self.growth.node_link, self.growth.node_rest, self.growth.node_state,
+                          self.node_near, self.node_near_count, bufs.movers, self.counts, int(SLOT_ALL),
+                          self.overlap_radius],
+                  outputs=[self.node_energy])
+        self._energy_sum(bufs)
+        wp.launch(start_kernel, dim=1, device=d, inputs=[self.total, self.floor, self.R * self.R],
+                  outputs=[self.iteration, self.history, self.status, self.keep_going, self.active])
+
+    def _iteration(self, bufs: _RoundBuffers):
+        """One sweep: a Monte Carlo move and its commit per colour class, new neighbour lists if
+        due, the energy sum and the plateau test."""
+        s, g, d = self.settings, self.growth, self.device
+        for c, ids in enumerate(bufs.colours):
+            wp.launch(coulomb_move_kernel, dim=bufs.sizes[c], device=d,
+                      inputs=[self.mesh.id, g.node_x, g.node_anchor, g.node_link, g.node_rest, g.node_state,
+                              self.node_near, self.node_near_count, self.node_moved_at, ids, self.counts, c,
+                              self.iteration, self.overlap_radius, s.eta, s.attraction, s.motion_limit,
+                              self.max_dist, s.tries, s.patience, self.seed],
+                      outputs=[bufs.candidate, bufs.energy, bufs.accepted, self.active])
+            wp.launch(commit_kernel, dim=bufs.sizes[c], device=d,
+                      inputs=[ids, self.counts, c, bufs.candidate, bufs.energy, bufs.accepted, self.iteration,
+                              self.node_x_built, s.still * self.R, 0.5 * s.skin * self.R],
+                      outputs=[g.node_x, self.node_energy, self.node_moved_at, self.rebuild])
+        wp.capture_if(self.rebuild, on_true=self._neighbour_lists, bufs=bufs)
+        self._energy_sum(bufs)
+        wp.launch(plateau_kernel, dim=1, device=d,
+                  inputs=[self.total, self.active, self.floor, self.R * self.R, s.check_every, s.tolerance,
+                          s.max_iterations],
+                  outputs=[self.iteration, self.history, self.status, self.keep_going])
+
+    def _neighbour_lists(self, bufs: _RoundBuffers):
+        """Hash grid over the context, then each mover's unlinked neighbours within r_o + skin."""
+        g, d = self.growth, self.device
+        wp.launch(gather_context_kernel, dim=bufs.sizes[-1], device=d,
+                  inputs=[g.node_x, bufs.context, self.counts, int(SLOT_CONTEXT)], outputs=[bufs.points])
+        self.hash_grid.build(bufs.points, self.cell)
+        wp.launch(neighbour_list_kernel, dim=bufs.sizes[-2], device=d,
+                  inputs=[self.hash_grid.id, g.node_x, g.node_link, g.node_state, bufs.context, bufs.movers, self.counts,
+                          int(SLOT_CONTEXT), int(SLOT_ALL), self.list_radius],
+                  outputs=[self.node_near, self.node_near_count, self.node_x_built, self.overflow])
+        self.rebuild.zero_()
+
+    def _energy_sum(self, bufs: _RoundBuffers):
+        wp.launch(energy_sum_kernel, dim=bufs.sizes[-2], device=self.device,
+                  inputs=[self.node_energy, bufs.movers, self.counts, int(SLOT_ALL), 1.0 / (self.R * self.R)],
+                  outputs=[self.total])

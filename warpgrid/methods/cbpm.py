@@ -90,7 +90,7 @@ def cbpm(
     if diagonal not in DIAGONALS:
         raise ValueError(f"cbpm: diagonal must be one of {DIAGONALS}, got {diagonal!r}")
     fold_angle = positive(fold_angle, "fold_angle", "cbpm")
-    settings = settings or RelaxSettings(tolerance=1e-5)
+    settings = settings or RelaxSettings(tolerance=1e-5, still=1e-6)
     schedule_i, schedule_j = as_schedule(sizing_i), as_schedule(sizing_j)
     b1, b2 = _base_curves(curves, surface)
     tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", "cbpm")
@@ -155,12 +155,14 @@ class _Fronts:
     info: list = field(default_factory=list)
     base_counts: dict = field(default_factory=dict)
 
-    def rod_rest(self, a, b) -> float:
-        """Rest length of the rod between lattice nodes a and b (eq. 17)."""
-        R = self.run.R
-        if a[0] != b[0]:  # a rod along B1, in column max(|i|)
-            return R * self.factor_i(max(abs(a[0]), abs(b[0])))
-        return R * self.factor_j(max(abs(a[1]), abs(b[1])))
+    def rod_rest(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Rest lengths of the rods between lattice nodes a and b, both (P, 2) (eq. 17): a rod
+        along B1 (i changes) takes k_i of its column max(|i|), a rod along B2 k_j of its row."""
+        along_i = a[:, 0] != b[:, 0]
+        column = np.maximum(np.abs(a[:, 0]), np.abs(b[:, 0]))
+        row = np.maximum(np.abs(a[:, 1]), np.abs(b[:, 1]))
+        factor = [self.factor_i(int(n)) if i else self.factor_j(int(w)) for i, n, w in zip(along_i, column, row)]
+        return self.run.R * np.asarray(factor, dtype=np.float64)
 
     def place_base_curves(self, b1, b2, s1, s2, origin):
         """Fix the crossing O and the nodes along both base curves, divided at chords k_n R."""
@@ -193,17 +195,18 @@ class _Fronts:
             return False
         ids = growth.add(coords[on], k, self.rod_rest)
         growth.place(ids, placed[on], NODE_FREE)
-        nearby = [growth.index[tuple(c)] for c in _band_coords(k) if tuple(c) in growth.index]
-        result = run.relax(ids, np.array(nearby, dtype=np.int64), round_index=k, label=f"front {k}")
+        nearby = growth.index.get(_band_coords(k))
+        result = run.relax(ids, nearby[nearby >= 0], round_index=k, label=f"front {k}")
         growth.set_state(ids, NODE_FIXED)
         dropped = self._stop_branches(ids, k)
         growth.set_state(np.array(dropped, dtype=np.int64), NODE_UNBORN)
         info = {"ring": k, "nodes": int(len(ids) - len(dropped)), "dropped": int((~on).sum() + len(dropped)),
-                "iterations": result.iterations, "energy": result.energy_end, "converged": result.converged,
+                "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
+                "converged": result.converged,
                 "estimate": max(k, 2 * max(self.base_counts.values()))}
         self.info.append(info)
         if self.progress is not None:
-            self.progress(dict(info, total_nodes=int(len(growth.alive()))))
+            self.progress(dict(info, total_nodes=growth.alive_count))
         return True
 
     def _stop_branches(self, ids: np.ndarray, k: int) -> list[int]:
@@ -281,9 +284,8 @@ def _place_base(run: GrowthRun, half, axis, sign, factor, rod_rest, stops) -> in
     if count < len(on):
         stops.append({"node": _axis_coord(axis, sign, count + 1), "front": count + 1, "reason": "off_surface"})
     coords = np.array([_axis_coord(axis, sign, n) for n in range(1, count + 1)], dtype=np.int64).reshape(-1, 2)
-    for c, x in zip(coords, placed[:count]):  # one by one: each links to the one before it
-        ids = run.growth.add(c[None], int(abs(c).sum()), rod_rest)
-        run.growth.place(ids, x[None], NODE_FIXED)
+    ids = run.growth.add(coords, np.abs(coords).sum(axis=1), rod_rest)
+    run.growth.place(ids, placed[:count], NODE_FIXED)
     return count
 
 
@@ -321,9 +323,9 @@ def _folded(growth, surface, ids, sign0, fold_angle) -> list[tuple[int, float]]:
     """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over."""
     c = growth.coords[ids]
     s = np.sign(c)
-    lookup = growth.index
-    quads = np.array([[lookup[(i - si, j - sj)], lookup[(i - si, j)], d, lookup[(i, j - sj)]]
-                      for (i, j), (si, sj), d in zip(c.tolist(), s.tolist(), ids.tolist())], dtype=np.int64)
+    step_i, step_j = s * [1, 0], s * [0, 1]
+    index = growth.index
+    quads = np.stack([index.get(c - s), index.get(c - step_i), ids, index.get(c - step_j)], axis=1)
     p = growth.positions(quads)  # A, B, D, C around the quad
     angles = np.empty((len(ids), 4))
     for corner in range(4):

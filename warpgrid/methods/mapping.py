@@ -17,6 +17,7 @@ import warp as wp
 from ..boundary import trim as trim_grid
 from ..grid import Grid
 from ..growth import HexLattice, QuadLattice
+from ..growth.lattice import LatticeIndex
 from ..kernels import raycast as _kernels
 from ..surface import Surface
 from .run import check_surface_and_R, growth_surface
@@ -199,15 +200,15 @@ def _topology(lattice: str, coords: np.ndarray, hit: np.ndarray, facing: np.ndar
     """The lattice's rods and faces between the nodes that hit (indices into ``coords``); faces
     counter-clockwise seen from the surface normal (``facing``: the hit faces' normals along the
     rays' reverse, one per hit)."""
-    index = _CoordIndex(coords, hit)
+    index = LatticeIndex.of(coords[hit], np.flatnonzero(hit))
     rods = []
     for step in _ROD_DIRECTIONS[lattice]:
         a = np.flatnonzero(hit)
-        b = index.lookup(coords[a] + step)
+        b = index.get(coords[a] + step)
         rods.append(np.stack([a[b >= 0], b[b >= 0]], axis=1))
     rods = np.concatenate(rods)
     corners = LATTICES[lattice].cell_faces(coords[hit])
-    face_ids = index.lookup(corners.reshape(-1, 2)).reshape(corners.shape[:2])
+    face_ids = index.get(corners)
     faces = face_ids[(face_ids >= 0).all(axis=1)]
     # faces are counter-clockwise seen against `down` (axis_1 x axis_2 = -down); follow the
     # surface normal instead where the surface faces the other way
@@ -285,23 +286,3 @@ def _cast(target: Surface, starts_local: np.ndarray, down: np.ndarray, max_t: fl
         device=device,
     )
     return hit_t.numpy().astype(np.float64), hit_face.numpy().astype(np.int64)
-
-
-class _CoordIndex:
-    """Node index by lattice coordinate: a dense table over the coordinates' bounding box, -1 for
-    coordinates that are not nodes or whose ray missed."""
-
-    def __init__(self, coords: np.ndarray, valid: np.ndarray):
-        self.lo = coords.min(axis=0)
-        self.shape = coords.max(axis=0) - self.lo + 1
-        self.table = np.full(tuple(self.shape), -1, dtype=np.int64)
-        ids = np.flatnonzero(valid)
-        c = coords[ids] - self.lo
-        self.table[c[:, 0], c[:, 1]] = ids
-
-    def lookup(self, coords: np.ndarray) -> np.ndarray:
-        c = np.asarray(coords, dtype=np.int64) - self.lo
-        ok = (c >= 0).all(axis=1) & (c < self.shape).all(axis=1)
-        out = np.full(len(c), -1, dtype=np.int64)
-        out[ok] = self.table[c[ok, 0], c[ok, 1]]
-        return out

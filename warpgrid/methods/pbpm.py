@@ -178,7 +178,7 @@ class _Rings:
         run, growth, surface, R = self.run, self.run.growth, self.run.surface, self.run.R
         self.k += 1
         k, keep = self.k, self.keep_moving
-        previous = surface.to_world(growth.positions(self.ids[-1]))
+        previous = surface.to_world(growth.positions(self.ids[-1])) if self.schedule.needs_points else None
         rest = R * self.schedule.factor(k, points=previous, surface=surface)
         coords, guess = self._predict(k, rest)
         placed, on = run.project(guess)
@@ -202,13 +202,14 @@ class _Rings:
         ids = np.setdiff1d(ids, pinned)
         self.ids.append(ids)
 
-        fold = find_folds(growth, surface, ids, R, np.concatenate(self.ids[-(keep + 3):]))
+        fold = find_folds(growth, surface, ids, R, run.relaxer)
         info = {"ring": k, "nodes": int(len(ids)), "dropped": int((~on).sum() + len(pinned)), "rest": rest,
-                "iterations": result.iterations, "energy": result.energy_end, "converged": result.converged,
+                "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
+                "converged": result.converged,
                 "estimate": self.estimate}
         self.info.append(info)
         if self.progress is not None:
-            self.progress(dict(info, total_nodes=int(len(growth.alive()))))
+            self.progress(dict(info, total_nodes=growth.alive_count))
         return not fold or self._on_fold(fold, ids)
 
     def _predict(self, k: int, rest: float) -> tuple[np.ndarray, np.ndarray]:

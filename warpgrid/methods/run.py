@@ -76,16 +76,18 @@ class GrowthRun:
         """Relax `movers` among `context` as one recorded round named `label`."""
         self.track.begin(label)
         relaxer = relaxer or self.relaxer
-        result = relaxer.relax(movers, context, round_index=round_index, on_iteration=self.track.iteration)
+        on_iteration = self.track.iteration if self.track.recording else None
+        result = relaxer.relax(movers, context, round_index=round_index, on_iteration=on_iteration)
         if relaxer is not self.relaxer:
             self.relaxer.seconds += relaxer.seconds
-            self.relaxer.launches += relaxer.launches
+            self.relaxer.graph_launches += relaxer.graph_launches
+            self.relaxer.node_iterations += relaxer.node_iterations
         return result
 
     def run_meta(self, trim: bool) -> dict:
         """The facts every method reports in ``grid.meta``."""
         return {"device": str(self.device), "trimmed": bool(trim), "relax_seconds": self.relaxer.seconds,
-                "launches": self.relaxer.launches}
+                "launches": self.relaxer.launches, "node_iterations": self.relaxer.node_iterations}
 
     def grid(self, method: str, meta: dict) -> Grid:
         """The placed nodes as a Grid in world coordinates, before trimming."""
