@@ -1,0 +1,88 @@
+"""A front's relaxation: equilibrium reached, the graph and the step-by-step paths agree, seeds decide."""
+
+import numpy as np
+import pytest
+import warp as wp
+from warpgrid.growth import NODE_FIXED, NODE_FREE, Growth, HexLattice, Relaxer, RelaxSettings
+
+
+def plane_mesh(device, size=20.0):
+    v = np.array([[-size, -size, 0], [size, -size, 0], [size, size, 0], [-size, size, 0]], dtype=np.float32)
+    f = np.array([0, 1, 2, 0, 2, 3], dtype=np.int32)
+    return wp.Mesh(points=wp.array(v, dtype=wp.vec3, device=device), indices=wp.array(f, dtype=wp.int32, device=device))
+
+
+def jittered_patch(device, rings=4, R=1.0, jitter=0.15, seed=0):
+    """A hex patch on z = 0: the centre and ring 1 fixed where they belong, the outer rings free
+    and jittered off their lattice positions."""
+    growth = Growth(HexLattice, device=device, capacity=16)
+    rng = np.random.default_rng(seed)
+    fixed, free = [], []
+    for k in range(rings + 1):
+        coords = HexLattice.ring_coords(k)
+        ids = growth.add(coords, k, R)
+        x = np.zeros((len(coords), 3))
+        x[:, :2] = HexLattice.planar(coords) * R
+        if k > 1:
+            x[:, :2] += rng.uniform(-jitter, jitter, size=(len(coords), 2)) * R
+        growth.place(ids, x, NODE_FIXED if k <= 1 else NODE_FREE)
+        (fixed if k <= 1 else free).append(ids)
+    return growth, np.concatenate(fixed), np.concatenate(free)
+
+
+def relax(device, *, seed=3, record=False, settings=None):
+    growth, fixed, free = jittered_patch(device)
+    mesh = plane_mesh(device)
+    relaxer = Relaxer(growth, mesh, 1.0, np.array([[-20, -20, -1], [20, 20, 1.0]]), settings or RelaxSettings(),
+                      seed=seed)
+    seen = []
+    result = relaxer.relax(free, np.concatenate([fixed, free]), round_index=2,
+                           on_iteration=seen.append if record else None)
+    return growth, result, relaxer, seen
+
+
+def rod_errors(growth):
+    alive, rods, rest, _ = growth.topology()
+    x = growth.positions()[alive]
+    return np.abs(np.linalg.norm(x[rods[:, 1]] - x[rods[:, 0]], axis=1) - rest)
+
+
+def test_a_jittered_patch_relaxes_back_to_equal_rods(device):
+    growth, result, _, _ = relax(device)
+    assert result.converged and 0 < result.iterations < 400
+    assert result.energy_end < 1e-3 * result.energy_start
+    assert rod_errors(growth).max() < 0.01
+    assert 0 < result.node_iterations <= result.iterations * 48  # 48 free nodes, some at rest early
+
+
+def test_the_graph_and_the_step_by_step_paths_give_the_same_grid(device):
+    a, ra, _, _ = relax(device)
+    b, rb, _, seen = relax(device, record=True)
+    assert seen == list(range(1, rb.iterations + 1))
+    assert ra == rb
+    np.testing.assert_array_equal(a.positions(), b.positions())
+
+
+def test_the_seed_decides_and_repeats(device):
+    a, ra, _, _ = relax(device, seed=5)
+    b, rb, _, _ = relax(device, seed=5)
+    c, _, _, _ = relax(device, seed=6)
+    np.testing.assert_array_equal(a.positions(), b.positions())
+    assert ra == rb
+    assert not np.array_equal(a.positions(), c.positions())
+
+
+def test_rounds_of_one_size_share_a_graph(device):
+    growth, fixed, free = jittered_patch(device)
+    relaxer = Relaxer(growth, plane_mesh(device), 1.0, np.array([[-20, -20, -1], [20, 20, 1.0]]), RelaxSettings(),
+                      seed=0)
+    for k in range(3):
+        relaxer.relax(free, np.concatenate([fixed, free]), round_index=k)
+    assert relaxer.graph_launches == 3 and len(relaxer._rounds) == 1
+
+
+@pytest.mark.parametrize("bad", [{"eta": 0.6}, {"check_every": 0}, {"check_every": 64}, {"patience": 0},
+                                 {"skin": 0.0}, {"still": -1.0}])
+def test_settings_out_of_range_are_refused(bad):
+    with pytest.raises(ValueError, match="out of range"):
+        RelaxSettings(**bad)
