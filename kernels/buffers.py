@@ -8,11 +8,11 @@ NODE_UNBORN = wp.constant(0)  # never placed, or dropped off the surface
 NODE_FIXED = wp.constant(1)
 NODE_FREE = wp.constant(2)
 
-# Slots of a relaxation round's `counts` array (int32): movers per colour class first, then these.
-SLOT_ALL = wp.constant(3)  # all movers
-SLOT_CONTEXT = wp.constant(4)  # the nodes the movers can meet
-SLOT_ROUND = wp.constant(5)  # the round's index, for the random seeds
-COUNT_SLOTS = 8
+# Slots of a relaxation round's `counts` array (int32); the movers per colour class follow them.
+SLOT_ALL = wp.constant(0)  # all movers
+SLOT_CONTEXT = wp.constant(1)  # the nodes the movers can meet
+SLOT_ROUND = wp.constant(2)  # the round's index, for the random seeds
+COUNT_SLOTS = 4
 
 
 @wp.kernel

@@ -126,7 +126,7 @@ def coulomb_move_kernel(
     node_moved_at: wp.array(dtype=wp.int32),
     movers: wp.array(dtype=wp.int32),
     counts: wp.array(dtype=wp.int32),
-    colour: int,
+    slot: int,
     iteration: wp.array(dtype=wp.int32),
     overlap_radius: float,
     eta: float,
@@ -146,9 +146,10 @@ def coulomb_move_kernel(
     (0, eta], pulled back onto the surface (k_s), clamped to k_l R round its anchor (eq. 15),
     accepted only if E_s drops; otherwise retried with half the step. ``accepted[t]`` is 1 for a
     move to commit, 2 for no move (``energy[t]`` then holds E_s where the node stands), 0 for an
-    inactive mover; ``active[0]`` counts the movers that tried."""
+    inactive mover; ``active[0]`` counts the movers that tried. The movers are one colour class,
+    counted in ``counts[slot]``; the slot also seeds their random steps."""
     t = wp.tid()
-    if t >= counts[colour]:
+    if t >= counts[slot]:
         return
     i = movers[t]
     it = iteration[0]
@@ -160,7 +161,7 @@ def coulomb_move_kernel(
     e0, d = neighbour_terms(i, p, node_x, node_link, node_rest, node_state, node_near, node_near_count,
                             overlap_radius, True)
     # Seeded by node id, not thread id: the same node draws the same numbers on any device.
-    rng = wp.rand_init(mix_seed(seed, counts[SLOT_ROUND], it, colour), i)
+    rng = wp.rand_init(mix_seed(seed, counts[SLOT_ROUND], it, slot), i)
     lam = eta * (1.0 - wp.randf(rng))
     limit = motion_limit * mean_rest(i, node_link, node_rest)
     for _attempt in range(tries):
@@ -184,7 +185,7 @@ def coulomb_move_kernel(
 def commit_kernel(
     movers: wp.array(dtype=wp.int32),
     counts: wp.array(dtype=wp.int32),
-    colour: int,
+    slot: int,
     candidate: wp.array(dtype=wp.vec3),
     energy: wp.array(dtype=float),
     accepted: wp.array(dtype=wp.int32),
@@ -202,7 +203,7 @@ def commit_kernel(
     `still` [m] marks the node as moved in this iteration, one farther than half the skin from
     where the neighbour lists were built asks for new lists."""
     t = wp.tid()
-    if t >= counts[colour]:
+    if t >= counts[slot]:
         return
     if accepted[t] == 0:
         return

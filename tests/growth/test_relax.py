@@ -86,3 +86,12 @@ def test_rounds_of_one_size_share_a_graph(device):
 def test_settings_out_of_range_are_refused(bad):
     with pytest.raises(ValueError, match="out of range"):
         RelaxSettings(**bad)
+
+
+def test_one_node_at_a_time_reaches_the_same_equilibrium(device):
+    growth, result, relaxer, _ = relax(device, settings=RelaxSettings(one_at_a_time=True))
+    parallel, presult, _, _ = relax(device)
+    assert relaxer.graph_launches == 0  # launched one node at a time, not as a graph
+    assert result.converged and presult.converged
+    assert rod_errors(growth).max() < 0.01 and rod_errors(parallel).max() < 0.01
+    assert not np.array_equal(growth.positions(), parallel.positions())

@@ -123,8 +123,8 @@ class System:
         self.movers = np.asarray(movers, dtype=np.int32)
         pad = np.zeros(8, np.int32)
         self.movers_dev = wp.array(np.concatenate([self.movers, pad]), dtype=wp.int32, device=self.device)
-        counts = np.zeros(COUNT_SLOTS, dtype=np.int32)
-        counts[0] = counts[int(SLOT_ALL)] = len(self.movers)
+        counts = np.zeros(COUNT_SLOTS + 1, dtype=np.int32)  # one colour class: all movers
+        counts[COUNT_SLOTS] = counts[int(SLOT_ALL)] = len(self.movers)
         counts[int(SLOT_CONTEXT)] = len(self.context)
         counts[int(SLOT_ROUND)] = 3
         self.counts = wp.array(counts, dtype=wp.int32, device=self.device)
@@ -138,7 +138,8 @@ class System:
         active = wp.zeros(1, dtype=wp.int32, device=d)
         wp.launch(coulomb_move_kernel, dim=n, device=d,
                   inputs=[mesh.id, self.node_x, self.node_anchor, self.node_link, self.node_rest, self.node_state,
-                          self.node_near, self.node_near_count, self.node_moved_at, self.movers_dev, self.counts, 0,
+                          self.node_near, self.node_near_count, self.node_moved_at, self.movers_dev, self.counts,
+                          COUNT_SLOTS,
                           self.iteration, self.r_o, eta, 1.0, limit, 30.0, tries, patience, seed],
                   outputs=[candidate, energy, accepted, active])
         return candidate.numpy(), energy.numpy(), accepted.numpy(), int(active.numpy()[0])
@@ -244,14 +245,15 @@ def test_commit_writes_accepted_moves_marks_movement_and_asks_for_new_lists(devi
     cand = x[movers] + np.array([[0.5, 0, 0], [1e-7, 0, 0], [9.0, 9.0, 9.0], [0, 0, 0.01]], dtype=np.float32)
     accepted = np.array([1, 1, 0, 2], dtype=np.int32)
     energy = np.array([0.1, 0.2, 0.3, 0.4], dtype=np.float32)
-    counts = np.zeros(COUNT_SLOTS, dtype=np.int32)
-    counts[1] = 4  # colour class 1
+    counts = np.zeros(COUNT_SLOTS + 2, dtype=np.int32)
+    counts[COUNT_SLOTS + 1] = 4  # colour class 1
     node_energy = wp.zeros(10, dtype=float, device=device)
     moved_at = wp.full(10, -1, dtype=wp.int32, device=device)
     rebuild = wp.zeros(1, dtype=wp.int32, device=device)
     wp.launch(commit_kernel, dim=4, device=device,
               inputs=[wp.array(movers, dtype=wp.int32, device=device), wp.array(counts, dtype=wp.int32, device=device),
-                      1, wp.array(cand, dtype=wp.vec3, device=device), wp.array(energy, dtype=float, device=device),
+                      COUNT_SLOTS + 1, wp.array(cand, dtype=wp.vec3, device=device),
+                      wp.array(energy, dtype=float, device=device),
                       wp.array(accepted, dtype=wp.int32, device=device), wp.array([4], dtype=wp.int32, device=device),
                       wp.array(x, dtype=wp.vec3, device=device), 1e-3, 0.25],
               outputs=[node_x, node_energy, moved_at, rebuild])
@@ -265,7 +267,7 @@ def test_commit_writes_accepted_moves_marks_movement_and_asks_for_new_lists(devi
     rebuild.zero_()
     wp.launch(commit_kernel, dim=4, device=device,
               inputs=[wp.array(movers, dtype=wp.int32, device=device), wp.array(counts, dtype=wp.int32, device=device),
-                      1, wp.array(x[movers], dtype=wp.vec3, device=device),
+                      COUNT_SLOTS + 1, wp.array(x[movers], dtype=wp.vec3, device=device),
                       wp.array(energy, dtype=float, device=device),
                       wp.array(np.array([1, 0, 0, 0], np.int32), dtype=wp.int32, device=device),
                       wp.array([5], dtype=wp.int32, device=device), wp.array(x, dtype=wp.vec3, device=device),

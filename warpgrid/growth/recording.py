@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 __all__ = ["GrowthRecording"]
 
 
@@ -11,8 +13,11 @@ class GrowthRecording:
     def __init__(self, growth, surface, recorder):
         self.growth, self.surface, self.recorder = growth, surface, recorder
         self.alive = self.rods = self.faces = None
+        self.seconds = 0.0  # wall time spent recording [s], reported apart from the relaxation
         if recorder is not None:
+            start = time.perf_counter()
             recorder.set_surface(surface.mesh.vertices, surface.mesh.faces)
+            self.seconds += time.perf_counter() - start
 
     @property
     def recording(self) -> bool:
@@ -23,19 +28,25 @@ class GrowthRecording:
         """A new round (ring, front, final relaxation) starts with the nodes placed now."""
         if self.recorder is None:
             return
+        start = time.perf_counter()
         self.alive, self.rods, _, self.faces = self.growth.topology()
         self.recorder.begin_round(label)
+        self.seconds += time.perf_counter() - start
 
     def iteration(self, _iteration: int):
         """One relaxation iteration: record where the nodes are now."""
         if self.recorder is None:
             return
+        start = time.perf_counter()
         nodes = self.surface.to_world(self.growth.positions()[self.alive])
         self.recorder.record(nodes, self.rods, self.faces)
+        self.seconds += time.perf_counter() - start
 
     def finish(self, grid):
         """The final grid is the last time code."""
         if self.recorder is not None:
+            start = time.perf_counter()
             boundary = getattr(grid, "boundary_faces", None)
             faces = (grid.faces, boundary) if boundary is not None and len(boundary) else grid.faces
             self.recorder.record(grid.nodes, grid.rods, faces, force=True)
+            self.seconds += time.perf_counter() - start

@@ -53,6 +53,9 @@ class RelaxSettings:
     patience : a node whose neighbourhood has been at rest for this many iterations stops trying.
     skin : neighbour lists reach this far (times R) beyond the overlap radius; they are rebuilt
         when a node has moved half of it.
+    one_at_a_time : move the movers of a front one after the other, one launch each (the paper
+        treats its points one by one): the serial reference the parallel fronts are measured
+        against; the same relaxation, with as many launches per iteration as movers.
     """
 
     eta: float = 0.5
@@ -66,6 +69,7 @@ class RelaxSettings:
     still: float = 3e-4
     patience: int = 2
     skin: float = 0.2
+    one_at_a_time: bool = False
 
     def __post_init__(self):
         checks = {
@@ -231,13 +235,14 @@ class Relaxer:
         `on_iteration(iteration)` is called after every iteration (for recording); without it the
         whole round runs on the device as one graph.
         """
-        start = time.perf_counter()
         movers = np.asarray(movers, dtype=np.int32)
         if not len(movers):
             return RelaxResult(0, 0.0, 0.0, True)
+        start = time.perf_counter()
         self._fit_capacity()
         bufs = self._upload(movers, np.asarray(context, dtype=np.int32), round_index)
-        if on_iteration is None:
+        serial = self.settings.one_at_a_time
+        if on_iteration is None and not serial:
             if bufs.graph is None:
                 with wp.ScopedCapture(device=self.device) as capture:
                     self._round(bufs)
@@ -250,17 +255,23 @@ class Relaxer:
             while self.keep_going.numpy()[0]:
                 self._iteration(bufs)
                 iteration += 1
-                on_iteration(iteration)
+                if on_iteration is not None:
+                    called = time.perf_counter()
+                    on_iteration(iteration)
+                    start += time.perf_counter() - called  # the callback's time is not relaxation
         iterations, e_start, e_end, converged, node_iterations = self.status.numpy().tolist()
         self.seconds += time.perf_counter() - start
         self.node_iterations += int(node_iterations)
         return RelaxResult(int(iterations), e_start, e_end, bool(converged), int(node_iterations))
 
     def _upload(self, movers: np.ndarray, context: np.ndarray, round_index: int) -> _RoundBuffers:
-        """The round's ids into the buffers of its launch-size key (one copy), and its counts."""
-        colours = self.growth.lattice.colours
-        colour = self.growth.lattice.colour(self.growth.coords[movers])
-        classes = [movers[colour == c] for c in range(colours)]
+        """The round's ids into the buffers of its launch-size key (one copy), and its counts.
+        Movers move by colour class; one at a time, each is a class of its own."""
+        if self.settings.one_at_a_time:
+            classes = [movers[t:t + 1] for t in range(len(movers))]
+        else:
+            colour = self.growth.lattice.colour(self.growth.coords[movers])
+            classes = [movers[colour == c] for c in range(self.growth.lattice.colours)]
         parts = classes + [movers, context]
         sizes = tuple(_bucket(len(p)) for p in parts)
         bufs = self._rounds.get(sizes)
@@ -269,11 +280,14 @@ class Relaxer:
         packed = np.zeros(int(bufs.offsets[-1]), dtype=np.int32)
         for part, offset in zip(parts, bufs.offsets[:-1]):
             packed[int(offset):int(offset) + len(part)] = part
-        counts = np.zeros(COUNT_SLOTS, dtype=np.int32)
-        counts[:colours] = [len(c) for c in classes]
+        counts = np.zeros(COUNT_SLOTS + len(classes), dtype=np.int32)
+        counts[COUNT_SLOTS:] = [len(c) for c in classes]
         counts[int(SLOT_ALL)], counts[int(SLOT_CONTEXT)], counts[int(SLOT_ROUND)] = len(movers), len(context), round_index
         wp.copy(bufs.ids, wp.array(packed, dtype=wp.int32, device="cpu"))
-        wp.copy(self.counts, wp.array(counts, dtype=wp.int32, device="cpu"))
+        if self.counts.shape[0] < len(counts):
+            self.counts = wp.zeros(len(counts), dtype=wp.int32, device=self.device)
+            self._rounds = {k: b for k, b in self._rounds.items() if b.graph is None}  # graphs hold the old one
+        wp.copy(self.counts, wp.array(counts, dtype=wp.int32, device="cpu"), count=len(counts))
         floor = len(movers) * (1e-5 * self.overlap_radius) ** 2  # float32 round-off
         wp.copy(self.floor, wp.array([floor], dtype=wp.float64, device="cpu"))
         return bufs
@@ -308,12 +322,13 @@ class Relaxer:
         for c, ids in enumerate(bufs.colours):
             wp.launch(coulomb_move_kernel, dim=bufs.sizes[c], device=d,
                       inputs=[self.mesh.id, g.node_x, g.node_anchor, g.node_link, g.node_rest, g.node_state,
-                              self.node_near, self.node_near_count, self.node_moved_at, ids, self.counts, c,
+                              self.node_near, self.node_near_count, self.node_moved_at, ids, self.counts,
+                              COUNT_SLOTS + c,
                               self.iteration, self.overlap_radius, s.eta, s.attraction, s.motion_limit,
                               self.max_dist, s.tries, s.patience, self.seed],
                       outputs=[bufs.candidate, bufs.energy, bufs.accepted, self.active])
             wp.launch(commit_kernel, dim=bufs.sizes[c], device=d,
-                      inputs=[ids, self.counts, c, bufs.candidate, bufs.energy, bufs.accepted, self.iteration,
+                      inputs=[ids, self.counts, COUNT_SLOTS + c, bufs.candidate, bufs.energy, bufs.accepted, self.iteration,
                               self.node_x_built, s.still * self.R, 0.5 * s.skin * self.R],
                       outputs=[g.node_x, self.node_energy, self.node_moved_at, self.rebuild])
         wp.capture_if(self.rebuild, on_true=self._neighbour_lists, bufs=bufs)

@@ -87,7 +87,8 @@ class GrowthRun:
     def run_meta(self, trim: bool) -> dict:
         """The facts every method reports in ``grid.meta``."""
         return {"device": str(self.device), "trimmed": bool(trim), "relax_seconds": self.relaxer.seconds,
-                "launches": self.relaxer.launches, "node_iterations": self.relaxer.node_iterations}
+                "launches": self.relaxer.launches, "node_iterations": self.relaxer.node_iterations,
+                "record_seconds": self.track.seconds}
 
     def grid(self, method: str, meta: dict) -> Grid:
         """The placed nodes as a Grid in world coordinates, before trimming."""
