@@ -6,6 +6,15 @@
     print(wg.evaluate(grid, surface))
 """
 
+import os as _os
+
+# In a source checkout (not installed), the kernels and scenes sit beside this folder, as the
+# top-level kernels/ and scenes/ that install as warpgrid.kernels and warpgrid.scenes: look there
+# too, so `import warpgrid` works from a clone. Installed, the parent folder has neither.
+_checkout = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
+if _os.path.isfile(_os.path.join(_checkout, "kernels", "coulomb.py")):
+    __path__.append(_checkout)
+
 from . import sizing
 from .curve import Curve
 from .errors import FoldError, GridError, GrowthWarning

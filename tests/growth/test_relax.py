@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import warp as wp
+
 from warpgrid.growth import NODE_FIXED, NODE_FREE, Growth, HexLattice, Relaxer, RelaxSettings
 
 

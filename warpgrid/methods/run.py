@@ -7,6 +7,8 @@ a run lives here, once.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import warp as wp
 
@@ -97,6 +99,8 @@ class GrowthRun:
     def finish(self, grid: Grid, *, trim: bool, merge: float) -> Grid:
         """Trim `grid` at the true boundary (if asked) and record it as the last time code."""
         if trim:
+            start = time.perf_counter()
             grid = trim_grid(grid, self.truth, merge=merge)
+            grid.meta["trim_seconds"] = time.perf_counter() - start
         self.track.finish(grid)
         return grid
