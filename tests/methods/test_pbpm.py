@@ -22,8 +22,8 @@ def cap():
 
 
 @pytest.mark.parametrize("mode", ["paper", "default"])
-def test_plane_gives_an_exact_equilateral_lattice(plane, mode):
-    grid = wg.pbpm(plane, 2.0, mode=mode, trim=False)
+def test_plane_gives_an_exact_equilateral_lattice(plane, mode, device):
+    grid = wg.pbpm(plane, 2.0, mode=mode, trim=False, device=device)
     report = wg.evaluate(grid, plane)
     assert report.full.alpha_prime < 1e-4
     assert abs(report.full.rod_mean - 2.0) < 1e-4
@@ -51,9 +51,9 @@ def test_sphere_cap_has_a_valence_six_interior_on_the_surface(cap):
     assert not grid.meta["folds"]
 
 
-def test_same_inputs_and_seed_give_the_same_grid(cap):
-    a = wg.pbpm(cap, 2.5, seed=3, max_rings=4)
-    b = wg.pbpm(cap, 2.5, seed=3, max_rings=4)
+def test_same_inputs_and_seed_give_the_same_grid(cap, device):
+    a = wg.pbpm(cap, 2.5, seed=3, max_rings=4, device=device)
+    b = wg.pbpm(cap, 2.5, seed=3, max_rings=4, device=device)
     np.testing.assert_array_equal(a.nodes, b.nodes)
     np.testing.assert_array_equal(a.rods, b.rods)
     np.testing.assert_array_equal(a.faces, b.faces)

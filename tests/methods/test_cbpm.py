@@ -26,8 +26,8 @@ def cap():
     return builders.sphere_cap(radius=25.0, footprint_radius=10.0)
 
 
-def test_plane_with_perpendicular_curves_gives_an_exact_square_grid(plane):
-    grid = wg.cbpm(plane, 2.0, curves=(line(0), line(90)), trim=False)
+def test_plane_with_perpendicular_curves_gives_an_exact_square_grid(plane, device):
+    grid = wg.cbpm(plane, 2.0, curves=(line(0), line(90)), trim=False, device=device)
     report = wg.evaluate(grid, plane)
     assert grid.faces.shape[1] == 4
     np.testing.assert_allclose(grid.rod_lengths, 2.0, atol=1e-4)
@@ -87,10 +87,10 @@ def test_size_control_eq17(plane):
     np.testing.assert_allclose(grid.rod_lengths[~along_i], 2.0, atol=1e-4)
 
 
-def test_same_inputs_and_seed_give_the_same_grid(cap):
+def test_same_inputs_and_seed_give_the_same_grid(cap, device):
     curves = wg.Curve.plane_sections(cap, cap.centroid_point(), angle=60.0)
-    a = wg.cbpm(cap, 2.5, curves=curves, seed=5)
-    b = wg.cbpm(cap, 2.5, curves=curves, seed=5)
+    a = wg.cbpm(cap, 2.5, curves=curves, seed=5, device=device)
+    b = wg.cbpm(cap, 2.5, curves=curves, seed=5, device=device)
     np.testing.assert_array_equal(a.nodes, b.nodes)
     np.testing.assert_array_equal(a.faces, b.faces)
 
