@@ -41,7 +41,7 @@ import warpgrid as wg  # noqa: E402
 from warpgrid import baselines  # noqa: E402
 from warpgrid.boundary import trim as trim_grid  # noqa: E402
 from warpgrid.cbpm import _triangulate  # noqa: E402
-from warpgrid.report import plot_grid, plot_rod_lengths  # noqa: E402
+from warpgrid.quality import plot_grid, plot_rod_lengths  # noqa: E402
 
 OUT = HERE / "PAPER.md"
 PICTURES = HERE / "paper"

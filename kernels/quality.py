@@ -27,31 +27,19 @@ def rod_length_kernel(
     lengths[e] = wp.length(points[rod[1]] - points[rod[0]])
 
 
-@wp.kernel
-def triangle_quality_kernel(
-    points: wp.array(dtype=wp.vec3d),
-    tris: wp.array(dtype=wp.vec3i),
-    # outputs
-    area: wp.array(dtype=wp.float64),
-    qt: wp.array(dtype=wp.float64),
-):
-    """Area [m^2] and eq. 13 shape quality Qt = 4 sqrt(3) A / (l1^2 + l2^2 + l3^2) of each triangle.
+@wp.func
+def triangle_quality(a: wp.vec3d, b: wp.vec3d, c: wp.vec3d) -> wp.vec2d:
+    """(Qt, area [m^2]) of triangle abc: eq. 13, Qt = 4 sqrt(3) A / (l1^2 + l2^2 + l3^2).
 
     Qt is 1 for an equilateral triangle and 0 for a degenerate one (collinear or coincident nodes).
     """
-    f = wp.tid()
-    tri = tris[f]
-    a = points[tri[0]]
-    b = points[tri[1]]
-    c = points[tri[2]]
     s = wp.float64(0.5) * wp.length(wp.cross(b - a, c - a))
     squares = wp.length_sq(b - a) + wp.length_sq(c - b) + wp.length_sq(a - c)
     q = wp.float64(0.0)
     # all three nodes coincident: no shape at all, score it as degenerate rather than divide by 0
     if squares > wp.float64(0.0):
         q = FOUR_SQRT3 * s / squares
-    area[f] = s
-    qt[f] = q
+    return wp.vec2d(q, s)
 
 
 @wp.func
@@ -64,15 +52,10 @@ def corner_area(p: wp.vec3d, q: wp.vec3d, r: wp.vec3d, normal: wp.vec3d) -> wp.f
     return s
 
 
-@wp.kernel
-def quad_quality_kernel(
-    points: wp.array(dtype=wp.vec3d),
-    quads: wp.array(dtype=wp.vec4i),
-    # outputs
-    qq: wp.array(dtype=wp.float64),
-    planarity: wp.array(dtype=wp.float64),
-):
-    """Eq. 14 shape quality Qq and the planarity of each quad ABCD (nodes in cyclic order).
+@wp.func
+def quad_quality(a: wp.vec3d, b: wp.vec3d, c: wp.vec3d, d: wp.vec3d) -> wp.vec2d:
+    """(Qq, planarity) of quad ABCD (nodes in cyclic order): eq. 14 shape quality and the diagonal
+    distance over the mean side.
 
     Qq = 4 * (S_ABC S_BCD / ((l_AB^2 + l_AD^2)(l_AB^2 + l_BC^2)))^(1/4)
            * (S_CDA S_ABD / ((l_BC^2 + l_CD^2)(l_CD^2 + l_AD^2)))^(1/4).
@@ -86,13 +69,6 @@ def quad_quality_kernel(
     Planarity is the distance between the diagonal lines AC and BD divided by the mean side
     length: 0 for a planar quad (diagonals meet, or are parallel and so coplanar).
     """
-    f = wp.tid()
-    quad = quads[f]
-    a = points[quad[0]]
-    b = points[quad[1]]
-    c = points[quad[2]]
-    d = points[quad[3]]
-
     # twice the vector area of the quad; its direction is the quad's orientation
     normal = wp.cross(c - a, d - b)
 
@@ -110,7 +86,6 @@ def quad_quality_kernel(
     q = wp.float64(0.0)
     if den > wp.float64(0.0) and num > wp.float64(0.0):
         q = wp.float64(4.0) * wp.pow(num / den, wp.float64(0.25))
-    qq[f] = q
 
     mean_side = wp.float64(0.25) * (wp.sqrt(ab2) + wp.sqrt(bc2) + wp.sqrt(cd2) + wp.sqrt(ad2))
     normal_len = wp.length(normal)
@@ -118,7 +93,30 @@ def quad_quality_kernel(
     # parallel diagonals are coplanar: planarity 0, and the line distance formula would divide by 0
     if mean_side > wp.float64(0.0) and normal_len > wp.float64(1.0e-12) * mean_side * mean_side:
         p = wp.abs(wp.dot(normal, b - a)) / normal_len / mean_side
-    planarity[f] = p
+    return wp.vec2d(q, p)
+
+
+@wp.kernel
+def face_quality_kernel(
+    points: wp.array(dtype=wp.vec3d),
+    faces: wp.array2d(dtype=wp.int32),
+    # outputs
+    quality: wp.array(dtype=wp.float64),
+    extra: wp.array(dtype=wp.float64),
+):
+    """Shape quality of each face and one more figure: (Qt, area [m^2]) of triangles (``faces``
+    (F, 3)), (Qq, planarity) of quads (``faces`` (F, 4))."""
+    f = wp.tid()
+    a = points[faces[f, 0]]
+    b = points[faces[f, 1]]
+    c = points[faces[f, 2]]
+    figures = wp.vec2d()
+    if faces.shape[1] == 3:
+        figures = triangle_quality(a, b, c)
+    else:
+        figures = quad_quality(a, b, c, points[faces[f, 3]])
+    quality[f] = figures[0]
+    extra[f] = figures[1]
 
 
 @wp.func

@@ -21,3 +21,23 @@ def grid_patch(n, size, hole=None, z=None):
             )
             faces += [(a, b, c), (a, c, d)]
     return v, np.array(faces)
+
+
+def hex_patch(radius, side=1.0):
+    """Triangulated hexagon of `radius` rings, side `side` [m], in the plane z = 0: (nodes (N, 3), rods (E, 2),
+    triangles (F, 3)), counter-clockwise. 1, 7, 19, ... nodes for radius 0, 1, 2; the centre first and then ring
+    by ring, so a smaller patch's nodes keep their indices in a larger one."""
+    coords = [(q, r) for q in range(-radius, radius + 1) for r in range(-radius, radius + 1) if abs(q + r) <= radius]
+    coords.sort(key=lambda c: (max(abs(c[0]), abs(c[1]), abs(c[0] + c[1])), c))
+    index = {c: i for i, c in enumerate(coords)}
+    q, r = np.array(coords, dtype=float).reshape(-1, 2).T
+    nodes = np.stack([side * (q + 0.5 * r), side * np.sqrt(3.0) / 2.0 * r, np.zeros_like(q)], axis=1)
+    rods, tris = [], []
+    for (a, b), i in index.items():
+        for dq, dr in ((1, 0), (0, 1), (-1, 1)):
+            if (a + dq, b + dr) in index:
+                rods.append((i, index[a + dq, b + dr]))
+        for (q1, r1), (q2, r2) in (((1, 0), (0, 1)), ((0, 1), (-1, 1))):  # up and down triangles
+            if (a + q1, b + r1) in index and (a + q2, b + r2) in index:
+                tris.append((i, index[a + q1, b + r1], index[a + q2, b + r2]))
+    return nodes, np.array(rods, dtype=np.int64).reshape(-1, 2), np.array(tris, dtype=np.int64).reshape(-1, 3)

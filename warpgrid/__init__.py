@@ -11,8 +11,8 @@ from .cbpm import cbpm
 from .curve import Curve
 from .errors import FoldError, GridError, GrowthWarning
 from .grid import Grid
-from .metrics import QualityReport, evaluate
 from .pbpm import pbpm
+from .quality import QualityReport, evaluate
 from .relax import RelaxSettings
 from .surface import Surface
 from .usd import UsdRecorder

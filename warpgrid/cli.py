@@ -56,7 +56,7 @@ def main(argv=None) -> int:
 
 def run_scene(scene_path, out: Path, *, device=None, quiet: bool = False, variant: str | None = None) -> dict:
     """Run a scene and write OUT/grid.json, grid.obj, grid.usdc and report.md; returns their paths."""
-    from .report import write_report
+    from .quality.report import write_report
     from .scene import Scene
     from .usd import UsdRecorder
 
@@ -104,7 +104,7 @@ class ProgressBar:
 def report_grid(grid_path: Path, *, surface=None, out=None) -> int:
     """`warpgrid report`: the report and pictures of a saved grid, measured on its surface."""
     from .grid import Grid
-    from .report import write_report
+    from .quality.report import write_report
     from .scene import SceneError
     from .surface import Surface
 

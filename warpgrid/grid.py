@@ -8,7 +8,32 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Grid"]
+from . import checks
+from .errors import GridError
+
+__all__ = ["Grid", "rod_lengths"]
+
+
+def rod_lengths(nodes: np.ndarray, rods: np.ndarray) -> np.ndarray:
+    """Length of each rod [m], in numpy: the one host-side rod length of the package.
+
+    Parameters
+    ----------
+    nodes : (N, 3) float
+        Node positions [m]; the result has their dtype (float32 nodes give float32 lengths).
+    rods : (E, 2) int
+        Node indices of each rod.
+
+    Returns
+    -------
+    (E,) float
+        ``|nodes[j] - nodes[i]|`` for each rod (i, j).
+
+    See Also
+    --------
+    warpgrid.quality.rod_lengths : the same on a Warp device, float64, for ``evaluate``.
+    """
+    return np.linalg.norm(nodes[rods[:, 1]] - nodes[rods[:, 0]], axis=1)
 
 
 @dataclass
@@ -63,25 +88,25 @@ class Grid:
         faces = np.asarray(self.faces, dtype=np.int64)
         self.faces = faces.reshape(-1, faces.shape[-1] if faces.ndim == 2 and faces.size else 3)
         n, e = len(self.nodes), len(self.rods)
-        self.rod_rest = _or_default(self.rod_rest, np.full(e, float(self.R)), np.float64, (e,))
-        self.lattice = _or_default(self.lattice, np.zeros((n, 2)), np.int64, (n, 2))
-        self.rounds = _or_default(self.rounds, np.zeros(n), np.int64, (n,))
-        self.boundary_rods = _or_default(self.boundary_rods, np.zeros(e), bool, (e,))
+        self.rod_rest = checks.shaped(self.rod_rest, "rod_rest", "Grid", shape=(e,), dtype=np.float64,
+                                      fill=float(self.R))
+        self.lattice = checks.shaped(self.lattice, "lattice", "Grid", shape=(n, 2), dtype=np.int64, fill=0)
+        self.rounds = checks.shaped(self.rounds, "rounds", "Grid", shape=(n,), dtype=np.int64, fill=0)
+        self.boundary_rods = checks.shaped(self.boundary_rods, "boundary_rods", "Grid", shape=(e,), dtype=bool,
+                                           fill=False)
         bf = np.asarray(np.zeros((0, 3)) if self.boundary_faces is None else self.boundary_faces, dtype=np.int64)
         bf = bf.reshape(0, 3) if bf.size == 0 else bf
         if bf.ndim != 2 or bf.shape[1] != 3:
-            raise ValueError(f"Grid: boundary_faces must have shape (B, 3), got {bf.shape}")
+            raise GridError(f"Grid: boundary_faces must have shape (B, 3), got {bf.shape}")
         self.boundary_faces = bf
-        if self.R <= 0:
-            raise ValueError(f"Grid: R must be > 0, got {self.R}")
+        checks.positive(self.R, "R", "Grid")
         for name, idx in (("rods", self.rods), ("faces", self.faces), ("boundary_faces", self.boundary_faces)):
-            if idx.size and (idx.min() < 0 or idx.max() >= n):
-                raise ValueError(f"Grid: {name} index nodes outside 0..{n - 1}")
+            checks.index_range(idx, name, "Grid", count=n)
 
     @property
     def rod_lengths(self) -> np.ndarray:
         """(E,) float64 rod lengths [m]."""
-        return np.linalg.norm(self.nodes[self.rods[:, 1]] - self.nodes[self.rods[:, 0]], axis=1)
+        return rod_lengths(self.nodes, self.rods)
 
     def valence(self) -> np.ndarray:
         """(N,) int64 number of rods at each node."""
@@ -168,9 +193,3 @@ class Grid:
         lines += [f"l {a + 1} {b + 1}" for a, b in self.rods]
         return "\n".join(lines) + "\n"
 
-
-def _or_default(value, default, dtype, shape):
-    array = np.asarray(default if value is None else value, dtype=dtype)
-    if array.shape != shape:
-        raise ValueError(f"Grid: expected shape {shape}, got {array.shape}")
-    return array

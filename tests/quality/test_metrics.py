@@ -3,11 +3,11 @@
 import json
 from types import SimpleNamespace
 
+import meshes
 import numpy as np
 import pytest
 
-from warpgrid import metrics
-from warpgrid.metrics import QualityReport, evaluate
+from warpgrid.quality import QualityReport, evaluate, metrics
 
 R = 2.0
 
@@ -16,20 +16,8 @@ R = 2.0
 
 
 def hex_patch(n, side=R):
-    """Axial hex patch of radius n: (nodes, rods, tris), side ``side`` [m], in the plane z = 0."""
-    coords = [(q, r) for q in range(-n, n + 1) for r in range(-n, n + 1) if abs(q + r) <= n]
-    index = {c: i for i, c in enumerate(coords)}
-    q, r = np.array(coords, dtype=float).T
-    nodes = np.stack([side * (q + 0.5 * r), side * np.sqrt(3.0) / 2.0 * r, np.zeros_like(q)], axis=1)
-    rods, tris = [], []
-    for (a, b), i in index.items():
-        for dq, dr in ((1, 0), (0, 1), (-1, 1)):
-            if (a + dq, b + dr) in index:
-                rods.append((i, index[a + dq, b + dr]))
-        for (q1, r1), (q2, r2) in (((1, 0), (0, 1)), ((0, 1), (-1, 1))):  # up and down triangles
-            if (a + q1, b + r1) in index and (a + q2, b + r2) in index:
-                tris.append((i, index[a + q1, b + r1], index[a + q2, b + r2]))
-    return nodes, np.array(rods, dtype=np.int64), np.array(tris, dtype=np.int64)
+    """Hex patch of radius n, side ``side`` [m] (default R)."""
+    return meshes.hex_patch(n, side)
 
 
 def quad_patch(m, side=1.0):

@@ -1,40 +1,13 @@
-"""Tests for warpgrid.usd: time-sampled USD recordings of a growing grid."""
+"""warpgrid.usd.record: time-sampled USD recordings of a growing grid and single-frame files, read back."""
 
 import numpy as np
 import pytest
+from meshes import hex_patch
 from pxr import Sdf, Usd, UsdGeom
 
 from warpgrid.usd import UsdRecorder, read_frame, read_rounds, read_time_codes, write_grid
 
 # --------------------------------------------------------------------------- fixtures
-
-
-def hex_patch(radius):
-    """Triangulated hexagonal patch: 1, 7, 19, ... nodes for radius 0, 1, 2.
-
-    Returns nodes (N, 3) float64 in metres (unit spacing, z = 0), rods (E, 2)
-    and triangles (F, 3) int.
-    """
-    coords = [
-        (q, r) for q in range(-radius, radius + 1) for r in range(-radius, radius + 1) if abs(q + r) <= radius
-    ]
-    # centre first, so earlier rounds' nodes keep their indices as the patch grows
-    coords.sort(key=lambda c: (max(abs(c[0]), abs(c[1]), abs(c[0] + c[1])), c))
-    q, r = np.array(coords, float).T
-    nodes = np.stack([q + 0.5 * r, np.sqrt(3) / 2 * r, np.zeros_like(q)], axis=1)
-    d = np.linalg.norm(nodes[:, None] - nodes[None], axis=2)
-    adj = np.isclose(d, 1.0)
-    rods = np.array([(i, j) for i in range(len(nodes)) for j in range(i + 1, len(nodes)) if adj[i, j]], int)
-    tris = np.array(
-        [
-            (i, j, k)
-            for i, j in rods
-            for k in range(j + 1, len(nodes))
-            if adj[i, k] and adj[j, k]
-        ],
-        int,
-    ).reshape(-1, 3)
-    return nodes, rods.reshape(-1, 2), tris
 
 
 def grow(path, *, every=1, iters=4, rounds=(0, 1, 2), **kwargs):
@@ -235,14 +208,14 @@ def test_quads_and_mixed_reads(tmp_path):
 @pytest.mark.parametrize(
     "nodes, rods, faces, match",
     [
-        (np.zeros((5, 2)), None, None, r"nodes must be \(N, 3\), got \(5, 2\)"),
-        (np.zeros(5), None, None, r"nodes must be \(N, 3\), got \(5,\)"),
-        (np.zeros((3, 3)), np.array([[0, 1, 2]]), None, r"rods must be \(M, 2\), got \(1, 3\)"),
-        (np.zeros((3, 3)), np.array([[0, 3]]), None, "rods index out of range"),
-        (np.zeros((3, 3)), np.array([[-1, 0]]), None, "rods index out of range"),
+        (np.zeros((5, 2)), None, None, r"nodes must have shape \(N, 3\), got \(5, 2\)"),
+        (np.zeros(5), None, None, r"nodes must have shape \(N, 3\), got \(5,\)"),
+        (np.zeros((3, 3)), np.array([[0, 1, 2]]), None, r"rods must have shape \(M, 2\), got \(1, 3\)"),
+        (np.zeros((3, 3)), np.array([[0, 3]]), None, "rods index nodes outside"),
+        (np.zeros((3, 3)), np.array([[-1, 0]]), None, "rods index nodes outside"),
         (np.zeros((3, 3)), np.array([[0.0, 1.0]]), None, "rods must be an integer array"),
-        (np.zeros((3, 3)), None, np.array([[0, 1]]), r"faces must be \(M, k\) with k >= 3, got \(1, 2\)"),
-        (np.zeros((3, 3)), None, np.array([[0, 1, 5]]), "faces index out of range"),
+        (np.zeros((3, 3)), None, np.array([[0, 1]]), r"faces must have shape \(M, k\) with k >= 3, got \(1, 2\)"),
+        (np.zeros((3, 3)), None, np.array([[0, 1, 5]]), "faces index nodes outside"),
         (np.full((2, 3), np.nan), None, None, "non-finite"),
     ],
 )

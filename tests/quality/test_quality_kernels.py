@@ -76,13 +76,16 @@ def rod_lengths(points, rods):
 
 
 def triangle_quality(points, tris):
+    """(area, Qt), the order of the numpy reference."""
     tris = np.asarray(tris)
-    return launch(qk.triangle_quality_kernel, np.asarray(points, float), tris, wp.vec3i, [len(tris)] * 2)
+    qt, area = launch(qk.face_quality_kernel, np.asarray(points, float), tris, wp.int32, [len(tris)] * 2)
+    return area, qt
 
 
 def quad_quality(points, quads):
+    """(Qq, planarity)."""
     quads = np.asarray(quads)
-    return launch(qk.quad_quality_kernel, np.asarray(points, float), quads, wp.vec4i, [len(quads)] * 2)
+    return launch(qk.face_quality_kernel, np.asarray(points, float), quads, wp.int32, [len(quads)] * 2)
 
 
 @pytest.fixture

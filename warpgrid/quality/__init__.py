@@ -1,0 +1,28 @@
+"""How good a grid is: the paper's quality indices, surface coverage, pictures and the report.
+
+- :mod:`~warpgrid.quality.metrics`: :func:`evaluate` and the per-rod / per-face measures;
+- :mod:`~warpgrid.quality.figures`: the result types :class:`QualityReport`, :class:`QualityFigures`;
+- :mod:`~warpgrid.quality.coverage`: :func:`coverage`, the share of the surface under the grid;
+- :mod:`~warpgrid.quality.plots`: :func:`plot_grid`, :func:`plot_rod_lengths` (matplotlib, optional);
+- :mod:`~warpgrid.quality.report`: :func:`write_report`, ``report.md``.
+"""
+
+from .coverage import coverage
+from .figures import TOLERANCE_SLACK, QualityFigures, QualityReport
+from .metrics import evaluate, quad_quality, rod_lengths, triangle_quality
+from .plots import plot_grid, plot_rod_lengths
+from .report import write_report
+
+__all__ = [
+    "TOLERANCE_SLACK",
+    "QualityFigures",
+    "QualityReport",
+    "coverage",
+    "evaluate",
+    "plot_grid",
+    "plot_rod_lengths",
+    "quad_quality",
+    "rod_lengths",
+    "triangle_quality",
+    "write_report",
+]

@@ -1,0 +1,146 @@
+"""How much of a surface a grid covers: :func:`coverage`, the share of the surface's area under the
+grid's faces and boundary faces, from area-uniform samples and closest points on the grid in Warp
+(``warpgrid.kernels.coverage``)."""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from .. import checks
+from ..kernels import coverage as _coverage_kernels
+
+__all__ = ["coverage", "grid_offsets", "grid_triangles"]
+
+# Multiples of R in the coverage test (see :func:`coverage`, Notes).
+# Faces farther than this from the surface lie beyond its boundary (an untrimmed grid) and say
+# nothing about how far the grid's faces sag below a curved surface.
+NEAR_SURFACE = 0.5
+# The floor of the normal tolerance: over a flat surface the sagitta is 0, yet the nodes' own small
+# offsets from it (float32 pull-back, relaxation) must still let a sample under a face count.
+MIN_NORMAL_TOLERANCE = 0.02
+# The in-plane offset a covered sample may have: only a sample beyond the grid's edge has one, and
+# the float32 closest-point query's rounding stays far below a thousandth of R.
+PLANE_TOLERANCE = 1e-3
+
+
+def grid_triangles(grid) -> np.ndarray:
+    """(T, 3) int triangles of a grid: its faces (quads split along the 0-2 diagonal) and its
+    boundary faces."""
+    parts = []
+    faces = getattr(grid, "faces", None)
+    if faces is not None:
+        faces = np.asarray(faces, dtype=np.int64)
+        if faces.size:
+            faces = faces.reshape(len(faces), -1)
+            parts += [faces[:, [0, k, k + 1]] for k in range(1, faces.shape[1] - 1)]
+    extra = getattr(grid, "boundary_faces", None)
+    if extra is not None and np.asarray(extra).size:
+        parts.append(np.asarray(extra, dtype=np.int64).reshape(-1, 3))
+    return np.concatenate(parts) if parts else np.zeros((0, 3), dtype=np.int64)
+
+
+def grid_offsets(points, nodes, triangles, max_dist: float, device=None):
+    """Closest-point offsets of points from a triangle mesh, in Warp.
+
+    Parameters
+    ----------
+    points : (P, 3) float
+        Query points [m].
+    nodes : (N, 3) float
+        Mesh vertices [m] (the grid's nodes).
+    triangles : (T, 3) int
+        Mesh triangles (:func:`grid_triangles`).
+    max_dist : float
+        Search radius [m].
+    device : str or wp.Device, optional
+        Warp device of the query.
+
+    Returns
+    -------
+    normal, plane : (P,) float64
+        |offset along the closest triangle's normal| and |offset in its plane| [m]; ``max_dist``
+        for a miss (nothing within ``max_dist``).
+    face : (P,) int64
+        The closest triangle, or -1 for a miss.
+    """
+    device = wp.get_device(device)
+    nodes = np.asarray(nodes, dtype=np.float64)
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    origin = 0.5 * (nodes.min(axis=0) + nodes.max(axis=0))  # float32 keeps precision near the grid
+    mesh_points = wp.array((nodes - origin).astype(np.float32), dtype=wp.vec3, device=device)
+    indices = wp.array(np.asarray(triangles, dtype=np.int32).ravel(), dtype=wp.int32, device=device)
+    mesh = wp.Mesh(points=mesh_points, indices=indices)
+    query = wp.array((points - origin).astype(np.float32), dtype=wp.vec3, device=device)
+    normal = wp.empty(len(points), dtype=float, device=device)
+    plane = wp.empty(len(points), dtype=float, device=device)
+    face = wp.empty(len(points), dtype=wp.int32, device=device)
+    wp.launch(_coverage_kernels.grid_offset_kernel, dim=len(points),
+              inputs=[mesh.id, query, float(max_dist)], outputs=[normal, plane, face], device=device)
+    return (normal.numpy().astype(np.float64), plane.numpy().astype(np.float64),
+            face.numpy().astype(np.int64))
+
+
+def coverage(grid, surface, *, samples: int = 20000, seed: int = 0, device=None) -> float:
+    """Share of a surface's area that a grid's faces cover.
+
+    Parameters
+    ----------
+    grid : Grid-like
+        ``nodes`` (N, 3), ``faces`` (F, 3) or (F, 4), ``R``; optionally ``boundary_faces`` (B, 3)
+        (the triangles :func:`warpgrid.boundary.trim` leaves along the boundary).
+    surface : Surface-like
+        ``vertices`` (V, 3), ``faces`` (F, 3) and ``closest_point``; e.g. a :class:`warpgrid.Surface`
+        (of an extended surface, its ``core``: the true surface).
+    samples : int, keyword-only
+        Points sampled uniformly by area on the surface.
+    seed : int, keyword-only
+        Seed of the sampling (``numpy.random.default_rng``); the figure is reproducible.
+    device : str or wp.Device, keyword-only, optional
+        Warp device of the closest-point queries.
+
+    Returns
+    -------
+    float
+        Covered samples / samples, in [0, 1]. Standard error about sqrt(c (1 - c) / samples).
+
+    Notes
+    -----
+    A sample is covered when its closest point on the grid's triangles (quads split in two) lies
+    over a triangle: the offset along that triangle's normal is within the grid's own deviation
+    from the surface, ``max(0.02 R, 2 * the largest distance of a face centroid from the
+    surface)`` over the faces less than R / 2 off it (a flat face of side R over a surface of
+    radius rho sits about R^2 / (8 rho) off it), and the offset in the triangle's plane, which
+    only a sample beyond the grid's edge has, is under ``1e-3 R`` plus half the normal offset
+    (the slack lets samples over a fold between two faces count). The closest points come from
+    a Warp kernel (``wp.Mesh`` of the grid faces, ``mesh_query_point_no_sign``).
+    """
+    samples = checks.integer(samples, "samples", "coverage", minimum=1)
+    nodes = checks.point_array(grid.nodes, "coverage")
+    R = float(grid.R)
+    tris = grid_triangles(grid)
+    if len(tris) == 0 or len(nodes) == 0:
+        return 0.0
+    checks.index_range(tris, "faces", "coverage", count=len(nodes))
+    surface = getattr(surface, "core", surface)  # an extended surface: the true one's area
+    v = np.asarray(surface.vertices, dtype=np.float64)
+    f = np.asarray(surface.faces, dtype=np.int64)
+    corners = v[f]
+    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    rng = np.random.default_rng(seed)
+    cdf = np.cumsum(area)
+    pick = np.minimum(np.searchsorted(cdf, rng.random(samples) * cdf[-1], side="right"), len(f) - 1)
+    r1, r2 = np.sqrt(rng.random(samples)), rng.random(samples)
+    points = ((1.0 - r1)[:, None] * corners[pick, 0] + (r1 * (1.0 - r2))[:, None] * corners[pick, 1]
+              + (r1 * r2)[:, None] * corners[pick, 2])
+
+    # the grid's own deviation from the surface: its face centroids' distances, of the faces over
+    # the surface (an untrimmed grid's faces beyond the boundary are far off it and say nothing)
+    off_surface = np.asarray(surface.closest_point(nodes[tris].mean(axis=1))[1], dtype=np.float64)
+    off_surface = off_surface[off_surface < NEAR_SURFACE * R]
+    sagitta = float(off_surface.max()) if len(off_surface) else 0.0
+    tol_normal = max(MIN_NORMAL_TOLERANCE * R, 2.0 * sagitta)
+    tol_plane = PLANE_TOLERANCE * R
+    normal, plane, face = grid_offsets(points, nodes, tris, 2.0 * tol_normal + tol_plane, device)
+    covered = (face >= 0) & (normal <= tol_normal) & (plane <= tol_plane + 0.5 * normal)
+    return float(np.count_nonzero(covered)) / samples

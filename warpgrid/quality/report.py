@@ -1,0 +1,139 @@
+"""A Markdown report of a grid: :func:`write_report` writes ``report.md`` with the run summary, the
+quality table of :func:`warpgrid.evaluate` and the pictures of :mod:`warpgrid.quality.plots`.
+
+Without matplotlib (``pip install warpgrid[plot]``) the report still has its text and says how to
+get the pictures.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+from .metrics import evaluate
+from .plots import PLOT_EXTRA, plot_grid, plot_rod_lengths
+
+__all__ = ["write_report"]
+
+
+def write_report(grid, surface, out_dir, *, name: str = "grid", title=None, extra=None) -> Path:
+    """Write ``out_dir/report.md``: run summary, quality table and pictures of a grid.
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid; its ``meta`` gives the run summary (method, R, parameters, rounds, iterations,
+        stop reason, folds and stops, trimming).
+    surface : Surface or None
+        The surface it lies on: measured from (``evaluate(grid, surface)``) and drawn under it.
+    out_dir : str or Path
+        Folder of ``report.md``, ``grid.png`` and ``rods.png`` (made if missing).
+    name : str, keyword-only
+        What the grid is called in the default title.
+    title : str, keyword-only, optional
+        Report title; default "<name>: <method> on <surface name>".
+    extra : str, keyword-only, optional
+        Markdown appended at the end.
+
+    Returns
+    -------
+    Path
+        The path of ``report.md``. Without matplotlib the pictures are left out and the report
+        says they need ``pip install warpgrid[plot]``.
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    method = grid.meta.get("method", grid.method) or "grid"
+    surface_name = getattr(surface, "name", None)
+    title = title or f"{name}: {method}" + (f" on {surface_name}" if surface_name else "")
+    quality = evaluate(grid, surface)
+
+    lines = [f"# {title}", "", "## Run", ""]
+    lines += [f"- {item}" for item in _summary(grid)]
+    lines += ["", "## Quality", "", quality.table(), ""]
+    try:
+        plot_grid(grid, surface, out_dir / "grid.png", title=title)
+        plot_rod_lengths(grid, out_dir / "rods.png", tolerances=quality.tolerances,
+                         title=f"{title}: rod lengths")
+    except ImportError:
+        lines += ["## Pictures", "",
+                  f"The pictures (grid.png, rods.png) need matplotlib: `{PLOT_EXTRA}`.", ""]
+    else:
+        lines += ["## Grid", "",
+                  "Rods coloured by their length error (l - R) / R; boundary rods dark.", "",
+                  "![grid over the surface](grid.png)", "",
+                  "## Rod lengths", "",
+                  "Rods within each tolerance mu in green (the paper's Figs. 8-10).", "",
+                  "![rod length distribution](rods.png)", ""]
+    if extra:
+        lines += [str(extra).rstrip(), ""]
+    path = out_dir / "report.md"
+    path.write_text("\n".join(lines))
+    return path
+
+
+# ---- helpers -----------------------------------------------------------------------------------
+
+_SHOWN = ("method", "R", "rings", "fronts", "iterations", "final_iterations", "stop", "folds", "stops",
+          "trim", "device", "relax_seconds", "launches")
+_HIDDEN = ("rings", "fronts", "base_points")
+
+
+def _summary(grid) -> list[str]:
+    """Bullet items of the run from ``grid.meta``."""
+    meta = dict(grid.meta)
+    faces = {3: "triangles", 4: "quads"}.get(grid.faces.shape[1] if grid.faces.ndim == 2 else 3, "faces")
+    items = [f"method: **{meta.get('method', grid.method) or '?'}**, R = {float(grid.R):g} m",
+             f"grid: {len(grid.nodes)} nodes, {len(grid.rods)} rods, {len(grid.faces)} {faces}"
+             + (f" + {len(grid.boundary_faces)} boundary triangles" if len(grid.boundary_faces) else "")]
+    params = [f"{key} = {_value(value)}" for key, value in meta.items()
+              if key not in _SHOWN and key not in _HIDDEN and _short(value)]
+    if params:
+        items.append("parameters: " + ", ".join(params))
+    rounds = meta.get("fronts", meta.get("rings"))
+    if isinstance(rounds, list):
+        kind = "fronts" if "fronts" in meta else "rings"
+        unconverged = sum(1 for r in rounds if isinstance(r, dict) and r.get("converged") is False)
+        items.append(f"{kind}: {len(rounds)}" + (f" ({unconverged} not converged)" if unconverged else ""))
+    elif grid.rounds is not None and len(grid.rounds) and grid.rounds.max() > 0:
+        items.append(f"rounds: {int(grid.rounds.max())}")
+    if "iterations" in meta:
+        text = f"relaxation iterations: {meta['iterations']}"
+        if meta.get("final_iterations"):
+            text += f" (final relaxation {meta['final_iterations']})"
+        if "relax_seconds" in meta:
+            text += f", {float(meta['relax_seconds']):.2f} s"
+        if "launches" in meta:
+            text += f", {meta['launches']} launches"
+        items.append(text)
+    if "stop" in meta:
+        items.append(f"stop reason: {meta['stop']}")
+    if "folds" in meta:
+        folds = meta["folds"]
+        items.append(f"folds: {len(folds) if isinstance(folds, list) else folds}")
+    if isinstance(meta.get("stops"), list) and meta["stops"]:
+        reasons = Counter(s.get("reason", "?") for s in meta["stops"] if isinstance(s, dict))
+        items.append("stops: " + ", ".join(f"{n} {reason}" for reason, n in sorted(reasons.items())))
+    if isinstance(meta.get("trim"), dict):
+        t = meta["trim"]
+        keys = ("boundary_nodes", "merged", "dropped_nodes", "corner_nodes", "boundary_faces", "short_rods")
+        done = ", ".join(f"{k.replace('_', ' ')} {t[k]}" for k in keys if k in t)
+        items.append(f"trimmed at the boundary: {done}")
+    if "device" in meta:
+        items.append(f"device: {meta['device']}")
+    return items
+
+
+def _short(value) -> bool:
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return True
+    return (isinstance(value, (list, tuple)) and len(value) <= 4
+            and all(isinstance(v, (int, float)) for v in value))
+
+
+def _value(value) -> str:
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, (list, tuple)):
+        return "(" + ", ".join(f"{v:.4g}" for v in value) + ")"
+    return str(value)
