@@ -11,8 +11,9 @@ from .cbpm import cbpm
 from .curve import Curve
 from .errors import FoldError, GridError, GrowthWarning
 from .grid import Grid
+from .io import export
 from .pbpm import pbpm
-from .quality import QualityReport, evaluate
+from .quality import QualityReport, RodSchedule, evaluate, rod_schedule
 from .relax import RelaxSettings
 from .surface import Surface
 from .usd import UsdRecorder
@@ -25,11 +26,14 @@ __all__ = [
     "GrowthWarning",
     "QualityReport",
     "RelaxSettings",
+    "RodSchedule",
     "Surface",
     "UsdRecorder",
     "cbpm",
     "evaluate",
+    "export",
     "pbpm",
+    "rod_schedule",
     "sizing",
 ]
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -122,74 +121,17 @@ class Grid:
     # ---- files -------------------------------------------------------------------------------
 
     def save(self, path) -> Path:
-        """Write the grid: ``.json`` (everything, reloadable), ``.obj`` (nodes, faces then boundary
-        faces, rods as lines) or ``.usd``/``.usda``/``.usdc`` (one frame; faces then boundary
-        faces in one mesh)."""
-        path = Path(path)
-        suffix = path.suffix.lower()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if suffix == ".json":
-            path.write_text(json.dumps(self._to_dict()))
-        elif suffix == ".obj":
-            path.write_text(self._to_obj())
-        elif suffix in (".usd", ".usda", ".usdc"):
-            from .usd import write_grid
+        """Write the grid in the format of the path's suffix: ``.json`` (everything, reloadable; the
+        schema is in :mod:`warpgrid.io.json`), ``.obj`` (nodes, faces then boundary faces, rods as
+        lines), ``.usd``/``.usda``/``.usdc`` (one frame; faces then boundary faces in one mesh) or
+        ``.3dm`` (Rhino, needs rhino3dm). :func:`warpgrid.export` takes the CSV tables too."""
+        from .io import export
 
-            # whole faces and boundary triangles, one mesh of mixed polygons
-            faces = (self.faces, self.boundary_faces) if len(self.boundary_faces) else self.faces
-            write_grid(path, self.nodes, self.rods, faces)
-        else:
-            raise ValueError(f"Grid.save: unknown file type {suffix!r} (use .json, .obj or .usd[a|c])")
-        return path
+        return export(self, path)
 
     @classmethod
     def load(cls, path) -> Grid:
         """Read a grid written by ``Grid.save(".json")``."""
-        path = Path(path)
-        if not path.exists():
-            raise FileNotFoundError(f"Grid.load: no file {path}")
-        data = json.loads(path.read_text())
-        try:
-            return cls(
-                nodes=np.array(data["nodes"], dtype=np.float64),
-                rods=np.array(data["rods"], dtype=np.int64),
-                faces=np.array(data["faces"], dtype=np.int64),
-                R=float(data["R"]),
-                rod_rest=np.array(data["rod_rest"], dtype=np.float64),
-                lattice=np.array(data["lattice"], dtype=np.int64),
-                rounds=np.array(data["rounds"], dtype=np.int64),
-                boundary_rods=np.array(data["boundary_rods"], dtype=bool),
-                method=data.get("method", ""),
-                meta=data.get("meta", {}),
-                # files written before trimming existed have no boundary faces
-                boundary_faces=np.array(data.get("boundary_faces", []), dtype=np.int64).reshape(-1, 3),
-            )
-        except KeyError as err:
-            raise ValueError(f"Grid.load: {path} is not a warpgrid grid file (missing {err})") from None
+        from .io import read_json
 
-    def _to_dict(self) -> dict:
-        return {
-            "format": "warpgrid.grid/1",
-            "method": self.method,
-            "R": self.R,
-            "nodes": self.nodes.tolist(),
-            "rods": self.rods.tolist(),
-            "faces": self.faces.tolist(),
-            "rod_rest": self.rod_rest.tolist(),
-            "lattice": self.lattice.tolist(),
-            "rounds": self.rounds.tolist(),
-            "boundary_rods": self.boundary_rods.tolist(),
-            "boundary_faces": self.boundary_faces.tolist(),
-            "meta": self.meta,
-        }
-
-    def _to_obj(self) -> str:
-        lines = [f"# warpgrid {self.method} grid, R = {self.R:g} m"]
-        lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in self.nodes]
-        lines += ["f " + " ".join(str(i + 1) for i in face) for face in self.faces]
-        if len(self.boundary_faces):
-            lines.append("# boundary faces (trimmed at the surface boundary)")
-            lines += ["f " + " ".join(str(i + 1) for i in face) for face in self.boundary_faces]
-        lines += [f"l {a + 1} {b + 1}" for a, b in self.rods]
-        return "\n".join(lines) + "\n"
-
+        return read_json(path)

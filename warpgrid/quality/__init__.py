@@ -4,6 +4,7 @@
 - :mod:`~warpgrid.quality.figures`: the result types :class:`QualityReport`, :class:`QualityFigures`;
 - :mod:`~warpgrid.quality.coverage`: :func:`coverage`, the share of the surface under the grid;
 - :mod:`~warpgrid.quality.plots`: :func:`plot_grid`, :func:`plot_rod_lengths` (matplotlib, optional);
+- :mod:`~warpgrid.quality.schedule`: :func:`rod_schedule`, rod length types and node types;
 - :mod:`~warpgrid.quality.report`: :func:`write_report`, ``report.md``.
 """
 
@@ -12,17 +13,20 @@ from .figures import TOLERANCE_SLACK, QualityFigures, QualityReport
 from .metrics import evaluate, quad_quality, rod_lengths, triangle_quality
 from .plots import plot_grid, plot_rod_lengths
 from .report import write_report
+from .schedule import RodSchedule, rod_schedule
 
 __all__ = [
     "TOLERANCE_SLACK",
     "QualityFigures",
     "QualityReport",
+    "RodSchedule",
     "coverage",
     "evaluate",
     "plot_grid",
     "plot_rod_lengths",
     "quad_quality",
     "rod_lengths",
+    "rod_schedule",
     "triangle_quality",
     "write_report",
 ]

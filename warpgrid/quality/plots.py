@@ -20,6 +20,7 @@ import numpy as np
 from .. import checks
 from ..grid import rod_lengths
 from .figures import within_tolerance
+from .schedule import rod_types
 
 __all__ = ["PLOT_EXTRA", "plot_grid", "plot_rod_lengths"]
 
@@ -28,6 +29,7 @@ PLOT_EXTRA = "pip install warpgrid[plot]"
 _LEVELS = 65  # colour levels of the rods (odd: one is exactly 0)
 _BACKDROP_FACES = 20_000  # surface triangles drawn at most (more are clustered down)
 _GREEN, _GREY, _DARK = "#2e9d4f", "#b9bec5", "#1d232b"
+_TYPE_COLOUR = "#2f6db5"  # the rod types' marks: blue, apart from the green and grey of the bars
 # Diverging colours of (l - R) / R, centred on 0: short rods blue, long rods red, rods on target a
 # dark neutral grey (not white: they must stand out against the light grey surface).
 _ERROR_COLOURS = ("#08306b", "#2f6db5", "#5b5f66", "#d2492f", "#7f0a12")
@@ -246,9 +248,12 @@ def plot_rod_lengths(grid, path, *, tolerances=(0.01, 0.03, 0.05, 0.08), title=N
     l - target where the targets differ, under size control), rods with |l - target| <= mu in
     green, the others grey (boundary rods among them dark), the band target +- mu shaded, and the
     share within in the panel title ("mu = 0.01 m: 61.1 % within"; over all rods, as
-    :func:`warpgrid.evaluate`'s full grid). The length axis spans the regular rods (not flagged
-    boundary rods, not touching a node the trimming added, ``rounds`` -1) and every band; rods at
-    the boundary beyond it (pieces cut at the boundary) are counted in a note.
+    :func:`warpgrid.evaluate`'s full grid). The title also counts the rod types of the schedule
+    at mu (:func:`warpgrid.quality.rod_schedule`), and with one target for all rods blue marks
+    along the top show the types' nominal lengths (boundary types dark). The length axis spans the
+    regular rods (not flagged boundary rods, not touching a node the trimming added, ``rounds``
+    -1) and every band; rods at the boundary beyond it (pieces cut at the boundary) are counted in
+    a note.
 
     Parameters
     ----------
@@ -277,6 +282,7 @@ def plot_rod_lengths(grid, path, *, tolerances=(0.01, 0.03, 0.05, 0.08), title=N
     """
     tolerances = checks.lengths(tolerances, "tolerances", "plot_rod_lengths", at_least_one=True)
     plt = _pyplot()
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     path = Path(path)
@@ -290,7 +296,8 @@ def plot_rod_lengths(grid, path, *, tolerances=(0.01, 0.03, 0.05, 0.08), title=N
     fig, axes = plt.subplots(rows, columns, figsize=(6.2 * columns, 3.1 * rows + 0.6), sharex=True,
                              squeeze=False)
     for k, mu in enumerate(tolerances):
-        _draw_tolerance_panel(axes[k // columns, k % columns], hist, mu)
+        _, nominal, boundary = rod_types(lengths, flagged, mu)
+        _draw_tolerance_panel(axes[k // columns, k % columns], hist, mu, nominal, boundary)
     for k in range(count, rows * columns):
         axes[k // columns, k % columns].set_visible(False)
     label = "rod length (m)" if hist.uniform else "rod length - target (m)"
@@ -303,6 +310,9 @@ def plot_rod_lengths(grid, path, *, tolerances=(0.01, 0.03, 0.05, 0.08), title=N
     handles = [Patch(color=_GREEN, label="within mu"), Patch(color=_GREY, label="outside mu")]
     if flagged.any():
         handles.append(Patch(color=_DARK, label="boundary rods outside mu"))
+    if hist.uniform:
+        handles.append(Line2D([], [], ls="none", marker="v", ms=5, color=_TYPE_COLOUR,
+                              label="rod types (nominal lengths)"))
     target_text = f"target R = {hist.centre:g} m" if hist.uniform else "targets from size control"
     note = f"{target_text} (dashed)"
     hidden = int((~hist.shown).sum())
@@ -345,8 +355,10 @@ def _histogram_axis(grid, rods, lengths, target, flagged, tolerances) -> _Histog
                       bins=_bins(lo, hi, centre, tolerances), centre=centre, uniform=uniform)
 
 
-def _draw_tolerance_panel(ax, hist: _Histogram, mu: float) -> None:
-    """One tolerance's histogram: within mu green, outside grey, boundary rods outside dark."""
+def _draw_tolerance_panel(ax, hist: _Histogram, mu: float, nominal: np.ndarray, boundary: np.ndarray) -> None:
+    """One tolerance's histogram: within mu green, outside grey, boundary rods outside dark; the
+    rod types of the schedule at mu (:func:`warpgrid.quality.rod_schedule`) counted in the title
+    and, with one target for all rods, their nominal lengths marked along the top."""
     within = within_tolerance(hist.deviation, mu)
     bins = hist.bins
     base = np.zeros(len(bins) - 1)
@@ -358,8 +370,13 @@ def _draw_tolerance_panel(ax, hist: _Histogram, mu: float) -> None:
     ax.axvspan(hist.centre - mu, hist.centre + mu, color=_GREEN, alpha=0.10, lw=0)
     ax.axvline(hist.centre, color="#333333", lw=0.8, ls="--")
     share = 100.0 * within.mean() if len(within) else 0.0
-    ax.set_title(f"mu = {mu:g} m: {share:.1f} % within  ({int(within.sum())} of {len(within)} rods)",
-                 fontsize=10)
+    ax.set_title(f"mu = {mu:g} m: {share:.1f} % within  ({int(within.sum())} of {len(within)} rods), "
+                 f"{len(nominal)} rod types", fontsize=10)
+    if hist.uniform:
+        on_axis = (nominal >= hist.bins[0]) & (nominal <= hist.bins[-1])
+        for select, colour in ((on_axis & ~boundary, _TYPE_COLOUR), (on_axis & boundary, _DARK)):
+            ax.plot(nominal[select], np.ones(int(select.sum())), transform=ax.get_xaxis_transform(), ls="none",
+                    marker="v", ms=5, color=colour, clip_on=False, zorder=4)
     ax.set_ylabel("rods", fontsize=9)
     ax.tick_params(labelsize=8)
     ax.spines[["top", "right"]].set_visible(False)

@@ -12,6 +12,11 @@ from pathlib import Path
 
 from .metrics import evaluate
 from .plots import PLOT_EXTRA, plot_grid, plot_rod_lengths
+from .schedule import rod_schedule
+
+# The tolerances mu [m] of the report's rod schedule table: 1, 3 and 5 cm, the fabrication
+# tolerances of the paper's Tables 2 and 4.
+SCHEDULE_TOLERANCES = (0.01, 0.03, 0.05)
 
 __all__ = ["write_report"]
 
@@ -51,6 +56,7 @@ def write_report(grid, surface, out_dir, *, name: str = "grid", title=None, extr
     lines = [f"# {title}", "", "## Run", ""]
     lines += [f"- {item}" for item in _summary(grid)]
     lines += ["", "## Quality", "", quality.table(), ""]
+    lines += _schedule_section(grid)
     try:
         plot_grid(grid, surface, out_dir / "grid.png", title=title)
         plot_rod_lengths(grid, out_dir / "rods.png", tolerances=quality.tolerances,
@@ -63,7 +69,8 @@ def write_report(grid, surface, out_dir, *, name: str = "grid", title=None, extr
                   "Rods coloured by their length error (l - R) / R; boundary rods dark.", "",
                   "![grid over the surface](grid.png)", "",
                   "## Rod lengths", "",
-                  "Rods within each tolerance mu in green (the paper's Figs. 8-10).", "",
+                  "Rods within each tolerance mu in green (the paper's Figs. 8-10); the marks along the top are "
+                  "the nominal lengths of the rod types at that mu.", "",
                   "![rod length distribution](rods.png)", ""]
     if extra:
         lines += [str(extra).rstrip(), ""]
@@ -73,6 +80,21 @@ def write_report(grid, surface, out_dir, *, name: str = "grid", title=None, extr
 
 
 # ---- helpers -----------------------------------------------------------------------------------
+
+
+def _schedule_section(grid) -> list[str]:
+    """The rod schedule in brief: rod types at each of SCHEDULE_TOLERANCES, and the node types."""
+    schedules = [rod_schedule(grid, mu) for mu in SCHEDULE_TOLERANCES]
+    lines = ["## Rod schedule", "",
+             "The fewest rod length types that keep every rod within mu of its type's nominal length "
+             "(boundary rods in types of their own); `warpgrid.rod_schedule` writes them as rods.csv and "
+             "types.csv.", "",
+             "| mu (m) | rod types | interior | boundary |", "| ---: | ---: | ---: | ---: |"]
+    lines += [f"| {s.tolerance:g} | {s.types} | {s.interior_types} | {s.boundary_types} |" for s in schedules]
+    s = schedules[0]
+    lines += ["", f"Node types (valence and member angles within {s.angle_tolerance:g} degrees): "
+              f"{s.node_types}, of which {int(s.node_boundary.sum())} at the boundary.", ""]
+    return lines
 
 _SHOWN = ("method", "R", "rings", "fronts", "iterations", "final_iterations", "stop", "folds", "stops",
           "trim", "device", "relax_seconds", "launches")
