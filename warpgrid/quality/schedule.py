@@ -88,10 +88,12 @@ class RodSchedule:
 
     @property
     def interior_types(self) -> int:
+        """Number of rod types of interior rods."""
         return int(np.count_nonzero(~self.boundary))
 
     @property
     def boundary_types(self) -> int:
+        """Number of rod types of boundary rods."""
         return int(np.count_nonzero(self.boundary))
 
     @property
