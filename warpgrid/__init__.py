@@ -20,8 +20,9 @@ from .curve import Curve
 from .errors import FoldError, GridError, GrowthWarning
 from .grid import Grid
 from .growth import RelaxSettings
+from .io import export
 from .methods import cbpm, mapping, pbpm
-from .metrics import QualityReport, evaluate
+from .quality import QualityReport, RodSchedule, evaluate, rod_schedule
 from .surface import Surface
 from .usd import UsdRecorder
 
@@ -33,12 +34,15 @@ __all__ = [
     "GrowthWarning",
     "QualityReport",
     "RelaxSettings",
+    "RodSchedule",
     "Surface",
     "UsdRecorder",
     "cbpm",
     "evaluate",
+    "export",
     "mapping",
     "pbpm",
+    "rod_schedule",
     "sizing",
 ]
 

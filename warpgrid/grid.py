@@ -2,13 +2,37 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Grid"]
+from . import checks
+from .errors import GridError
+
+__all__ = ["Grid", "rod_lengths"]
+
+
+def rod_lengths(nodes: np.ndarray, rods: np.ndarray) -> np.ndarray:
+    """Length of each rod [m], in numpy: the one host-side rod length of the package.
+
+    Parameters
+    ----------
+    nodes : (N, 3) float
+        Node positions [m]; the result has their dtype (float32 nodes give float32 lengths).
+    rods : (E, 2) int
+        Node indices of each rod.
+
+    Returns
+    -------
+    (E,) float
+        ``|nodes[j] - nodes[i]|`` for each rod (i, j).
+
+    See Also
+    --------
+    warpgrid.quality.rod_lengths : the same on a Warp device, float64, for ``evaluate``.
+    """
+    return np.linalg.norm(nodes[rods[:, 1]] - nodes[rods[:, 0]], axis=1)
 
 
 @dataclass
@@ -63,25 +87,25 @@ class Grid:
         faces = np.asarray(self.faces, dtype=np.int64)
         self.faces = faces.reshape(-1, faces.shape[-1] if faces.ndim == 2 and faces.size else 3)
         n, e = len(self.nodes), len(self.rods)
-        self.rod_rest = _or_default(self.rod_rest, np.full(e, float(self.R)), np.float64, (e,))
-        self.lattice = _or_default(self.lattice, np.zeros((n, 2)), np.int64, (n, 2))
-        self.rounds = _or_default(self.rounds, np.zeros(n), np.int64, (n,))
-        self.boundary_rods = _or_default(self.boundary_rods, np.zeros(e), bool, (e,))
+        self.rod_rest = checks.shaped(self.rod_rest, "rod_rest", "Grid", shape=(e,), dtype=np.float64,
+                                      fill=float(self.R))
+        self.lattice = checks.shaped(self.lattice, "lattice", "Grid", shape=(n, 2), dtype=np.int64, fill=0)
+        self.rounds = checks.shaped(self.rounds, "rounds", "Grid", shape=(n,), dtype=np.int64, fill=0)
+        self.boundary_rods = checks.shaped(self.boundary_rods, "boundary_rods", "Grid", shape=(e,), dtype=bool,
+                                           fill=False)
         bf = np.asarray(np.zeros((0, 3)) if self.boundary_faces is None else self.boundary_faces, dtype=np.int64)
         bf = bf.reshape(0, 3) if bf.size == 0 else bf
         if bf.ndim != 2 or bf.shape[1] != 3:
-            raise ValueError(f"Grid: boundary_faces must have shape (B, 3), got {bf.shape}")
+            raise GridError(f"Grid: boundary_faces must have shape (B, 3), got {bf.shape}")
         self.boundary_faces = bf
-        if self.R <= 0:
-            raise ValueError(f"Grid: R must be > 0, got {self.R}")
+        checks.positive(self.R, "R", "Grid")
         for name, idx in (("rods", self.rods), ("faces", self.faces), ("boundary_faces", self.boundary_faces)):
-            if idx.size and (idx.min() < 0 or idx.max() >= n):
-                raise ValueError(f"Grid: {name} index nodes outside 0..{n - 1}")
+            checks.index_range(idx, name, "Grid", count=n)
 
     @property
     def rod_lengths(self) -> np.ndarray:
         """(E,) float64 rod lengths [m]."""
-        return np.linalg.norm(self.nodes[self.rods[:, 1]] - self.nodes[self.rods[:, 0]], axis=1)
+        return rod_lengths(self.nodes, self.rods)
 
     def valence(self) -> np.ndarray:
         """(N,) int64 number of rods at each node."""
@@ -97,80 +121,17 @@ class Grid:
     # ---- files -------------------------------------------------------------------------------
 
     def save(self, path) -> Path:
-        """Write the grid: ``.json`` (everything, reloadable), ``.obj`` (nodes, faces then boundary
-        faces, rods as lines) or ``.usd``/``.usda``/``.usdc`` (one frame; faces then boundary
-        faces in one mesh)."""
-        path = Path(path)
-        suffix = path.suffix.lower()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if suffix == ".json":
-            path.write_text(json.dumps(self._to_dict()))
-        elif suffix == ".obj":
-            path.write_text(self._to_obj())
-        elif suffix in (".usd", ".usda", ".usdc"):
-            from .usd import write_grid
+        """Write the grid in the format of the path's suffix: ``.json`` (everything, reloadable; the
+        schema is in :mod:`warpgrid.io.json`), ``.obj`` (nodes, faces then boundary faces, rods as
+        lines), ``.usd``/``.usda``/``.usdc`` (one frame; faces then boundary faces in one mesh) or
+        ``.3dm`` (Rhino, needs rhino3dm). :func:`warpgrid.export` takes the CSV tables too."""
+        from .io import export
 
-            # whole faces and boundary triangles, one mesh of mixed polygons
-            faces = (self.faces, self.boundary_faces) if len(self.boundary_faces) else self.faces
-            write_grid(path, self.nodes, self.rods, faces)
-        else:
-            raise ValueError(f"Grid.save: unknown file type {suffix!r} (use .json, .obj or .usd[a|c])")
-        return path
+        return export(self, path)
 
     @classmethod
     def load(cls, path) -> Grid:
         """Read a grid written by ``Grid.save(".json")``."""
-        path = Path(path)
-        if not path.exists():
-            raise FileNotFoundError(f"Grid.load: no file {path}")
-        data = json.loads(path.read_text())
-        try:
-            return cls(
-                nodes=np.array(data["nodes"], dtype=np.float64),
-                rods=np.array(data["rods"], dtype=np.int64),
-                faces=np.array(data["faces"], dtype=np.int64),
-                R=float(data["R"]),
-                rod_rest=np.array(data["rod_rest"], dtype=np.float64),
-                lattice=np.array(data["lattice"], dtype=np.int64),
-                rounds=np.array(data["rounds"], dtype=np.int64),
-                boundary_rods=np.array(data["boundary_rods"], dtype=bool),
-                method=data.get("method", ""),
-                meta=data.get("meta", {}),
-                # files written before trimming existed have no boundary faces
-                boundary_faces=np.array(data.get("boundary_faces", []), dtype=np.int64).reshape(-1, 3),
-            )
-        except KeyError as err:
-            raise ValueError(f"Grid.load: {path} is not a warpgrid grid file (missing {err})") from None
+        from .io import read_json
 
-    def _to_dict(self) -> dict:
-        return {
-            "format": "warpgrid.grid/1",
-            "method": self.method,
-            "R": self.R,
-            "nodes": self.nodes.tolist(),
-            "rods": self.rods.tolist(),
-            "faces": self.faces.tolist(),
-            "rod_rest": self.rod_rest.tolist(),
-            "lattice": self.lattice.tolist(),
-            "rounds": self.rounds.tolist(),
-            "boundary_rods": self.boundary_rods.tolist(),
-            "boundary_faces": self.boundary_faces.tolist(),
-            "meta": self.meta,
-        }
-
-    def _to_obj(self) -> str:
-        lines = [f"# warpgrid {self.method} grid, R = {self.R:g} m"]
-        lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in self.nodes]
-        lines += ["f " + " ".join(str(i + 1) for i in face) for face in self.faces]
-        if len(self.boundary_faces):
-            lines.append("# boundary faces (trimmed at the surface boundary)")
-            lines += ["f " + " ".join(str(i + 1) for i in face) for face in self.boundary_faces]
-        lines += [f"l {a + 1} {b + 1}" for a, b in self.rods]
-        return "\n".join(lines) + "\n"
-
-
-def _or_default(value, default, dtype, shape):
-    array = np.asarray(default if value is None else value, dtype=dtype)
-    if array.shape != shape:
-        raise ValueError(f"Grid: expected shape {shape}, got {array.shape}")
-    return array
+        return read_json(path)
