@@ -163,6 +163,25 @@ def test_every_skips_frames_but_keeps_round_starts_and_final(tmp_path):
     np.testing.assert_array_equal(read_frame(path)[0], nodes)  # time=None -> last
 
 
+def test_skipping_what_is_not_due_writes_the_same_frames(tmp_path):
+    nodes, rods, tris = hex_patch(1)
+    with UsdRecorder(tmp_path / "a.usdc", every=3) as a, UsdRecorder(tmp_path / "b.usdc", every=3) as b:
+        for k in range(11):
+            if k == 5:
+                a.begin_round("second")
+                b.begin_round("second")
+            moved = nodes + 0.01 * k
+            written = a.record(moved, rods, tris)
+            assert b.due == (written is not None)
+            if b.due:
+                b.record(moved, rods, tris)
+            else:
+                b.skip()
+    assert (a.iterations, a.frames, a.rounds) == (b.iterations, b.frames, b.rounds)
+    for t in read_time_codes(tmp_path / "a.usdc"):
+        np.testing.assert_array_equal(read_frame(tmp_path / "a.usdc", t)[0], read_frame(tmp_path / "b.usdc", t)[0])
+
+
 def test_record_return_values(tmp_path):
     nodes, rods, tris = hex_patch(1)
     with UsdRecorder(tmp_path / "r.usdc", every=2) as rec:

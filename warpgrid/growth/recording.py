@@ -34,8 +34,12 @@ class GrowthRecording:
         self.seconds += time.perf_counter() - start
 
     def iteration(self, _iteration: int):
-        """One relaxation iteration: record where the nodes are now."""
+        """One relaxation iteration: record where the nodes are now, reading them back from the
+        device only when the recorder will write this iteration."""
         if self.recorder is None:
+            return
+        if not self.recorder.due:
+            self.recorder.skip()
             return
         start = time.perf_counter()
         nodes = self.surface.to_world(self.growth.positions()[self.alive])

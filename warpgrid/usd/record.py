@@ -255,6 +255,18 @@ class UsdRecorder:
             raise TypeError(f"UsdRecorder.begin_round: label must be str, got {type(label).__name__}")
         self._pending_labels.append(label)
 
+    @property
+    def due(self) -> bool:
+        """Whether the next :meth:`record` call will be written (so a caller can skip reading the
+        nodes back for an iteration that :meth:`skip` counts instead)."""
+        return self._frames == 0 or bool(self._pending_labels) or self._since_written + 1 >= self._every
+
+    def skip(self):
+        """Count one relaxation iteration that is not due, without its nodes (see :attr:`due`)."""
+        self._check_open("skip")
+        self._iterations += 1
+        self._since_written += 1
+
     def record(self, nodes, rods, faces, *, force=False):
         """Record one relaxation iteration; write it as a new time code if due.
 
