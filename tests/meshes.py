@@ -1,4 +1,4 @@
-"""Small test meshes shared by the surface tests."""
+"""Small test meshes and mesh measures shared by the surface tests."""
 
 import numpy as np
 
@@ -21,3 +21,15 @@ def grid_patch(n, size, hole=None, z=None):
             )
             faces += [(a, b, c), (a, c, d)]
     return v, np.array(faces)
+
+
+def euler(surface):
+    """Euler characteristic V - E + F of a surface's mesh."""
+    f = surface.faces.astype(np.int64)
+    edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1), axis=0)
+    return len(surface.vertices) - len(edges) + len(f)
+
+
+def perimeter(loop):
+    """Length of the closed polyline `loop` (K, 3)."""
+    return float(np.linalg.norm(np.roll(loop, -1, axis=0) - loop, axis=1).sum())

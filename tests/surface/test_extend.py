@@ -1,4 +1,4 @@
-"""Tests of Surface.extended: the surface continued beyond its boundary (Warp CPU device)."""
+"""Surface.extended: the surface continued beyond its boundary (warpgrid.surface.extend, .band, .domain)."""
 
 import math
 

@@ -1,0 +1,44 @@
+"""Where two base curves cross (warpgrid.curve.crossing)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from warpgrid.curve import Curve, crossing
+
+
+def test_crossing_of_perpendicular_lines():
+    c1 = Curve(np.c_[np.linspace(-3, 5, 9), np.zeros(9), np.zeros(9)])
+    c2 = Curve([(1.25, -2, 0), (1.25, 4, 0)])
+    point, s1, s2 = crossing(c1, c2, tolerance=1e-9)
+    np.testing.assert_allclose(point, (1.25, 0, 0), atol=1e-15)
+    assert (s1, s2) == pytest.approx((4.25, 2.0), abs=1e-14)
+
+
+def test_crossing_without_intersection_raises_with_distance():
+    c1 = Curve([(-1, 0, 0), (1, 0, 0)])
+    c2 = Curve([(0, -1, 1.5), (0, 1, 1.5)])
+    with pytest.raises(ValueError, match=r"do not cross: closest approach 1.5 m > tolerance 0.1 m"):
+        crossing(c1, c2, tolerance=0.1)
+
+
+def test_crossing_chooses_middle_or_near():
+    x = np.linspace(0, 4 * math.pi, 4001)
+    wave = Curve(np.c_[x, np.sin(x), np.zeros_like(x)])  # crosses the axis at 0, pi, ..., 4 pi
+    axis = Curve([(-1, 0, 0), (14, 0, 0)])
+    point, s1, _ = crossing(wave, axis, tolerance=1e-6)
+    np.testing.assert_allclose(point, (2 * math.pi, 0, 0), atol=1e-6)
+    assert s1 == pytest.approx(0.5 * wave.length, rel=1e-6)
+    point, _, s2 = crossing(wave, axis, tolerance=1e-6, near=(3.0, 0.5, 0))
+    np.testing.assert_allclose(point, (math.pi, 0, 0), atol=1e-6)
+    assert s2 == pytest.approx(math.pi + 1, abs=1e-6)
+
+
+def test_crossing_long_curves_is_fast():
+    t = np.linspace(0, 1, 5000)
+    c1 = Curve(np.c_[40 * t - 20, 3 * np.sin(5 * t), np.zeros_like(t)])
+    c2 = Curve(np.c_[2 * np.cos(4 * t), 30 * t - 15, 0.1 * t])
+    point, s1, s2 = crossing(c1, c2, tolerance=0.5)
+    np.testing.assert_allclose(c1.point_at(s1), c2.point_at(s2), atol=0.5)
+    assert np.linalg.norm(c1.point_at(s1) - c2.point_at(s2)) < 0.1

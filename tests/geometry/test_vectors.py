@@ -1,0 +1,26 @@
+"""Unit vectors and tangent frames (warpgrid.geometry.vectors)."""
+
+import numpy as np
+
+from warpgrid.geometry.vectors import tangent_frame, unit
+
+
+def test_unit_scales_to_length_one_and_keeps_zero():
+    a = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, 0.0], [0.0, -2.0, 0.0]])
+    np.testing.assert_allclose(unit(a), [[0.6, 0.8, 0.0], [0.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+    np.testing.assert_allclose(unit([0.0, 0.0, 5.0]), [0.0, 0.0, 1.0])
+
+
+def test_tangent_frame_is_right_handed_and_orthonormal_for_one_and_many():
+    rng = np.random.default_rng(0)
+    n = unit(rng.normal(size=(500, 3)))
+    n[:3] = [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]  # helper axis switches at |n_x| >= 0.9
+    e1, e2 = tangent_frame(n)
+    for a, b in ((e1, e2), (e1, n), (e2, n)):
+        np.testing.assert_allclose(np.einsum("ij,ij->i", a, b), 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(e1, axis=1), 1.0)
+    np.testing.assert_allclose(np.cross(e1, e2), n, atol=1e-12)  # (e1, e2, n) right-handed
+    one = tangent_frame(n[7])
+    np.testing.assert_allclose(one[0], e1[7], atol=1e-15)
+    np.testing.assert_allclose(one[1], e2[7], atol=1e-15)
+    np.testing.assert_allclose(tangent_frame([0.0, 0.0, 1.0])[0], [0.0, 1.0, 0.0])  # z x x

@@ -1,0 +1,141 @@
+"""Where two base curves cross: the closest approach of two polylines."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..checks import finite_array, positive
+from ..errors import GridError
+from ..geometry.distance import segment_pair_closest
+from ..geometry.merging import connected_components
+from .curve import Curve
+
+__all__ = ["crossing"]
+
+_BLOCK = 64  # segments per bounding box
+_BATCH = 256  # block pairs evaluated at a time
+
+
+def crossing(c1: Curve, c2: Curve, *, tolerance: float, near=None) -> tuple[np.ndarray, float, float]:
+    """Where two base curves cross: the closest approach of the two polylines.
+
+    All segment pairs are compared exactly (closest points of two segments),
+    pruned with bounding boxes of 64 segments. Segment pairs closer than
+    ``tolerance`` are grouped into crossings (runs of neighbouring segments
+    on both curves); each crossing is its closest pair.
+
+    Parameters
+    ----------
+    c1, c2 : Curve
+        The two curves.
+    tolerance : float
+        Largest closest-approach distance that counts as a crossing [m].
+    near : array_like, shape (3,), optional
+        If the curves cross more than once, take the crossing nearest this
+        point; by default the one nearest the middle (half the arc length)
+        of ``c1``.
+
+    Returns
+    -------
+    point : ndarray, shape (3,)
+        Midpoint of the closest pair of points [m].
+    s1, s2 : float
+        Arc lengths of the closest points on ``c1`` and ``c2`` [m].
+
+    Raises
+    ------
+    GridError
+        If the closest approach is farther than ``tolerance``, or an
+        argument is malformed.
+    """
+    who = "crossing"
+    tolerance = positive(tolerance, "tolerance", who)
+    if not (isinstance(c1, Curve) and isinstance(c2, Curve)):
+        raise GridError(f"{who}: c1 and c2 must be Curve instances")
+    if near is not None:
+        near = finite_array(near, "near", who)
+        if near.shape != (3,):
+            raise GridError(f"{who}: near must have shape (3,), got {near.shape}")
+    i, j, d, u, v, closest = _close_pairs(c1.points, c2.points, tolerance)
+    if closest > tolerance:
+        raise GridError(
+            f"base curves do not cross: closest approach {closest:.4g} m > tolerance {tolerance:.4g} m"
+        )
+    label = _components(i, j, len(c2.points) - 1)
+    order = np.lexsort((d, label))
+    best = order[np.r_[True, np.diff(label[order]) != 0]]  # the closest pair of each crossing
+    i, j, u, v = i[best], j[best], u[best], v[best]
+    p1, p2 = c1.points, c2.points
+    points = 0.5 * (p1[i] + u[:, None] * (p1[i + 1] - p1[i]) + p2[j] + v[:, None] * (p2[j + 1] - p2[j]))
+    s1 = c1.arc[i] + u * (c1.arc[i + 1] - c1.arc[i])
+    s2 = c2.arc[j] + v * (c2.arc[j + 1] - c2.arc[j])
+    pick = (
+        np.argmin(np.linalg.norm(points - near, axis=1))
+        if near is not None
+        else np.argmin(np.abs(s1 - 0.5 * c1.length))
+    )
+    return points[pick], float(s1[pick]), float(s2[pick])
+
+
+
+def _block_boxes(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding boxes (lo, hi), each (B, 3), of consecutive blocks of _BLOCK segments."""
+    starts = np.arange(0, len(pts) - 1, _BLOCK)
+    lo = np.minimum.reduceat(np.minimum(pts[:-1], pts[1:]), starts, axis=0)
+    hi = np.maximum.reduceat(np.maximum(pts[:-1], pts[1:]), starts, axis=0)
+    return lo, hi
+
+
+def _close_pairs(p1: np.ndarray, p2: np.ndarray, tolerance: float):
+    """Segment pairs (i, j) within tolerance, with distance and parameters, and the closest distance.
+
+    Block pairs are visited by increasing box distance: all with box distance
+    <= tolerance, and, while no pair is within tolerance, on until the box
+    distance exceeds the closest distance found.
+    """
+    n1, n2 = len(p1) - 1, len(p2) - 1
+    (lo1, hi1), (lo2, hi2) = _block_boxes(p1), _block_boxes(p2)
+    gap = np.maximum(np.maximum(lo2[None] - hi1[:, None], lo1[:, None] - hi2[None]), 0.0)
+    box = np.linalg.norm(gap, axis=2).ravel()
+    order = np.argsort(box, kind="stable")
+    offsets = np.arange(_BLOCK)
+    found, closest = [], math.inf
+    for start in range(0, order.size, _BATCH):
+        if box[order[start]] > (tolerance if found else closest):
+            break
+        b1, b2 = np.divmod(order[start : start + _BATCH], len(lo2))
+        i = np.broadcast_to((b1[:, None] * _BLOCK + offsets)[:, :, None], (len(b1), _BLOCK, _BLOCK))
+        j = np.broadcast_to((b2[:, None] * _BLOCK + offsets)[:, None, :], (len(b1), _BLOCK, _BLOCK))
+        valid = (i < n1) & (j < n2)
+        i, j = i[valid], j[valid]
+        u, v, d = segment_pair_closest(p1[i], p1[i + 1], p2[j], p2[j + 1])
+        closest = min(closest, float(d.min()))
+        near = d <= tolerance
+        if near.any():
+            found.append((i[near], j[near], d[near], u[near], v[near]))
+    if not found:
+        empty = np.zeros(0)
+        return empty.astype(int), empty.astype(int), empty, empty, empty, closest
+    i, j, d, u, v = (np.concatenate(x) for x in zip(*found, strict=True))
+    return i, j, d, u, v, closest
+
+
+
+def _components(i: np.ndarray, j: np.ndarray, n2: int) -> np.ndarray:
+    """Connected components of segment pairs (i, j) under 8-neighbourhood: per pair, the smallest
+    pair index of its component."""
+    key = i * n2 + j
+    order = np.argsort(key)
+    key_sorted = key[order]
+    n = len(key)
+    edges = []
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            jj = j + dj
+            target = (i + di) * n2 + jj
+            pos = np.minimum(np.searchsorted(key_sorted, target), n - 1)
+            hit = (key_sorted[pos] == target) & (jj >= 0) & (jj < n2)
+            edges.append(np.stack([np.flatnonzero(hit), order[pos[hit]]], axis=1))
+    return connected_components(n, np.concatenate(edges))

@@ -1,0 +1,189 @@
+"""Distances between points and segments, and between two segments.
+
+Segments are given as an array (S, 2, 3) of end points, points as (N, 3), all float64 [m]. The
+point-segment distance is the usual one: with ``t = clip((p - a) . (b - a) / |b - a|^2, 0, 1)``
+the nearest point of segment ab to p is ``a + t (b - a)``; a degenerate segment (a == b) is its
+end point. Every function here computes that formula the same way, so a distance found through
+an index equals the brute-force one bit for bit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "loop_segments",
+    "near_segment_distance",
+    "nearest_on_segments",
+    "point_segment_distance",
+    "segment_distance",
+    "segment_pair_closest",
+]
+
+_TINY = np.finfo(float).tiny
+_CHUNK = 1 << 22  # point-segment pairs evaluated at a time
+_BLOCK = 1024  # points per block in near_segment_distance
+
+
+def loop_segments(loop) -> np.ndarray:
+    """The segments (K, 2, 3) of the closed polyline ``loop`` (K, 3): point k to point k + 1, the
+    last back to the first."""
+    x = np.asarray(loop, dtype=np.float64)
+    return np.stack([x, np.roll(x, -1, axis=0)], axis=1)
+
+
+def point_segment_distance(points, a, b) -> np.ndarray:
+    """Distance from points to segments ab, pair by pair (broadcasting).
+
+    Parameters
+    ----------
+    points, a, b : array_like, shape (..., 3)
+        Points and segment end points [m]; the leading shapes broadcast.
+
+    Returns
+    -------
+    ndarray, shape (...), float64
+        ``|p - (a + t (b - a))|`` for the clipped parameter t of the module notes.
+    """
+    p, a, b = (np.asarray(x, dtype=np.float64) for x in (points, a, b))
+    ab, ap = b - a, p - a
+    t = np.clip(
+        np.einsum("...k,...k->...", ap, ab) / np.maximum(np.einsum("...k,...k->...", ab, ab), 1e-300), 0, 1
+    )
+    return np.linalg.norm(ap - t[..., None] * ab, axis=-1)
+
+
+def nearest_on_segments(points, segments, *, skip=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The nearest of all segments to each point, by brute force (all pairs, in blocks).
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 3)
+        Query points [m].
+    segments : ndarray, shape (S, 2, 3)
+        Segment end points [m].
+    skip : ndarray of int, shape (N, m), optional
+        Per point, segment indices to leave out (e.g. the segments at a point's own vertex).
+
+    Returns
+    -------
+    distance : ndarray, shape (N,), float64
+        Distance to the nearest segment [m]; ``inf`` where there is none.
+    index : ndarray, shape (N,), int64
+        Its index into ``segments`` (the lowest index among equally near ones); -1 where none.
+    t : ndarray, shape (N,), float64
+        Parameter of the nearest point on it, in [0, 1] from ``segments[index, 0]``; NaN where none.
+    """
+    return _scan(np.asarray(points, dtype=np.float64), np.asarray(segments, dtype=np.float64), skip, True)
+
+
+def segment_distance(points, segments, *, skip=None) -> np.ndarray:
+    """Distance from each point to the nearest segment: ``nearest_on_segments(...)[0]``, cheaper.
+
+    Parameters and ``skip`` as for :func:`nearest_on_segments`; returns (N,) float64 [m], ``inf``
+    without segments.
+    """
+    return _scan(np.asarray(points, dtype=np.float64), np.asarray(segments, dtype=np.float64), skip, False)[0]
+
+
+def near_segment_distance(points, segments, skip, radius: float) -> np.ndarray:
+    """:func:`segment_distance` where only distances under ``radius`` matter.
+
+    Points are taken in blocks of 1024; each block is measured against the segments whose
+    bounding boxes come within ``radius`` of the block's, so points along a long boundary cost
+    about its length, not its square.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 3)
+        Query points [m].
+    segments : ndarray, shape (S, 2, 3)
+        Segment end points [m].
+    skip : ndarray of int, shape (N, m)
+        Per point, segment indices to leave out.
+    radius : float
+        Distances below it are exact [m].
+
+    Returns
+    -------
+    ndarray, shape (N,), float64
+        The exact distance where it is below ``radius``; otherwise some value >= ``radius``
+        (``inf`` where no segment comes near the point's block).
+    """
+    points = np.asarray(points, dtype=np.float64)
+    segments = np.asarray(segments, dtype=np.float64)
+    out = np.full(len(points), np.inf)
+    if not len(segments):
+        return out
+    seg_lo, seg_hi = segments.min(axis=1), segments.max(axis=1)
+    for s in range(0, len(points), _BLOCK):
+        block = points[s : s + _BLOCK]
+        lo, hi = block.min(axis=0) - radius, block.max(axis=0) + radius
+        pick = np.flatnonzero(np.all((seg_lo <= hi) & (seg_hi >= lo), axis=1))
+        if pick.size == 0:
+            continue
+        local = np.full(len(segments) + 1, pick.size, dtype=np.int64)  # unpicked -> a dummy column
+        local[pick] = np.arange(pick.size)
+        sub = np.concatenate([segments[pick], np.full((1, 2, 3), 1e100)])  # the dummy is far away
+        out[s : s + _BLOCK] = _scan(block, sub, local[skip[s : s + _BLOCK]], False)[0]
+    return out
+
+
+def segment_pair_closest(a0, a1, b0, b1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Closest points of segment pairs a0a1 and b0b1, pair by pair.
+
+    Parameters
+    ----------
+    a0, a1, b0, b1 : ndarray, shape (N, 3)
+        End points of the first and second segment of each pair [m]; neither may be degenerate.
+
+    Returns
+    -------
+    u, v : ndarray, shape (N,), float64
+        Parameters in [0, 1] of the closest points ``a0 + u (a1 - a0)`` and ``b0 + v (b1 - b0)``
+        (for parallel segments, one closest pair of the overlap).
+    distance : ndarray, shape (N,), float64
+        Their distance [m].
+    """
+    d1, d2, r = a1 - a0, b1 - b0, a0 - b0
+    a, e, b = (np.einsum("ij,ij->i", x, y) for x, y in ((d1, d1), (d2, d2), (d1, d2)))
+    c, f = np.einsum("ij,ij->i", d1, r), np.einsum("ij,ij->i", d2, r)
+    denom = a * e - b * b
+    ok = denom > 1e-12 * a * e  # not parallel
+    u = np.where(ok, np.clip((b * f - c * e) / np.where(ok, denom, 1.0), 0.0, 1.0), 0.0)
+    v = (b * u + f) / e
+    u = np.where(v < 0, np.clip(-c / a, 0.0, 1.0), np.where(v > 1, np.clip((b - c) / a, 0.0, 1.0), u))
+    v = np.clip(v, 0.0, 1.0)
+    dist = np.linalg.norm(a0 + u[:, None] * d1 - b0 - v[:, None] * d2, axis=1)
+    return u, v, dist
+
+
+def _scan(points: np.ndarray, segments: np.ndarray, skip, with_index: bool):
+    """All point-segment pairs, in blocks of about _CHUNK: (distance, index, t) of the nearest."""
+    n = len(points)
+    dist = np.full(n, np.inf)
+    index = np.full(n, -1, dtype=np.int64) if with_index else None
+    param = np.full(n, np.nan) if with_index else None
+    if len(segments) and n:
+        a = segments[:, 0].T  # (3, S)
+        ab = segments[:, 1].T - a
+        inv_ab2 = 1.0 / np.maximum((ab * ab).sum(axis=0), _TINY)
+        step = max(1, _CHUNK // a.shape[1])
+        for s in range(0, n, step):
+            ap = [points[s : s + step, k, None] - a[k] for k in range(3)]  # 3 x (n, S)
+            t = np.clip((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) * inv_ab2, 0.0, 1.0)
+            d2 = sum((ap[k] - t * ab[k]) ** 2 for k in range(3))
+            if skip is not None:
+                rows = np.arange(len(d2))[:, None]
+                d2[rows, skip[s : s + step]] = np.inf
+            if with_index:
+                j = np.argmin(d2, axis=1)
+                rows = np.arange(len(j))
+                dist[s : s + step] = np.sqrt(d2[rows, j])
+                index[s : s + step], param[s : s + step] = j, t[rows, j]
+            else:
+                dist[s : s + step] = np.sqrt(d2.min(axis=1))
+        if with_index:  # every segment skipped
+            miss = np.isinf(dist)
+            index[miss], param[miss] = -1, np.nan
+    return dist, index, param

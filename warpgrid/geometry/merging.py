@@ -1,0 +1,81 @@
+"""Merging: close points into one, and connected components of a graph.
+
+Both label each element with the smallest index of its group, so the labels are unique,
+deterministic and usable directly as representatives (``labels[i] == i`` for exactly one element
+of each group).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["connected_components", "merge_close"]
+
+
+def merge_close(points, tol: float) -> np.ndarray:
+    """Representative of each point, merging points within about ``tol`` of each other.
+
+    Points sharing a cell of either of two grids of pitch ``tol`` (the second offset by half a
+    cell) are merged, transitively; the offset grid catches near-duplicates that straddle a cell
+    boundary of the first. Points closer than ``tol / 2`` in every coordinate are always merged;
+    points farther apart than ``tol`` in some coordinate are merged only through a chain of
+    closer ones.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, D)
+        Coordinates, best centred on the data (large offsets cost float precision in the cells).
+    tol : float
+        Merge distance, > 0.
+
+    Returns
+    -------
+    ndarray, shape (N,), int64
+        For each point the smallest index of its merged group.
+    """
+    v = np.asarray(points, dtype=np.float64)
+    n = len(v)
+    groups = [
+        np.unique(np.floor(v / tol + off).astype(np.int64), axis=0, return_inverse=True)[1].ravel()
+        for off in (0.0, 0.5)
+    ]
+    rep = np.arange(n)
+    while True:
+        prev = rep
+        for g in groups:
+            low = np.full(g.max() + 1, n)
+            np.minimum.at(low, g, rep)
+            rep = low[g]
+        rep = rep[rep]
+        if np.array_equal(rep, prev):
+            return rep
+
+
+def connected_components(n: int, edges) -> np.ndarray:
+    """Connected components of the graph on nodes 0..n-1 with the given edges.
+
+    Min-label propagation with pointer jumping: each round, every node takes the smallest label
+    among itself and its neighbours, then the label of its label.
+
+    Parameters
+    ----------
+    n : int
+        Number of nodes.
+    edges : array_like of int, shape (E, 2)
+        Undirected edges (node pairs; self-loops and repeats are harmless).
+
+    Returns
+    -------
+    ndarray, shape (n,), int64
+        For each node the smallest node index of its component.
+    """
+    e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    a, b = np.concatenate([e[:, 0], e[:, 1]]), np.concatenate([e[:, 1], e[:, 0]])
+    label = np.arange(n, dtype=np.int64)
+    while True:
+        new = label.copy()
+        np.minimum.at(new, a, label[b])
+        new = new[new]
+        if np.array_equal(new, label):
+            return label
+        label = new
