@@ -317,3 +317,11 @@ def test_origin_can_be_given():
         Surface(v, f, origin=[0.0, np.nan, 0.0])
     with pytest.raises(ValueError, match="origin"):
         Surface(v, f, origin=[0.0, 0.0])
+
+
+def test_extension_is_made_once_per_margin_and_method():
+    p = plane(size=(10.0, 10.0))
+    ext = p.extended(2.0)
+    assert p.extended(2.0) is ext and p.extended(2) is ext and ext.extended(2.0) is ext
+    assert p.extended(2.0, method="band") is not ext and p.extended(2.5) is not ext
+    assert ext.wp_mesh() is p.extended(2.0).wp_mesh()  # its Warp mesh is built once too

@@ -93,23 +93,36 @@ def _close_pairs(p1: np.ndarray, p2: np.ndarray, tolerance: float):
 
     Block pairs are visited by increasing box distance: all with box distance
     <= tolerance, and, while no pair is within tolerance, on until the box
-    distance exceeds the closest distance found.
+    distance exceeds the closest distance found. Within a block pair only the
+    segment pairs whose boxes come that close are measured (a box distance is
+    a lower bound of the distance of what it holds).
     """
     n1, n2 = len(p1) - 1, len(p2) - 1
     (lo1, hi1), (lo2, hi2) = _block_boxes(p1), _block_boxes(p2)
     gap = np.maximum(np.maximum(lo2[None] - hi1[:, None], lo1[:, None] - hi2[None]), 0.0)
     box = np.linalg.norm(gap, axis=2).ravel()
     order = np.argsort(box, kind="stable")
+    seg1 = np.minimum(p1[:-1], p1[1:]), np.maximum(p1[:-1], p1[1:])
+    seg2 = np.minimum(p2[:-1], p2[1:]), np.maximum(p2[:-1], p2[1:])
     offsets = np.arange(_BLOCK)
-    found, closest = [], math.inf
-    for start in range(0, order.size, _BATCH):
-        if box[order[start]] > (tolerance if found else closest):
+    found, closest, start = [], math.inf, 0
+    while start < order.size:
+        limit = _slack(tolerance if found else closest)
+        if box[order[start]] > limit:
             break
-        b1, b2 = np.divmod(order[start : start + _BATCH], len(lo2))
+        batch = order[start : start + (_BATCH if math.isfinite(closest) else 1)]  # one first, for a bound
+        start += len(batch)
+        batch = batch[box[batch] <= limit]
+        b1, b2 = np.divmod(batch, len(lo2))
         i = np.broadcast_to((b1[:, None] * _BLOCK + offsets)[:, :, None], (len(b1), _BLOCK, _BLOCK))
         j = np.broadcast_to((b2[:, None] * _BLOCK + offsets)[:, None, :], (len(b1), _BLOCK, _BLOCK))
         valid = (i < n1) & (j < n2)
         i, j = i[valid], j[valid]
+        seg_gap = np.maximum(np.maximum(seg2[0][j] - seg1[1][i], seg1[0][i] - seg2[1][j]), 0.0)
+        close = np.linalg.norm(seg_gap, axis=1) <= limit
+        i, j = i[close], j[close]
+        if not len(i):
+            continue
         u, v, d = segment_pair_closest(p1[i], p1[i + 1], p2[j], p2[j + 1])
         closest = min(closest, float(d.min()))
         near = d <= tolerance
@@ -121,6 +134,10 @@ def _close_pairs(p1: np.ndarray, p2: np.ndarray, tolerance: float):
     i, j, d, u, v = (np.concatenate(x) for x in zip(*found, strict=True))
     return i, j, d, u, v, closest
 
+
+def _slack(bound: float) -> float:
+    """``bound`` widened by a rounding margin, for comparing box distances with it."""
+    return bound * (1.0 + 1e-9) + 1e-300
 
 
 def _components(i: np.ndarray, j: np.ndarray, n2: int) -> np.ndarray:

@@ -291,8 +291,11 @@ class Curve:
         if not interior.any():
             return Curve(closest)
         start, stop = _longest_run(interior)
-        head = [self._boundary_exit(surface, s[start - 1], s[start])] if start > 0 else []
-        tail = [self._boundary_exit(surface, s[stop], s[stop - 1])] if stop < len(s) else []
+        ends = [(s[start - 1], s[start])] if start > 0 else []
+        ends += [(s[stop], s[stop - 1])] if stop < len(s) else []
+        exits = list(self._boundary_exits(surface, *np.array(ends).T)) if ends else []
+        head = exits[:1] if start > 0 else []
+        tail = exits[-1:] if stop < len(s) else []
         return Curve(np.vstack([*head, closest[start:stop], *tail]))
 
     def extended(self, by: float) -> Curve:
@@ -406,16 +409,15 @@ class Curve:
         i = np.clip(np.searchsorted(self.arc, s, side="right") - 1, 0, len(self.points) - 2)
         return s, i
 
-    def _boundary_exit(self, surface, outside: float, inside: float) -> np.ndarray:
+    def _boundary_exits(self, surface, outside: np.ndarray, inside: np.ndarray) -> np.ndarray:
         """Where the pulled curve reaches the boundary between arc lengths `inside` (pulled into the
-        interior) and `outside` (pulled onto the boundary), by bisection: (3,) [m]."""
+        interior) and `outside` (pulled onto the boundary), by bisection, all exits at once:
+        (E, 3) [m] for E pairs of arc lengths."""
         for _ in range(_EXIT_BISECTIONS):
             mid = 0.5 * (outside + inside)
-            if _pull(surface, self.point_at(mid)[None])[1][0]:
-                inside = mid
-            else:
-                outside = mid
-        return _pull(surface, self.point_at(outside)[None])[0][0]
+            interior = _pull(surface, self.point_at(mid))[1]
+            inside, outside = np.where(interior, mid, inside), np.where(interior, outside, mid)
+        return _pull(surface, self.point_at(outside))[0]
 
     def _resampled_arc(self, spacing: float) -> np.ndarray:
         """Arc lengths every ~spacing plus the inner vertices (samples within spacing/4 of one dropped)."""

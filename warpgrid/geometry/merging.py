@@ -54,8 +54,9 @@ def merge_close(points, tol: float) -> np.ndarray:
 def connected_components(n: int, edges) -> np.ndarray:
     """Connected components of the graph on nodes 0..n-1 with the given edges.
 
-    Min-label propagation with pointer jumping: each round, every node takes the smallest label
-    among itself and its neighbours, then the label of its label.
+    Vectorised union-find: each round hooks the larger root of every edge whose ends disagree
+    onto the smaller, then compresses the paths by pointer jumping (a few rounds, not the
+    graph's diameter).
 
     Parameters
     ----------
@@ -70,12 +71,17 @@ def connected_components(n: int, edges) -> np.ndarray:
         For each node the smallest node index of its component.
     """
     e = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-    a, b = np.concatenate([e[:, 0], e[:, 1]]), np.concatenate([e[:, 1], e[:, 0]])
-    label = np.arange(n, dtype=np.int64)
+    a, b = e[:, 0], e[:, 1]
+    parent = np.arange(n, dtype=np.int64)
     while True:
-        new = label.copy()
-        np.minimum.at(new, a, label[b])
-        new = new[new]
-        if np.array_equal(new, label):
-            return label
-        label = new
+        pa, pb = parent[a], parent[b]
+        differ = pa != pb
+        if not differ.any():
+            return parent
+        a, b = a[differ], b[differ]  # edges already inside one tree stay there
+        np.minimum.at(parent, np.maximum(pa, pb)[differ], np.minimum(pa, pb)[differ])
+        while True:  # every parent is at most its node: jump until each node points at its root
+            jumped = parent[parent]
+            if np.array_equal(jumped, parent):
+                break
+            parent = jumped

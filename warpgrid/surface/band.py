@@ -275,28 +275,14 @@ def _boundary_quadrics(core: Surface):
     is_rim = np.zeros(nv, dtype=bool)
     is_rim[np.concatenate(core.boundary_vertex_loops)] = True
 
-    def ball(i, rho):
-        """Vertices within rho of vertex i (found ring by ring), without i."""
-        ring, frontier = np.array([i]), np.array([i])
-        for _ in range(64):
-            reached = np.unique(np.concatenate([nbr[start[k] : start[k + 1]] for k in frontier.tolist()]))
-            frontier = np.setdiff1d(reached, ring)
-            if frontier.size == 0:
-                break
-            ring = np.union1d(ring, frontier)
-            if np.linalg.norm(v[frontier] - v[i], axis=1).min() > rho:
-                break
-        ring = ring[ring != i]
-        return ring[np.linalg.norm(v[ring] - v[i], axis=1) < rho]
-
     for loop in core.boundary_vertex_loops:
         x = v[loop]
         rho = 2.5 * float(np.median(np.linalg.norm(np.roll(x, -1, axis=0) - x, axis=1)))
         for _ in range(8):
+            probe = loop[:: max(1, len(loop) // 64)]
             if all(
                 np.count_nonzero(~is_rim[b] & (np.linalg.norm(v[b] - v[i], axis=1) < 0.7 * rho)) >= 6
-                for i in loop[:: max(1, len(loop) // 64)].tolist()
-                for b in (ball(i, rho),)
+                for i, b in zip(probe.tolist(), _balls(v, start, nbr, probe, rho), strict=True)
             ):
                 break
             rho *= 1.5
@@ -314,8 +300,8 @@ def _boundary_quadrics(core: Surface):
                 anchors.append(j)
                 last = arc[j]
         anchors = order[np.array(anchors)]  # loop positions
-        for i in loop[anchors].tolist():
-            d = v[ball(i, rho)] - v[i]
+        for i, b in zip(loop[anchors].tolist(), _balls(v, start, nbr, loop[anchors], rho), strict=True):
+            d = v[b] - v[i]
             weight = 1.0 - np.einsum("ij,ij->i", d, d) / rho**2
             n, fit = normals[i], None
             for it in range(2):
@@ -352,6 +338,38 @@ def _boundary_quadrics(core: Surface):
                 e1[i], e2[i] = tangent_frame(normals[i])
                 quad[i] = (e1[i] @ blend[j] @ e1[i], 2.0 * e1[i] @ blend[j] @ e2[i], e2[i] @ blend[j] @ e2[i])
     return normals, e1, e2, quad
+
+
+def _balls(v: np.ndarray, start: np.ndarray, nbr: np.ndarray, ids: np.ndarray, rho: float) -> list[np.ndarray]:
+    """Vertices within ``rho`` of each vertex of ``ids`` (without it), found ring by ring.
+
+    From each vertex the mesh graph (neighbours of vertex k: ``nbr[start[k]:start[k + 1]]``) is
+    walked breadth first, all vertices at once, until a ring lies wholly beyond ``rho`` (or no
+    ring is left, or 64 rings); of the vertices reached, those closer than ``rho`` are returned,
+    each ball sorted by vertex index.
+    """
+    nv, m = len(v), len(ids)
+    ids = np.asarray(ids, dtype=np.int64)
+    seen = np.arange(m) * nv + ids  # reached (anchor, vertex) pairs as sorted keys anchor * nv + vertex
+    front_a, front_v = np.arange(m), ids
+    for _ in range(64):
+        count = start[front_v + 1] - start[front_v]
+        first = np.repeat(start[front_v] - (np.cumsum(count) - count), count) + np.arange(count.sum())
+        keys = np.unique(np.repeat(front_a, count) * nv + nbr[first])
+        keys = keys[~np.isin(keys, seen, assume_unique=True)]  # the next ring of each anchor
+        if not keys.size:
+            break
+        seen = np.union1d(seen, keys)
+        front_a, front_v = np.divmod(keys, nv)
+        near = np.full(m, np.inf)
+        np.minimum.at(near, front_a, np.linalg.norm(v[front_v] - v[ids[front_a]], axis=1))
+        go = near <= rho  # a ring wholly beyond rho ends that walk
+        front_a, front_v = front_a[go[front_a]], front_v[go[front_a]]
+        if not front_a.size:
+            break
+    anchor, vertex = np.divmod(seen, nv)
+    keep = (vertex != ids[anchor]) & (np.linalg.norm(v[vertex] - v[ids[anchor]], axis=1) < rho)
+    return np.split(vertex[keep], np.searchsorted(anchor[keep], np.arange(1, m)))
 
 
 def _quadric_tensor(quad: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:

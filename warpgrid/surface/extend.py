@@ -25,9 +25,10 @@ from .mesh import AREA_REL, MERGE_REL, boundary_loops, dihedrals, edge_table, fa
 if TYPE_CHECKING:
     from .surface import Surface
 
-__all__ = ["Extension", "extend", "is_hole"]
+__all__ = ["METHODS", "Extension", "extend", "is_hole"]
 
 METHODS = ("auto", "domain", "band")
+"""The ``method`` values of :meth:`Surface.extended`."""
 
 
 class Extension(NamedTuple):

@@ -30,8 +30,8 @@ from warpgrid.kernels.surface import closest_point_kernel
 from ..checks import points as checked_points
 from ..checks import positive, value_range
 from ..errors import GridError
-from ..geometry.distance import segment_distance
-from .extend import Extension, extend
+from ..geometry.distance import SegmentIndex
+from .extend import METHODS, Extension, extend
 from .footprint import clipped_grid, footprint_polygon
 from .mesh import barycentric, boundary_loops, clean_oriented, face_areas, frozen, vertex_curvature, vertex_normals
 from .read import read_mesh
@@ -44,7 +44,7 @@ class _Shared:
     """What the views of one surface (:meth:`Surface.on`) share: the Warp meshes per device, the
     views themselves, the extensions made, and data computed on first use."""
 
-    __slots__ = ("extensions", "mean_abs_curvature", "vertex_curvature", "views", "wp_meshes")
+    __slots__ = ("extensions", "mean_abs_curvature", "segment_index", "vertex_curvature", "views", "wp_meshes")
 
     def __init__(self):
         self.wp_meshes: dict[str, tuple[wp.Mesh, wp.array, wp.array]] = {}
@@ -52,6 +52,7 @@ class _Shared:
         self.extensions: dict[tuple[float, str], Surface] = {}
         self.vertex_curvature: np.ndarray | None = None
         self.mean_abs_curvature: float | None = None
+        self.segment_index: SegmentIndex | None = None
 
 
 class Surface:
@@ -114,15 +115,8 @@ class Surface:
         are the class's.
         """
         surface = cls.__new__(cls)
-        surface._setup(
-            np.asarray(vertices, dtype=np.float64),
-            np.asarray(faces, dtype=np.int64),
-            name,
-            origin,
-            device,
-            generator,
-            extension,
-        )
+        vertices, faces = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
+        surface._setup(vertices, faces, name, origin, device, generator, extension)
         return surface
 
     def _setup(self, vertices: np.ndarray, faces: np.ndarray, name, origin, device, generator, extension):
@@ -292,14 +286,7 @@ class Surface:
             build = partial(clipped_grid, poly, (x0, x1), (y0, y1))
         xyz, faces, resolution = refine(fn, build, nx, ny, chord_tol, max_triangles, who)
         generator = SurfaceGenerator(
-            kind="height_field",
-            fn=fn,
-            u_range=(x0, x1),
-            v_range=(y0, y1),
-            resolution=resolution,
-            chord_tol=chord_tol,
-            max_triangles=int(max_triangles),
-            height=f,
+            "height_field", fn, (x0, x1), (y0, y1), resolution, chord_tol, int(max_triangles), height=f,
             footprint=None if footprint is None else frozen(poly),
         )
         return cls.from_clean(*clean_oriented(xyz, faces), name=name, device=device, generator=generator)
@@ -352,15 +339,7 @@ class Surface:
         u_range, v_range = value_range(u_range, "u_range", who), value_range(v_range, "v_range", who)
         chord_tol = positive(chord_tol, "chord_tol", who)
         xyz, faces, resolution = refine(fn, partial(grid, u_range, v_range), 8, 8, chord_tol, max_triangles, who)
-        generator = SurfaceGenerator(
-            kind="parametric",
-            fn=fn,
-            u_range=u_range,
-            v_range=v_range,
-            resolution=resolution,
-            chord_tol=chord_tol,
-            max_triangles=int(max_triangles),
-        )
+        generator = SurfaceGenerator("parametric", fn, u_range, v_range, resolution, chord_tol, int(max_triangles))
         return cls.from_clean(*clean_oriented(xyz, faces), name=name, device=device, generator=generator)
 
     # ------------------------------------------------------------------ device, Warp
@@ -459,7 +438,16 @@ class Surface:
             closed surface.
         """
         p = checked_points(points, "Surface.distance_to_boundary")
-        return segment_distance(p.reshape(-1, 3), self.boundary_segments).reshape(p.shape[:-1])
+        return self.boundary_index.distance(p.reshape(-1, 3)).reshape(p.shape[:-1])
+
+    @property
+    def boundary_index(self) -> SegmentIndex:
+        """:class:`~warpgrid.geometry.distance.SegmentIndex` of :attr:`boundary_segments`, for
+        nearest boundary points (``boundary_index.nearest(points) -> (distance, segment, t)``);
+        built once."""
+        if self._shared.segment_index is None:
+            self._shared.segment_index = SegmentIndex(self.boundary_segments)
+        return self._shared.segment_index
 
     def mean_curvature(self, points) -> np.ndarray:
         """Approximate absolute mean curvature at the closest surface points.
@@ -637,7 +625,9 @@ class Surface:
         -------
         Surface
             With :attr:`core` this surface, :attr:`extension_margin`,
-            :attr:`extension_method` and :attr:`core_faces` set.
+            :attr:`extension_method` and :attr:`core_faces` set. Made once per
+            margin and method and kept (with its Warp meshes): asking again,
+            from this surface or any view of it, returns the same extension.
 
         Raises
         ------
@@ -647,7 +637,13 @@ class Surface:
         """
         if self._extension is not None:
             return self._extension.core.extended(margin, method=method).on(self._device)
-        return extend(self, margin, method)
+        margin = positive(margin, "margin", "Surface.extended")
+        if method not in METHODS:
+            raise GridError(f"Surface.extended: method must be 'auto', 'domain' or 'band', got {method!r}")
+        ext = self._shared.extensions.get((margin, method))
+        if ext is None:
+            ext = self._shared.extensions[margin, method] = extend(self, margin, method)
+        return ext.on(self._device)
 
     def __repr__(self) -> str:
         return (
