@@ -16,11 +16,21 @@ import numpy as np
 
 from ..checks import positive
 from ..errors import GridError
-from ..geometry.distance import loop_segments, segment_distance
+from ..geometry.distance import SegmentIndex, loop_segments, segment_distance
 from ..geometry.merging import merge_close
 from .band import NoExtension, mesh_band
 from .domain import domain_extension, footprint_band
-from .mesh import AREA_REL, MERGE_REL, boundary_loops, dihedrals, edge_table, face_areas, orient, vertex_normals
+from .mesh import (
+    AREA_REL,
+    MERGE_REL,
+    boundary_loops,
+    dihedrals,
+    edge_table,
+    face_areas,
+    orient,
+    row_keys,
+    vertex_normals,
+)
 
 if TYPE_CHECKING:
     from .surface import Surface
@@ -50,7 +60,7 @@ def extend(core: Surface, margin: float, method: str = "auto") -> Surface:
         raise GridError(f"{who}: method must be 'auto', 'domain' or 'band', got {method!r}")
     name = f"{core.name}+{margin:g}m"
     if not core.boundary_loops:
-        return _finish(core, core.vertices, core.faces, name, margin, "none")
+        return _finish(core, core.vertices, core.faces, name, margin, "none", [])
     widths = loop_widths(core, margin)
     problem = "it has no generator"
     gen = core.generator
@@ -66,13 +76,14 @@ def extend(core: Surface, margin: float, method: str = "auto") -> Surface:
                 problem = f"its generator fails beyond the domain ({err})"
         if part is not None:
             vertices, faces = attach(core, *part)
-            problem = _problem(core, vertices, faces, widths, check_reach=kind == "domain")
+            loops = boundary_loops(faces, len(vertices))
+            problem = _problem(core, vertices, faces, loops, widths, check_reach=kind == "domain")
             if problem is None:
-                return _finish(core, vertices, faces, name, margin, kind)
+                return _finish(core, vertices, faces, name, margin, kind, loops)
     if method == "domain":
         raise GridError(f"{who}: cannot extend {core.name!r} through its generator: {problem}")
     vertices, faces = attach(core, *mesh_band(core, widths))
-    return _finish(core, vertices, faces, name, margin, "band")
+    return _finish(core, vertices, faces, name, margin, "band", boundary_loops(faces, len(vertices)))
 
 
 def is_hole(x: np.ndarray, normals: np.ndarray, *, min_normal: float = 0.0) -> tuple[bool, np.ndarray, float]:
@@ -133,8 +144,8 @@ def attach(core: Surface, points: np.ndarray, faces: np.ndarray):
     keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])
     keep &= face_areas(every, f) > AREA_REL * core.diagonal**2
     f = f[keep]
-    keys = np.sort(np.concatenate([core.faces.astype(np.int64), f]), axis=1)
-    _, first = np.unique(keys, axis=0, return_index=True)
+    keys = row_keys(np.concatenate([core.faces.astype(np.int64), f]), len(every))
+    _, first = np.unique(keys, return_index=True)
     fresh = np.zeros(len(keys), dtype=bool)
     fresh[first] = True
     f = f[fresh[n_core:]]
@@ -153,28 +164,25 @@ def attach(core: Surface, points: np.ndarray, faces: np.ndarray):
     return vertices, oriented
 
 
-def _problem(core: Surface, vertices, faces, widths, *, check_reach: bool) -> str | None:
-    """Why an extension is unusable, or None: open core edges, bad winding, short reach, creases, folds."""
+def _problem(core: Surface, vertices, faces, loops, widths, *, check_reach: bool) -> str | None:
+    """Why an extension is unusable, or None: open core edges, bad winding, short reach, creases, folds.
+
+    ``loops`` are the boundary vertex loops of the extended mesh (vertices, faces)."""
     n_core, nv = len(core.faces), len(vertices)
     key, directed, _ = edge_table(faces, nv)
-    _, count = np.unique(key, return_counts=True)
-    if count.max() > 2:
+    keys, counts = np.unique(key, return_counts=True)
+    if counts.max() > 2:
         return "the extension makes non-manifold edges"
     if len(np.unique(directed)) != len(directed):
         return "the extension is not wound consistently with the surface"
-    core_key, _, _ = edge_table(core.faces.astype(np.int64), nv)
-    keys, counts = np.unique(key, return_counts=True)
-    rim = np.unique(core_key)[np.unique(core_key, return_counts=True)[1] == 1]
+    core_keys, core_counts = np.unique(edge_table(core.faces.astype(np.int64), nv)[0], return_counts=True)
+    rim = core_keys[core_counts == 1]
     if np.any(counts[np.searchsorted(keys, rim)] != 2):
         return "part of the boundary is not extended"
     if check_reach:
-        loops = boundary_loops(faces, nv)
         outer = vertices[np.unique(np.concatenate(loops))] if loops else np.zeros((0, 3))
         dist = np.stack(
-            [
-                segment_distance(outer, loop_segments(core.vertices[lp]))
-                for lp in core.boundary_vertex_loops
-            ]
+            [SegmentIndex(loop_segments(core.vertices[lp])).distance(outer) for lp in core.boundary_vertex_loops]
         )
         need = 0.9 * np.asarray(widths)[np.argmin(dist, axis=0)]
         if np.any(dist.min(axis=0) < need - 1e-9 * core.diagonal):
@@ -193,9 +201,15 @@ def _problem(core: Surface, vertices, faces, widths, *, check_reach: bool) -> st
     return None
 
 
-def _finish(core: Surface, vertices, faces, name: str, margin: float, method: str) -> Surface:
-    """The extension as a surface of the core's class, frame and device, holes capped."""
-    vertices, faces = _cap_holes(np.asarray(vertices, dtype=np.float64), np.asarray(faces))
+def _finish(core: Surface, vertices, faces, name: str, margin: float, method: str, loops) -> Surface:
+    """The extension as a surface of the core's class, frame and device, holes capped; ``loops``
+    are the boundary vertex loops of (vertices, faces)."""
+    vertices, faces = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
+    normals = vertex_normals(vertices, faces)
+    capped = _cap_holes(vertices, faces, normals, loops)
+    if capped is not None:  # the mesh changed: the surface measures it afresh
+        vertices, faces = capped
+        normals = loops = None
     return type(core).from_clean(
         vertices,
         faces,
@@ -203,20 +217,23 @@ def _finish(core: Surface, vertices, faces, name: str, margin: float, method: st
         origin=core.origin,
         device=core.device,
         extension=Extension(core, float(margin), method),
+        vertex_normals=normals,
+        boundary_vertex_loops=loops,
     )
 
 
-def _cap_holes(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Close the holes the band could not fill with a fan from each hole's centroid.
+def _cap_holes(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, loops) -> tuple | None:
+    """The mesh with the holes the band could not fill closed by a fan from each hole's centroid,
+    or None where it has no hole; ``normals`` and ``loops`` are its vertex normals and boundary
+    vertex loops.
 
     A grid must grow across a hole (an oculus) to reach the far side; the cap only carries it
     there and is trimmed away with the rest of the extension. Fans suit convex-ish holes, which
     is what a band leaves of a hole it shrank.
     """
-    normals = vertex_normals(vertices, faces)
     new_vertices, new_faces = [vertices], [faces]
     count = len(vertices)
-    for loop in boundary_loops(faces, len(vertices)):
+    for loop in loops:
         hole, c, _ = is_hole(vertices[loop], normals[loop])
         if not hole:
             continue
@@ -225,5 +242,5 @@ def _cap_holes(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.
         new_faces.append(np.stack([np.roll(loop, -1), loop, np.full(len(loop), count)], axis=1))
         count += 1
     if len(new_vertices) == 1:
-        return vertices, faces
+        return None
     return np.concatenate(new_vertices), np.concatenate(new_faces).astype(faces.dtype)

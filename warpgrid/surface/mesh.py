@@ -30,6 +30,7 @@ __all__ = [
     "face_normals",
     "frozen",
     "orient",
+    "row_keys",
     "unique_edges",
     "vertex_curvature",
     "vertex_normals",
@@ -74,7 +75,7 @@ def clean(vertices, faces) -> tuple[np.ndarray, np.ndarray]:
         f = rep[f]
     f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])]
     f = f[face_areas(v, f) > AREA_REL * diagonal**2]
-    _, first = np.unique(np.sort(f, axis=1), axis=0, return_index=True)
+    _, first = np.unique(row_keys(f, len(v)), return_index=True)
     f = f[np.sort(first)]
     if len(f) == 0:
         raise GridError("Surface: mesh has no faces left after cleaning (all degenerate)")
@@ -92,6 +93,16 @@ def face_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """(F,) triangle areas [m^2]."""
     tri = v[f]
     return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+
+
+def row_keys(faces: np.ndarray, n_vertices: int) -> np.ndarray:
+    """One integer per face (F,) naming its vertex set: equal exactly for faces with the same three
+    vertices in any order, ordered like the sorted rows (what ``np.unique(np.sort(faces, axis=1),
+    axis=0)`` compares, at a fraction of the cost)."""
+    rows = np.sort(np.asarray(faces, dtype=np.int64), axis=1)
+    if n_vertices**3 < 2**62:
+        return (rows[:, 0] * n_vertices + rows[:, 1]) * n_vertices + rows[:, 2]
+    return np.unique(rows, axis=0, return_inverse=True)[1].ravel()  # too many vertices for one int64
 
 
 def unique_edges(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -93,7 +93,7 @@ class Surface:
     """
 
     def __init__(self, vertices, faces, *, name: str = "surface", origin=None, device=None):
-        self._setup(*clean_oriented(vertices, faces), name, origin, device, None, None)
+        self._setup(*clean_oriented(vertices, faces), name, origin, device, None, None, (None, None))
 
     @classmethod
     def from_clean(
@@ -106,20 +106,25 @@ class Surface:
         device=None,
         generator: SurfaceGenerator | None = None,
         extension: Extension | None = None,
+        vertex_normals=None,
+        boundary_vertex_loops=None,
     ) -> Surface:
         """A surface from arrays that are already clean and consistently oriented.
 
         Nothing is merged, dropped or re-wound: for meshes this package cleaned itself (the
         tessellations, an extension). ``generator`` records how the mesh was tessellated,
-        ``extension`` which surface it extends (its :attr:`core`) and how; the other parameters
-        are the class's.
+        ``extension`` which surface it extends (its :attr:`core`) and how; ``vertex_normals``
+        and ``boundary_vertex_loops``, where the caller has them, are those that
+        :func:`.mesh.vertex_normals` and :func:`.mesh.boundary_loops` give for these arrays
+        (computed here otherwise); the other parameters are the class's.
         """
         surface = cls.__new__(cls)
         vertices, faces = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
-        surface._setup(vertices, faces, name, origin, device, generator, extension)
+        known = (vertex_normals, boundary_vertex_loops)
+        surface._setup(vertices, faces, name, origin, device, generator, extension, known)
         return surface
 
-    def _setup(self, vertices: np.ndarray, faces: np.ndarray, name, origin, device, generator, extension):
+    def _setup(self, vertices: np.ndarray, faces: np.ndarray, name, origin, device, generator, extension, known):
         self.name = str(name)
         lo, hi = vertices.min(axis=0), vertices.max(axis=0)
         self.bounds: np.ndarray = frozen(np.stack([lo, hi]))
@@ -145,9 +150,11 @@ class Surface:
         """(F,) float64: triangle areas [m^2]."""
         self.area: float = float(self.face_areas.sum())
         """Total area [m^2]."""
-        self.vertex_normals: np.ndarray = frozen(vertex_normals(vertices, faces))
+        normals, loops = known
+        self.vertex_normals: np.ndarray = frozen(vertex_normals(vertices, faces) if normals is None else normals)
         """(V, 3) float64: unit angle-weighted vertex normals."""
-        self.boundary_vertex_loops: list[np.ndarray] = [frozen(lp) for lp in boundary_loops(faces, len(vertices))]
+        loops = boundary_loops(faces, len(vertices)) if loops is None else loops
+        self.boundary_vertex_loops: list[np.ndarray] = [frozen(lp) for lp in loops]
         """Vertex indices (K,) int64 of each boundary loop, in the order of :attr:`boundary_loops`."""
         self.boundary_loops: list[np.ndarray] = [frozen(vertices[lp]) for lp in self.boundary_vertex_loops]
         """Boundary polylines, each (K, 3) float64 world [m]; closed: the last
