@@ -1,4 +1,4 @@
-"""Small test meshes shared by the surface tests."""
+"""Small test meshes and mesh measures shared by the surface tests."""
 
 import numpy as np
 
@@ -41,3 +41,15 @@ def hex_patch(radius, side=1.0):
             if (a + q1, b + r1) in index and (a + q2, b + r2) in index:
                 tris.append((i, index[a + q1, b + r1], index[a + q2, b + r2]))
     return nodes, np.array(rods, dtype=np.int64).reshape(-1, 2), np.array(tris, dtype=np.int64).reshape(-1, 3)
+
+
+def euler(surface):
+    """Euler characteristic V - E + F of a surface's mesh."""
+    f = surface.faces.astype(np.int64)
+    edges = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]]), axis=1), axis=0)
+    return len(surface.vertices) - len(edges) + len(f)
+
+
+def perimeter(loop):
+    """Length of the closed polyline `loop` (K, 3)."""
+    return float(np.linalg.norm(np.roll(loop, -1, axis=0) - loop, axis=1).sum())
