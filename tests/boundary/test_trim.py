@@ -1,0 +1,156 @@
+"""trim(): a grid laid over more than the surface, cut back at the true boundary.
+
+The grids are perfect planar lattices (tests/lattices.py) covering 3 R more than the surface on
+every side; the surfaces a disc, a square and a square with a hole (tests/trimming.py).
+"""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from lattices import LATTICES, quad_lattice, tri_lattice
+from trimming import SURFACES, R, boundary_components, check_trimmed, disc, signed_areas, surface_named
+
+from warpgrid.boundary import inside, trim
+from warpgrid.errors import GridError
+from warpgrid.grid import Grid
+from warpgrid.metrics import coverage
+from warpgrid.surface import Surface
+
+PLACEMENTS = [(0.0, (0.0, 0.0)), (17.0, (0.13, 0.29)), (45.0, (0.5, 0.5)), (-8.0, (0.31, -0.07))]
+
+
+@pytest.mark.parametrize("placement", PLACEMENTS, ids=lambda p: f"{p[0]:g}deg")
+@pytest.mark.parametrize("lattice", list(LATTICES))
+@pytest.mark.parametrize("name", list(SURFACES))
+def test_trim_lattice(name, lattice, placement):
+    surface = surface_named(name)
+    grid = LATTICES[lattice](SURFACES[name][1], *placement)
+    out = trim(grid, surface)
+    check_trimmed(out, grid, surface, exact=name != "disc")
+    # square corners get a node at the corner
+    for x, y in SURFACES[name][2]:
+        assert np.linalg.norm(out.nodes[:, :2] - [x, y], axis=1).min() < 1e-12
+    assert out.meta["trim"]["corner_nodes"] == len(SURFACES[name][2])
+
+
+def test_trim_aligned_lattice_keeps_whole_faces():
+    # a square lattice on the integer points: the square's boundary runs along rods and through
+    # nodes, so nothing is clipped: whole faces only, boundary rods are lattice rods
+    surface = surface_named("square")
+    grid = quad_lattice(8.0, 0.0, (0.0, 0.0))
+    out = trim(grid, surface)
+    assert len(out.boundary_faces) == 0 and len(out.faces) == 100 and len(out.nodes) == 121
+    assert out.boundary_rods.sum() == 40 and np.all(out.rounds == 1)
+    np.testing.assert_allclose(out.rod_lengths, 1.0)
+
+
+def _dome(x, y):
+    return 3.0 - 0.04 * (x * x + y * y) + 0.02 * x * y
+
+
+L_SHAPE = [(-5, -5), (5, -5), (5, 0), (0, 0), (0, 5), (-5, 5)]
+
+
+@pytest.mark.parametrize(
+    "footprint, lattice, placement, corners",
+    [
+        (None, "tri", (17.0, (0.1, 0.2)), 4),
+        (None, "quad", (17.0, (0.1, 0.2)), 4),
+        # nodes snap onto the concave edges of an L, flattening faces onto the curved boundary
+        (L_SHAPE, "tri", (2.18684153176207, (-0.611, 0.56)), 6),
+        (L_SHAPE, "quad", (26.28810424194387, (0.223, -0.853)), 6),
+    ],
+)
+def test_trim_a_curved_surface(footprint, lattice, placement, corners):
+    # a height field (dome with a twist); lattice nodes placed on the analytic surface, so they
+    # sit up to the chord tolerance off the true (tessellated) one, and the boundary is curved
+    surface = Surface.height_field(_dome, (-5.0, 5.0), (-5.0, 5.0), footprint=footprint, chord_tol=0.003)
+    grid = LATTICES[lattice](8.0, *placement)
+    grid.nodes[:, 2] = _dome(grid.nodes[:, 0], grid.nodes[:, 1])
+    out = trim(grid, surface)
+    assert inside(out.nodes, surface, R).all()
+    flagged = np.unique(out.rods[out.boundary_rods])
+    assert surface.distance_to_boundary(out.nodes[flagged]).max() < 1e-9
+    count = np.bincount(out.rods[out.boundary_rods].ravel(), minlength=len(out.nodes))
+    assert set(count[flagged].tolist()) == {2}
+    assert len(boundary_components(out)) == 1
+    assert out.rod_lengths.min() >= 0.3 * R
+    key = np.sort(out.rods, axis=1)
+    assert len(np.unique(key, axis=0)) == len(key)
+    assert out.meta["trim"]["corner_nodes"] == corners
+    # faces keep facing up (the surface normal is within 30 degrees of +z here), none a sliver
+    # standing on the boundary
+    for faces in (out.faces, out.boundary_faces):
+        p = out.nodes[faces]
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        assert (n[:, 2] / np.linalg.norm(n, axis=1)).min() > 0.8
+    assert coverage(out, surface, samples=4000) >= 0.995
+
+
+def test_trim_takes_the_core_of_an_extended_surface():
+    surface = surface_named("square")
+    grid = quad_lattice(8.0, 17.0, (0.13, 0.29))
+    if not hasattr(surface, "extended"):
+        pytest.skip("Surface.extended not available")
+    out = trim(grid, surface.extended(3.0))
+    check_trimmed(out, grid, surface)
+
+
+def test_wound_the_other_way():
+    surface = surface_named("holed")
+    grid = tri_lattice(9.0, 17.0, (0.13, 0.29))
+    flipped = Grid(nodes=grid.nodes, rods=grid.rods, faces=grid.faces[:, ::-1], R=R, lattice=grid.lattice)
+    out = trim(flipped, surface)
+    assert signed_areas(out.nodes, out.faces).max() < 0 and signed_areas(out.nodes, out.boundary_faces).max() < 0
+    total = signed_areas(out.nodes, out.faces).sum() + signed_areas(out.nodes, out.boundary_faces).sum()
+    assert total == pytest.approx(-surface.area, rel=1e-9)
+
+
+def test_trim_of_a_closed_surface_is_the_grid_itself():
+    sphere = Surface.from_trimesh(trimesh.creation.icosphere(subdivisions=2, radius=5.0))
+    grid = tri_lattice(3.0)
+    assert trim(grid, sphere) is grid
+
+
+@pytest.mark.parametrize("merge", [-0.1, 0.5, 0.7, float("nan")])
+def test_bad_merge_raises(merge):
+    with pytest.raises(GridError, match="merge must be in"):
+        trim(tri_lattice(3.0), surface_named("square"), merge=merge)
+
+
+def test_trimmed_grid_saves_and_loads(tmp_path):
+    out = trim(tri_lattice(8.0, 17.0, (0.13, 0.29)), surface_named("square"))
+    back = Grid.load(out.save(tmp_path / "g.json"))
+    np.testing.assert_array_equal(back.boundary_faces, out.boundary_faces)
+    np.testing.assert_array_equal(back.boundary_rods, out.boundary_rods)
+    assert back.meta["trim"] == out.meta["trim"]
+    obj = out.save(tmp_path / "g.obj").read_text().splitlines()
+    assert sum(line.startswith("f ") for line in obj) == len(out.faces) + len(out.boundary_faces)
+    # a file from before boundary faces existed still loads
+    data = json.loads((tmp_path / "g.json").read_text())
+    del data["boundary_faces"]
+    (tmp_path / "old.json").write_text(json.dumps(data))
+    assert Grid.load(tmp_path / "old.json").boundary_faces.shape == (0, 3)
+    assert "boundary triangles" in repr(out)
+    # USD: whole quads and boundary triangles in one mesh
+    from warpgrid.usd import read_frame
+
+    quads = trim(quad_lattice(8.0, 17.0, (0.13, 0.29)), surface_named("square"))
+    path = quads.save(tmp_path / "g.usda")
+    nodes, _, faces = read_frame(path)
+    assert len(nodes) == len(quads.nodes)
+    assert len(faces) == len(quads.faces) + len(quads.boundary_faces)
+
+
+def test_trim_is_fast_enough():
+    import time
+
+    surface = disc(30.0, 720)
+    grid = tri_lattice(33.0, 17.0, (0.13, 0.29))
+    assert len(grid.nodes) > 5000
+    start = time.perf_counter()
+    out = trim(grid, surface)
+    assert time.perf_counter() - start < 10.0  # about 1.5 s on a 2-core CPU
+    assert out.meta["trim"]["short_rods"] == 0 and out.meta["trim"]["repaired_faces"] == 0

@@ -1,0 +1,134 @@
+"""Planar polygons (warpgrid.geometry.polygons), on small polygons whose answers are known by hand."""
+
+import math
+
+import numpy as np
+import pytest
+
+from warpgrid.geometry.polygons import (
+    best_triangulation,
+    cross2,
+    crossings,
+    ear_clip,
+    is_simple,
+    newell_normal,
+    self_intersection,
+    signed_area,
+    to_plane,
+    triangle_quality,
+    triangulate,
+)
+
+SQUARE = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+BOWTIE = [[0.0, 0.0], [1.0, 1.0], [1.0, 0.0], [0.0, 1.0]]
+
+
+def tri_area(xy, tris):
+    return sum(0.5 * cross2(xy[a], xy[b], xy[c]) for a, b, c in tris)
+
+
+def test_orientation_and_area():
+    assert cross2((0, 0), (1, 0), (0, 1)) == 1.0 and cross2((0, 0), (0, 1), (1, 0)) == -1.0
+    assert signed_area(SQUARE) == 1.0 and signed_area(SQUARE[::-1]) == -1.0
+
+
+def test_newell_normal_and_projection():
+    # a unit square tilted about the x axis by 30 degrees: its normal, and its shape in its plane
+    c, s = math.cos(math.radians(30.0)), math.sin(math.radians(30.0))
+    pts = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, c, s], [0.0, c, s]])
+    n = newell_normal(pts)
+    np.testing.assert_allclose(n, [0.0, -s, c], atol=1e-15)
+    xy = to_plane(pts, n)
+    assert xy.shape == (4, 2) and np.all(xy[0] == 0.0)
+    assert signed_area(xy.tolist()) == pytest.approx(1.0, rel=1e-14)  # counter-clockwise about n
+    assert signed_area(to_plane(pts, -n).tolist()) == pytest.approx(-1.0, rel=1e-14)
+    np.testing.assert_array_equal(newell_normal(np.zeros((3, 3))), [0.0, 0.0, 1.0])  # degenerate
+
+
+def test_crossings_of_a_bowtie_and_a_touching_polygon():
+    assert crossings(SQUARE) == [] and is_simple(SQUARE)
+    assert crossings(BOWTIE) == [(0, 2)] and not is_simple(BOWTIE)
+    # vertex 4 touches side 0 -> 1 (at (1, 0)): touching counts
+    touching = [[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [1.0, 1.0], [1.0, 0.0], [0.0, 2.0]]
+    assert (0, 3) in crossings(touching) and (0, 4) in crossings(touching)
+    assert len(crossings(touching, first_only=True)) == 1
+    assert crossings([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]) == []  # a triangle has none
+
+
+def test_self_intersection_finds_a_fold_first():
+    # side 1 -> 2 runs straight back along side 0 -> 1: a fold, not visible to crossings
+    folded = [[0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [1.0, 1.0]]
+    assert self_intersection(folded) == (0, 1)
+    assert self_intersection(BOWTIE) == (0, 2)
+    assert self_intersection(SQUARE) is None
+
+
+def test_triangle_quality():
+    h = math.sqrt(3.0) / 2.0
+    assert triangle_quality((0, 0, 0), (1, 0, 0), (0.5, h, 0)) == pytest.approx(1.0, rel=1e-15)
+    assert triangle_quality((0, 0, 0), (1, 0, 0), (2, 0, 0)) == 0.0  # flat
+    assert triangle_quality((0, 0, 0), (0, 0, 0), (0, 0, 0)) == 0.0  # no size
+    # a right isosceles triangle: 4 sqrt(3) (1/2) / (1 + 1 + 2)
+    assert triangle_quality((0, 0, 0), (1, 0, 0), (0, 1, 0)) == pytest.approx(math.sqrt(3.0) / 2.0)
+
+
+# half an ellipse (3 x 1 m) on its long axis: the ear at the first vertex is a sliver
+ARC = [[3.0, 0.0], [2.427, 0.588], [0.927, 0.951], [-0.927, 0.951], [-2.427, 0.588], [-3.0, 0.0]]
+
+
+def worst_quality(xy, tris):
+    pts = [(x, y, 0.0) for x, y in xy]
+    return min(triangle_quality(pts[a], pts[b], pts[c]) for a, b, c in tris)
+
+
+def test_ear_clip_best_and_first():
+    for pick in ("best", "first"):
+        tris = ear_clip(ARC, pick=pick)
+        assert len(tris) == len(ARC) - 2
+        assert tri_area(ARC, tris) == pytest.approx(signed_area(ARC), rel=1e-12)
+    assert ear_clip(ARC, pick="first")[0] == (5, 0, 1)  # in vertex order, the first ear
+    assert worst_quality(ARC, ear_clip(ARC, pick="best")) > worst_quality(ARC, ear_clip(ARC, pick="first")) + 0.05
+    # the dynamic programme does at least as well as the greedy best ear
+    best = best_triangulation(ARC, 0.0, [(x, y, 0.0) for x, y in ARC])
+    assert worst_quality(ARC, best) >= worst_quality(ARC, ear_clip(ARC, pick="best"))
+
+
+def test_ear_clip_when_rounding_hides_every_ear():
+    # a clockwise square has no ear: "fail" gives None, "largest" clips anyway (degenerate)
+    cw = SQUARE[::-1]
+    assert ear_clip(cw) is None
+    tris = ear_clip(cw, stuck="largest")
+    assert len(tris) == 2
+    # a tolerance larger than the polygon's triangles hides them too
+    assert ear_clip(SQUARE, tol=5.0) is None
+
+
+def test_ear_clip_coincident_points():
+    # a pinched polygon visiting (1, 1) twice: the repeated point blocks the ears at it unless
+    # coincident points are allowed through
+    pinched = [[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [2.0, 2.0], [1.0, 1.0], [0.0, 2.0]]
+    loose = ear_clip(pinched, coincident_blocks=False, pick="first", stuck="largest")
+    assert len(loose) == 4 and tri_area(pinched, loose) == pytest.approx(signed_area(pinched))
+    assert ear_clip(pinched) is None
+
+
+def test_best_triangulation_maximises_the_worst_triangle():
+    # a convex hexagon, squashed: no fan (6 of its 14 triangulations) has a better worst triangle
+    xy = [[0.0, 0.0], [2.0, -0.3], [4.0, 0.0], [4.0, 1.0], [2.0, 1.3], [0.0, 1.0]]
+    tris = best_triangulation(xy, 0.0, [(x, y, 0.0) for x, y in xy])
+    assert len(tris) == 4 and tri_area(xy, tris) == pytest.approx(signed_area(xy))
+    fans = [[(r, (r + i) % 6, (r + i + 1) % 6) for i in range(1, 5)] for r in range(6)]
+    assert worst_quality(xy, tris) >= max(worst_quality(xy, f) for f in fans)
+    # an L (concave): diagonals through the outside are not used
+    L = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]]
+    tris = best_triangulation(L, 0.0, [(x, y, 0.0) for x, y in L])
+    assert tri_area(L, tris) == pytest.approx(3.0)
+    assert all(cross2(L[a], L[b], L[c]) > 0 for a, b, c in tris)
+
+
+def test_triangulate_refuses_what_it_cannot_do():
+    assert triangulate(SQUARE, min_area=0.0) == [(0, 1, 3), (1, 2, 3)]
+    assert triangulate(SQUARE[::-1], min_area=0.0) is None  # clockwise
+    assert triangulate(BOWTIE, min_area=0.0) is None  # not simple
+    assert triangulate(SQUARE, min_area=1.0) is None  # no area above the limit
+    assert triangulate([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], min_area=0.0) == [(0, 1, 2)]

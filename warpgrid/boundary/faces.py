@@ -1,0 +1,177 @@
+"""Face polygons of a cut grid as cycles of node ids: triangulating them in their plane, and the
+repairs merging needs (joining two faces across a side, slivers, pinched and repeated vertices).
+
+The plane geometry is :mod:`warpgrid.geometry.polygons`; here a polygon is a list of node ids
+into ``pos`` (M, 3) [m], seen from a reference ``normal`` (its face's Newell normal).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..geometry.polygons import crossings, signed_area, to_plane, triangulate
+
+__all__ = [
+    "SLIVER_QUOTIENT",
+    "dedupe",
+    "dissolve",
+    "is_thin",
+    "project",
+    "sliver_chord",
+    "splice",
+    "split_pinched",
+    "triangulate_ids",
+]
+
+SLIVER_QUOTIENT = 0.01
+"""A polygon with isoperimetric quotient 4 pi area / perimeter^2 under this (1 %) is a sliver."""
+
+_PINCH = 1e-3  # corners closer than this fraction of the perimeter are about to merge: one corner
+
+
+def project(ids, pos, normal):
+    """The polygon ``ids`` in the plane normal to ``normal``: (K, 2) list of [x, y] [m] and its
+    signed area [m^2]."""
+    xy = to_plane(pos[ids], normal).tolist()
+    return xy, signed_area(xy)
+
+
+def triangulate_ids(ids, pos, normal, tol_area: float):
+    """Triangles (node id triples) of the polygon ``ids`` seen from ``normal``, the worst as good
+    as can be (:func:`warpgrid.geometry.polygons.triangulate`); None when it repeats a node or is
+    not a simple counter-clockwise polygon of area above ``tol_area`` [m^2]."""
+    if len(ids) < 3 or len(set(ids)) != len(ids):
+        return None
+    xy, area = project(ids, pos, normal)
+    if area <= tol_area:
+        return None
+    if len(ids) == 3:
+        return [tuple(ids)]
+    tris = triangulate(xy, min_area=tol_area, points=pos[ids].tolist())
+    return None if tris is None else [(ids[a], ids[b], ids[c]) for a, b, c in tris]
+
+
+def _unions(ids, i, other):
+    """Each union of polygon ``ids`` (side a -> b at i) and ``other`` across a side b -> a of it:
+    ``ids`` up to a, ``other`` from a round to b, ``ids`` on from b."""
+    k, m = len(ids), len(other)
+    a, b = ids[i], ids[(i + 1) % k]
+    for j in range(m):
+        if other[j] == b and other[(j + 1) % m] == a:
+            path = [other[(j + 1 + t) % m] for t in range(1, m - 1)]
+            yield ids[: i + 1] + path + ids[i + 1 :]
+
+
+def splice(ids, i, other):
+    """The union of polygon ``ids`` and ``other`` across side i of ``ids`` (see :func:`_unions`),
+    or None when ``other`` does not hold that side reversed."""
+    return next(_unions(ids, i, other), None)
+
+
+def dissolve(p, polys: dict, pos, normal, tol_area: float, is_boundary_rod):
+    """Repair polygon ``p`` (one loop in ``polys[p]``) that a merge made cross itself.
+
+    Typically an inside node snapped onto the boundary beside a concave corner, whose rod to a
+    neighbour now cuts across the corner. Find a crossing side that is not a boundary rod, shared
+    (reversed) with another polygon of ``polys`` (polygon -> list of loops); the union of the two,
+    without that side, replaces them when it is a simple polygon of positive area.
+
+    Returns
+    -------
+    (other polygon, union, (a, b)) or None
+        ``(a, b)`` the side that goes.
+    """
+    ids = polys[p][0]
+    xy, _ = project(ids, pos, normal)
+    k = len(ids)
+    sides = sorted({i for pair in crossings(xy) for i in pair})
+    for i in sides:
+        a, b = ids[i], ids[(i + 1) % k]
+        if is_boundary_rod(a, b):
+            continue
+        for q, pieces in polys.items():
+            if q == p or len(pieces) != 1:
+                continue
+            for union in _unions(ids, i, pieces[0]):
+                if triangulate_ids(union, pos, normal, tol_area) is not None:
+                    return q, union, (a, b)
+    return None
+
+
+def _distinct_corners(pts, perimeter: float) -> list[int]:
+    """Indices of the corners of a polygon (K, 3) with those within ``_PINCH`` of the perimeter of
+    the previous kept one (or, at the end, of the first) dropped."""
+    keep = [0]
+    for i in range(1, len(pts)):
+        if np.linalg.norm(pts[i] - pts[keep[-1]]) > _PINCH * perimeter:
+            keep.append(i)
+    while len(keep) > 1 and np.linalg.norm(pts[keep[-1]] - pts[keep[0]]) <= _PINCH * perimeter:
+        keep.pop()
+    return keep
+
+
+def sliver_chord(ids, pos, *, loose: bool = False):
+    """The side a sliver along the boundary hangs from.
+
+    A sliver has two sharp ends (interior angle under 90 degrees), the other corners nearly
+    straight; when the ends are neighbours, the side between them is the chord. Corners a hair
+    apart (closer than 1e-3 of the perimeter, about to merge) count as one.
+
+    Returns
+    -------
+    int or None
+        Index i of the chord (side ``ids[i] -> ids[i + 1]``); None for a folded sliver; with
+        ``loose``, -1 for a sliver whose ends are neighbours only once hair-close corners merge
+        (or a pinched one).
+    """
+    pts = pos[ids]
+    k = len(ids)
+    perimeter = float(np.linalg.norm(pts - np.roll(pts, -1, axis=0), axis=1).sum())
+    keep = _distinct_corners(pts, perimeter)
+    if len(keep) < 3:
+        return -1 if loose else None
+    q = pts[keep]
+    close = np.linalg.norm(q[:, None] - q[None], axis=2) <= _PINCH * perimeter
+    if close.sum() > len(keep):  # pinched: two corners about to merge split it
+        return -1 if loose else None
+    prev, nxt = np.roll(q, 1, axis=0) - q, np.roll(q, -1, axis=0) - q
+    cos = np.einsum("ij,ij->i", prev, nxt) / np.maximum(
+        np.linalg.norm(prev, axis=1) * np.linalg.norm(nxt, axis=1), 1e-300)
+    sharp = np.flatnonzero(cos > 0.0)
+    if len(sharp) != 2:
+        return None
+    n = len(keep)
+    i, j = int(sharp[0]), int(sharp[1])
+    if (i - j) % n == 1:
+        i, j = j, i
+    if (j - i) % n != 1:
+        return None
+    a, b = keep[i], keep[j]
+    if (b - a) % k == 1:
+        return a
+    return -1 if loose else None
+
+
+def is_thin(ids, pos, area: float) -> bool:
+    """The polygon ``ids`` of signed ``area`` [m^2] is a sliver (:data:`SLIVER_QUOTIENT`)."""
+    pts = pos[ids]
+    perimeter = float(np.linalg.norm(pts - np.roll(pts, -1, axis=0), axis=1).sum())
+    return 4.0 * math.pi * abs(area) < SLIVER_QUOTIENT * perimeter * perimeter
+
+
+def split_pinched(ids, s):
+    """A cyclic vertex list in which ``s`` may now occur more than once (two of its corners were
+    merged): the loops it pinches into, those of at least 3 vertices."""
+    occ = [i for i, w in enumerate(ids) if w == s]
+    if len(occ) <= 1:
+        return [ids] if len(ids) >= 3 else []
+    k = len(ids)
+    loops = [dedupe([ids[m % k] for m in range(a, b)]) for a, b in zip(occ, occ[1:] + [occ[0] + k], strict=True)]
+    return [lp for lp in loops if len(lp) >= 3]
+
+
+def dedupe(ids):
+    """Drop consecutive repeats of a cyclic vertex list."""
+    return [v for i, v in enumerate(ids) if v != ids[i - 1]] if len(ids) > 1 else list(ids)

@@ -1,0 +1,245 @@
+"""Merging the nodes of a cut grid that lie too close to a boundary node (see the notes of
+:func:`~warpgrid.boundary.trim`, "Merging").
+
+Pairs closer than ``merge R`` with a boundary node are contracted, shortest first, in rounds: a
+contraction that would fold a face is refused (unless the fold is a rod across a concave corner,
+which then goes), and what a round changed may let a refused one through in the next.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .classify import BoundaryLoops
+from .cut import FacePolygons, Nodes
+from .faces import dedupe, dissolve, is_thin, project, sliver_chord, split_pinched, triangulate_ids
+
+__all__ = ["MAX_ROUNDS", "Merge"]
+
+MAX_ROUNDS = 64
+"""Rounds of contractions at most (each round takes every pair at most once; a few suffice)."""
+
+
+class _NodeUnion:
+    """Union-find over node ids whose roots are the surviving nodes; a merge attaches a root to
+    another root, tentatively (a refused merge detaches it again).
+
+    Boundary trimming's own copy (``warpgrid.geometry.merging`` will hold the shared one)."""
+
+    def __init__(self, count: int):
+        self.rep = np.arange(count)
+
+    def find(self, v: int) -> int:
+        while self.rep[v] != v:
+            v = self.rep[v]
+        return v
+
+    def roots(self) -> np.ndarray:
+        """(M,) the root of every node (compressing the paths in place; the array itself)."""
+        while True:
+            nxt = self.rep[self.rep]
+            if np.array_equal(nxt, self.rep):
+                return self.rep
+            self.rep[:] = nxt
+
+
+class Merge:
+    """The merging of a cut grid's close nodes: its state and the contraction rounds.
+
+    Parameters
+    ----------
+    nodes : Nodes
+        The cut grid's nodes; ``pos``, ``bnd`` and ``is_corner`` change in place.
+    faces : FacePolygons
+        Its face polygons; the lists change in place (merged polygons, pieces appended).
+    rods, flags : (K, 2) int64, (K,) bool
+        Its rods and boundary-rod flags.
+    face_normal : (F, 3) float64 or None
+        Unit Newell normals of the input faces (for the whole ones).
+    loops : BoundaryLoops
+        Where a merged pair of boundary nodes is snapped back to.
+    threshold : float
+        [m]: pairs nearer than this are merged.
+    tol_area : float
+        [m^2]: zero area.
+    width : int
+        Vertices of a whole face (3 or 4).
+
+    Attributes
+    ----------
+    union : _NodeUnion
+        Node -> surviving node.
+    removed : (K,) bool
+        Rods removed (across a concave corner).
+    alive : list of bool
+        Polygons still there.
+    merged : int
+        Contractions done.
+    """
+
+    def __init__(self, nodes: Nodes, faces: FacePolygons, rods, flags, face_normal, loops: BoundaryLoops,
+                 threshold: float, tol_area: float, width: int):
+        self.nodes, self.faces, self.rods, self.flags = nodes, faces, rods, flags
+        self.face_normal, self.loops = face_normal, loops
+        self.threshold, self.tol_area, self.width = threshold, tol_area, width
+        M = len(nodes)
+        self.union = _NodeUnion(M)
+        self.incident = [set() for _ in range(M)]
+        for p, poly in enumerate(faces.polys):
+            for v in poly:
+                self.incident[v].add(p)
+        self.alive = [True] * len(faces.polys)
+        self.node_rods = [[] for _ in range(M)]
+        for k, (a, b) in enumerate(rods.tolist()):
+            self.node_rods[a].append(k)
+            self.node_rods[b].append(k)
+        self.removed = np.zeros(len(rods), dtype=bool)
+        self.merged = 0
+        self.refused = set()
+
+    # ---- look-ups --------------------------------------------------------------------------------
+
+    def ref_normal(self, p: int):
+        """Reference normal of polygon p (a whole face: its own, computed on first use)."""
+        normals = self.faces.normals
+        if normals[p] is None:
+            normals[p] = self.face_normal[self.faces.regular[p]]
+        return normals[p]
+
+    def rods_between(self, a: int, b: int) -> list[int]:
+        """Indices of the live rods joining a and b (their current representatives)."""
+        find = self.union.find
+        return [k for k in self.node_rods[a] if not self.removed[k]
+                and {find(int(self.rods[k, 0])), find(int(self.rods[k, 1]))} == {a, b}]
+
+    def is_boundary_rod(self, a: int, b: int) -> bool:
+        return any(self.flags[k] for k in self.rods_between(a, b))
+
+    def candidates(self) -> list:
+        """Merge candidates, sorted: (length, u, v) for rods and for two corners of one polygon (a
+        corner node beside an inside node has no rod to it), with a boundary node, under the
+        threshold."""
+        pos, bnd, polys, regular = self.nodes.pos, self.nodes.bnd, self.faces.polys, self.faces.regular
+        r = self.union.roots()[self.rods[~self.removed]]
+        r = r[r[:, 0] != r[:, 1]]
+        length = np.linalg.norm(pos[r[:, 1]] - pos[r[:, 0]], axis=1)
+        short = (length < self.threshold) & (bnd[r[:, 0]] | bnd[r[:, 1]])
+        out = list(zip(length[short].tolist(), r[short, 0].tolist(), r[short, 1].tolist(), strict=True))
+        for p, poly in enumerate(polys):
+            if self.alive[p] and len(poly) > 3 and (regular[p] < 0 or bnd[poly].any()):
+                pts = pos[poly]
+                d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+                k = len(poly)
+                for i, j in zip(*np.nonzero(d < self.threshold), strict=True):
+                    if j > i + 1 and not (i == 0 and j == k - 1) and (bnd[poly[i]] or bnd[poly[j]]):
+                        out.append((float(d[i, j]), poly[i], poly[j]))
+        out.sort()
+        return out
+
+    # ---- one contraction -------------------------------------------------------------------------
+
+    def _survivor(self, u: int, v: int):
+        """(survivor, other, target position): an input node survives before a corner before any
+        other; a corner never moves, an inside node snaps onto the boundary node, two boundary
+        nodes meet at their midpoint snapped onto the boundary."""
+        orig, corner, bnd, pos = self.nodes.orig, self.nodes.is_corner, self.nodes.bnd, self.nodes.pos
+        keep_u = (orig[u], corner[u], -u) >= (orig[v], corner[v], -v)
+        s, o = (u, v) if keep_u else (v, u)
+        if corner[s] or corner[o]:
+            target = pos[s] if corner[s] else pos[o]
+        elif bnd[s] and bnd[o]:
+            target = self.loops.nearest(0.5 * (pos[s] + pos[o]))[3][0]
+        else:
+            target = pos[s] if bnd[s] else pos[o]
+        return s, o, target
+
+    def _bad(self, p: int, ids, s: int, s_bnd: bool, before: dict) -> bool:
+        """Polygon piece ``ids`` of polygon p after merging into s would be wrong."""
+        pos, bnd = self.nodes.pos, self.nodes.bnd
+        area = project(ids, pos, self.ref_normal(p))[1]
+        if all(s_bnd if w == s else bnd[w] for w in ids) and is_thin(ids, pos, area):
+            # a sliver between boundary chords goes at the end, unless it folds back
+            return sliver_chord(ids, pos, loose=True) is None
+        # folding a face is refused; a sliver (already degenerate, e.g. between a node on the
+        # boundary and its coincident crossing) may stay so until it collapses
+        return area < -self.tol_area or (area > self.tol_area and before[p]
+                                         and triangulate_ids(ids, pos, self.ref_normal(p), self.tol_area) is None)
+
+    def _judge(self, affected, s: int, s_bnd: bool, before: dict, new_polys: dict):
+        """The rods to dissolve for the merge into s (repairing ``new_polys`` in place), or None
+        when it must be refused."""
+        dissolved = []
+        for p in affected:
+            if not any(self._bad(p, ids, s, s_bnd, before) for ids in new_polys[p]):
+                continue
+            fix = dissolve(p, new_polys, self.nodes.pos, self.ref_normal(p), self.tol_area,
+                           self.is_boundary_rod) if len(new_polys[p]) == 1 else None
+            if fix is None:
+                return None
+            q, union, edge = fix
+            new_polys[p], new_polys[q] = [union], []
+            dissolved.append(edge)
+        return dissolved
+
+    def _commit(self, s: int, o: int, new_polys: dict, dissolved) -> None:
+        nodes, faces = self.nodes, self.faces
+        for a, b in dissolved:  # the rod across a concave corner goes
+            self.removed[self.rods_between(a, b)] = True
+        nodes.bnd[s] = nodes.bnd[s] or nodes.bnd[o]
+        nodes.is_corner[s] = nodes.is_corner[s] or nodes.is_corner[o]
+        self.incident[s] |= self.incident[o]
+        for p, pieces in new_polys.items():
+            if not pieces:
+                self.alive[p] = False
+                continue
+            if faces.regular[p] >= 0 and (len(pieces) > 1 or len(pieces[0]) != self.width):
+                faces.normals[p] = self.ref_normal(p)
+                faces.regular[p] = -1
+            faces.polys[p] = pieces[0]
+            for extra in pieces[1:]:
+                faces.polys.append(extra)
+                faces.normals.append(faces.normals[p])
+                faces.regular.append(-1)
+                self.alive.append(True)
+                for w in extra:
+                    self.incident[w].add(len(faces.polys) - 1)
+
+    def contract(self, u: int, v: int) -> bool:
+        """Merge u and v if no face folds (or only rods across a concave corner must go)."""
+        pos, bnd = self.nodes.pos, self.nodes.bnd
+        s, o, target = self._survivor(u, v)
+        old = pos[s].copy()
+        affected = sorted(p for p in self.incident[s] | self.incident[o] if self.alive[p])
+        polys = self.faces.polys
+        before = {p: triangulate_ids(polys[p], pos, self.ref_normal(p), self.tol_area) is not None for p in affected}
+        pos[s] = target
+        self.union.rep[o] = s  # tentatively, so rod look-ups see the merge; undone if refused
+        self.node_rods[s] += self.node_rods[o]
+        s_bnd = bool(bnd[s] or bnd[o])
+        new_polys = {p: split_pinched(dedupe([s if w == o else w for w in polys[p]]), s) for p in affected}
+        dissolved = self._judge(affected, s, s_bnd, before, new_polys)
+        if dissolved is None:
+            pos[s] = old
+            self.union.rep[o] = o
+            del self.node_rods[s][len(self.node_rods[s]) - len(self.node_rods[o]) :]
+            return False
+        self._commit(s, o, new_polys, dissolved)
+        return True
+
+    def run(self) -> None:
+        """Contract the candidates, shortest first, round after round until nothing changes."""
+        for _ in range(MAX_ROUNDS):
+            touched, changed = set(), False
+            self.refused.clear()  # what other merges changed may let a refused one through now
+            for _, u, v in self.candidates():
+                u, v = int(u), int(v)
+                if u in touched or v in touched or (min(u, v), max(u, v)) in self.refused:
+                    continue
+                if not self.contract(u, v):
+                    self.refused.add((min(u, v), max(u, v)))
+                    continue
+                touched.update((u, v))
+                self.merged += 1
+                changed = True
+            if not changed:
+                break
