@@ -38,6 +38,14 @@ SPAN_SLACK = 0.05
 """Fraction of a rod: plane crossings this far past a rod end are kept as candidates, to repair a
 rod whose crossing count round-off put just outside its span."""
 
+CANDIDATE_PAD = 4.0
+"""Times ``Tolerances.on``: slack on the distance and bounding-box tests that pick the rods and
+segments to intersect, so that round-off never hides a crossing from them."""
+
+HIT_OFFSET = 0.5
+"""Fraction of a rod: a plane crossing farther than this from the rod's line is another part of
+the boundary (the plane of a rod cuts a curved boundary far away too)."""
+
 BISECTION_STEPS = 48
 """Halvings of a rod when no plane crossing is at hand: 2^-48 of R, below float64 use."""
 
@@ -200,7 +208,7 @@ def _plane_hits(a, b, normal, L, loops: BoundaryLoops, tol: Tolerances):
     ab = b - a
     m = np.cross(ab, normal)
     m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
-    pad = (0.5 * L + 4.0 * tol.on)[:, None]
+    pad = (HIT_OFFSET * L + CANDIDATE_PAD * tol.on)[:, None]  # a kept hit lies within the padded box
     lo, hi = np.minimum(a, b) - pad, np.maximum(a, b) + pad
     ok = np.all(loops.lo[None] <= hi[:, None], axis=2) & np.all(loops.hi[None] >= lo[:, None], axis=2)
     i, j = np.nonzero(ok)
@@ -212,7 +220,7 @@ def _plane_hits(a, b, normal, L, loops: BoundaryLoops, tol: Tolerances):
     xh = loops.P[j] + u[:, None] * loops.D[j]
     t = np.einsum("ij,ij->i", xh - a[i], ab[i]) / np.einsum("ij,ij->i", ab[i], ab[i])
     h = np.linalg.norm(xh - (a[i] + t[:, None] * ab[i]), axis=1)
-    keep = (t >= -SPAN_SLACK) & (t <= 1.0 + SPAN_SLACK) & (h <= 0.5 * L[i])
+    keep = (t >= -SPAN_SLACK) & (t <= 1.0 + SPAN_SLACK) & (h <= HIT_OFFSET * L[i])
     return i[keep], t[keep], j[keep], u[keep], xh[keep], sq[keep] < sp[keep]
 
 
@@ -222,7 +230,7 @@ def _candidate_hits(edges: Edges, sides: NodeSides, need, loops: BoundaryLoops, 
     ea, eb = edges.ends[:, 0], edges.ends[:, 1]
     A, Bq = sides.topo[ea], sides.topo[eb]
     L = np.linalg.norm(Bq - A, axis=1)
-    cand = np.flatnonzero((np.minimum(sides.distance[ea], sides.distance[eb]) <= L + 4.0 * tol.on) | need)
+    cand = np.flatnonzero((np.minimum(sides.distance[ea], sides.distance[eb]) <= L + CANDIDATE_PAD * tol.on) | need)
     cand = cand[L[cand] > 0]
     parts = []
     if len(cand) and len(loops.P):
