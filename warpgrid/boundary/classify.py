@@ -56,6 +56,28 @@ nearest boundary point (the crossings' test), farther ones by :func:`inside`. On
 nodes whose rods can cross the boundary."""
 
 _CHUNK = 1 << 20  # point-segment pairs per block in the vectorised distance computations
+_BOX = 32  # consecutive boundary segments per bounding box of the distance bound
+
+
+def _segment_boxes(P, Q):
+    """Bounding boxes (B, 3), (B, 3) of runs of ``_BOX`` consecutive segments ``P -> Q`` (S, 3)."""
+    lo, hi = np.minimum(P, Q), np.maximum(P, Q)
+    starts = np.arange(0, len(P), _BOX)
+    return np.minimum.reduceat(lo, starts, axis=0), np.maximum.reduceat(hi, starts, axis=0)
+
+
+def _distance_bound(x, box_lo, box_hi) -> np.ndarray:
+    """(M,) a lower bound of the distance [m] from each point (M, 3) to the segments inside the
+    boxes: the distance to the nearest box (inf without boxes)."""
+    out = np.full(len(x), np.inf)
+    if not len(box_lo):
+        return out
+    step = max(1, _CHUNK // len(box_lo))
+    for s in range(0, len(x), step):
+        p = x[s : s + step, None, :]
+        gap = np.maximum(np.maximum(box_lo[None] - p, p - box_hi[None]), 0.0)
+        out[s : s + step] = np.sqrt(np.einsum("mbk,mbk->mb", gap, gap).min(axis=1))
+    return out
 
 
 # ---- tolerances ---------------------------------------------------------------------------------
@@ -163,6 +185,12 @@ class BoundaryLoops:
         self.corners_of = [np.flatnonzero(self.corner[s : s + c]) for s, c in zip(start, count, strict=True)]
         self.lo = np.minimum(P, Q)
         self.hi = np.maximum(P, Q)
+        self._box_lo, self._box_hi = _segment_boxes(P, Q)
+
+    def distance_bound(self, x) -> np.ndarray:
+        """(M,) a lower bound of the distance [m] from each point (M, 3) to the boundary: cheap
+        (points times S / 32 box tests), to cull the points :meth:`nearest` need not see."""
+        return _distance_bound(np.asarray(x, dtype=np.float64).reshape(-1, 3), self._box_lo, self._box_hi)
 
     def nearest(self, x):
         """Nearest boundary point of each point.
@@ -335,12 +363,29 @@ def inside(points, surface, R: float, *, angle: float = INSIDE_ANGLE) -> np.ndar
     if not len(idx):
         return result
     c, d = closest[idx], dist[idx]
-    foot = np.asarray(surface.distance_to_boundary(c), dtype=np.float64)
     offset = points[idx] - c
     normal = surface.mesh.face_normals[face[idx]]
     along = np.abs(np.einsum("ij,ij->i", offset, normal)) >= math.cos(math.radians(angle)) * d
-    result[idx] = (d <= eps) | (foot > eps) | along
+    result[idx] = (d <= eps) | along
+    result[idx[~result[idx]]] = _foot_off_boundary(surface, points[idx], c, d, ~result[idx], eps)
     return result
+
+
+def _foot_off_boundary(surface, points, closest, d, ask, eps: float) -> np.ndarray:
+    """For the points ``ask`` (a mask), whether their closest surface point lies off the boundary
+    (``distance_to_boundary`` above ``eps``).
+
+    The closest point lies within ``d`` of its point, so its distance to the boundary polylines is
+    at least the point's less ``d``: where a cheap lower bound of that already clears ``2 eps``
+    (``eps`` of margin, far above float64 rounding), the answer is yes without the query."""
+    loops = [np.asarray(lp, dtype=np.float64) for lp in surface.boundary_loops]
+    box_lo, box_hi = _segment_boxes(np.concatenate(loops), np.concatenate([np.roll(lp, -1, axis=0) for lp in loops]))
+    rows = np.flatnonzero(ask)
+    clear = _distance_bound(points[rows], box_lo, box_hi) - d[rows] > 2.0 * eps
+    off = np.ones(len(rows), dtype=bool)
+    query = rows[~clear]
+    off[~clear] = np.asarray(surface.distance_to_boundary(closest[query]), dtype=np.float64) > eps
+    return off
 
 
 @dataclass
@@ -354,7 +399,7 @@ class NodeSides:
     on : (N,) bool
         On the boundary (within :attr:`Tolerances.on`).
     distance : (N,) float64
-        Distance to the boundary polylines [m].
+        Distance to the boundary polylines [m]; inf beyond the reach that was asked for.
     topo : (N, 3) float64
         The positions the topology is computed with [m]: the nodes on the boundary nudged
         ``2 on`` inward, so a boundary through a node or along a rod is not a special case.
@@ -369,9 +414,16 @@ class NodeSides:
     reclassified: int
 
 
-def classify_nodes(X, surface, loops: BoundaryLoops, R: float, tol: Tolerances) -> NodeSides:
-    """Classify the nodes ``X`` (N, 3) [m] (see :class:`NodeSides` and the module notes)."""
-    side, seg, u, _ = loops.side(X)
+def classify_nodes(X, surface, loops: BoundaryLoops, R: float, tol: Tolerances, *,
+                   reach: float = math.inf) -> NodeSides:
+    """Classify the nodes ``X`` (N, 3) [m] (see :class:`NodeSides` and the module notes).
+
+    Only nodes that may lie within ``reach`` [m] of the boundary (at least ``SIDE_BAND R``) are
+    measured; the others get distance inf: what they are is :func:`inside`'s answer alone."""
+    N = len(X)
+    band = np.flatnonzero(loops.distance_bound(X) <= max(reach, SIDE_BAND * R) + tol.eps)
+    side, seg, u = np.full(N, np.inf), np.zeros(N, np.int64), np.zeros(N)
+    side[band], seg[band], u[band], _ = loops.side(X[band])
     dist = np.abs(side)
     cls = inside(X, surface, R)
     on = dist <= tol.on

@@ -24,6 +24,7 @@ __all__ = [
     "Nodes",
     "clip_faces",
     "cut_rods",
+    "distance_reach",
     "edge_table",
     "find_crossings",
     "loop_pieces",
@@ -53,6 +54,21 @@ _CHUNK = 1 << 20  # rod-segment pairs per block (times 4) in the vectorised cros
 
 
 # ---- edges ----------------------------------------------------------------------------------------
+
+
+def distance_reach(grid, X, R: float, tol: Tolerances) -> float:
+    """[m]: nodes farther than this from the boundary need no exact distance for cutting.
+
+    The winding vote looks at nodes within ``WINDING_BAND R``, the crossing search at edges with
+    an end within the edge's length (plus ``CANDIDATE_PAD on``; the topology nudges each end by
+    up to ``2 on``) of the boundary: the longest rod or face side bounds that."""
+    rods = np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2)
+    faces = np.asarray(grid.faces, dtype=np.int64)
+    faces = faces.reshape(-1, faces.shape[1] if faces.ndim == 2 and faces.size else 3)
+    ends = np.concatenate([rods, np.stack([faces, np.roll(faces, -1, axis=1)], axis=2).reshape(-1, 2)])
+    longest = float(np.linalg.norm(X[ends[:, 1]] - X[ends[:, 0]], axis=1).max()) if len(ends) else 0.0
+    return max(WINDING_BAND * R, longest + (CANDIDATE_PAD + 4.0) * tol.on)
+
 
 
 @dataclass
@@ -447,12 +463,19 @@ class FacePolygons:
         The input face of a whole face, -1 for a clipped polygon.
     repaired : int
         Faces clipped by the fallback polygon.
+    whole : (W, width) int64
+        The whole faces (the first W polygons) as an array.
     """
 
     polys: list
     normals: list
     regular: list
     repaired: int
+    whole: np.ndarray
+
+    @property
+    def n_whole(self) -> int:
+        return len(self.whole)
 
 
 def _face_events(edges: Edges, hits: Crossings) -> dict:
@@ -540,11 +563,9 @@ def clip_faces(edges: Edges, cls, hits: Crossings, pieces: LoopPieces, X) -> Fac
     face_has_events = np.zeros(len(faces), dtype=bool)
     face_has_events[list(events)] = True
     whole = ~face_has_events & (cls[faces].all(axis=1) if len(faces) else np.zeros(0, dtype=bool))
-    out = FacePolygons(polys=[], normals=[], regular=[], repaired=0)
-    for f in np.flatnonzero(whole).tolist():
-        out.polys.append(faces[f].tolist())
-        out.normals.append(None)
-        out.regular.append(f)
+    whole = np.flatnonzero(whole)
+    out = FacePolygons(polys=faces[whole].tolist(), normals=[None] * len(whole), regular=whole.tolist(),
+                       repaired=0, whole=faces[whole])
     for f, hs in events.items():
         verts = faces[f]
         ev = _outline_events(f, hs, edges, hits)

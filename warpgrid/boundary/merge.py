@@ -43,6 +43,37 @@ class _NodeUnion:
             self.rep[:] = nxt
 
 
+class _LazyIncidence:
+    """Node -> a mutable collection of the ids (polygons, rods) at it, made on first use from a
+    table of (id, node) pairs: merging touches the few nodes near the boundary, so only their
+    collections are ever made (the table itself is one vectorised sort)."""
+
+    def __init__(self, ids, nodes, count: int, make):
+        order = np.argsort(nodes, kind="stable")
+        self._ids = ids[order]
+        self._start = np.searchsorted(nodes[order], np.arange(count + 1))
+        self._made = {}
+        self._make = make
+
+    def __getitem__(self, v):
+        got = self._made.get(v)
+        if got is None:
+            got = self._made[v] = self._make(self._ids[self._start[v] : self._start[v + 1]].tolist())
+        return got
+
+    def __setitem__(self, v, value):
+        self._made[v] = value
+
+
+def _polygon_incidence(faces: FacePolygons, count: int) -> _LazyIncidence:
+    """Node -> set of the polygons through it."""
+    W, width = faces.n_whole, faces.whole.shape[1]
+    clipped = faces.polys[W:]
+    ids = [np.repeat(np.arange(W), width)] + [np.full(len(poly), W + p) for p, poly in enumerate(clipped)]
+    nodes = [faces.whole.ravel()] + [np.asarray(poly, dtype=np.int64) for poly in clipped]
+    return _LazyIncidence(np.concatenate(ids), np.concatenate(nodes), count, set)
+
+
 class Merge:
     """The merging of a cut grid's close nodes: its state and the contraction rounds.
 
@@ -73,6 +104,8 @@ class Merge:
         Rods removed (across a concave corner).
     alive : list of bool
         Polygons still there.
+    touched : set of int
+        Polygons a merge changed or made (the others are as :func:`~.cut.clip_faces` made them).
     merged : int
         Contractions done.
     """
@@ -84,18 +117,19 @@ class Merge:
         self.threshold, self.tol_area, self.width = threshold, tol_area, width
         M = len(nodes)
         self.union = _NodeUnion(M)
-        self.incident = [set() for _ in range(M)]
-        for p, poly in enumerate(faces.polys):
-            for v in poly:
-                self.incident[v].add(p)
+        self.incident = _polygon_incidence(faces, M)
         self.alive = [True] * len(faces.polys)
-        self.node_rods = [[] for _ in range(M)]
-        for k, (a, b) in enumerate(rods.tolist()):
-            self.node_rods[a].append(k)
-            self.node_rods[b].append(k)
+        self.node_rods = _LazyIncidence(np.repeat(np.arange(len(rods)), 2), rods.ravel(), M, list)
         self.removed = np.zeros(len(rods), dtype=bool)
         self.merged = 0
         self.refused = set()
+        # the polygons whose merge candidates are looked for: the clipped ones and the whole
+        # faces at a boundary node; a merge adds those it changes (a node turned boundary node is
+        # a merge's survivor, so its faces are among them)
+        W = faces.n_whole
+        at_boundary = nodes.bnd[faces.whole].any(axis=1) if W and width > 3 else np.zeros(W, dtype=bool)
+        self.watch = set(np.flatnonzero(at_boundary).tolist()) | set(range(W, len(faces.polys)))
+        self.touched = set()  # polygons a merge changed or made
 
     # ---- look-ups --------------------------------------------------------------------------------
 
@@ -125,7 +159,8 @@ class Merge:
         length = np.linalg.norm(pos[r[:, 1]] - pos[r[:, 0]], axis=1)
         short = (length < self.threshold) & (bnd[r[:, 0]] | bnd[r[:, 1]])
         out = list(zip(length[short].tolist(), r[short, 0].tolist(), r[short, 1].tolist(), strict=True))
-        for p, poly in enumerate(polys):
+        for p in self.watch:
+            poly = polys[p]
             if self.alive[p] and len(poly) > 3 and (regular[p] < 0 or bnd[poly].any()):
                 pts = pos[poly]
                 d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
@@ -188,6 +223,8 @@ class Merge:
         nodes.bnd[s] = nodes.bnd[s] or nodes.bnd[o]
         nodes.is_corner[s] = nodes.is_corner[s] or nodes.is_corner[o]
         self.incident[s] |= self.incident[o]
+        self.watch.update(new_polys)
+        self.touched.update(new_polys)
         for p, pieces in new_polys.items():
             if not pieces:
                 self.alive[p] = False
@@ -201,6 +238,8 @@ class Merge:
                 faces.normals.append(faces.normals[p])
                 faces.regular.append(-1)
                 self.alive.append(True)
+                self.watch.add(len(faces.polys) - 1)
+                self.touched.add(len(faces.polys) - 1)
                 for w in extra:
                     self.incident[w].add(len(faces.polys) - 1)
 

@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import GridError
 from ..grid import Grid
 from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, Tolerances, classify_nodes
-from .cut import clip_faces, cut_rods, edge_table, find_crossings, loop_pieces, node_table
+from .cut import clip_faces, cut_rods, distance_reach, edge_table, find_crossings, loop_pieces, node_table
 from .faces import dedupe, is_thin, project, sliver_chord, splice, triangulate_ids
 from .merge import Merge
 
@@ -129,7 +129,7 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
     loops = BoundaryLoops(surface, corner_angle, CORNER_WINDOW * R)
     tol = Tolerances.of(surface, R)
 
-    sides = classify_nodes(X, surface, loops, R, tol)
+    sides = classify_nodes(X, surface, loops, R, tol, reach=distance_reach(grid, X, R, tol))
     edges = edge_table(grid, X, sides, loops, R)
     hits = find_crossings(edges, sides, surface, loops, R, tol)
     pieces = loop_pieces(hits, loops, N)
@@ -152,17 +152,18 @@ def _assemble(grid, merger: Merge, sides, edges, repaired: int, unmatched: int, 
     nodes renumbered, ``meta["trim"]``; warns about inconsistencies."""
     nodes, N, R = merger.nodes, len(sides.inside), float(grid.R)
     final = merger.union.roots().copy()
-    kept, slivers = _final_polygons(merger, final)
+    block, kept, slivers = _final_polygons(merger, final)
     chords = _drop_slivers(kept, slivers, nodes.pos, len(nodes))
     whole_faces, tris, outlines, dropped_faces = _triangulate_kept(kept, nodes.pos, tol.area, R)
-    rods, rests, flags, gone = _final_rods(merger, final, rests, chords, outlines, loops, tol)
+    whole_faces = _whole_faces(merger.faces.whole, block, whole_faces)
+    rods, rests, flags, gone = _final_rods(merger, final, rests, chords, whole_faces, outlines, loops, tol)
     short_rods = _short_rods(rods, nodes, merge * R)
     used = _used_nodes(rods, whole_faces, tris, sides.inside, final, N)
     new_index = np.full(len(nodes), -1, dtype=np.int64)
     new_index[used] = np.arange(int(used.sum()))
     out_rods, out_rest, out_flag = _unique_rods(new_index[rods], rests, flags, R, len(nodes))
-    out_faces = new_index[np.array(whole_faces, dtype=np.int64).reshape(-1, edges.width)]
-    out_tris = new_index[np.array(tris, dtype=np.int64).reshape(-1, 3)]
+    out_faces = new_index[whole_faces]
+    out_tris = new_index[tris]
     if edges.flip:
         out_faces, out_tris = out_faces[:, ::-1], out_tris[:, ::-1]
     if repaired or dropped_faces or unmatched:
@@ -199,60 +200,74 @@ def _unit_face_normals(X, faces):
 
 
 def _final_polygons(merger: Merge, final):
-    """The live polygons in final node ids: kept as [ids, normal, whole], and the slivers between
-    boundary nodes (ids)."""
+    """The polygons at the end, in final node ids.
+
+    Returns
+    -------
+    block : (B,) int64
+        The whole faces no merge touched and without a boundary node, as polygon indices (their
+        nodes are their faces' rows: a merge changes every live polygon at the node it merges away).
+    kept : dict
+        Polygon index -> [ids, normal, whole] for the others that stay, in polygon order.
+    slivers : list of list of int
+        Slivers between boundary nodes.
+    """
     faces, pos, bnd = merger.faces, merger.nodes.pos, merger.nodes.bnd
-    kept, slivers = [], []
-    for p, poly in enumerate(faces.polys):
+    W = faces.n_whole
+    touched = np.zeros(W, dtype=bool)
+    touched[[p for p in merger.touched if p < W]] = True
+    plain = ~touched & ~bnd[faces.whole].any(axis=1)
+    kept, slivers = {}, []
+    for p in np.flatnonzero(~plain).tolist() + list(range(W, len(faces.polys))):
         if not merger.alive[p]:
             continue
-        ids = dedupe([int(final[w]) for w in poly])
+        ids = dedupe([int(final[w]) for w in faces.polys[p]])
         if faces.regular[p] >= 0 and len(ids) == merger.width:
-            kept.append([ids, merger.ref_normal(p), True])
+            kept[p] = [ids, merger.ref_normal(p), True]
             continue
         if len(ids) < 3:
             continue
         if bnd[ids].all() and is_thin(ids, pos, project(ids, pos, merger.ref_normal(p))[1]):
             slivers.append(ids)
         else:
-            kept.append([ids, merger.ref_normal(p), False])
-    return kept, slivers
+            kept[p] = [ids, merger.ref_normal(p), False]
+    return np.flatnonzero(plain), kept, slivers
 
 
-def _drop_slivers(kept, slivers, pos, M: int) -> set:
+def _drop_slivers(kept: dict, slivers, pos, M: int) -> set:
     """Slivers between boundary chords (an inside node snapped onto the boundary between two
     boundary nodes, or moved along it): the boundary now runs along their path, not their chord.
     The chords go (returned as keys ``min * M + max``); the face across a chord, if any, takes the
-    path in (``kept`` changes in place)."""
+    path in (``kept`` changes in place; a chord joins boundary nodes, so that face is in it)."""
     chords = set()
     side_of = {}
-    for n_k, (ids, _, _) in enumerate(kept):
+    for p, (ids, _, _) in kept.items():
         for i in range(len(ids)):
-            side_of[ids[i], ids[(i + 1) % len(ids)]] = n_k
+            side_of[ids[i], ids[(i + 1) % len(ids)]] = p
     for ids in slivers:
         i = sliver_chord(ids, pos)
         if i is None or i < 0:
             continue
         a, b = ids[i], ids[(i + 1) % len(ids)]
         chords.add(min(a, b) * M + max(a, b))
-        n_k = side_of.get((b, a))
-        if n_k is not None:
-            union = splice(kept[n_k][0], kept[n_k][0].index(b), ids[i + 1 :] + ids[: i + 1])
+        p = side_of.get((b, a))
+        if p is not None:
+            union = splice(kept[p][0], kept[p][0].index(b), ids[i + 1 :] + ids[: i + 1])
             if union is not None and len(set(union)) == len(union):
-                kept[n_k] = [union, kept[n_k][1], False]
+                kept[p] = [union, kept[p][1], False]
                 for j in range(len(union)):
-                    side_of[union[j], union[(j + 1) % len(union)]] = n_k
+                    side_of[union[j], union[(j + 1) % len(union)]] = p
     return chords
 
 
-def _triangulate_kept(kept, pos, tol_area: float, R: float):
-    """Whole faces (id lists), the clipped polygons' triangles, the outlines of both, and the count
-    of clipped polygons dropped as invalid (above ``DROPPED_AREA``)."""
-    whole_faces, tris, outlines, dropped = [], [], [], 0
-    for ids, normal, whole in kept:
+def _triangulate_kept(kept: dict, pos, tol_area: float, R: float):
+    """The kept polygons: whole faces as {polygon: ids}, the clipped polygons' triangles (T, 3),
+    the outlines of the clipped ones, and the count of clipped polygons dropped as invalid (above
+    ``DROPPED_AREA``)."""
+    whole_faces, tris, outlines, dropped = {}, [], [], 0
+    for p, (ids, normal, whole) in kept.items():
         if whole:
-            whole_faces.append(ids)
-            outlines.append(ids)
+            whole_faces[p] = ids
             continue
         got = triangulate_ids(ids, pos, normal, tol_area)
         if got is None:
@@ -260,20 +275,33 @@ def _triangulate_kept(kept, pos, tol_area: float, R: float):
             continue
         tris += got
         outlines.append(ids)
-    return whole_faces, tris, outlines, dropped
+    return whole_faces, np.array(tris, dtype=np.int64).reshape(-1, 3), outlines, dropped
 
 
-def _side_uses(outlines, key, M: int):
-    """(K,) how many face outlines have the rods ``key`` (``min * M + max``) as a side."""
-    sides = [min(x, y) * M + max(x, y) for ids in outlines for x, y in zip(ids, ids[1:] + ids[:1], strict=True)]
-    side_keys, side_uses = np.unique(np.array(sides, dtype=np.int64), return_counts=True)
+def _whole_faces(rows, block, kept_whole: dict):
+    """(F', width) the whole faces in polygon order: the untouched ``block`` (rows of ``rows``)
+    and the kept ones."""
+    p = np.concatenate([block, np.array(list(kept_whole), dtype=np.int64)])
+    kept_rows = np.array(list(kept_whole.values()), dtype=np.int64).reshape(-1, rows.shape[1])
+    return np.concatenate([rows[block], kept_rows])[np.argsort(p, kind="stable")]
+
+
+def _side_uses(whole_faces, outlines, key, M: int):
+    """(K,) how many faces (whole faces (F, width), clipped outlines) have the rods ``key``
+    (``min * M + max``) as a side."""
+    a, b = whole_faces, np.roll(whole_faces, -1, axis=1)
+    sides = [(np.minimum(a, b) * M + np.maximum(a, b)).ravel()]
+    sides.append(np.array([min(x, y) * M + max(x, y) for ids in outlines
+                           for x, y in zip(ids, ids[1:] + ids[:1], strict=True)], dtype=np.int64))
+    side_keys, side_uses = np.unique(np.concatenate(sides), return_counts=True)
     if not len(side_keys):
         return np.zeros(len(key), np.int64)
     slot = np.clip(np.searchsorted(side_keys, key), 0, len(side_keys) - 1)
     return np.where(side_keys[slot] == key, side_uses[slot], 0)
 
 
-def _final_rods(merger: Merge, final, rests, chords, outlines, loops: BoundaryLoops, tol: Tolerances):
+def _final_rods(merger: Merge, final, rests, chords, whole_faces, outlines, loops: BoundaryLoops,
+                tol: Tolerances):
     """The rods in final node ids without collapsed, removed and sliver-chord ones; rods running
     along the boundary flagged. Returns (rods, rests, flags, chord rods removed)."""
     pos, bnd, M = merger.nodes.pos, merger.nodes.bnd, len(merger.nodes)
@@ -283,7 +311,7 @@ def _final_rods(merger: Merge, final, rests, chords, outlines, loops: BoundaryLo
     key = np.minimum(rods[:, 0], rods[:, 1]) * M + np.maximum(rods[:, 0], rods[:, 1])
     gone = np.isin(key, np.array(sorted(chords), dtype=np.int64))
     rods, rests, flags, key = rods[~gone], rests[~gone], flags[~gone], key[~gone]
-    uses = _side_uses(outlines, key, M)
+    uses = _side_uses(whole_faces, outlines, key, M)
     # a rod with one face and both ends on the boundary, running along it, is a boundary rod
     # (a lattice rod on the boundary line, the sides of a dropped sliver)
     along = np.flatnonzero((uses == 1) & bnd[rods[:, 0]] & bnd[rods[:, 1]] & ~flags)
@@ -308,10 +336,8 @@ def _used_nodes(rods, whole_faces, tris, cls, final, N: int):
     M = len(final)
     used = np.zeros(M, dtype=bool)
     used[rods.ravel()] = True
-    for poly in whole_faces:
-        used[poly] = True
-    for tri in tris:
-        used[list(tri)] = True
+    used[whole_faces.ravel()] = True
+    used[tris.ravel()] = True
     used[:N] |= cls & (final[:N] == np.arange(N))
     used &= final == np.arange(M)
     return used
