@@ -187,6 +187,21 @@ class BoundaryLoops:
         self.hi = np.maximum(P, Q)
         self._box_lo, self._box_hi = _segment_boxes(P, Q)
 
+    def overlapping(self, lo, hi):
+        """The segments whose bounding boxes overlap the boxes ``lo``, ``hi`` (K, 3) [m]: (box, segment)
+        index arrays, ordered by box, then segment (as ``np.nonzero`` of the (K, S) overlap table).
+
+        The runs of 32 segments are tested first, so the cost is K times S / 32 plus the pairs in
+        overlapping runs."""
+        lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+        hit = np.all(self._box_lo[None] <= hi[:, None], axis=2) & np.all(self._box_hi[None] >= lo[:, None], axis=2)
+        box, run = np.nonzero(hit)
+        seg = run[:, None] * _BOX + np.arange(_BOX)[None]
+        valid = seg < len(self.P)
+        i, j = np.broadcast_to(box[:, None], seg.shape)[valid], seg[valid]
+        keep = np.all(self.lo[j] <= hi[i], axis=1) & np.all(self.hi[j] >= lo[i], axis=1)
+        return i[keep], j[keep]
+
     def distance_bound(self, x) -> np.ndarray:
         """(M,) a lower bound of the distance [m] from each point (M, 3) to the boundary: cheap
         (points times S / 32 box tests), to cull the points :meth:`nearest` need not see."""

@@ -226,8 +226,7 @@ def _plane_hits(a, b, normal, L, loops: BoundaryLoops, tol: Tolerances):
     m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
     pad = (HIT_OFFSET * L + CANDIDATE_PAD * tol.on)[:, None]  # a kept hit lies within the padded box
     lo, hi = np.minimum(a, b) - pad, np.maximum(a, b) + pad
-    ok = np.all(loops.lo[None] <= hi[:, None], axis=2) & np.all(loops.hi[None] >= lo[:, None], axis=2)
-    i, j = np.nonzero(ok)
+    i, j = loops.overlapping(lo, hi)
     sp = np.einsum("ij,ij->i", loops.P[j] - a[i], m[i])
     sq = np.einsum("ij,ij->i", loops.Q[j] - a[i], m[i])
     crossing = (sp > 0) != (sq > 0)  # half-open segment ends: a vertex on the plane counts once

@@ -15,6 +15,7 @@ from ..geometry.polygons import crossings, signed_area, to_plane, triangulate
 
 __all__ = [
     "SLIVER_QUOTIENT",
+    "Triangulations",
     "dedupe",
     "dissolve",
     "is_thin",
@@ -51,6 +52,29 @@ def triangulate_ids(ids, pos, normal, tol_area: float):
         return [tuple(ids)]
     tris = triangulate(xy, min_area=tol_area, points=pos[ids].tolist())
     return None if tris is None else [(ids[a], ids[b], ids[c]) for a, b, c in tris]
+
+
+class Triangulations:
+    """:func:`triangulate_ids` with a memory: a polygon asked about again with the same nodes at
+    the same positions, seen from the same normal, gets the same answer without the work (merging
+    asks about the faces round a node at every contraction it tries, and at the end).
+
+    Parameters
+    ----------
+    tol_area : float
+        [m^2], as for :func:`triangulate_ids`.
+    """
+
+    def __init__(self, tol_area: float):
+        self.tol_area = tol_area
+        self._memo = {}
+
+    def __call__(self, ids, pos, normal):
+        key = (tuple(ids), pos[ids].tobytes(), np.asarray(normal, dtype=np.float64).tobytes())
+        got = self._memo.get(key, self)
+        if got is self:
+            got = self._memo[key] = triangulate_ids(ids, pos, normal, self.tol_area)
+        return got
 
 
 def _unions(ids, i, other):

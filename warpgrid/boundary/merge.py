@@ -12,7 +12,7 @@ import numpy as np
 
 from .classify import BoundaryLoops
 from .cut import FacePolygons, Nodes
-from .faces import dedupe, dissolve, is_thin, project, sliver_chord, split_pinched, triangulate_ids
+from .faces import Triangulations, dedupe, dissolve, is_thin, project, sliver_chord, split_pinched
 
 __all__ = ["MAX_ROUNDS", "Merge"]
 
@@ -108,6 +108,8 @@ class Merge:
         Polygons a merge changed or made (the others are as :func:`~.cut.clip_faces` made them).
     merged : int
         Contractions done.
+    triangulate : Triangulations
+        The polygon triangulations asked for (with their answers).
     """
 
     def __init__(self, nodes: Nodes, faces: FacePolygons, rods, flags, face_normal, loops: BoundaryLoops,
@@ -115,6 +117,7 @@ class Merge:
         self.nodes, self.faces, self.rods, self.flags = nodes, faces, rods, flags
         self.face_normal, self.loops = face_normal, loops
         self.threshold, self.tol_area, self.width = threshold, tol_area, width
+        self.triangulate = Triangulations(tol_area)
         M = len(nodes)
         self.union = _NodeUnion(M)
         self.incident = _polygon_incidence(faces, M)
@@ -159,15 +162,21 @@ class Merge:
         length = np.linalg.norm(pos[r[:, 1]] - pos[r[:, 0]], axis=1)
         short = (length < self.threshold) & (bnd[r[:, 0]] | bnd[r[:, 1]])
         out = list(zip(length[short].tolist(), r[short, 0].tolist(), r[short, 1].tolist(), strict=True))
+        by_size = {}
         for p in self.watch:
             poly = polys[p]
             if self.alive[p] and len(poly) > 3 and (regular[p] < 0 or bnd[poly].any()):
-                pts = pos[poly]
-                d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
-                k = len(poly)
-                for i, j in zip(*np.nonzero(d < self.threshold), strict=True):
-                    if j > i + 1 and not (i == 0 and j == k - 1) and (bnd[poly[i]] or bnd[poly[j]]):
-                        out.append((float(d[i, j]), poly[i], poly[j]))
+                by_size.setdefault(len(poly), []).append(poly)
+        for k, group in by_size.items():  # polygons of k corners at once
+            ids = np.array(group, dtype=np.int64)
+            pts = pos[ids]
+            d = np.linalg.norm(pts[:, :, None] - pts[:, None, :], axis=3)
+            i, j = np.triu_indices(k, 2)  # corners that are no neighbours along the outline
+            keep = ~((i == 0) & (j == k - 1))
+            i, j = i[keep], j[keep]
+            row, pair = np.nonzero((d[:, i, j] < self.threshold) & (bnd[ids[:, i]] | bnd[ids[:, j]]))
+            i, j = i[pair], j[pair]
+            out += zip(d[row, i, j].tolist(), ids[row, i].tolist(), ids[row, j].tolist(), strict=True)
         out.sort()
         return out
 
@@ -198,7 +207,7 @@ class Merge:
         # folding a face is refused; a sliver (already degenerate, e.g. between a node on the
         # boundary and its coincident crossing) may stay so until it collapses
         return area < -self.tol_area or (area > self.tol_area and before[p]
-                                         and triangulate_ids(ids, pos, self.ref_normal(p), self.tol_area) is None)
+                                         and self.triangulate(ids, pos, self.ref_normal(p)) is None)
 
     def _judge(self, affected, s: int, s_bnd: bool, before: dict, new_polys: dict):
         """The rods to dissolve for the merge into s (repairing ``new_polys`` in place), or None
@@ -250,7 +259,7 @@ class Merge:
         old = pos[s].copy()
         affected = sorted(p for p in self.incident[s] | self.incident[o] if self.alive[p])
         polys = self.faces.polys
-        before = {p: triangulate_ids(polys[p], pos, self.ref_normal(p), self.tol_area) is not None for p in affected}
+        before = {p: self.triangulate(polys[p], pos, self.ref_normal(p)) is not None for p in affected}
         pos[s] = target
         self.union.rep[o] = s  # tentatively, so rod look-ups see the merge; undone if refused
         self.node_rods[s] += self.node_rods[o]

@@ -11,7 +11,7 @@ from ..errors import GridError
 from ..grid import Grid
 from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, Tolerances, classify_nodes
 from .cut import clip_faces, cut_rods, distance_reach, edge_table, find_crossings, loop_pieces, node_table
-from .faces import dedupe, is_thin, project, sliver_chord, splice, triangulate_ids
+from .faces import dedupe, is_thin, project, sliver_chord, splice
 from .merge import Merge
 
 __all__ = ["trim"]
@@ -154,7 +154,7 @@ def _assemble(grid, merger: Merge, sides, edges, repaired: int, unmatched: int, 
     final = merger.union.roots().copy()
     block, kept, slivers = _final_polygons(merger, final)
     chords = _drop_slivers(kept, slivers, nodes.pos, len(nodes))
-    whole_faces, tris, outlines, dropped_faces = _triangulate_kept(kept, nodes.pos, tol.area, R)
+    whole_faces, tris, outlines, dropped_faces = _triangulate_kept(kept, nodes.pos, merger.triangulate, R)
     whole_faces = _whole_faces(merger.faces.whole, block, whole_faces)
     rods, rests, flags, gone = _final_rods(merger, final, rests, chords, whole_faces, outlines, loops, tol)
     short_rods = _short_rods(rods, nodes, merge * R)
@@ -260,7 +260,7 @@ def _drop_slivers(kept: dict, slivers, pos, M: int) -> set:
     return chords
 
 
-def _triangulate_kept(kept: dict, pos, tol_area: float, R: float):
+def _triangulate_kept(kept: dict, pos, triangulate, R: float):
     """The kept polygons: whole faces as {polygon: ids}, the clipped polygons' triangles (T, 3),
     the outlines of the clipped ones, and the count of clipped polygons dropped as invalid (above
     ``DROPPED_AREA``)."""
@@ -269,7 +269,7 @@ def _triangulate_kept(kept: dict, pos, tol_area: float, R: float):
         if whole:
             whole_faces[p] = ids
             continue
-        got = triangulate_ids(ids, pos, normal, tol_area)
+        got = triangulate(ids, pos, normal)
         if got is None:
             dropped += int(abs(project(ids, pos, normal)[1]) > DROPPED_AREA * R * R)  # zero-area ones quietly
             continue

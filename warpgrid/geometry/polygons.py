@@ -160,16 +160,18 @@ def self_intersection(xy) -> tuple[int, int] | None:
 
 # ---- triangles ----------------------------------------------------------------------------------
 
+_QT_SCALE = 2.0 * math.sqrt(3.0)  # Qt = 4 sqrt(3) area / sum of squares, area = |cross| / 2
+
 
 def triangle_quality(p, q, r) -> float:
     """Shape quality Qt = 4 sqrt(3) area / (sum of squared sides) of a 3D triangle (three (3,)
     points): 1 for an equilateral triangle, 0 for a flat one (or one of zero size)."""
-    u = [q[i] - p[i] for i in range(3)]
-    v = [r[i] - p[i] for i in range(3)]
-    w = [r[i] - q[i] for i in range(3)]
-    cx, cy, cz = u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]
-    sq = sum(c * c for c in u) + sum(c * c for c in v) + sum(c * c for c in w)
-    return 2.0 * math.sqrt(3.0) * math.sqrt(cx * cx + cy * cy + cz * cz) / sq if sq > 0 else 0.0
+    u0, u1, u2 = q[0] - p[0], q[1] - p[1], q[2] - p[2]
+    v0, v1, v2 = r[0] - p[0], r[1] - p[1], r[2] - p[2]
+    w0, w1, w2 = r[0] - q[0], r[1] - q[1], r[2] - q[2]
+    cx, cy, cz = u1 * v2 - u2 * v1, u2 * v0 - u0 * v2, u0 * v1 - u1 * v0
+    sq = (u0 * u0 + u1 * u1 + u2 * u2) + (v0 * v0 + v1 * v1 + v2 * v2) + (w0 * w0 + w1 * w1 + w2 * w2)
+    return _QT_SCALE * math.sqrt(cx * cx + cy * cy + cz * cz) / sq if sq > 0 else 0.0
 
 
 def _in_ear(xy, i0, i1, i2, p, tol) -> bool:
@@ -326,7 +328,8 @@ def best_triangulation(xy, tol: float, points) -> list[tuple[int, int, int]] | N
         Local index triples, counter-clockwise; None when no such triangulation exists.
     """
     k = len(xy)
-    ok = [[_is_diagonal(xy, a, b) if a != b else False for b in range(k)] for a in range(k)]
+    # only a < b is ever asked for (chains run forward): the lower half stays False
+    ok = [[a < b and _is_diagonal(xy, a, b) for b in range(k)] for a in range(k)]
     best = [[None] * k for _ in range(k)]  # (worst quality, apex) of the chain a..b
     for span in range(2, k):
         for a in range(0, k - span):
