@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 import trimesh
-from trimming import R, surface_named
+from boundary_cases import R, surface_named
 from warpgrid.kernels.surface import OFF_SURFACE_COS
 
 from warpgrid.boundary import INSIDE_ANGLE, inside

@@ -4,8 +4,8 @@ the surface a grid covers (the metric that says trimming left no gaps)."""
 import numpy as np
 import pytest
 import warp as wp
+from boundary_cases import R, surface_named
 from lattices import quad_lattice, tri_lattice
-from trimming import R, surface_named
 from warpgrid.kernels import coverage as coverage_kernels  # noqa: F401  (the module under test)
 
 from warpgrid import metrics

@@ -1,8 +1,8 @@
 """trim()'s merging: boundary nodes closer than merge R to a neighbour are contracted."""
 
 import numpy as np
+from boundary_cases import R, check_trimmed, surface_named
 from lattices import quad_lattice, tri_lattice
-from trimming import R, check_trimmed, surface_named
 
 from warpgrid.boundary import trim
 

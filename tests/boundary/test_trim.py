@@ -1,7 +1,7 @@
 """trim(): a grid laid over more than the surface, cut back at the true boundary.
 
 The grids are perfect planar lattices (tests/lattices.py) covering 3 R more than the surface on
-every side; the surfaces a disc, a square and a square with a hole (tests/trimming.py).
+every side; the surfaces a disc, a square and a square with a hole (tests/boundary_cases.py).
 """
 
 import json
@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 import trimesh
+from boundary_cases import SURFACES, R, boundary_components, check_trimmed, disc, signed_areas, surface_named
 from lattices import LATTICES, quad_lattice, tri_lattice
-from trimming import SURFACES, R, boundary_components, check_trimmed, disc, signed_areas, surface_named
 
 from warpgrid.boundary import inside, trim
 from warpgrid.errors import GridError

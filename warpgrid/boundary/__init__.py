@@ -17,11 +17,11 @@ works by hand:
    onto the boundary node), faces that collapse are dropped, polygons re-triangulated
    (:mod:`.merge`).
 
-:mod:`.trim` runs the steps and assembles the trimmed :class:`~warpgrid.grid.Grid` (with
+:mod:`.trimming` runs the steps and assembles the trimmed :class:`~warpgrid.grid.Grid` (with
 ``boundary_faces`` and ``meta["trim"]``).
 """
 
 from .classify import CORNER_ANGLE, INSIDE_ANGLE, inside
-from .trim import trim
+from .trimming import trim
 
 __all__ = ["CORNER_ANGLE", "INSIDE_ANGLE", "inside", "trim"]

@@ -2,7 +2,7 @@
 pieces between crossings (boundary rods, corner nodes), the node table of the cut grid, the
 clipped face polygons and the rods' inside pieces.
 
-The steps run in that order (:func:`warpgrid.boundary.trim.trim` calls them); each takes the
+The steps run in that order (:func:`warpgrid.boundary.trim` calls them); each takes the
 previous steps' results as explicit arguments and returns a small dataclass.
 """
 
