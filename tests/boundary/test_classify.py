@@ -114,3 +114,65 @@ def test_classification_near_the_boundary_agrees_with_the_side_test():
     # nodes on the boundary are nudged inward for the topology, by twice the tolerance
     np.testing.assert_allclose(sides.topo[1], [5.0 - 2.0 * tol.on, 0.0, 0.0], atol=1e-15)
     np.testing.assert_array_equal(classify_points(X, surface, b, R, tol), sides.inside)
+
+
+def test_distance_bound_is_a_lower_bound_and_overlapping_is_the_box_table():
+    rng = np.random.default_rng(3)
+    for name in ("holed", "disc"):
+        b = BoundaryLoops(surface_named(name), CORNER_ANGLE, 0.25 * R)
+        x = rng.uniform(-10.0, 10.0, (500, 3)) * [1.0, 1.0, 0.1]
+        dist = b.nearest(x)[0]
+        bound = b.distance_bound(x)
+        assert np.all(bound <= dist) and np.all(bound >= 0.0)
+        assert np.mean(bound > 0.5 * dist) > 0.5  # and not a useless one
+        lo = rng.uniform(-9.0, 9.0, (200, 3)) * [1.0, 1.0, 0.0]
+        hi = lo + rng.uniform(0.0, 2.0, (200, 3))
+        table = np.all(b.lo[None] <= hi[:, None], axis=2) & np.all(b.hi[None] >= lo[:, None], axis=2)
+        i, j = b.overlapping(lo, hi)
+        want_i, want_j = np.nonzero(table)
+        np.testing.assert_array_equal(i, want_i)
+        np.testing.assert_array_equal(j, want_j)
+
+
+def test_inside_asks_for_the_boundary_distance_only_near_the_boundary(monkeypatch):
+    surface = surface_named("holed")
+    rng = np.random.default_rng(5)
+    points = np.concatenate([rng.uniform(-9.0, 9.0, (2000, 2)), rng.uniform(-0.05, 0.05, (2000, 1))], axis=1)
+    # the rule written out on every point
+    closest, d, face = surface.closest_point(points)
+    eps = Tolerances.of(surface, R).eps
+    offset = points - closest
+    along = np.abs(np.einsum("ij,ij->i", offset, surface.mesh.face_normals[face])) >= OFF_SURFACE_COS * d
+    want = (d <= eps) | (surface.distance_to_boundary(closest) > eps) | along
+    deep = (surface.distance_to_boundary(points) > 1.0) & want
+    asked = []
+    real = type(surface).distance_to_boundary
+
+    def counting(self, p):
+        asked.append(len(p))
+        return real(self, p)
+
+    monkeypatch.setattr(type(surface), "distance_to_boundary", counting)
+    np.testing.assert_array_equal(inside(points, surface, R), want)
+    assert 0 < sum(asked) < len(points)
+    # points off the surface plane but deep inside it: decided without asking
+    asked.clear()
+    tilted = points[deep] + [0.0, 0.0, 0.3]
+    assert inside(tilted, surface, R).all() and sum(asked) == 0
+
+
+def test_classify_nodes_measures_only_within_reach():
+    surface = surface_named("holed")
+    b = BoundaryLoops(surface, CORNER_ANGLE, 0.25 * R)
+    tol = Tolerances.of(surface, R)
+    rng = np.random.default_rng(11)
+    X = np.concatenate([rng.uniform(-9.0, 9.0, (3000, 2)), np.zeros((3000, 1))], axis=1)
+    X[:20, 0] = 6.0  # some on the boundary x = 6
+    every = classify_nodes(X, surface, b, R, tol)
+    some = classify_nodes(X, surface, b, R, tol, reach=2.0 * R)
+    for field in ("inside", "on", "topo"):
+        np.testing.assert_array_equal(getattr(some, field), getattr(every, field))
+    assert some.reclassified == every.reclassified
+    measured = np.isfinite(some.distance)
+    np.testing.assert_array_equal(some.distance[measured], every.distance[measured])
+    assert np.all(every.distance[~measured] > 2.0 * R) and (~measured).sum() > 500

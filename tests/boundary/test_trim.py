@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 import trimesh
-from boundary_cases import SURFACES, R, boundary_components, check_trimmed, disc, signed_areas, surface_named
+from boundary_cases import SURFACES, R, boundary_components, check_trimmed, disc, signed_areas, squares, surface_named
 from lattices import LATTICES, quad_lattice, tri_lattice
 
 from warpgrid.boundary import inside, trim
@@ -154,3 +154,26 @@ def test_trim_is_fast_enough():
     out = trim(grid, surface)
     assert time.perf_counter() - start < 10.0  # about 1.5 s on a 2-core CPU
     assert out.meta["trim"]["short_rods"] == 0 and out.meta["trim"]["repaired_faces"] == 0
+
+
+def test_trim_measures_only_the_boundary_band(monkeypatch):
+    # a 30 x 30 m square under a lattice 3 R wider: nodes more than a few R inside are classified
+    # without a nearest-boundary query (no point that far is ever one's subject), so trimming
+    # costs what the boundary band holds, not what the grid holds
+    from warpgrid.boundary.classify import BoundaryLoops
+
+    surface = squares(-15.0, 15.0, 6)
+    grid = quad_lattice(18.0, 17.0, (0.13, 0.29))
+    asked = []
+    real = BoundaryLoops.nearest
+
+    def recording(self, x):
+        asked.append(np.asarray(x, dtype=float).reshape(-1, 3))
+        return real(self, x)
+
+    monkeypatch.setattr(BoundaryLoops, "nearest", recording)
+    out = trim(grid, surface)
+    check_trimmed(out, grid, surface)
+    points = np.concatenate(asked)
+    assert surface.distance_to_boundary(points).max() < 4.0 * R
+    assert np.count_nonzero(surface.distance_to_boundary(grid.nodes) > 4.0 * R) > 0.3 * len(grid.nodes)

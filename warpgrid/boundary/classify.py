@@ -56,13 +56,22 @@ nearest boundary point (the crossings' test), farther ones by :func:`inside`. On
 nodes whose rods can cross the boundary."""
 
 _CHUNK = 1 << 20  # point-segment pairs per block in the vectorised distance computations
-_BOX = 32  # consecutive boundary segments per bounding box of the distance bound
+_BOXES = 64  # bounding boxes of runs of consecutive boundary segments in the distance bound
+
+
+def _run_length(count: int) -> int:
+    """Segments per run: as few as keep the boxes to ``_BOXES``, so that each box is small (one
+    segment per box on a coarse polygon) and a point meets few of them."""
+    return max(1, -(-count // _BOXES))
 
 
 def _segment_boxes(P, Q):
-    """Bounding boxes (B, 3), (B, 3) of runs of ``_BOX`` consecutive segments ``P -> Q`` (S, 3)."""
+    """Bounding boxes (B, 3), (B, 3) of runs of :func:`_run_length` consecutive segments
+    ``P -> Q`` (S, 3)."""
     lo, hi = np.minimum(P, Q), np.maximum(P, Q)
-    starts = np.arange(0, len(P), _BOX)
+    if not len(P):
+        return lo, hi
+    starts = np.arange(0, len(P), _run_length(len(P)))
     return np.minimum.reduceat(lo, starts, axis=0), np.maximum.reduceat(hi, starts, axis=0)
 
 
@@ -191,12 +200,13 @@ class BoundaryLoops:
         """The segments whose bounding boxes overlap the boxes ``lo``, ``hi`` (K, 3) [m]: (box, segment)
         index arrays, ordered by box, then segment (as ``np.nonzero`` of the (K, S) overlap table).
 
-        The runs of 32 segments are tested first, so the cost is K times S / 32 plus the pairs in
-        overlapping runs."""
+        Runs of consecutive segments (64 runs at most) are tested first, so the cost is K times 64
+        plus the pairs in overlapping runs."""
         lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
         hit = np.all(self._box_lo[None] <= hi[:, None], axis=2) & np.all(self._box_hi[None] >= lo[:, None], axis=2)
         box, run = np.nonzero(hit)
-        seg = run[:, None] * _BOX + np.arange(_BOX)[None]
+        size = _run_length(len(self.P))
+        seg = run[:, None] * size + np.arange(size)[None]
         valid = seg < len(self.P)
         i, j = np.broadcast_to(box[:, None], seg.shape)[valid], seg[valid]
         keep = np.all(self.lo[j] <= hi[i], axis=1) & np.all(self.hi[j] >= lo[i], axis=1)
@@ -204,7 +214,7 @@ class BoundaryLoops:
 
     def distance_bound(self, x) -> np.ndarray:
         """(M,) a lower bound of the distance [m] from each point (M, 3) to the boundary: cheap
-        (points times S / 32 box tests), to cull the points :meth:`nearest` need not see."""
+        (points times 64 box tests at most), to cull the points :meth:`nearest` need not see."""
         return _distance_bound(np.asarray(x, dtype=np.float64).reshape(-1, 3), self._box_lo, self._box_hi)
 
     def nearest(self, x):

@@ -1,0 +1,64 @@
+"""Face polygons as cycles of node ids: triangulating them, joining two across a side, slivers."""
+
+import numpy as np
+
+import warpgrid.boundary.faces as faces
+from warpgrid.boundary.faces import (
+    Triangulations,
+    dedupe,
+    is_thin,
+    project,
+    sliver_chord,
+    splice,
+    split_pinched,
+    triangulate_ids,
+)
+
+UP = np.array([0.0, 0.0, 1.0])
+# a unit square (0-3) and the square right of it (1, 4, 5, 2), a sliver (6-9) along y = 0
+POS = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0], [2, 1, 0],
+                [0, -0.001, 0], [1, -0.002, 0], [2, -0.001, 0], [3, 0, 0]], dtype=float)
+
+
+def test_triangulate_ids_gives_node_ids_or_none():
+    assert triangulate_ids([0, 1, 2, 3], POS, UP, 1e-10) == [(0, 1, 3), (1, 2, 3)]
+    assert triangulate_ids([3, 2, 1, 0], POS, UP, 1e-10) is None  # clockwise seen from +z
+    assert triangulate_ids([0, 1, 2, 3], POS, -UP, 1e-10) is None  # ... seen from below
+    assert triangulate_ids([0, 1, 1, 2], POS, UP, 1e-10) is None  # a node twice
+    assert triangulate_ids([0, 1, 2], POS, UP, 1e-10) == [(0, 1, 2)]
+
+
+def test_triangulations_remember_their_answers(monkeypatch):
+    calls = []
+    real = faces.triangulate_ids
+    monkeypatch.setattr(faces, "triangulate_ids", lambda *a: calls.append(a[0]) or real(*a))
+    memo = Triangulations(1e-10)
+    pos = POS.copy()
+    assert memo([0, 1, 2, 3], pos, UP) == real([0, 1, 2, 3], pos, UP, 1e-10)
+    assert memo([0, 1, 2, 3], pos, UP) == [(0, 1, 3), (1, 2, 3)] and len(calls) == 1
+    pos[2] = [1.0, 2.0, 0.0]  # a node moved: asked again
+    memo([0, 1, 2, 3], pos, UP)
+    assert len(calls) == 2
+
+
+def test_splice_two_faces_across_their_common_side():
+    # square 0-1-2-3 holds side 1 -> 2, the right square 1-4-5-2 holds it reversed (2 -> 1)
+    assert splice([0, 1, 2, 3], 1, [1, 4, 5, 2]) == [0, 1, 4, 5, 2, 3]
+    assert splice([0, 1, 2, 3], 0, [1, 4, 5, 2]) is None  # no side 1 -> 0 there
+
+
+def test_slivers():
+    # 6 -> 9 -> 8 -> 7: a thin polygon under the chord from (0, 0) to (3, 0), its two sharp ends
+    # at 6 and 9, so it hangs from side 0 (6 -> 9)
+    sliver = [6, 9, 8, 7]
+    assert is_thin(sliver, POS, project(sliver, POS, UP)[1])
+    assert sliver_chord(sliver, POS) == 0
+    assert not is_thin([0, 1, 2, 3], POS, 1.0)
+    assert sliver_chord([0, 1, 2, 3], POS) is None  # four right angles: not a sliver
+
+
+def test_split_pinched_and_dedupe():
+    assert dedupe([1, 1, 2, 3, 3, 1]) == [2, 3, 1]  # the cycle 1, 2, 3
+    assert split_pinched([5, 1, 2, 5, 3, 4], 5) == [[5, 1, 2], [5, 3, 4]]
+    assert split_pinched([5, 1, 5, 3, 4], 5) == [[5, 3, 4]]  # the two-node loop goes
+    assert split_pinched([1, 2], 5) == []
