@@ -48,7 +48,8 @@ HIT_OFFSET = 0.5
 the boundary (the plane of a rod cuts a curved boundary far away too)."""
 
 BISECTION_STEPS = 48
-"""Halvings of a rod when no plane crossing is at hand: 2^-48 of R, below float64 use."""
+"""Halvings of a rod when no plane crossing is at hand: to 2^-48 of its length, far below what the
+float32 surface queries resolve."""
 
 _CHUNK = 1 << 20  # rod-segment pairs per block (times 4) in the vectorised crossing search
 

@@ -34,6 +34,12 @@ class _NodeUnion:
             v = self.rep[v]
         return v
 
+    def attach(self, child: int, root: int) -> None:
+        self.rep[child] = root
+
+    def detach(self, child: int) -> None:
+        self.rep[child] = child
+
     def roots(self) -> np.ndarray:
         """(M,) the root of every node (compressing the paths in place; the array itself)."""
         while True:
@@ -261,14 +267,14 @@ class Merge:
         polys = self.faces.polys
         before = {p: self.triangulate(polys[p], pos, self.ref_normal(p)) is not None for p in affected}
         pos[s] = target
-        self.union.rep[o] = s  # tentatively, so rod look-ups see the merge; undone if refused
+        self.union.attach(o, s)  # tentatively, so rod look-ups see the merge; undone if refused
         self.node_rods[s] += self.node_rods[o]
         s_bnd = bool(bnd[s] or bnd[o])
         new_polys = {p: split_pinched(dedupe([s if w == o else w for w in polys[p]]), s) for p in affected}
         dissolved = self._judge(affected, s, s_bnd, before, new_polys)
         if dissolved is None:
             pos[s] = old
-            self.union.rep[o] = o
+            self.union.detach(o)
             del self.node_rods[s][len(self.node_rods[s]) - len(self.node_rods[o]) :]
             return False
         self._commit(s, o, new_polys, dissolved)
