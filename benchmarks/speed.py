@@ -24,9 +24,9 @@ import time
 import numpy as np
 import warp as wp
 from common import append, arguments
+from warpgrid.scenes import builders
 
 import warpgrid as wg
-from warpgrid.scenes import builders
 
 CAP_RADIUS, FOOTPRINT = 400.0, 100.0
 

@@ -282,7 +282,8 @@ class Relaxer:
             packed[int(offset):int(offset) + len(part)] = part
         counts = np.zeros(COUNT_SLOTS + len(classes), dtype=np.int32)
         counts[COUNT_SLOTS:] = [len(c) for c in classes]
-        counts[int(SLOT_ALL)], counts[int(SLOT_CONTEXT)], counts[int(SLOT_ROUND)] = len(movers), len(context), round_index
+        counts[int(SLOT_ALL)], counts[int(SLOT_CONTEXT)] = len(movers), len(context)
+        counts[int(SLOT_ROUND)] = round_index
         wp.copy(bufs.ids, wp.array(packed, dtype=wp.int32, device="cpu"))
         if self.counts.shape[0] < len(counts):
             self.counts = wp.zeros(len(counts), dtype=wp.int32, device=self.device)
@@ -328,8 +329,8 @@ class Relaxer:
                               self.max_dist, s.tries, s.patience, self.seed],
                       outputs=[bufs.candidate, bufs.energy, bufs.accepted, self.active])
             wp.launch(commit_kernel, dim=bufs.sizes[c], device=d,
-                      inputs=[ids, self.counts, COUNT_SLOTS + c, bufs.candidate, bufs.energy, bufs.accepted, self.iteration,
-                              self.node_x_built, s.still * self.R, 0.5 * s.skin * self.R],
+                      inputs=[ids, self.counts, COUNT_SLOTS + c, bufs.candidate, bufs.energy, bufs.accepted,
+                              self.iteration, self.node_x_built, s.still * self.R, 0.5 * s.skin * self.R],
                       outputs=[g.node_x, self.node_energy, self.node_moved_at, self.rebuild])
         wp.capture_if(self.rebuild, on_true=self._neighbour_lists, bufs=bufs)
         self._energy_sum(bufs)
@@ -345,8 +346,8 @@ class Relaxer:
                   inputs=[g.node_x, bufs.context, self.counts, int(SLOT_CONTEXT)], outputs=[bufs.points])
         self.hash_grid.build(bufs.points, self.cell)
         wp.launch(neighbour_list_kernel, dim=bufs.sizes[-2], device=d,
-                  inputs=[self.hash_grid.id, g.node_x, g.node_link, g.node_state, bufs.context, bufs.movers, self.counts,
-                          int(SLOT_CONTEXT), int(SLOT_ALL), self.list_radius],
+                  inputs=[self.hash_grid.id, g.node_x, g.node_link, g.node_state, bufs.context, bufs.movers,
+                          self.counts, int(SLOT_CONTEXT), int(SLOT_ALL), self.list_radius],
                   outputs=[self.node_near, self.node_near_count, self.node_x_built, self.overflow])
         self.rebuild.zero_()
 
