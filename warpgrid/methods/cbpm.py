@@ -86,7 +86,7 @@ def cbpm(
         Quads (or triangles), lattice coordinates (i, j), ``meta["stops"]`` listing where and why
         branches stopped.
     """
-    R = check_surface_and_R(surface, R, "cbpm")
+    surface, R = check_surface_and_R(surface, R, "cbpm", device)
     if diagonal not in DIAGONALS:
         raise ValueError(f"cbpm: diagonal must be one of {DIAGONALS}, got {diagonal!r}")
     fold_angle = positive(fold_angle, "fold_angle", "cbpm")
@@ -101,8 +101,7 @@ def cbpm(
         grow_on = growth_surface(surface, margin)
         b1, b2 = _base_curves((b1.extended(2 * margin), b2.extended(2 * margin)), grow_on)
         origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
-    run = GrowthRun(surface, grow_on, R, QuadLattice, settings=settings, seed=seed, device=device,
-                    recorder=recorder)
+    run = GrowthRun(surface, grow_on, R, QuadLattice, settings=settings, seed=seed, recorder=recorder)
     fronts = _Fronts(run, _Factors(schedule_i, grow_on, R), _Factors(schedule_j, grow_on, R), fold_angle, progress)
     fronts.place_base_curves(b1, b2, s1, s2, origin)
     fronts.sign0 = _orientation(b1, b2, s1, s2, grow_on, origin)

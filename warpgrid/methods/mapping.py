@@ -75,7 +75,7 @@ def mapping(
         boundary faces). False projects onto the surface itself and keeps the nodes whose ray
         hits it, as does True where the extension or the trimming is unavailable.
     device : warp device-like, optional
-        Where the ray casts run; default Warp's current device.
+        Where the ray casts and surface queries run; default the surface's device.
 
     Returns
     -------
@@ -117,7 +117,7 @@ def mapping(
     >>> print(evaluate(grid, shell).table())                         # doctest: +SKIP
     """
     where = "mapping"
-    R = check_surface_and_R(surface, R, where)
+    surface, R = check_surface_and_R(surface, R, where, device)
     if lattice not in LATTICES:
         raise ValueError(f"{where}: lattice must be 'tri' or 'quad', got {lattice!r}")
     try:
@@ -128,7 +128,7 @@ def mapping(
         raise ValueError(f"{where}: alpha must be a finite angle in degrees, got {alpha}")
     down = _unit_direction(direction, where)
     axis_1, axis_2 = _lattice_axes(down, alpha)
-    device = wp.get_device(device)
+    device = surface.device
 
     # ---- what the rays hit: the extension, when it can be trimmed back afterwards
     margin = FOOTPRINT_MARGIN * R
@@ -281,7 +281,7 @@ def _cast(target: Surface, starts_local: np.ndarray, down: np.ndarray, max_t: fl
     wp.launch(
         _kernels.ray_cast_kernel,
         dim=count,
-        inputs=[target.wp_mesh(device).id, starts, wp.vec3(*down.astype(np.float32)), float(max_t)],
+        inputs=[target.wp_mesh().id, starts, wp.vec3(*down.astype(np.float32)), float(max_t)],
         outputs=[hit_point, hit_t, hit_face],
         device=device,
     )

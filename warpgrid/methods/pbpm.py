@@ -68,7 +68,8 @@ def pbpm(
     seed : int
         Seed of the Monte Carlo steps; the same inputs and seed give the same grid.
     device : warp device, optional
-        Where the kernels run (default Warp's default device).
+        Where the kernels and every surface query run; default the surface's device
+        (``Surface.device``).
     recorder : UsdRecorder, optional
         Receives every relaxation iteration as a time code.
     mode : "default" or "paper"
@@ -102,7 +103,7 @@ def pbpm(
     Grid
         Triangles, with ``grid.meta`` describing the run.
     """
-    R = check_surface_and_R(surface, R, "pbpm")
+    surface, R = check_surface_and_R(surface, R, "pbpm", device)
     if mode not in MODES:
         raise ValueError(f"pbpm: mode must be one of {MODES}, got {mode!r}")
     if on_fold not in ON_FOLD:
@@ -116,7 +117,7 @@ def pbpm(
 
     center_world = _centre(surface, center, R)
     run = GrowthRun(surface, growth_surface(surface, extension * R if trim else 0.0), R, HexLattice,
-                    settings=settings, seed=seed, device=device, recorder=recorder)
+                    settings=settings, seed=seed, recorder=recorder)
     rings = _Rings(run, schedule, keep_moving, on_fold, progress)
     rings.start(center_world, alpha)
     while max_rings is None or rings.k < max_rings:

@@ -10,7 +10,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import warp as wp
 
 from ..boundary import trim as trim_grid
 from ..checks import positive
@@ -30,11 +29,12 @@ def growth_surface(surface: Surface, margin: float) -> Surface:
     return surface.extended(margin)
 
 
-def check_surface_and_R(surface, R, where: str) -> float:
-    """The two arguments every method takes: a Surface and a rod length R > 0 [m]; returns R."""
+def check_surface_and_R(surface, R, where: str, device=None) -> tuple[Surface, float]:
+    """The two arguments every method takes, checked: a Surface, on `device` when one is given
+    (else on its own device: the device comes from the data), and a rod length R > 0 [m]."""
     if not isinstance(surface, Surface):
         raise TypeError(f"{where}: surface must be a warpgrid.Surface, got {type(surface).__name__}")
-    return positive(R, "R", where)
+    return (surface if device is None else surface.on(device)), positive(R, "R", where)
 
 
 class GrowthRun:
@@ -52,15 +52,16 @@ class GrowthRun:
     lattice : HexLattice or QuadLattice
     settings : RelaxSettings
     seed : int
-    device : warp device
     recorder : UsdRecorder or None
+
+    The run's device is the surface's: every kernel and every surface query of the run uses it.
     """
 
     def __init__(self, truth: Surface, surface: Surface, R: float, lattice, *, settings: RelaxSettings,
-                 seed: int, device, recorder):
+                 seed: int, recorder):
         self.truth, self.surface, self.R = truth, surface, R
-        self.device = wp.get_device(device)
-        self.mesh = surface.wp_mesh(self.device)
+        self.device = surface.device
+        self.mesh = surface.wp_mesh()
         self.growth = Growth(lattice, device=self.device)
         self.relaxer = self.new_relaxer(settings, seed)
         self.track = GrowthRecording(self.growth, truth, recorder)
