@@ -15,6 +15,19 @@ SLOT_ROUND = wp.constant(2)  # the round's index, for the random seeds
 COUNT_SLOTS = 4
 
 
+@wp.struct
+class Interactions:
+    """What a node interacts with, per node id: its lattice links (direction order, -1 none) and
+    their rest lengths R_ij [m], the node states, and its list of unlinked neighbours
+    (``kernels.neighbours``) with their count."""
+
+    link: wp.array2d(dtype=wp.int32)
+    rest: wp.array2d(dtype=float)
+    state: wp.array(dtype=wp.int32)
+    near: wp.array2d(dtype=wp.int32)
+    near_count: wp.array(dtype=wp.int32)
+
+
 @wp.kernel
 def scatter_links_kernel(
     ids: wp.array(dtype=wp.int32),

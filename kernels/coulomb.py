@@ -18,7 +18,7 @@ at or beyond ``count[colour]`` return at once.
 
 import warp as wp
 
-from .buffers import NODE_UNBORN, SLOT_ROUND
+from .buffers import NODE_UNBORN, SLOT_ROUND, Interactions
 from .closest import limit_motion, pull_back
 
 wp.set_module_options({"enable_backward": False})
@@ -39,16 +39,28 @@ def mix_seed(seed: int, round_index: int, iteration: int, colour: int) -> int:
     return int(h >> wp.uint32(1))
 
 
+@wp.struct
+class MoveParameters:
+    """The Monte Carlo step (paper 2.3, eq. 15): eta, surface attraction k_s, motion limit k_l,
+    overlap radius r_o [m], surface query distance [m], step halvings, patience (iterations at rest
+    before a node stops trying) and the run's seed."""
+
+    eta: float
+    attraction: float
+    motion_limit: float
+    overlap_radius: float
+    max_dist: float
+    tries: int
+    patience: int
+    seed: int
+
+
 @wp.func
 def neighbour_terms(
     i: int,
     p: wp.vec3,
     node_x: wp.array(dtype=wp.vec3),
-    node_link: wp.array2d(dtype=wp.int32),
-    node_rest: wp.array2d(dtype=float),
-    node_state: wp.array(dtype=wp.int32),
-    node_near: wp.array2d(dtype=wp.int32),
-    node_near_count: wp.array(dtype=wp.int32),
+    nodes: Interactions,
     overlap_radius: float,
     with_direction: bool,
 ):
@@ -58,19 +70,19 @@ def neighbour_terms(
     closer than its threshold repels, a farther one attracts, with a Coulomb weight."""
     e = float(0.0)
     d = wp.vec3(0.0)
-    for k in range(node_link.shape[1]):
-        j = node_link[i, k]
+    for k in range(nodes.link.shape[1]):
+        j = nodes.link[i, k]
         if j >= 0:
-            if node_state[j] != NODE_UNBORN:
+            if nodes.state[j] != NODE_UNBORN:
                 delta = node_x[j] - p
                 l = wp.length(delta)
-                rest = node_rest[i, k]
+                rest = nodes.rest[i, k]
                 e += (l - rest) * (l - rest)
                 if with_direction and l > 0.0:
                     w = (rest / l) * (rest / l)
                     d += w * (l - rest) * (delta / l)
-    for k in range(node_near_count[i]):
-        j = node_near[i, k]
+    for k in range(nodes.near_count[i]):
+        j = nodes.near[i, k]
         delta = node_x[j] - p
         l = wp.length(delta)
         if l < overlap_radius:
@@ -82,31 +94,25 @@ def neighbour_terms(
 
 
 @wp.func
-def last_move_around(
-    i: int,
-    node_link: wp.array2d(dtype=wp.int32),
-    node_near: wp.array2d(dtype=wp.int32),
-    node_near_count: wp.array(dtype=wp.int32),
-    node_moved_at: wp.array(dtype=wp.int32),
-) -> int:
+def last_move_around(i: int, nodes: Interactions, node_moved_at: wp.array(dtype=wp.int32)) -> int:
     """The latest iteration at which node i or a node it interacts with moved."""
     last = node_moved_at[i]
-    for k in range(node_link.shape[1]):
-        j = node_link[i, k]
+    for k in range(nodes.link.shape[1]):
+        j = nodes.link[i, k]
         if j >= 0:
             last = wp.max(last, node_moved_at[j])
-    for k in range(node_near_count[i]):
-        last = wp.max(last, node_moved_at[node_near[i, k]])
+    for k in range(nodes.near_count[i]):
+        last = wp.max(last, node_moved_at[nodes.near[i, k]])
     return last
 
 
 @wp.func
-def mean_rest(i: int, node_link: wp.array2d(dtype=wp.int32), node_rest: wp.array2d(dtype=float)) -> float:
+def mean_rest(i: int, nodes: Interactions) -> float:
     total = float(0.0)
     count = float(0.0)
-    for k in range(node_link.shape[1]):
-        if node_link[i, k] >= 0:
-            total += node_rest[i, k]
+    for k in range(nodes.link.shape[1]):
+        if nodes.link[i, k] >= 0:
+            total += nodes.rest[i, k]
             count += 1.0
     if count == 0.0:
         return 0.0
@@ -118,24 +124,13 @@ def coulomb_move_kernel(
     mesh: wp.uint64,
     node_x: wp.array(dtype=wp.vec3),
     node_anchor: wp.array(dtype=wp.vec3),
-    node_link: wp.array2d(dtype=wp.int32),
-    node_rest: wp.array2d(dtype=float),
-    node_state: wp.array(dtype=wp.int32),
-    node_near: wp.array2d(dtype=wp.int32),
-    node_near_count: wp.array(dtype=wp.int32),
+    nodes: Interactions,
     node_moved_at: wp.array(dtype=wp.int32),
     movers: wp.array(dtype=wp.int32),
     counts: wp.array(dtype=wp.int32),
     slot: int,
     iteration: wp.array(dtype=wp.int32),
-    overlap_radius: float,
-    eta: float,
-    attraction: float,
-    motion_limit: float,
-    max_dist: float,
-    tries: int,
-    patience: int,
-    seed: int,
+    step: MoveParameters,
     # outputs
     candidate: wp.array(dtype=wp.vec3),
     energy: wp.array(dtype=float),
@@ -154,23 +149,21 @@ def coulomb_move_kernel(
     i = movers[t]
     it = iteration[0]
     accepted[t] = 0
-    if last_move_around(i, node_link, node_near, node_near_count, node_moved_at) < it - patience:
+    if last_move_around(i, nodes, node_moved_at) < it - step.patience:
         return  # at rest among resting neighbours
     wp.atomic_add(active, 0, 1)
     p = node_x[i]
-    e0, d = neighbour_terms(i, p, node_x, node_link, node_rest, node_state, node_near, node_near_count,
-                            overlap_radius, True)
+    e0, d = neighbour_terms(i, p, node_x, nodes, step.overlap_radius, True)
     # Seeded by node id, not thread id: the same node draws the same numbers on any device.
-    rng = wp.rand_init(mix_seed(seed, counts[SLOT_ROUND], it, slot), i)
-    lam = eta * (1.0 - wp.randf(rng))
-    limit = motion_limit * mean_rest(i, node_link, node_rest)
-    for _attempt in range(tries):
-        c = pull_back(mesh, p + lam * d, attraction, max_dist)
+    rng = wp.rand_init(mix_seed(step.seed, counts[SLOT_ROUND], it, slot), i)
+    lam = step.eta * (1.0 - wp.randf(rng))
+    limit = step.motion_limit * mean_rest(i, nodes)
+    for _attempt in range(step.tries):
+        c = pull_back(mesh, p + lam * d, step.attraction, step.max_dist)
         clamped = limit_motion(c, node_anchor[i], limit)
         if wp.length_sq(clamped - c) > 0.0:  # the clamp moved it off the surface again
-            c = pull_back(mesh, clamped, attraction, max_dist)
-        e, _d = neighbour_terms(i, c, node_x, node_link, node_rest, node_state, node_near, node_near_count,
-                                overlap_radius, False)
+            c = pull_back(mesh, clamped, step.attraction, step.max_dist)
+        e, _d = neighbour_terms(i, c, node_x, nodes, step.overlap_radius, False)
         if e < e0:
             candidate[t] = c
             energy[t] = e
@@ -222,11 +215,7 @@ def commit_kernel(
 @wp.kernel
 def energy_kernel(
     node_x: wp.array(dtype=wp.vec3),
-    node_link: wp.array2d(dtype=wp.int32),
-    node_rest: wp.array2d(dtype=float),
-    node_state: wp.array(dtype=wp.int32),
-    node_near: wp.array2d(dtype=wp.int32),
-    node_near_count: wp.array(dtype=wp.int32),
+    nodes: Interactions,
     movers: wp.array(dtype=wp.int32),
     counts: wp.array(dtype=wp.int32),
     slot: int,
@@ -239,6 +228,5 @@ def energy_kernel(
     if t >= counts[slot]:
         return
     i = movers[t]
-    e, _d = neighbour_terms(i, node_x[i], node_x, node_link, node_rest, node_state, node_near, node_near_count,
-                            overlap_radius, False)
+    e, _d = neighbour_terms(i, node_x[i], node_x, nodes, overlap_radius, False)
     node_energy[i] = e

@@ -8,7 +8,7 @@ so the hash grid is rebuilt and queried only then, not in every iteration.
 
 import warp as wp
 
-from .buffers import NODE_UNBORN
+from .buffers import NODE_UNBORN, Interactions
 
 wp.set_module_options({"enable_backward": False})
 
@@ -86,9 +86,7 @@ def neighbour_list_kernel(
 @wp.kernel
 def overlap_kernel(
     node_x: wp.array(dtype=wp.vec3),
-    node_state: wp.array(dtype=wp.int32),
-    node_near: wp.array2d(dtype=wp.int32),
-    node_near_count: wp.array(dtype=wp.int32),
+    nodes: Interactions,
     ids: wp.array(dtype=wp.int32),
     radius: float,
     # outputs
@@ -99,10 +97,10 @@ def overlap_kernel(
     t = wp.tid()
     i = ids[t]
     hit = int(0)
-    if node_near_count[i] >= node_near.shape[1]:
+    if nodes.near_count[i] >= nodes.near.shape[1]:
         hit = 1
-    for k in range(node_near_count[i]):
-        j = node_near[i, k]
-        if node_state[j] != NODE_UNBORN and wp.length(node_x[j] - node_x[i]) < radius:
+    for k in range(nodes.near_count[i]):
+        j = nodes.near[i, k]
+        if nodes.state[j] != NODE_UNBORN and wp.length(node_x[j] - node_x[i]) < radius:
             hit = 1
     overlapping[t] = hit

@@ -3,10 +3,19 @@
 import numpy as np
 import pytest
 import warp as wp
-from warpgrid.kernels.buffers import COUNT_SLOTS, NODE_FREE, NODE_UNBORN, SLOT_ALL, SLOT_CONTEXT, SLOT_ROUND
+from warpgrid.kernels.buffers import (
+    COUNT_SLOTS,
+    NODE_FREE,
+    NODE_UNBORN,
+    SLOT_ALL,
+    SLOT_CONTEXT,
+    SLOT_ROUND,
+    Interactions,
+)
 from warpgrid.kernels.closest import project_kernel
 from warpgrid.kernels.coulomb import (
     NEVER_MOVED,
+    MoveParameters,
     commit_kernel,
     coulomb_move_kernel,
     energy_kernel,
@@ -118,6 +127,9 @@ class System:
                   outputs=[self.node_near, self.node_near_count, self.node_x_built, self.overflow])
         near, count = self.node_near.numpy(), self.node_near_count.numpy()
         self.near = {int(i): [int(j) for j in near[i, :count[i]]] for i in self.movers}
+        self.nodes = Interactions()
+        self.nodes.link, self.nodes.rest, self.nodes.state = self.node_link, self.node_rest, self.node_state
+        self.nodes.near, self.nodes.near_count = self.node_near, self.node_near_count
 
     def set_movers(self, movers):
         self.movers = np.asarray(movers, dtype=np.int32)
@@ -136,11 +148,12 @@ class System:
         energy = wp.zeros(n, dtype=float, device=d)
         accepted = wp.full(n, -7, dtype=wp.int32, device=d)
         active = wp.zeros(1, dtype=wp.int32, device=d)
+        step = MoveParameters()
+        step.eta, step.attraction, step.motion_limit, step.overlap_radius = eta, 1.0, limit, self.r_o
+        step.max_dist, step.tries, step.patience, step.seed = 30.0, tries, patience, seed
         wp.launch(coulomb_move_kernel, dim=n, device=d,
-                  inputs=[mesh.id, self.node_x, self.node_anchor, self.node_link, self.node_rest, self.node_state,
-                          self.node_near, self.node_near_count, self.node_moved_at, self.movers_dev, self.counts,
-                          COUNT_SLOTS,
-                          self.iteration, self.r_o, eta, 1.0, limit, 30.0, tries, patience, seed],
+                  inputs=[mesh.id, self.node_x, self.node_anchor, self.nodes, self.node_moved_at, self.movers_dev,
+                          self.counts, COUNT_SLOTS, self.iteration, step],
                   outputs=[candidate, energy, accepted, active])
         return candidate.numpy(), energy.numpy(), accepted.numpy(), int(active.numpy()[0])
 
@@ -167,8 +180,7 @@ def test_neighbour_lists_count_what_does_not_fit(device):
 def test_energy_kernel_matches_numpy(seed, device):
     s = System(seed, device, r_o=1.2)
     wp.launch(energy_kernel, dim=len(s.movers) + 8, device=device,
-              inputs=[s.node_x, s.node_link, s.node_rest, s.node_state, s.node_near, s.node_near_count,
-                      s.movers_dev, s.counts, int(SLOT_ALL), s.r_o], outputs=[s.node_energy])
+              inputs=[s.node_x, s.nodes, s.movers_dev, s.counts, int(SLOT_ALL), s.r_o], outputs=[s.node_energy])
     expected = [energy_reference(i, s.x[i], s.x, s.link, s.rest, s.state, s.near[int(i)], s.r_o) for i in s.movers]
     np.testing.assert_allclose(s.node_energy.numpy()[s.movers], expected, rtol=1e-5, atol=1e-6)
     assert any(s.near[int(i)] for i in s.movers)  # the overlap terms were exercised
@@ -301,8 +313,7 @@ def test_overlap_kernel_flags_close_unlinked_neighbours(device):
     s = System(2, device, r_o=1.5)
     flags = wp.zeros(len(s.movers), dtype=wp.int32, device=device)
     wp.launch(overlap_kernel, dim=len(s.movers), device=device,
-              inputs=[s.node_x, s.node_state, s.node_near, s.node_near_count,
-                      wp.array(s.movers, dtype=wp.int32, device=device), 0.7],
+              inputs=[s.node_x, s.nodes, wp.array(s.movers, dtype=wp.int32, device=device), 0.7],
               outputs=[flags])
     expected = [bool(near_reference(i, s.x, s.link, s.state, s.context, 0.7)) for i in s.movers]
     np.testing.assert_array_equal(flags.numpy() > 0, expected)

@@ -20,9 +20,9 @@ import warp as wp
 
 from ..errors import GridError
 from ..kernels import buffers
-from ..kernels.buffers import COUNT_SLOTS, SLOT_ALL, SLOT_CONTEXT, SLOT_ROUND
+from ..kernels.buffers import COUNT_SLOTS, SLOT_ALL, SLOT_CONTEXT, SLOT_ROUND, Interactions
 from ..kernels.convergence import HISTORY, energy_sum_kernel, plateau_kernel, start_kernel
-from ..kernels.coulomb import NEVER_MOVED, commit_kernel, coulomb_move_kernel, energy_kernel
+from ..kernels.coulomb import NEVER_MOVED, MoveParameters, commit_kernel, coulomb_move_kernel, energy_kernel
 from ..kernels.neighbours import gather_context_kernel, neighbour_list_kernel, overlap_kernel
 
 __all__ = ["RelaxSettings", "RelaxResult", "Relaxer"]
@@ -103,6 +103,15 @@ class RelaxResult:
     node_iterations: int = 0  # movers that tried, summed over the iterations
 
 
+def _move_parameters(settings: RelaxSettings, overlap_radius: float, max_dist: float, seed: int) -> MoveParameters:
+    """The Monte Carlo step's parameters as the kernel takes them."""
+    step = MoveParameters()
+    step.eta, step.attraction, step.motion_limit = settings.eta, settings.attraction, settings.motion_limit
+    step.overlap_radius, step.max_dist = overlap_radius, max_dist
+    step.tries, step.patience, step.seed = settings.tries, settings.patience, seed
+    return step
+
+
 def _bucket(n: int) -> int:
     """Launch size for n items: the next power of two, at least MIN_BUCKET."""
     return max(MIN_BUCKET, 1 << max(0, int(n) - 1).bit_length())
@@ -172,6 +181,7 @@ class Relaxer:
         self.hash_grid = wp.HashGrid(int(dims[0]), int(dims[1]), int(dims[2]), device=self.device)
         self.graph_launches = 0
         self.node_iterations = 0
+        self.step = _move_parameters(settings, self.overlap_radius, self.max_dist, self.seed)
         self.seconds = 0.0  # wall time spent in relax(), for the run's report
         self._capacity = 0
         self._rounds: dict[tuple[int, ...], _RoundBuffers] = {}
@@ -208,6 +218,10 @@ class Relaxer:
         self.node_energy = wp.zeros(capacity, dtype=float, device=d)
         self.node_moved_at = wp.full(capacity, int(NEVER_MOVED), dtype=wp.int32, device=d)
         self.hash_grid.reserve(_bucket(capacity))  # any round's context fits: no reallocation in a graph
+        g = self.growth
+        self.nodes = Interactions()
+        self.nodes.link, self.nodes.rest, self.nodes.state = g.node_link, g.node_rest, g.node_state
+        self.nodes.near, self.nodes.near_count = self.node_near, self.node_near_count
         self._rounds.clear()
 
     def overlapping(self, ids: np.ndarray, radius: float) -> np.ndarray:
@@ -220,8 +234,7 @@ class Relaxer:
         out = wp.zeros(len(ids), dtype=wp.int32, device=self.device)
         g = self.growth
         wp.launch(overlap_kernel, dim=len(ids), device=self.device,
-                  inputs=[g.node_x, g.node_state, self.node_near, self.node_near_count,
-                          wp.array(ids, dtype=wp.int32, device=self.device), float(radius)],
+                  inputs=[g.node_x, self.nodes, wp.array(ids, dtype=wp.int32, device=self.device), float(radius)],
                   outputs=[out])
         return out.numpy() > 0
 
@@ -308,8 +321,7 @@ class Relaxer:
                   inputs=[bufs.movers, self.counts, int(SLOT_ALL), 0], outputs=[self.node_moved_at])
         self._neighbour_lists(bufs)
         wp.launch(energy_kernel, dim=all_movers, device=d,
-                  inputs=[self.growth.node_x, self.growth.node_link, self.growth.node_rest, self.growth.node_state,
-                          self.node_near, self.node_near_count, bufs.movers, self.counts, int(SLOT_ALL),
+                  inputs=[self.growth.node_x, self.nodes, bufs.movers, self.counts, int(SLOT_ALL),
                           self.overlap_radius],
                   outputs=[self.node_energy])
         self._energy_sum(bufs)
@@ -322,11 +334,8 @@ class Relaxer:
         s, g, d = self.settings, self.growth, self.device
         for c, ids in enumerate(bufs.colours):
             wp.launch(coulomb_move_kernel, dim=bufs.sizes[c], device=d,
-                      inputs=[self.mesh.id, g.node_x, g.node_anchor, g.node_link, g.node_rest, g.node_state,
-                              self.node_near, self.node_near_count, self.node_moved_at, ids, self.counts,
-                              COUNT_SLOTS + c,
-                              self.iteration, self.overlap_radius, s.eta, s.attraction, s.motion_limit,
-                              self.max_dist, s.tries, s.patience, self.seed],
+                      inputs=[self.mesh.id, g.node_x, g.node_anchor, self.nodes, self.node_moved_at, ids,
+                              self.counts, COUNT_SLOTS + c, self.iteration, self.step],
                       outputs=[bufs.candidate, bufs.energy, bufs.accepted, self.active])
             wp.launch(commit_kernel, dim=bufs.sizes[c], device=d,
                       inputs=[ids, self.counts, COUNT_SLOTS + c, bufs.candidate, bufs.energy, bufs.accepted,
