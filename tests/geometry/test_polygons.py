@@ -55,6 +55,44 @@ def test_crossings_of_a_bowtie_and_a_touching_polygon():
     assert crossings([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]) == []  # a triangle has none
 
 
+def crossings_reference(xy):
+    """All crossing or touching pairs of non-adjacent edges, by the textbook segment test."""
+    def orient(p, q, r):
+        return np.sign((q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]))
+
+    def on(p, q, r):
+        return min(p[0], q[0]) <= r[0] <= max(p[0], q[0]) and min(p[1], q[1]) <= r[1] <= max(p[1], q[1])
+
+    k, out = len(xy), []
+    for i in range(k):
+        for j in range(i + 2, k):
+            if i == 0 and j == k - 1:
+                continue
+            a, b, c, d = xy[i], xy[(i + 1) % k], xy[j], xy[(j + 1) % k]
+            o1, o2, o3, o4 = orient(a, b, c), orient(a, b, d), orient(c, d, a), orient(c, d, b)
+            if (o1 * o2 < 0 and o3 * o4 < 0) or (o1 == 0 and on(a, b, c)) or (o2 == 0 and on(a, b, d)) \
+                    or (o3 == 0 and on(c, d, a)) or (o4 == 0 and on(c, d, b)):
+                out.append((i, j))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_crossings_of_large_polygons_match_the_reference(seed):
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(33, 90))  # above the scalar limit: the blocked path
+    angle = np.sort(rng.uniform(0, 2 * np.pi, k))
+    radius = rng.uniform(0.5, 1.0, k) if seed % 2 else np.ones(k)
+    xy = np.stack([radius * np.cos(angle), radius * np.sin(angle)], axis=1)
+    if seed >= 2:  # scramble a few vertices: real crossings
+        swap = rng.choice(k, 6, replace=False)
+        xy[swap] = xy[swap[::-1]]
+    xy = np.round(xy, 3)  # snapped: collinear and touching cases happen
+    expected = crossings_reference(xy)
+    assert crossings(xy.tolist()) == expected
+    assert crossings(xy.tolist(), first_only=True) == expected[:1]
+    assert (seed < 2) == (expected == [])
+
+
 def test_self_intersection_finds_a_fold_first():
     # side 1 -> 2 runs straight back along side 0 -> 1: a fold, not visible to crossings
     folded = [[0.0, 0.0], [2.0, 0.0], [1.0, 0.0], [1.0, 1.0]]

@@ -115,15 +115,18 @@ def crossings(xy, *, first_only: bool = False) -> list[tuple[int, int]]:
     """Pairs (i, j), i < j, of non-adjacent edges of the closed polygon ``xy`` that cross or touch.
 
     Exact predicates on the float64 coordinates (no tolerance): edges that only touch count, so a
-    vertex lying on another edge is a crossing. O(K^2) scalar tests, in order of (i, j); with
-    ``first_only`` the first pair only. Adjacent edges are not tested (see
-    :func:`self_intersection` for an edge folding back onto its neighbour). Polygons of 3 points
-    have no non-adjacent edges: [].
+    vertex lying on another edge is a crossing. In order of (i, j); with ``first_only`` the first
+    pair only. Adjacent edges are not tested (see :func:`self_intersection` for an edge folding
+    back onto its neighbour). Polygons of 3 points have no non-adjacent edges: []. Small polygons
+    (a trimmed face) are tested pair by pair, large ones (a footprint) in numpy blocks, with the
+    same arithmetic.
     """
     k = len(xy)
     found = []
     if k <= 3:
         return found
+    if k > _SCALAR_CROSSINGS:
+        return _crossings_blocked(np.asarray(xy, dtype=np.float64), first_only)
     for i in range(k):
         a, b = xy[i], xy[(i + 1) % k]
         for j in range(i + 2, k):
@@ -133,6 +136,37 @@ def crossings(xy, *, first_only: bool = False) -> list[tuple[int, int]]:
                 found.append((i, j))
                 if first_only:
                     return found
+    return found
+
+
+_SCALAR_CROSSINGS = 32  # polygons with more vertices are tested in numpy blocks
+_BLOCK_PAIRS = 1 << 20  # edge pairs per numpy block
+
+
+def _cross2_array(o, a, b) -> np.ndarray:
+    """:func:`cross2` over broadcast arrays (..., 2), the same operations in the same order."""
+    return (a[..., 0] - o[..., 0]) * (b[..., 1] - o[..., 1]) - (a[..., 1] - o[..., 1]) * (b[..., 0] - o[..., 0])
+
+
+def _crossings_blocked(xy: np.ndarray, first_only: bool) -> list[tuple[int, int]]:
+    """:func:`crossings` for a large polygon: the rule of :func:`_segments_meet`, vectorised."""
+    k = len(xy)
+    a, b = xy, np.roll(xy, -1, axis=0)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    j = np.arange(k)
+    found = []
+    step = max(1, _BLOCK_PAIRS // k)
+    for s in range(0, k, step):
+        i = np.arange(s, min(k, s + step))[:, None]
+        o1, o2 = _cross2_array(a[i], b[i], a[None]), _cross2_array(a[i], b[i], b[None])
+        o3, o4 = _cross2_array(a[None], b[None], a[i]), _cross2_array(a[None], b[None], b[i])
+        meet = (((o1 > 0) != (o2 > 0)) | (o1 == 0) | (o2 == 0)) & (((o3 > 0) != (o4 > 0)) | (o3 == 0) | (o4 == 0))
+        meet &= np.all((lo[i] <= hi[None]) & (lo[None] <= hi[i]), axis=-1)
+        meet &= (j[None, :] >= i + 2) & ~((i == 0) & (j[None, :] == k - 1))
+        rows, cols = np.nonzero(meet)
+        found += [(int(s + r), int(c)) for r, c in zip(rows, cols)]
+        if first_only and found:
+            return found[:1]
     return found
 
 

@@ -8,15 +8,13 @@ cells ear-clipped.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..errors import GridError
+from ..geometry.polygons import ear_clip, self_intersection
 
 __all__ = ["clipped_grid", "footprint_polygon"]
 
-_CHUNK = 1 << 22  # edge pairs tested at a time in the self-intersection check
 
 
 def footprint_polygon(footprint, x_range, y_range, who: str) -> np.ndarray:
@@ -40,51 +38,12 @@ def footprint_polygon(footprint, x_range, y_range, who: str) -> np.ndarray:
         or y.max() > y_range[1] + eps
     ):
         raise GridError(f"{who}: footprint must lie inside x_range x y_range")
-    crossing = _self_intersection(poly)
+    crossing = self_intersection(poly)
     if crossing is not None:
         raise GridError(
             f"{who}: footprint must be a simple polygon; edges {crossing[0]} and {crossing[1]} meet"
         )
     return poly if area2 > 0 else poly[::-1].copy()
-
-
-def _self_intersection(poly) -> tuple[int, int] | None:
-    """Two polygon edges that cross, touch or fold back on each other, or None."""
-    n = len(poly)
-    a, b = poly, np.roll(poly, -1, axis=0)
-
-    def orient(p, q, r):
-        return np.sign(
-            (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1])
-            - (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
-        )
-
-    def within(p, q, r):  # r in the bounding box of segment pq
-        return np.all((np.minimum(p, q) <= r) & (r <= np.maximum(p, q)), axis=-1)
-
-    # consecutive edges folding back on themselves
-    c = np.roll(poly, -2, axis=0)
-    fold = (orient(a, b, c) == 0) & (np.einsum("ij,ij->i", b - a, c - b) < 0)
-    if fold.any():
-        k = int(np.argmax(fold))
-        return k, (k + 1) % n
-    j = np.arange(n)
-    step = max(1, _CHUNK // (8 * n))
-    for s in range(0, n, step):
-        i = np.arange(s, min(n, s + step))[:, None]
-        ai, bi, aj, bj = a[i], b[i], a[None, :], b[None, :]
-        o1, o2, o3, o4 = orient(aj, bj, ai), orient(aj, bj, bi), orient(ai, bi, aj), orient(ai, bi, bj)
-        meet = ((o1 * o2 < 0) & (o3 * o4 < 0)) | (
-            ((o1 == 0) & within(aj, bj, ai))
-            | ((o2 == 0) & within(aj, bj, bi))
-            | ((o3 == 0) & within(ai, bi, aj))
-            | ((o4 == 0) & within(ai, bi, bj))
-        )
-        meet &= (j[None, :] > i + 1) & ~((i == 0) & (j[None, :] == n - 1))
-        if meet.any():
-            r, c = np.argwhere(meet)[0]
-            return int(s + r), int(c)
-    return None
 
 
 def clipped_grid(poly, x_range, y_range, nx: int, ny: int):
@@ -136,7 +95,7 @@ def clipped_grid(poly, x_range, y_range, nx: int, ny: int):
                     faces.append(np.array([ids]))
                 continue
             for loop in loops:
-                tris = _ear_clip(loop)
+                tris = ear_clip(loop, pick="first", stuck="largest", coincident_blocks=False)
                 if tris:
                     points.append(np.array(loop))
                     faces.append(np.array(tris) + n_points)
@@ -278,39 +237,3 @@ def _clip_triangle(corners, sides, poly, edge_ids):
                 break
         loops.append(loop)
     return loops
-
-
-def _ear_clip(loop) -> list[tuple[int, int, int]]:
-    """Triangulate a simple CCW polygon given as a list of (x, y)."""
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    idx = list(range(len(loop)))
-    tris = []
-    while len(idx) > 3:
-        m = len(idx)
-        pick, best = None, -math.inf
-        for k in range(m):
-            i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % m]
-            a, b, c = loop[i0], loop[i1], loop[i2]
-            area = cross(a, b, c)
-            if area > best:
-                pick, best = k, area  # fallback when rounding hides every ear
-            if area <= 0.0:
-                continue
-            if not any(
-                loop[j] not in (a, b, c)
-                and cross(a, b, loop[j]) >= 0
-                and cross(b, c, loop[j]) >= 0
-                and cross(c, a, loop[j]) >= 0
-                for j in idx
-                if j not in (i0, i1, i2)
-            ):
-                pick = k
-                break
-        tris.append((idx[pick - 1], idx[pick], idx[(pick + 1) % m]))
-        idx.pop(pick)
-    if len(idx) == 3:
-        tris.append(tuple(idx))
-    return tris
