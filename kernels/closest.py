@@ -9,6 +9,8 @@ wp.set_module_options({"enable_backward": False})
 
 # A projection whose offset leans more than this off the face normal left the surface over its edge.
 OFF_SURFACE_COS = wp.constant(0.97)  # cos(14 deg)
+# A closest point within this barycentric weight of a face side lies on it (float32 round-off).
+ON_SIDE = wp.constant(1e-6)
 
 
 @wp.func
@@ -40,12 +42,32 @@ def limit_motion(p: wp.vec3, anchor: wp.vec3, limit: float) -> wp.vec3:
 
 
 @wp.func
-def is_off_surface(mesh: wp.uint64, p: wp.vec3, cp: wp.vec3, face: int, min_offset: float) -> bool:
-    """A point is off the surface when its closest point is not along the face normal: it lies
-    beyond the boundary, so the closest point sits on a boundary edge."""
+def on_boundary_side(sides: int, u: float, v: float) -> bool:
+    """Whether the face point of barycentric weights u (vertex 0) and v (vertex 1) lies on the
+    boundary: on a boundary side (bit k of `sides`: the side from vertex k to vertex k + 1) or at a
+    boundary vertex (bit 3 + k: vertex k)."""
+    w = 1.0 - u - v
+    if ((sides & 1) != 0 and w <= ON_SIDE) or ((sides & 2) != 0 and u <= ON_SIDE):
+        return True
+    if (sides & 4) != 0 and v <= ON_SIDE:
+        return True
+    if ((sides & 8) != 0 and u >= 1.0 - ON_SIDE) or ((sides & 16) != 0 and v >= 1.0 - ON_SIDE):
+        return True
+    return (sides & 32) != 0 and w >= 1.0 - ON_SIDE
+
+
+@wp.func
+def is_off_surface(mesh: wp.uint64, p: wp.vec3, cp: wp.vec3, face: int, u: float, v: float, sides: int,
+                   min_offset: float) -> bool:
+    """A point is off the surface when its closest point sits on a boundary side of the mesh and
+    the offset to it is not along the face normal: it lies beyond the boundary, not just above or
+    below the surface. (Where the closest point is inside the mesh, an offset that leans off the
+    face normal only means the point is over an edge between facets.)"""
     offset = p - cp
     dist = wp.length(offset)
     if dist <= min_offset:
+        return False
+    if not on_boundary_side(sides, u, v):
         return False
     n = wp.mesh_eval_face_normal(mesh, face)
     return wp.abs(wp.dot(offset, n)) < OFF_SURFACE_COS * dist
@@ -54,6 +76,7 @@ def is_off_surface(mesh: wp.uint64, p: wp.vec3, cp: wp.vec3, face: int, min_offs
 @wp.kernel
 def project_kernel(
     mesh: wp.uint64,
+    face_sides: wp.array(dtype=wp.int32),
     points: wp.array(dtype=wp.vec3),
     max_dist: float,
     min_offset: float,
@@ -62,16 +85,18 @@ def project_kernel(
     off_surface: wp.array(dtype=wp.int32),
 ):
     """Pull each point fully onto the surface and flag those that fell off its edge or found no
-    surface within max_dist."""
+    surface within max_dist. ``face_sides``: the boundary sides of each face (bit mask, see
+    :func:`on_boundary_side`)."""
     t = wp.tid()
     p = points[t]
-    cp, face, hit = closest_on_mesh(mesh, p, max_dist)
-    projected[t] = cp
-    off = int(0)
-    if not hit:
-        off = 1
-    elif is_off_surface(mesh, p, cp, face, min_offset):
-        off = 1
+    q = wp.mesh_query_point_no_sign(mesh, p, max_dist)
+    off = int(1)
+    projected[t] = p
+    if q.result:
+        cp = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
+        projected[t] = cp
+        if not is_off_surface(mesh, p, cp, q.face, q.u, q.v, face_sides[q.face], min_offset):
+            off = 0
     off_surface[t] = off
 
 

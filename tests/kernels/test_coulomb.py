@@ -24,6 +24,8 @@ from warpgrid.kernels.coulomb import (
 from warpgrid.kernels.mirror import mirror_predict_kernel
 from warpgrid.kernels.neighbours import gather_context_kernel, neighbour_list_kernel, overlap_kernel
 
+from warpgrid.surface.mesh import boundary_sides
+
 NEAR = 16
 
 
@@ -356,16 +358,39 @@ def test_mirror_of_an_equilateral_triangle_completes_the_rhombus():
     np.testing.assert_allclose(d, [1.5, np.sqrt(3) / 2, 0], atol=1e-12)
 
 
+def face_sides(device, faces):
+    return wp.array(boundary_sides(np.asarray(faces).reshape(-1, 3)), dtype=wp.int32, device=device)
+
+
 def test_project_pulls_onto_plane_and_flags_points_beyond_the_edge(device):
     mesh = plane_mesh(device, size=5.0)
     pts = np.array([[1, 2, 0.7], [-3, 4, -0.4], [6.0, 0, 0.3], [4.9, 4.9, 0.0], [0, 0, 50.0]], dtype=np.float32)
     out = wp.zeros(5, dtype=wp.vec3, device=device)
     off = wp.zeros(5, dtype=wp.int32, device=device)
     wp.launch(project_kernel, dim=5, device=device,
-              inputs=[mesh.id, wp.array(pts, dtype=wp.vec3, device=device), 10.0, 1e-4], outputs=[out, off])
+              inputs=[mesh.id, face_sides(device, mesh.indices.numpy()), wp.array(pts, dtype=wp.vec3, device=device),
+                      10.0, 1e-4], outputs=[out, off])
     expected = pts.copy()
     expected[:, 2] = 0
     expected[2, 0] = 5.0  # clamped onto the edge
     np.testing.assert_allclose(out.numpy()[:4], expected[:4], atol=1e-5)
     # inside: on; beyond the edge x = 5: off; no surface within max_dist: off
     np.testing.assert_array_equal(off.numpy(), [0, 0, 1, 0, 1])
+
+
+def test_a_point_over_an_interior_crease_is_on_the_surface(device):
+    """A roof ridge (two faces meeting at 90 degrees): a point above the ridge projects onto the
+    ridge edge at 45 degrees to both face normals, yet it is over the surface, not beyond it; a
+    point beyond an outer edge is off."""
+    v = np.array([[-1, -5, 0], [0, -5, 1], [0, 5, 1], [-1, 5, 0], [1, -5, 0], [1, 5, 0]], dtype=np.float32)
+    f = np.array([[0, 1, 2], [0, 2, 3], [1, 4, 5], [1, 5, 2]], dtype=np.int32)
+    mesh = wp.Mesh(points=wp.array(v, dtype=wp.vec3, device=device),
+                   indices=wp.array(f.ravel(), dtype=wp.int32, device=device))
+    pts = np.array([[0.0, 0.0, 1.5], [-2.0, 0.0, -0.5], [0.0, 6.0, 1.0]], dtype=np.float32)
+    out = wp.zeros(3, dtype=wp.vec3, device=device)
+    off = wp.zeros(3, dtype=wp.int32, device=device)
+    wp.launch(project_kernel, dim=3, device=device,
+              inputs=[mesh.id, face_sides(device, f), wp.array(pts, dtype=wp.vec3, device=device), 10.0, 1e-4],
+              outputs=[out, off])
+    np.testing.assert_allclose(out.numpy()[0], [0, 0, 1], atol=1e-6)
+    np.testing.assert_array_equal(off.numpy(), [0, 1, 1])

@@ -57,3 +57,16 @@ def test_boundary_loops_square_and_hole():
     s = Surface(v, f)
     assert sorted(perimeter(lp) for lp in s.boundary_loops) == pytest.approx([4.0, 12.0])
     assert euler(s) == 0
+
+
+def test_boundary_sides_mark_the_face_sides_of_one_face():
+    from warpgrid.surface.mesh import boundary_sides
+
+    # two triangles sharing the diagonal 0-2 of a square: every other side is on the boundary,
+    # and every vertex
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    np.testing.assert_array_equal(boundary_sides(faces), [0b111011, 0b111110])
+    # a fan round an inner vertex 0: its sides to 0 are inner, 0 itself is not on the boundary
+    fan = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 1]])
+    np.testing.assert_array_equal(boundary_sides(fan), [0b110010] * 3)
+    assert boundary_sides(np.zeros((0, 3), int)).shape == (0,)

@@ -14,11 +14,13 @@ __all__ = ["project_front", "find_folds", "pinned_at_boundary", "surface_normals
 OVERLAP_FRACTION = 0.5
 
 
-def project_front(mesh: wp.Mesh, points: np.ndarray, R: float, device) -> tuple[np.ndarray, np.ndarray]:
+def project_front(mesh: wp.Mesh, face_sides: wp.array, points: np.ndarray, R: float,
+                  device) -> tuple[np.ndarray, np.ndarray]:
     """Pull predicted points (local frame, (M, 3)) onto the surface.
 
     Returns the projected points (M, 3) and an (M,) bool mask of those that landed on it: a point
-    whose closest surface point lies on the boundary (or none within 3 R) is off.
+    whose closest surface point lies on a boundary side of the mesh, off the face normal (or none
+    within 3 R), is off. ``face_sides``: the mesh's boundary sides (``surface.mesh.boundary_sides``).
     """
     points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
     if not len(points):
@@ -26,7 +28,7 @@ def project_front(mesh: wp.Mesh, points: np.ndarray, R: float, device) -> tuple[
     projected = wp.zeros(len(points), dtype=wp.vec3, device=device)
     off = wp.zeros(len(points), dtype=wp.int32, device=device)
     wp.launch(project_kernel, dim=len(points), device=device,
-              inputs=[mesh.id, wp.array(points, dtype=wp.vec3, device=device), 3.0 * R, 1e-4 * R],
+              inputs=[mesh.id, face_sides, wp.array(points, dtype=wp.vec3, device=device), 3.0 * R, 1e-4 * R],
               outputs=[projected, off])
     return projected.numpy().astype(np.float64), off.numpy() == 0
 

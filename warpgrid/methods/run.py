@@ -10,12 +10,14 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import warp as wp
 
 from ..boundary import trim as trim_grid
 from ..checks import positive
 from ..grid import Grid
 from ..growth import Growth, GrowthRecording, Relaxer, RelaxResult, RelaxSettings, project_front
 from ..surface import Surface
+from ..surface.mesh import boundary_sides
 
 __all__ = ["GrowthRun", "check_surface_and_R", "growth_surface"]
 
@@ -62,6 +64,7 @@ class GrowthRun:
         self.truth, self.surface, self.R = truth, surface, R
         self.device = surface.device
         self.mesh = surface.wp_mesh()
+        self.face_sides = wp.array(boundary_sides(surface.faces), dtype=wp.int32, device=self.device)
         self.growth = Growth(lattice, device=self.device)
         self.relaxer = self.new_relaxer(settings, seed)
         self.track = GrowthRecording(self.growth, truth, recorder)
@@ -73,7 +76,7 @@ class GrowthRun:
 
     def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Predicted points (local frame) pulled onto the growth surface, and which landed on it."""
-        return project_front(self.mesh, points, self.R, self.device)
+        return project_front(self.mesh, self.face_sides, points, self.R, self.device)
 
     def relax(self, movers, context, *, round_index: int, label: str, relaxer: Relaxer | None = None) -> RelaxResult:
         """Relax `movers` among `context` as one recorded round named `label`."""

@@ -114,6 +114,21 @@ def unique_edges(f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.stack([lo.ravel()[first], hi.ravel()[first]], axis=1), inv.reshape(f.shape)
 
 
+def boundary_sides(f: np.ndarray) -> np.ndarray:
+    """(F,) int32 bit mask of what of each face lies on the boundary: bit k (k = 0, 1, 2) for side
+    k, from vertex k to vertex k + 1 (an edge of one face only), bit 3 + k for vertex k (an end of
+    such an edge)."""
+    f = np.asarray(f, dtype=np.int64)
+    if not len(f):
+        return np.zeros(0, dtype=np.int32)
+    _, side = unique_edges(f)
+    once = np.bincount(side.ravel())[side] == 1
+    rim = np.zeros(int(f.max()) + 1, dtype=bool)
+    rim[f[once]] = True
+    rim[np.roll(f, -1, axis=1)[once]] = True
+    return ((once * np.array([1, 2, 4])).sum(axis=1) + (rim[f] * np.array([8, 16, 32])).sum(axis=1)).astype(np.int32)
+
+
 def orient(v: np.ndarray, f: np.ndarray, *, components: bool = False):
     """Consistent winding per connected component; closed outwards, open towards +z.
 
