@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..checks import positive
+from ..geometry.distance import SegmentIndex
 from ..kernels.closest import OFF_SURFACE_COS
 
 __all__ = [
@@ -77,16 +78,18 @@ def _segment_boxes(P, Q):
 
 def _distance_bound(x, box_lo, box_hi) -> np.ndarray:
     """(M,) a lower bound of the distance [m] from each point (M, 3) to the segments inside the
-    boxes: the distance to the nearest box (inf without boxes)."""
+    boxes: the distance to the nearest box (inf without boxes), less a rounding margin (the
+    point-segment distances are computed another way and may round a few ulps lower)."""
     out = np.full(len(x), np.inf)
     if not len(box_lo):
         return out
+    margin = 1e-12 * (1.0 + float(np.abs(box_lo).max()) + float(np.abs(box_hi).max()))
     step = max(1, _CHUNK // len(box_lo))
     for s in range(0, len(x), step):
         p = x[s : s + step, None, :]
         gap = np.maximum(np.maximum(box_lo[None] - p, p - box_hi[None]), 0.0)
         out[s : s + step] = np.sqrt(np.einsum("mbk,mbk->mb", gap, gap).min(axis=1))
-    return out
+    return np.maximum(out - margin, 0.0)
 
 
 # ---- tolerances ---------------------------------------------------------------------------------
@@ -183,6 +186,7 @@ class BoundaryLoops:
         self.next = start[self.loop] + (self.local + 1) % count[self.loop]
         self.prev = start[self.loop] + (self.local - 1) % count[self.loop]
         self.len2 = np.einsum("ij,ij->i", self.D, self.D)
+        self._index = None  # SegmentIndex of the segments, on the first nearest() query
         _, _, face = surface.closest_point(0.5 * (P + Q)) if len(P) else (None, None, np.zeros(0, int))
         self.n = normals[np.where(face < 0, 0, face)] if len(P) else np.zeros((0, 3))
         out = np.cross(self.D, self.n)
@@ -218,10 +222,8 @@ class BoundaryLoops:
         return _distance_bound(np.asarray(x, dtype=np.float64).reshape(-1, 3), self._box_lo, self._box_hi)
 
     def nearest(self, x):
-        """Nearest boundary point of each point.
-
-        Brute force over all segments, in blocks of about 1M point-segment pairs (the one place
-        a spatial index would go).
+        """Nearest boundary point of each point, through a spatial index of the loops' segments
+        (:class:`~warpgrid.geometry.distance.SegmentIndex`, built once).
 
         Parameters
         ----------
@@ -239,20 +241,11 @@ class BoundaryLoops:
             The nearest boundary point [m].
         """
         x = np.asarray(x, dtype=np.float64).reshape(-1, 3)
-        m = len(x)
-        dist, seg, u = np.full(m, np.inf), np.zeros(m, np.int64), np.zeros(m)
-        if not len(self.P) or not m:
-            return dist, seg, u, x.copy()
-        inv = 1.0 / np.maximum(self.len2, 1e-300)
-        step = max(1, _CHUNK // len(self.P))
-        for s in range(0, m, step):
-            ap = x[s : s + step, None, :] - self.P[None]
-            t = np.clip(np.einsum("msk,sk->ms", ap, self.D) * inv, 0.0, 1.0)
-            d2 = np.einsum("msk,msk->ms", ap - t[..., None] * self.D, ap - t[..., None] * self.D)
-            j = np.argmin(d2, axis=1)
-            rows = np.arange(len(j))
-            dist[s : s + step] = np.sqrt(d2[rows, j])
-            seg[s : s + step], u[s : s + step] = j, t[rows, j]
+        if not len(self.P) or not len(x):
+            return np.full(len(x), np.inf), np.zeros(len(x), np.int64), np.zeros(len(x)), x.copy()
+        if self._index is None:
+            self._index = SegmentIndex(np.stack([self.P, self.Q], axis=1))
+        dist, seg, u = self._index.nearest(x)
         return dist, seg, u, self.P[seg] + u[:, None] * self.D[seg]
 
     def outward(self, seg, u):
