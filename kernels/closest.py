@@ -115,3 +115,46 @@ def closest_point_kernel(
     cp, f, hit = closest_on_mesh(mesh, points[t], max_dist)
     closest[t] = cp
     face[t] = f
+
+
+@wp.kernel
+def on_edge_kernel(
+    mesh: wp.uint64,
+    face_sides: wp.array(dtype=wp.int32),
+    node_x: wp.array(dtype=wp.vec3),
+    ids: wp.array(dtype=wp.int32),
+    max_dist: float,
+    # outputs
+    on_edge: wp.array(dtype=wp.int32),
+):
+    """1 for each node of `ids` whose closest surface point lies on the mesh's boundary (a node the
+    pull-back holds on the edge), else 0."""
+    t = wp.tid()
+    q = wp.mesh_query_point_no_sign(mesh, node_x[ids[t]], max_dist)
+    flag = int(0)
+    if q.result:
+        if on_boundary_side(face_sides[q.face], q.u, q.v):
+            flag = 1
+    on_edge[t] = flag
+
+
+@wp.kernel
+def face_turn_kernel(
+    mesh: wp.uint64,
+    node_x: wp.array(dtype=wp.vec3),
+    faces: wp.array2d(dtype=wp.int32),
+    max_dist: float,
+    # outputs
+    turned: wp.array(dtype=wp.int32),
+):
+    """1 for each triangle (node ids, counter-clockwise) whose normal turns against the normal of
+    the surface face nearest its centroid, else 0."""
+    t = wp.tid()
+    a, b, c = node_x[faces[t, 0]], node_x[faces[t, 1]], node_x[faces[t, 2]]
+    n = wp.cross(b - a, c - a)
+    q = wp.mesh_query_point_no_sign(mesh, (a + b + c) / 3.0, max_dist)
+    flag = int(0)
+    if q.result:
+        if wp.dot(n, wp.mesh_eval_face_normal(mesh, q.face)) <= 0.0:
+            flag = 1
+    turned[t] = flag

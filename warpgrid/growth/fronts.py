@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from ..kernels.closest import project_kernel
+from ..kernels.closest import face_turn_kernel, on_edge_kernel, project_kernel
 
 __all__ = ["project_front", "find_folds", "pinned_at_boundary", "surface_normals"]
 
@@ -33,15 +33,15 @@ def project_front(mesh: wp.Mesh, face_sides: wp.array, points: np.ndarray, R: fl
     return projected.numpy().astype(np.float64), off.numpy() == 0
 
 
-def find_folds(growth, surface, ids: np.ndarray, R: float, relaxer) -> dict | None:
+def find_folds(run, ids: np.ndarray) -> dict | None:
     """Faces of the new nodes `ids` turned against the surface normal, and new nodes closer than
-    half a rod to an unlinked node they met in their last relaxation (`relaxer`'s neighbour lists).
+    half a rod to an unlinked node they met in their last relaxation (the run's neighbour lists).
     Returns None when there is neither."""
     ids = np.asarray(ids, dtype=np.int64)
     if not len(ids):
         return None
-    flipped = _flipped_faces(growth, surface, ids)
-    overlaps = ids[relaxer.overlapping(ids, OVERLAP_FRACTION * R)]
+    flipped = _flipped_faces(run, ids)
+    overlaps = ids[run.relaxer.overlapping(ids, OVERLAP_FRACTION * run.R)]
     if not flipped and not len(overlaps):
         return None
     return {"flipped": int(flipped), "overlaps": int(len(overlaps)), "nodes": overlaps.tolist()[:20]}
@@ -53,31 +53,41 @@ def surface_normals(surface, points: np.ndarray) -> np.ndarray:
     return surface.mesh.face_normals[np.maximum(face, 0)]
 
 
-def pinned_at_boundary(growth, surface, ids: np.ndarray, R: float, *, error: float) -> np.ndarray:
-    """Nodes of `ids` held on the surface's boundary with a rod more than `error` [m] off its rest
-    length: their place lies beyond the boundary (they would drag the grid towards it), so their
-    branch ends there."""
+def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
+    """Nodes of `ids` held on the growth surface's boundary (their closest surface point lies on a
+    boundary side of the mesh) with a rod more than `error` [m] off its rest length: their place
+    lies beyond the boundary (they would drag the grid towards it), so their branch ends there."""
     ids = np.asarray(ids, dtype=np.int64)
-    x = growth.positions(ids)
-    on_edge = surface.distance_to_boundary(surface.to_world(x)) < 1e-3 * R
+    if not len(ids):
+        return ids
+    growth = run.growth
+    flags = wp.zeros(len(ids), dtype=wp.int32, device=run.device)
+    wp.launch(on_edge_kernel, dim=len(ids), device=run.device,
+              inputs=[run.mesh.id, run.face_sides, growth.node_x, wp.array(ids.astype(np.int32), device=run.device),
+                      run.R], outputs=[flags])
+    on_edge = flags.numpy() > 0
     if not on_edge.any():
         return np.zeros(0, dtype=np.int64)
+    ids = ids[on_edge]
+    x = growth.positions(ids)
     link = growth.link[ids]
     ends = np.where(link >= 0, link, ids[:, None])
     off = np.abs(np.linalg.norm(growth.positions(ends) - x[:, None], axis=2) - growth.rest[ids]) * (link >= 0)
-    return ids[on_edge & (off.max(axis=1) > error)]
+    return ids[off.max(axis=1) > error]
 
 
-def _flipped_faces(growth, surface, ids) -> int:
+def _flipped_faces(run, ids) -> int:
     """How many faces touching nodes `ids` turn against the surface normal."""
+    growth = run.growth
     lattice = growth.lattice
     offsets = np.unique(lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)).reshape(-1, 2), axis=0)
-    anchors = (growth.coords[ids][:, None, :] - offsets[None]).reshape(-1, 2)  # cells holding a node
-    members = growth.placed(lattice.cell_faces(anchors))
-    faces = np.unique(members[(members >= 0).all(axis=1)], axis=0)
+    anchors = np.unique((growth.coords[ids][:, None, :] - offsets[None]).reshape(-1, 2), axis=0)
+    members = growth.placed(lattice.cell_faces(anchors))  # each face once: its anchor cell is unique
+    faces = members[(members >= 0).all(axis=1)]
     if not len(faces):
         return 0
-    p = growth.positions(faces)
-    normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    surface_normal = surface_normals(surface, surface.to_world(p.mean(axis=1)))
-    return int(np.sum(np.einsum("ij,ij->i", normal, surface_normal) <= 0.0))
+    turned = wp.zeros(len(faces), dtype=wp.int32, device=run.device)
+    wp.launch(face_turn_kernel, dim=len(faces), device=run.device,
+              inputs=[run.mesh.id, growth.node_x, wp.array(faces.astype(np.int32), dtype=wp.int32, device=run.device),
+                      run.R], outputs=[turned])
+    return int(turned.numpy().sum())

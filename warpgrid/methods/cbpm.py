@@ -216,7 +216,7 @@ class _Fronts:
         for i, angle in folded:
             c = run.growth.coords[i]
             self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "fold", "angle": angle})
-        pinned = pinned_at_boundary(run.growth, run.surface, ids, run.R, error=1e-3 * run.R)
+        pinned = pinned_at_boundary(run, ids, error=1e-3 * run.R)
         for i in pinned:
             c = run.growth.coords[i]
             self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})

@@ -198,12 +198,12 @@ class _Rings:
         growth.set_state(movers, NODE_FIXED)
         # A node stuck on the edge of the growth surface cannot reach its place; it would pull the
         # grid towards the edge. On an extended surface that edge is never the true boundary.
-        pinned = pinned_at_boundary(growth, surface, ids, R, error=0.0 if surface is not run.truth else 0.01 * R)
+        pinned = pinned_at_boundary(run, ids, error=0.0 if surface is not run.truth else 0.01 * R)
         growth.set_state(pinned, NODE_UNBORN)
         ids = np.setdiff1d(ids, pinned)
         self.ids.append(ids)
 
-        fold = find_folds(growth, surface, ids, R, run.relaxer)
+        fold = find_folds(run, ids)
         info = {"ring": k, "nodes": int(len(ids)), "dropped": int((~on).sum() + len(pinned)), "rest": rest,
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
                 "converged": result.converged,
