@@ -3,6 +3,7 @@
 import numpy as np
 import warp as wp
 from warpgrid.kernels.closest import face_turn_kernel, on_edge_kernel
+
 from warpgrid.surface.mesh import boundary_sides
 
 
