@@ -252,7 +252,8 @@ def _final_relaxation(run: GrowthRun, rings: _Rings, settings: RelaxSettings, se
         # Nodes deep in the growth band only pad the grid for trimming; relaxed with the rest
         # they would bend it over a larger, more curved patch. Keep one band of them.
         x = surface.to_world(growth.positions(everyone))
-        far = ~inside(x, truth, R) & (truth.distance_to_boundary(x) > FINAL_BAND * R)
+        far = ~inside(x, truth, R)
+        far[far] = truth.distance_to_boundary(x[far]) > FINAL_BAND * R  # only the outside nodes asked
         growth.set_state(everyone[far], NODE_UNBORN)
         everyone = everyone[~far]
     growth.set_state(everyone, NODE_FREE)
