@@ -160,8 +160,9 @@ class _Fronts:
         along_i = a[:, 0] != b[:, 0]
         column = np.maximum(np.abs(a[:, 0]), np.abs(b[:, 0]))
         row = np.maximum(np.abs(a[:, 1]), np.abs(b[:, 1]))
-        factor = [self.factor_i(int(n)) if i else self.factor_j(int(w)) for i, n, w in zip(along_i, column, row)]
-        return self.run.R * np.asarray(factor, dtype=np.float64)
+        k_i = self.factor_i.table(int(column.max(initial=0)))
+        k_j = self.factor_j.table(int(row.max(initial=0)))
+        return self.run.R * np.where(along_i, k_i[column], k_j[row])
 
     def place_base_curves(self, b1, b2, s1, s2, origin):
         """Fix the crossing O and the nodes along both base curves, divided at chords k_n R."""
@@ -230,14 +231,22 @@ class _Factors:
 
     def __init__(self, schedule, surface, R: float):
         self.schedule, self.surface, self.R = schedule, surface, R
-        self.halves, self.values = [], {0: 1.0}
+        self.halves, self.values, self.arc = [], [1.0], 0.0  # values[n] = k_n; arc: R sum of k_1..k_last
 
     def __call__(self, n: int) -> float:
-        if n not in self.values:
-            arc = self.R * sum(self(m) for m in range(1, n))
-            points = np.array([h.point_at(min(arc, h.length)) for h in self.halves]) if self.halves else None
-            self.values[n] = self.schedule.factor(n, points=points, surface=self.surface)
-        return self.values[n]
+        return float(self.table(n)[n])
+
+    def table(self, n: int) -> np.ndarray:
+        """(n + 1,) factors k_0 .. k_n (k_0 = 1), computed in order: index m sits at arc length
+        R (k_1 + ... + k_{m-1}) along the halves."""
+        while len(self.values) <= n:
+            m = len(self.values)
+            points = None
+            if self.halves and self.schedule.needs_points:
+                points = np.array([h.point_at(min(self.arc, h.length)) for h in self.halves])
+            self.values.append(self.schedule.factor(m, points=points, surface=self.surface))
+            self.arc += self.R * self.values[-1]
+        return np.asarray(self.values[: n + 1])
 
 
 def _base_curves(curves, surface):
