@@ -8,6 +8,7 @@ a run lives here, once.
 from __future__ import annotations
 
 import time
+import weakref
 
 import numpy as np
 import warp as wp
@@ -29,6 +30,20 @@ def growth_surface(surface: Surface, margin: float) -> Surface:
     if margin <= 0.0 or not surface.boundary_loops:
         return surface
     return surface.extended(margin)
+
+
+_FACE_SIDES: dict[tuple[int, str], wp.array] = {}  # (id of a faces array, device) -> its boundary sides
+
+
+def _face_sides(surface: Surface) -> wp.array:
+    """The surface's boundary face sides (``surface.mesh.boundary_sides``) on its device, made once
+    per mesh and device (the extended surfaces a run grows on are kept, and so are these); an
+    entry goes with its faces array."""
+    key = (id(surface.faces), surface.device.alias)
+    if key not in _FACE_SIDES:
+        _FACE_SIDES[key] = wp.array(boundary_sides(surface.faces), dtype=wp.int32, device=surface.device)
+        weakref.finalize(surface.faces, _FACE_SIDES.pop, key, None)
+    return _FACE_SIDES[key]
 
 
 def check_surface_and_R(surface, R, where: str, device=None) -> tuple[Surface, float]:
@@ -64,7 +79,7 @@ class GrowthRun:
         self.truth, self.surface, self.R = truth, surface, R
         self.device = surface.device
         self.mesh = surface.wp_mesh()
-        self.face_sides = wp.array(boundary_sides(surface.faces), dtype=wp.int32, device=self.device)
+        self.face_sides = _face_sides(surface)
         self.growth = Growth(lattice, device=self.device)
         self.relaxer = self.new_relaxer(settings, seed)
         self.track = GrowthRecording(self.growth, truth, recorder)
