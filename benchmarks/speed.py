@@ -19,7 +19,9 @@ from __future__ import annotations
 
 import math
 import resource
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 import warp as wp
@@ -49,17 +51,28 @@ def peak_device_mb(device) -> float | None:
         return None
 
 
-def grow(method: str, surface, R: float, device, settings=None):
-    """One trimmed run; returns (grid, seconds)."""
-    wp.synchronize_device(device)
-    start = time.perf_counter()
-    if method == "pbpm":
-        grid = wg.pbpm(surface, R, device=device, settings=settings)
-    else:
-        curves = wg.Curve.plane_sections(surface, surface.centroid_point(), angle=90.0)
-        grid = wg.cbpm(surface, R, curves=curves, device=device, settings=settings)
-    wp.synchronize_device(device)
-    return grid, time.perf_counter() - start
+def cap():
+    """The benchmark surface, new: every timed run extends its own (the extension is cached per
+    surface, so a reused one would hide its cost from later rows)."""
+    return builders.sphere_cap(radius=CAP_RADIUS, footprint_radius=FOOTPRINT, chord_tol=0.005)
+
+
+def grow(method: str, surface, R: float, device, settings=None, record_every: int | None = None):
+    """One trimmed run, recorded to a temporary USD file every `record_every` iterations if given;
+    returns (grid, seconds)."""
+    with tempfile.TemporaryDirectory() as folder:
+        recorder = None if record_every is None else wg.UsdRecorder(Path(folder) / "grid.usdc", every=record_every)
+        wp.synchronize_device(device)
+        start = time.perf_counter()
+        if method == "pbpm":
+            grid = wg.pbpm(surface, R, device=device, settings=settings, recorder=recorder)
+        else:
+            curves = wg.Curve.plane_sections(surface, surface.centroid_point(), angle=90.0)
+            grid = wg.cbpm(surface, R, curves=curves, device=device, settings=settings, recorder=recorder)
+        if recorder is not None:
+            recorder.close()
+        wp.synchronize_device(device)
+        return grid, time.perf_counter() - start
 
 
 def pymeshlab_seconds(surface, R: float) -> float | None:
@@ -79,15 +92,15 @@ def pymeshlab_seconds(surface, R: float) -> float | None:
 def row(method, target, grid, seconds, surface, device, *, label="parallel", reference=None):
     meta = grid.meta
     rounds = meta["rings"] if method == "pbpm" else meta["fronts"]
-    relax, trim = meta["relax_seconds"], meta.get("trim_seconds", 0.0)
-    host = seconds - relax - trim - meta.get("record_seconds", 0.0)
+    relax, trim, record = meta["relax_seconds"], meta.get("trim_seconds", 0.0), meta.get("record_seconds", 0.0)
+    host = seconds - relax - trim - record
     alpha = wg.evaluate(grid, surface).interior.alpha_prime
     iters = np.mean([r["iterations"] for r in rounds]) if rounds else 0.0
     node_its = meta["node_iterations"] / max(len(rounds), 1)
     device_mb = peak_device_mb(device)
     ratio = "" if reference is None else f"{seconds / reference:.1f}x"
     return (f"| {method} | {label} | {target:.0e} | {meta['R']:.3f} | {len(grid.nodes)} | {len(rounds)} | {seconds:.2f} | "
-            f"{relax:.2f} | {trim:.2f} | {host:.2f} | {len(grid.nodes) / seconds:,.0f} | {iters:.1f} | "
+            f"{relax:.2f} | {trim:.2f} | {record:.2f} | {host:.2f} | {len(grid.nodes) / seconds:,.0f} | {iters:.1f} | "
             f"{node_its:,.0f} | {alpha:.4f} | {peak_host_mb():,.0f} | "
             f"{'' if device_mb is None else f'{device_mb:,.0f}'} | {ratio} |")
 
@@ -97,30 +110,36 @@ def main():
         "--nodes": {"type": float, "nargs": "+", "default": [1e3, 1e4, 1e5]},
         "--serial": {"type": float, "nargs": "*", "default": [1e3, 1e4]},
         "--methods": {"nargs": "+", "default": ["pbpm", "cbpm"]},
+        "--record": {"type": float, "nargs": "*", "default": [1e3, 1e4]},
     })
     wp.init()
     device = wp.get_device(args.device)
-    surface = builders.sphere_cap(radius=CAP_RADIUS, footprint_radius=FOOTPRINT, chord_tol=0.005)
+    surface = cap()
     warm = builders.sphere_cap(radius=20.0, footprint_radius=4.0, chord_tol=0.01)
     for method in args.methods:  # compile every kernel before timing
         grow(method, warm, 1.0, device)
         grow(method, warm, 1.0, device, wg.RelaxSettings(one_at_a_time=True))
     header = ["| method | fronts | nodes asked | R (m) | nodes | rounds | total (s) | relax (s) | trim (s) | "
-              "other host (s) | nodes / s | iterations / round | node-iterations / round | interior alpha' | "
-              "peak host (MB) | peak device (MB) | vs parallel |",
+              "record (s) | other host (s) | nodes / s | iterations / round | node-iterations / round | "
+              "interior alpha' | peak host (MB) | peak device (MB) | vs parallel |",
               "| :--- | :--- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: "
-              "| ---: | ---: |"]
+              "| ---: | ---: | ---: |"]
     rows, peers = list(header), []
     for target in args.nodes:
         R = rod_length(surface, target)
         for method in args.methods:
-            grid, seconds = grow(method, surface, R, device)
+            grid, seconds = grow(method, cap(), R, device)
             rows.append(row(method, target, grid, seconds, surface, device))
             print(rows[-1], flush=True)
             if target in args.serial:
-                serial, serial_seconds = grow(method, surface, R, device, wg.RelaxSettings(one_at_a_time=True))
+                serial, serial_seconds = grow(method, cap(), R, device, wg.RelaxSettings(one_at_a_time=True))
                 rows.append(row(method, target, serial, serial_seconds, surface, device, label="serial",
                                 reference=seconds))
+                print(rows[-1], flush=True)
+            if target in args.record:
+                recorded, recorded_seconds = grow(method, cap(), R, device, record_every=10)
+                rows.append(row(method, target, recorded, recorded_seconds, surface, device,
+                                label="parallel, recorded every 10", reference=seconds))
                 print(rows[-1], flush=True)
         if not device.is_cuda:
             peer = pymeshlab_seconds(surface, R)
@@ -129,10 +148,11 @@ def main():
                 print(peers[-1], flush=True)
     body = (f"`python benchmarks/speed.py --device {device} --nodes {' '.join(f'{n:g}' for n in args.nodes)}`: "
             f"PBPM (default mode) and CBPM (base curves at 90 degrees through the centre) on a sphere cap of "
-            f"radius {CAP_RADIUS:g} m over a {FOOTPRINT:g} m footprint radius, trimmed, warm. relax: the rounds on "
-            "the device (one graph launch each, and the wait); other host: extension, prediction, checks, "
-            "bookkeeping. Serial rows relax one mover per launch (the paper's one point at a time); "
-            "'vs parallel' is their time over the parallel row's.\n\n" + "\n".join(rows))
+            f"radius {CAP_RADIUS:g} m over a {FOOTPRINT:g} m footprint radius, trimmed, warm (kernels compiled; "
+            "each run extends its own new surface). relax: the rounds on the device (one graph launch each, and the wait); other host: extension, prediction, checks, "
+            "bookkeeping; record: writing the USD recording. Serial rows relax one mover per launch (the "
+            "paper's one point at a time); recorded rows write every 10th iteration to a USD file; 'vs "
+            "parallel' is their time over the parallel row's.\n\n" + "\n".join(rows))
     if peers:
         body += ("\n\npymeshlab isotropic explicit remeshing of the same surface to the same target edge length "
                  "(iterations=3, checksurfdist=False), same process:\n\n| nodes asked | R (m) | seconds |\n"
