@@ -16,7 +16,10 @@ import numpy as np
 
 from warpgrid.surface import Surface
 
-__all__ = ["BUILDERS", "admirant", "build", "parabolic", "plane", "random_surface", "roof", "sphere_cap"]
+__all__ = [
+    "BUILDERS", "admirant", "blob", "build", "oculus", "overhang", "parabolic", "plane", "random_surface", "roof",
+    "sphere_cap",
+]
 
 
 def _check_positive(who: str, **values: float) -> None:
@@ -266,6 +269,165 @@ def parabolic(*, size: float = 30.0, rise: float = 10.0, chord_tol: float = 0.00
     return Surface.height_field(f, (-a, a), (-a, a), chord_tol=chord_tol, name="parabolic")
 
 
+def _profile_bump(t: np.ndarray) -> np.ndarray:
+    """t e^(1 - t): 0 at t = 0 with slope e, a crest of 1 at t = 1, decaying beyond."""
+    return t * np.exp(1.0 - t)
+
+
+def oculus(
+    *,
+    a: float = 30.0,
+    b: float = 24.0,
+    hole: float = 6.0,
+    offset: float = 3.0,
+    crest: float = 6.0,
+    wall: float = 60.0,
+    chord_tol: float = 0.01,
+) -> Surface:
+    """A toroidal roof with a central oculus (think of Jewel Changi): two boundary loops, the roof
+    rising steeply from the oculus rim to a crest and falling gently to the outer rim.
+
+    Parametric, u in [0, 1] from the oculus rim to the outer rim, v in [0, 2 pi] around. In plan,
+    the oculus is the circle of radius ``hole`` about (``offset``, 0) and the outer rim the ellipse
+    of semi-axes ``a``, ``b`` about the origin; the point at (u, v) lies on the straight line
+    between the two rims' points at angle v, at the distance s = u L(v) from the oculus rim (L the
+    line's length). The height is::
+
+        z = H (g(s / crest) - g(L / crest) s / L),  g(t) = t e^(1 - t),  H = tan(wall) crest / e
+
+    so both rims lie at z = 0, the wall leaves the oculus at ``wall`` degrees (the walls of a
+    funnel: negative Gaussian curvature), the crest runs ``crest`` metres out from the oculus
+    and the outer part is a gentle dome (positive curvature).
+
+    Parameters
+    ----------
+    a, b : float, optional
+        Semi-axes of the outer rim along x and y [m].
+    hole : float, optional
+        Radius of the oculus [m].
+    offset : float, optional
+        x of the oculus's centre [m] (off-centre, as built roofs often are).
+    crest : float, optional
+        Distance from the oculus rim to the crest [m].
+    wall : float, optional
+        Slope of the wall at the oculus rim [degrees], in (0, 80].
+    chord_tol : float, optional
+        Chord tolerance of the tessellation [m].
+    """
+    _check_positive("oculus", a=a, b=b, hole=hole, crest=crest, wall=wall, chord_tol=chord_tol)
+    if not wall <= 80.0:
+        raise ValueError(f"oculus: wall must be at most 80 degrees, got {wall}")
+    if not (abs(offset) + hole < 0.8 * min(a, b)):
+        raise ValueError(f"oculus: the oculus (offset {offset}, radius {hole}) must lie well inside the outer rim")
+    height = math.tan(math.radians(wall)) * crest / math.e
+
+    def fn(u, v):
+        u, v = np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64)
+        inner = np.stack([offset + hole * np.cos(v), hole * np.sin(v)], axis=-1)
+        outer = np.stack([a * np.cos(v), b * np.sin(v)], axis=-1)
+        length = np.linalg.norm(outer - inner, axis=-1)
+        xy = inner + u[..., None] * (outer - inner)
+        s = u * length
+        z = height * (_profile_bump(s / crest) - _profile_bump(length / crest) * u)
+        return np.concatenate([xy, z[..., None]], axis=-1)
+
+    return Surface.parametric(fn, (0.0, 1.0), (0.0, 2.0 * math.pi), chord_tol=chord_tol, name="oculus")
+
+
+def overhang(
+    *, length: float = 36.0, radius: float = 9.0, sweep: float = 225.0, taper: float = 0.35,
+    chord_tol: float = 0.01,
+) -> Surface:
+    """An overhanging shell (a breaking wave): not a height field.
+
+    Each section x = const is a circular arc of radius r(x) = ``radius`` (1 - ``taper`` (2x /
+    ``length``)^2) in the (y, z) plane, starting on the ground z = 0 where the circle meets it at
+    30 degrees, rising, passing over its top and curling back down the other side to the polar
+    angle ``sweep`` (measured about the circle's centre from its lowest point): past 180 degrees
+    the shell hangs over its own base (a vertical line meets it twice). The sections shrink
+    towards both ends, so the shell is doubly curved. Open on all four sides: one boundary loop.
+
+    Parameters
+    ----------
+    length : float, optional
+        Length along x [m].
+    radius : float, optional
+        Section radius mid-length [m].
+    sweep : float, optional
+        Where the curl ends [degrees], in (180, 300).
+    taper : float, optional
+        How much the sections shrink towards the ends, in [0, 0.8].
+    chord_tol : float, optional
+        Chord tolerance of the tessellation [m].
+    """
+    _check_positive("overhang", length=length, radius=radius, sweep=sweep, chord_tol=chord_tol)
+    if not 180.0 < sweep < 300.0:
+        raise ValueError(f"overhang: sweep must lie in (180, 300) degrees, got {sweep}")
+    if not 0.0 <= taper <= 0.8:
+        raise ValueError(f"overhang: taper must lie in [0, 0.8], got {taper}")
+    start, stop = math.radians(30.0), math.radians(sweep)
+
+    def fn(u, v):
+        u, v = np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64)
+        x = length * (u - 0.5)
+        r = radius * (1.0 - taper * (2.0 * x / length) ** 2)
+        theta = start + (stop - start) * v
+        y = r * np.sin(theta)
+        z = r * (np.cos(start) - np.cos(theta))
+        return np.stack([x, y, z], axis=-1)
+
+    return Surface.parametric(fn, (0.0, 1.0), (0.0, 1.0), chord_tol=chord_tol, name="overhang")
+
+
+def blob(
+    *, a: float = 16.0, b: float = 11.0, height: float = 12.0, cut: float = 125.0, lumps: float = 0.12,
+    chord_tol: float = 0.01,
+) -> Surface:
+    """A blob-like shell whose section shrinks strongly towards its base: an ellipsoid with lumps,
+    cut by the ground below its widest section.
+
+    Polar angle phi in [0, ``cut``] from the top, azimuth theta around::
+
+        rho = 1 + lumps cos(2 theta) sin(phi)^2 (1 + cos phi)
+        x = a rho sin(phi) cos(theta),  y = b rho sin(phi) sin(theta),
+        z = h (cos(phi) - cos(cut)),  h = height / (1 - cos(cut))
+
+    The widest section (phi = 90 degrees) is ``2 a`` by ``2 b``; past it the shell curves back in,
+    and its footprint on the ground (phi = ``cut``) is only sin(cut) as large: the section shrinks
+    towards the base, the shape where the paper's PBPM folds (its Fig. 13). One boundary loop.
+
+    Parameters
+    ----------
+    a, b : float, optional
+        Semi-axes of the widest section [m].
+    height : float, optional
+        Height of the top above the ground [m].
+    cut : float, optional
+        Polar angle of the ground line [degrees], in (90, 160).
+    lumps : float, optional
+        Size of the two lumps on the long sides, in [0, 0.3].
+    chord_tol : float, optional
+        Chord tolerance of the tessellation [m].
+    """
+    _check_positive("blob", a=a, b=b, height=height, cut=cut, chord_tol=chord_tol)
+    if not 90.0 < cut < 160.0:
+        raise ValueError(f"blob: cut must lie in (90, 160) degrees, got {cut}")
+    if not 0.0 <= lumps <= 0.3:
+        raise ValueError(f"blob: lumps must lie in [0, 0.3], got {lumps}")
+    end = math.radians(cut)
+    h = height / (1.0 - math.cos(end))
+
+    def fn(u, v):
+        phi, theta = end * np.asarray(u, dtype=np.float64), np.asarray(v, dtype=np.float64)
+        rho = 1.0 + lumps * np.cos(2.0 * theta) * np.sin(phi) ** 2 * (1.0 + np.cos(phi))
+        x = a * rho * np.sin(phi) * np.cos(theta)
+        y = b * rho * np.sin(phi) * np.sin(theta)
+        z = h * (np.cos(phi) - math.cos(end))
+        return np.stack([x, y, z], axis=-1)
+
+    return Surface.parametric(fn, (0.0, 1.0), (0.0, 2.0 * math.pi), chord_tol=chord_tol, name="blob")
+
+
 BUILDERS: dict[str, Callable[..., Surface]] = {
     "roof": roof,
     "plane": plane,
@@ -273,6 +435,9 @@ BUILDERS: dict[str, Callable[..., Surface]] = {
     "random_surface": random_surface,
     "admirant": admirant,
     "parabolic": parabolic,
+    "oculus": oculus,
+    "overhang": overhang,
+    "blob": blob,
 }
 """Surface builders by name."""
 

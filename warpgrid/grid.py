@@ -35,6 +35,15 @@ def rod_lengths(nodes: np.ndarray, rods: np.ndarray) -> np.ndarray:
     return np.linalg.norm(nodes[rods[:, 1]] - nodes[rods[:, 0]], axis=1)
 
 
+def _triangles(faces, name: str) -> np.ndarray:
+    """(T, 3) int64 triangles from ``faces`` (None or empty: none)."""
+    out = np.asarray(np.zeros((0, 3)) if faces is None else faces, dtype=np.int64)
+    out = out.reshape(0, 3) if out.size == 0 else out
+    if out.ndim != 2 or out.shape[1] != 3:
+        raise GridError(f"Grid: {name} must have shape (T, 3), got {out.shape}")
+    return out
+
+
 @dataclass
 class Grid:
     """A structural grid on a surface.
@@ -67,6 +76,11 @@ class Grid:
         from the surface normal like ``faces``. ``faces`` keeps only whole regular faces, so the
         shape indices Qt / Qq stay meaningful; ``faces`` and ``boundary_faces`` together cover the
         grid's part of the surface. Empty for an untrimmed grid.
+    seam_faces : (S, 3) int64
+        Triangles of the seams (``warpgrid.growth.seams``): where parts of a front met, the gap
+        between them closed by a band of triangles, counter-clockwise like ``faces``; their nodes
+        and rods are the grid's. ``faces``, ``boundary_faces`` and ``seam_faces`` together cover
+        the grid's part of the surface; ``meta["seams"]`` describes each seam. Empty without seams.
     """
 
     nodes: np.ndarray
@@ -80,6 +94,7 @@ class Grid:
     method: str = ""
     meta: dict = field(default_factory=dict)
     boundary_faces: np.ndarray | None = None
+    seam_faces: np.ndarray | None = None
 
     def __post_init__(self):
         self.nodes = np.asarray(self.nodes, dtype=np.float64).reshape(-1, 3)
@@ -93,19 +108,22 @@ class Grid:
         self.rounds = checks.shaped(self.rounds, "rounds", "Grid", shape=(n,), dtype=np.int64, fill=0)
         self.boundary_rods = checks.shaped(self.boundary_rods, "boundary_rods", "Grid", shape=(e,), dtype=bool,
                                            fill=False)
-        bf = np.asarray(np.zeros((0, 3)) if self.boundary_faces is None else self.boundary_faces, dtype=np.int64)
-        bf = bf.reshape(0, 3) if bf.size == 0 else bf
-        if bf.ndim != 2 or bf.shape[1] != 3:
-            raise GridError(f"Grid: boundary_faces must have shape (B, 3), got {bf.shape}")
-        self.boundary_faces = bf
+        self.boundary_faces = _triangles(self.boundary_faces, "boundary_faces")
+        self.seam_faces = _triangles(self.seam_faces, "seam_faces")
         checks.positive(self.R, "R", "Grid")
-        for name, idx in (("rods", self.rods), ("faces", self.faces), ("boundary_faces", self.boundary_faces)):
-            checks.index_range(idx, name, "Grid", count=n)
+        for name in ("rods", "faces", "boundary_faces", "seam_faces"):
+            checks.index_range(getattr(self, name), name, "Grid", count=n)
 
     @property
     def rod_lengths(self) -> np.ndarray:
         """(E,) float64 rod lengths [m]."""
         return rod_lengths(self.nodes, self.rods)
+
+    def face_blocks(self) -> tuple[np.ndarray, ...]:
+        """The non-empty face arrays, in order: ``faces``, ``boundary_faces``, ``seam_faces`` (the
+        lattice faces always, even empty); what an exporter writes as one mesh."""
+        extra = tuple(f for f in (self.boundary_faces, self.seam_faces) if len(f))
+        return (self.faces, *extra)
 
     def valence(self) -> np.ndarray:
         """(N,) int64 number of rods at each node."""
@@ -116,6 +134,7 @@ class Grid:
         return (f"Grid({self.method or 'grid'}: {len(self.nodes)} nodes, {len(self.rods)} rods, "
                 f"{len(self.faces)} {kind}"
                 + (f" + {len(self.boundary_faces)} boundary triangles" if len(self.boundary_faces) else "")
+                + (f" + {len(self.seam_faces)} seam triangles" if len(self.seam_faces) else "")
                 + f", R={self.R:g} m)")
 
     # ---- files -------------------------------------------------------------------------------

@@ -33,11 +33,12 @@ FORMATS = {".json": "json", ".obj": "obj", ".3dm": "3dm", ".usd": "usd", ".usda"
 
 def write_usd(grid, path, *, surface=None) -> Path:
     """Write ``grid`` as a static USD stage (the final grid as default values, no time samples):
-    whole faces and boundary triangles in one mesh; ``surface`` (with ``vertices`` and ``faces``)
+    whole faces, boundary and seam triangles in one mesh; ``surface`` (with ``vertices`` and ``faces``)
     under ``/World/Surface`` when given."""
     from ..usd import write_grid
 
-    faces = (grid.faces, grid.boundary_faces) if len(grid.boundary_faces) else grid.faces
+    blocks = grid.face_blocks()
+    faces = blocks if len(blocks) > 1 else grid.faces
     mesh = None if surface is None else (surface.vertices, surface.faces)
     write_grid(path, grid.nodes, grid.rods, faces, surface=mesh)
     return Path(path)

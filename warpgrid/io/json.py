@@ -23,6 +23,8 @@ rounds             (N,) int                    ring or front in which each node 
 boundary_rods      (E,) bool                   rods along the trimmed surface boundary
 boundary_faces     (B, 3) int                  triangles along the trimmed boundary (optional:
                                                absent in files from before trimming, read as none)
+seam_faces         (S, 3) int                  triangles of the seams where fronts met (optional:
+                                               absent in files from before seams, read as none)
 meta               object                      JSON facts about the run (parameters, iteration
                                                counts, warnings); free-form
 =================  ==========================  ==================================================
@@ -61,6 +63,7 @@ def grid_to_dict(grid) -> dict:
         "rounds": grid.rounds.tolist(),
         "boundary_rods": grid.boundary_rods.tolist(),
         "boundary_faces": grid.boundary_faces.tolist(),
+        "seam_faces": grid.seam_faces.tolist(),
         "meta": grid.meta,
     }
 
@@ -90,6 +93,7 @@ def grid_from_dict(data: dict, *, source: str = "grid.json"):
             meta=data.get("meta", {}),
             # files written before trimming existed have no boundary faces
             boundary_faces=np.array(data.get("boundary_faces", []), dtype=np.int64).reshape(-1, 3),
+            seam_faces=np.array(data.get("seam_faces", []), dtype=np.int64).reshape(-1, 3),
         )
     except KeyError as err:
         raise GridError(f"Grid.load: {source} is not a warpgrid grid file (missing {err})") from None

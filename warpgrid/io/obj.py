@@ -1,5 +1,5 @@
 """Wavefront OBJ of a grid, for any CAD or mesh tool: nodes as vertices, whole faces then boundary
-faces as polygons, rods as lines (``l``). Coordinates in metres, 9 significant digits."""
+faces and seam faces as polygons, rods as lines (``l``). Coordinates in metres, 9 significant digits."""
 
 from __future__ import annotations
 
@@ -16,6 +16,9 @@ def obj_text(grid) -> str:
     if len(grid.boundary_faces):
         lines.append("# boundary faces (trimmed at the surface boundary)")
         lines += ["f " + " ".join(str(i + 1) for i in face) for face in grid.boundary_faces]
+    if len(grid.seam_faces):
+        lines.append("# seam faces (where the growth met itself)")
+        lines += ["f " + " ".join(str(i + 1) for i in face) for face in grid.seam_faces]
     lines += [f"l {a + 1} {b + 1}" for a, b in grid.rods]
     return "\n".join(lines) + "\n"
 

@@ -86,7 +86,7 @@ def write_3dm(grid, path, *, schedule=None) -> Path:
     mesh.Vertices.UseDoublePrecisionVertices = True
     for x, y, z in grid.nodes.tolist():
         mesh.Vertices.Add(x, y, z)
-    for face in [*grid.faces.tolist(), *grid.boundary_faces.tolist()]:
+    for face in [f for block in grid.face_blocks() for f in block.tolist()]:
         mesh.Faces.AddFace(*face)
     if mesh.Faces.Count:
         model.Objects.AddMesh(mesh, _on_layer(rhino3dm, faces_layer, "faces"))

@@ -19,6 +19,7 @@ from ..errors import FoldError, GrowthWarning
 from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, HexLattice, RelaxSettings, find_folds, pinned_at_boundary
 from ..sizing import as_schedule
 from ..surface import Surface
+from .defaults import default_centre
 from .run import GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["pbpm", "MODES"]
@@ -50,6 +51,7 @@ def pbpm(
     trim: bool = True,
     merge: float = 0.3,
     extension: float = 3.0,
+    holes: str = "auto",
     progress: Callable[[dict], None] | None = None,
 ):
     """Grow a triangular grid on `surface` by PBPM.
@@ -63,8 +65,9 @@ def pbpm(
         Grid direction [degrees]: ring 1 starts at this angle from the global x axis, measured in
         the tangent plane at the centre (paper 3.2).
     center : (3,) array, optional
-        Centre point [m]; default the surface point nearest the centroid. It must lie within R of
-        the surface.
+        Centre point [m]; default the surface point farthest from the boundary, where a ring grows
+        farthest before it meets the boundary (``warpgrid.methods.defaults.default_centre``; the
+        point nearest the centroid where that is as far). It must lie within R of the surface.
     seed : int
         Seed of the Monte Carlo steps; the same inputs and seed give the same grid.
     device : warp device, optional
@@ -95,6 +98,10 @@ def pbpm(
         With trim: boundary nodes closer than ``merge * R`` to another node are merged.
     extension : float
         With trim: width of the growth band beyond the boundary, in rod lengths (paper: 2-3).
+    holes : "auto", "open" or "cap"
+        With trim: whether the grid grows across a hole (a cap for growth only, trimmed away) or
+        round it (an oculus is open sky); "auto" leaves open the holes with steep walls (see
+        ``Surface.extended``).
     progress : callable, optional
         Called after every ring with a dict (ring, nodes, iterations, energy, estimate).
 
@@ -116,7 +123,7 @@ def pbpm(
     schedule = as_schedule(sizing)
 
     center_world = _centre(surface, center, R)
-    run = GrowthRun(surface, growth_surface(surface, extension * R if trim else 0.0), R, HexLattice,
+    run = GrowthRun(surface, growth_surface(surface, extension * R if trim else 0.0, holes), R, HexLattice,
                     settings=settings, seed=seed, recorder=recorder)
     rings = _Rings(run, schedule, keep_moving, on_fold, progress)
     rings.start(center_world, alpha)
@@ -268,7 +275,7 @@ def _final_relaxation(run: GrowthRun, rings: _Rings, settings: RelaxSettings, se
 
 def _centre(surface: Surface, center, R: float) -> np.ndarray:
     if center is None:
-        return surface.centroid_point()
+        return default_centre(surface)
     center = np.asarray(center, dtype=np.float64)
     if center.shape != (3,) or not np.all(np.isfinite(center)):
         raise ValueError(f"pbpm: center must be a finite (3,) point, got {center!r}")

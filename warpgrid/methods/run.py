@@ -20,13 +20,14 @@ from ..surface import Surface
 __all__ = ["GrowthRun", "check_surface_and_R", "growth_surface"]
 
 
-def growth_surface(surface: Surface, margin: float) -> Surface:
+def growth_surface(surface: Surface, margin: float, holes: str = "auto") -> Surface:
     """The surface a grid grows on: `surface` extended `margin` metres beyond its boundary (the
-    grid is trimmed at the true boundary afterwards), or `surface` itself for margin 0 or a closed
-    surface. Both share one local frame."""
+    grid is trimmed at the true boundary afterwards; `holes` capped for growth or left open, see
+    ``Surface.extended``), or `surface` itself for margin 0 or a closed surface. Both share one
+    local frame."""
     if margin <= 0.0 or not surface.boundary_loops:
         return surface
-    return surface.extended(margin)
+    return surface.extended(margin, holes=holes)
 
 
 def check_surface_and_R(surface, R, where: str, device=None) -> tuple[Surface, float]:

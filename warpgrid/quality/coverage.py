@@ -25,8 +25,8 @@ PLANE_TOLERANCE = 1e-3
 
 
 def grid_triangles(grid) -> np.ndarray:
-    """(T, 3) int triangles of a grid: its faces (quads split along the 0-2 diagonal) and its
-    boundary faces."""
+    """(T, 3) int triangles of a grid: its faces (quads split along the 0-2 diagonal), its
+    boundary faces and its seam faces."""
     parts = []
     faces = getattr(grid, "faces", None)
     if faces is not None:
@@ -34,9 +34,10 @@ def grid_triangles(grid) -> np.ndarray:
         if faces.size:
             faces = faces.reshape(len(faces), -1)
             parts += [faces[:, [0, k, k + 1]] for k in range(1, faces.shape[1] - 1)]
-    extra = getattr(grid, "boundary_faces", None)
-    if extra is not None and np.asarray(extra).size:
-        parts.append(np.asarray(extra, dtype=np.int64).reshape(-1, 3))
+    for name in ("boundary_faces", "seam_faces"):
+        extra = getattr(grid, name, None)
+        if extra is not None and np.asarray(extra).size:
+            parts.append(np.asarray(extra, dtype=np.int64).reshape(-1, 3))
     return np.concatenate(parts) if parts else np.zeros((0, 3), dtype=np.int64)
 
 

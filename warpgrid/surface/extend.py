@@ -4,7 +4,7 @@
 the generator where there is one and the result is sound (:mod:`.domain`), else the band
 extrapolated from the mesh (:mod:`.band`). The extension is attached to the core along its
 boundary (:func:`attach`), checked for open edges, bad winding, short reach, creases and folds,
-and holes it could not fill are capped.
+and the holes it could not fill are capped for growth or left open (:func:`caps_hole`).
 """
 
 from __future__ import annotations
@@ -35,10 +35,19 @@ from .mesh import (
 if TYPE_CHECKING:
     from .surface import Surface
 
-__all__ = ["METHODS", "Extension", "extend", "is_hole"]
+__all__ = ["HOLES", "METHODS", "STEEP_WALL", "Extension", "caps_hole", "extend", "is_hole"]
 
 METHODS = ("auto", "domain", "band")
 """The ``method`` values of :meth:`Surface.extended`."""
+
+HOLES = ("auto", "open", "cap")
+"""The ``holes`` values of :meth:`Surface.extended`: cap a hole for growth only where its wall is
+gentle, always, or never."""
+
+STEEP_WALL = 30.0
+"""Degrees: a hole whose wall leaves the rim steeper than this (the mean angle between the surface
+normal along the rim and the hole's own axis) is an oculus, left open by ``holes="auto"``; a cap
+across it would meet the wall at a crease the grid cannot follow."""
 
 
 class Extension(NamedTuple):
@@ -52,7 +61,7 @@ class Extension(NamedTuple):
     """``"domain"``, ``"footprint"``, ``"band"`` or ``"none"`` (see :meth:`Surface.extended`)."""
 
 
-def extend(core: Surface, margin: float, method: str = "auto") -> Surface:
+def extend(core: Surface, margin: float, method: str = "auto", holes: str = "auto") -> Surface:
     """``core`` continued ``margin`` metres beyond each boundary loop (see :meth:`Surface.extended`)."""
     who = "Surface.extended"
     margin = positive(margin, "margin", who)
@@ -60,7 +69,7 @@ def extend(core: Surface, margin: float, method: str = "auto") -> Surface:
         raise GridError(f"{who}: method must be 'auto', 'domain' or 'band', got {method!r}")
     name = f"{core.name}+{margin:g}m"
     if not core.boundary_loops:
-        return _finish(core, core.vertices, core.faces, name, margin, "none", [])
+        return _finish(core, core.vertices, core.faces, name, margin, "none", [], holes)
     widths = loop_widths(core, margin)
     problem = "it has no generator"
     gen = core.generator
@@ -79,11 +88,11 @@ def extend(core: Surface, margin: float, method: str = "auto") -> Surface:
             loops = boundary_loops(faces, len(vertices))
             problem = _problem(core, vertices, faces, loops, widths, check_reach=kind == "domain")
             if problem is None:
-                return _finish(core, vertices, faces, name, margin, kind, loops)
+                return _finish(core, vertices, faces, name, margin, kind, loops, holes)
     if method == "domain":
         raise GridError(f"{who}: cannot extend {core.name!r} through its generator: {problem}")
     vertices, faces = attach(core, *mesh_band(core, widths))
-    return _finish(core, vertices, faces, name, margin, "band", boundary_loops(faces, len(vertices)))
+    return _finish(core, vertices, faces, name, margin, "band", boundary_loops(faces, len(vertices)), holes)
 
 
 def is_hole(x: np.ndarray, normals: np.ndarray, *, min_normal: float = 0.0) -> tuple[bool, np.ndarray, float]:
@@ -100,6 +109,21 @@ def is_hole(x: np.ndarray, normals: np.ndarray, *, min_normal: float = 0.0) -> t
     area, nn = float(np.linalg.norm(area_vec)), float(np.linalg.norm(mean_normal))
     hole = len(x) >= 3 and nn > min_normal and area_vec @ mean_normal < -0.25 * area * nn
     return bool(hole), c, area
+
+
+def caps_hole(x: np.ndarray, normals: np.ndarray, holes: str = "auto") -> bool:
+    """Whether the hole with rim ``x`` (K, 3) and surface ``normals`` (K, 3) along it is capped for
+    growth: always (``"cap"``), never (``"open"``), or (``"auto"``) where its wall is gentle, the
+    mean angle between the rim's normals and the hole's axis (its vector area's direction) under
+    :data:`STEEP_WALL` degrees."""
+    if holes != "auto":
+        return holes == "cap"
+    c = x.mean(axis=0)
+    axis = -0.5 * np.cross(x - c, np.roll(x, -1, axis=0) - c).sum(axis=0)  # along the surface normal
+    axis /= max(float(np.linalg.norm(axis)), 1e-300)
+    unit = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    wall = np.degrees(np.arccos(np.clip(unit @ axis, -1.0, 1.0)))
+    return bool(wall.mean() < STEEP_WALL)
 
 
 def loop_widths(core: Surface, margin: float) -> np.ndarray:
@@ -201,12 +225,12 @@ def _problem(core: Surface, vertices, faces, loops, widths, *, check_reach: bool
     return None
 
 
-def _finish(core: Surface, vertices, faces, name: str, margin: float, method: str, loops) -> Surface:
-    """The extension as a surface of the core's class, frame and device, holes capped; ``loops``
-    are the boundary vertex loops of (vertices, faces)."""
+def _finish(core: Surface, vertices, faces, name: str, margin: float, method: str, loops, holes: str) -> Surface:
+    """The extension as a surface of the core's class, frame and device, holes capped as ``holes``
+    says (:func:`caps_hole`); ``loops`` are the boundary vertex loops of (vertices, faces)."""
     vertices, faces = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
     normals = vertex_normals(vertices, faces)
-    capped = _cap_holes(vertices, faces, normals, loops)
+    capped = _cap_holes(vertices, faces, normals, loops, holes)
     if capped is not None:  # the mesh changed: the surface measures it afresh
         vertices, faces = capped
         normals = loops = None
@@ -222,20 +246,21 @@ def _finish(core: Surface, vertices, faces, name: str, margin: float, method: st
     )
 
 
-def _cap_holes(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, loops) -> tuple | None:
-    """The mesh with the holes the band could not fill closed by a fan from each hole's centroid,
-    or None where it has no hole; ``normals`` and ``loops`` are its vertex normals and boundary
-    vertex loops.
+def _cap_holes(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, loops, holes: str) -> tuple | None:
+    """The mesh with the holes the band could not fill closed by a fan from each hole's centroid
+    where :func:`caps_hole` says so, or None where it caps none; ``normals`` and ``loops`` are its
+    vertex normals and boundary vertex loops.
 
-    A grid must grow across a hole (an oculus) to reach the far side; the cap only carries it
-    there and is trimmed away with the rest of the extension. Fans suit convex-ish holes, which
-    is what a band leaves of a hole it shrank.
+    A capped hole carries the grid across to the far side, the lattice running on as if the hole
+    were not there; the cap is trimmed away with the rest of the extension. Fans suit convex-ish
+    holes, which is what a band leaves of a hole it shrank. An open hole (an oculus) makes the
+    grid grow round it, and the growth closes with a seam where it meets itself.
     """
     new_vertices, new_faces = [vertices], [faces]
     count = len(vertices)
     for loop in loops:
         hole, c, _ = is_hole(vertices[loop], normals[loop])
-        if not hole:
+        if not hole or not caps_hole(vertices[loop], normals[loop], holes):
             continue
         new_vertices.append(c[None])
         # the loop runs with the surface on its left, so the cap (on its right) runs backwards

@@ -31,7 +31,7 @@ from ..checks import points as checked_points
 from ..checks import positive, value_range
 from ..errors import GridError
 from ..geometry.distance import SegmentIndex
-from .extend import METHODS, Extension, extend
+from .extend import HOLES, METHODS, Extension, extend
 from .footprint import clipped_grid, footprint_polygon
 from .mesh import barycentric, boundary_loops, clean_oriented, face_areas, frozen, vertex_curvature, vertex_normals
 from .read import read_mesh
@@ -49,7 +49,7 @@ class _Shared:
     def __init__(self):
         self.wp_meshes: dict[str, tuple[wp.Mesh, wp.array, wp.array]] = {}
         self.views: dict[str, Surface] = {}
-        self.extensions: dict[tuple[float, str], Surface] = {}
+        self.extensions: dict[tuple[float, str, str], Surface] = {}
         self.vertex_curvature: np.ndarray | None = None
         self.mean_abs_curvature: float | None = None
         self.segment_index: SegmentIndex | None = None
@@ -574,7 +574,7 @@ class Surface:
         mask[: len(self.core.faces)] = True
         return mask
 
-    def extended(self, margin: float, *, method: str = "auto") -> Surface:
+    def extended(self, margin: float, *, method: str = "auto", holes: str = "auto") -> Surface:
         """This surface continued ``margin`` metres beyond each boundary loop.
 
         A grid grows on the extension (the paper extends by 2-3 R) and is
@@ -619,6 +619,14 @@ class Surface:
         but can for strongly concave ones. On a closed surface the result is a
         copy with method ``"none"``.
 
+        What is left of a hole is either capped (a fan from its centroid: a grid
+        grows across it, the lattice running on as if the hole were not there,
+        and is trimmed at the rim) or left open (a grid grows round it, and where
+        it meets itself on the far side a seam closes it). ``holes="auto"`` caps
+        a hole whose wall is gentle and leaves open one whose wall leaves the rim
+        steeper than :data:`~warpgrid.surface.extend.STEEP_WALL` degrees (an
+        oculus: a cap there would crease the growth surface).
+
         Parameters
         ----------
         margin : float
@@ -627,6 +635,8 @@ class Surface:
             ``"auto"`` uses the generator where there is one and it works,
             else the band; ``"domain"`` raises instead of falling back;
             ``"band"`` always extrapolates the mesh.
+        holes : {"auto", "open", "cap"}, optional
+            Whether the holes are capped for growth (see above).
 
         Returns
         -------
@@ -639,17 +649,19 @@ class Surface:
         Raises
         ------
         GridError
-            On a bad ``margin`` or ``method``, or when ``method="domain"`` and
-            the generator cannot extend the surface.
+            On a bad ``margin``, ``method`` or ``holes``, or when ``method="domain"``
+            and the generator cannot extend the surface.
         """
         if self._extension is not None:
-            return self._extension.core.extended(margin, method=method).on(self._device)
+            return self._extension.core.extended(margin, method=method, holes=holes).on(self._device)
         margin = positive(margin, "margin", "Surface.extended")
         if method not in METHODS:
             raise GridError(f"Surface.extended: method must be 'auto', 'domain' or 'band', got {method!r}")
-        ext = self._shared.extensions.get((margin, method))
+        if holes not in HOLES:
+            raise GridError(f"Surface.extended: holes must be 'auto', 'open' or 'cap', got {holes!r}")
+        ext = self._shared.extensions.get((margin, method, holes))
         if ext is None:
-            ext = self._shared.extensions[margin, method] = extend(self, margin, method)
+            ext = self._shared.extensions[margin, method, holes] = extend(self, margin, method, holes)
         return ext.on(self._device)
 
     def __repr__(self) -> str:
