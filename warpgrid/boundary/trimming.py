@@ -3,6 +3,7 @@ orchestration of classify, cut and merge, and the assembly of the trimmed grid."
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -42,8 +43,8 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
     ----------
     grid : Grid
         Nodes on (an extension of) ``surface``; faces counter-clockwise seen from the surface normal
-        (triangles or quads; a grid wound the other way is handled and keeps its winding). Trim an
-        untrimmed grid: the ``boundary_faces`` of an input grid are not carried over.
+        (triangles or quads, and seam triangles; a grid wound the other way is handled and keeps its
+        winding). Trim an untrimmed grid: the ``boundary_faces`` of an input grid are not carried over.
     surface : Surface
         The true surface, world coordinates, with its ``boundary_loops``. Given an extended
         surface (``Surface.extended``), its ``core`` is the true one.
@@ -59,8 +60,8 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
         A new grid (same method and R): the inside nodes (original order), then the boundary
         nodes (``rounds`` -1, lattice copied from the inside end of their rod); rods cut to their
         inside pieces (they keep their ``rod_rest``), boundary rods along every loop
-        (``boundary_rods`` True, ``rod_rest`` R); whole faces in ``faces``, the clipped faces
-        triangulated in ``boundary_faces``. ``meta["trim"]`` holds ``merge``, ``boundary_nodes``
+        (``boundary_rods`` True, ``rod_rest`` R); whole faces in ``faces``, whole seam triangles in
+        ``seam_faces``, the clipped faces (seam ones too) triangulated in ``boundary_faces``. ``meta["trim"]`` holds ``merge``, ``boundary_nodes``
         (nodes on the boundary), ``merged`` (merges done), ``dropped_nodes`` (input nodes removed),
         ``corner_nodes``, ``boundary_faces``, ``short_rods`` (rods at a boundary node still under
         ``merge R`` where a merge would have folded a face), ``removed_rods`` (see Notes),
@@ -123,6 +124,8 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
     surface = getattr(surface, "core", surface)  # an extended surface is trimmed at its core
     if not surface.boundary_loops:
         return grid
+    lattice_faces = len(grid.faces)
+    grid = _with_seam_faces(grid)
     R = float(grid.R)
     X = np.asarray(grid.nodes, dtype=np.float64)
     N = len(X)
@@ -140,22 +143,36 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
     merger = Merge(nodes, faces, rods, flags, _unit_face_normals(X, edges.faces), loops,
                    max(merge * R, tol.coincident), tol.area, edges.width)
     merger.run()
-    return _assemble(grid, merger, sides, edges, faces.repaired, pieces.unmatched, rests, loops, tol, merge)
+    return _assemble(grid, merger, sides, edges, faces.repaired, pieces.unmatched, rests, loops, tol, merge,
+                     lattice_faces)
+
+
+def _with_seam_faces(grid):
+    """``grid`` with its seam triangles after its faces, so they are cut like the others; in a quad
+    grid a triangle (a, b, c) rides as the quad (a, b, c, c), whose fourth side has no length."""
+    seams = getattr(grid, "seam_faces", None)
+    if seams is None or not len(seams):
+        return grid
+    width = grid.faces.shape[1]
+    padded = np.concatenate([seams, np.repeat(seams[:, -1:], width - 3, axis=1)], axis=1)
+    return dataclasses.replace(grid, faces=np.concatenate([grid.faces, padded]), seam_faces=None)
 
 
 # ---- assembly -------------------------------------------------------------------------------------
 
 
 def _assemble(grid, merger: Merge, sides, edges, repaired: int, unmatched: int, rests, loops: BoundaryLoops,
-              tol: Tolerances, merge: float):
+              tol: Tolerances, merge: float, lattice_faces: int):
     """The trimmed Grid from the merged cut grid: final polygons and rods, unused nodes dropped,
-    nodes renumbered, ``meta["trim"]``; warns about inconsistencies."""
+    nodes renumbered, ``meta["trim"]``; warns about inconsistencies. Input faces from
+    ``lattice_faces`` on are seam triangles."""
     nodes, N, R = merger.nodes, len(sides.inside), float(grid.R)
     final = merger.union.roots().copy()
     block, kept, slivers = _final_polygons(merger, final)
     chords = _drop_slivers(kept, slivers, nodes.pos, len(nodes))
     whole_faces, tris, outlines, dropped_faces = _triangulate_kept(kept, nodes.pos, merger.triangulate, R)
-    whole_faces = _whole_faces(merger.faces.whole, block, whole_faces)
+    whole_faces, source = _whole_faces(merger.faces.whole, block, whole_faces)
+    seam = np.asarray(merger.faces.regular, dtype=np.int64).reshape(-1)[source] >= lattice_faces
     rods, rests, flags, gone = _final_rods(merger, final, rests, chords, whole_faces, outlines, loops, tol)
     short_rods = _short_rods(rods, nodes, merge * R)
     used = _used_nodes(rods, whole_faces, tris, sides.inside, final, N)
@@ -166,6 +183,7 @@ def _assemble(grid, merger: Merge, sides, edges, repaired: int, unmatched: int, 
     out_tris = new_index[tris]
     if edges.flip:
         out_faces, out_tris = out_faces[:, ::-1], out_tris[:, ::-1]
+    out_faces, out_seams = out_faces[~seam], out_faces[seam][:, :3]
     if repaired or dropped_faces or unmatched:
         warnings.warn(
             f"trim: {repaired} faces clipped by the fallback polygon, {dropped_faces} dropped as "
@@ -180,6 +198,7 @@ def _assemble(grid, merger: Merge, sides, edges, repaired: int, unmatched: int, 
         "dropped_nodes": int(N - np.count_nonzero(used[:N])),
         "corner_nodes": int(np.count_nonzero(nodes.is_corner[used])),
         "boundary_faces": len(out_tris),
+        "seam_faces": len(out_seams),
         "short_rods": short_rods,
         "removed_rods": int(np.count_nonzero(merger.removed)) + gone,
         "repaired_faces": int(repaired),
@@ -187,7 +206,7 @@ def _assemble(grid, merger: Merge, sides, edges, repaired: int, unmatched: int, 
     }
     return Grid(nodes=nodes.pos[used], rods=out_rods, faces=out_faces, R=grid.R, rod_rest=out_rest,
                 lattice=nodes.lattice[used], rounds=nodes.rounds[used], boundary_rods=out_flag,
-                method=grid.method, meta=meta, boundary_faces=out_tris)
+                method=grid.method, meta=meta, boundary_faces=out_tris, seam_faces=out_seams)
 
 
 def _unit_face_normals(X, faces):
@@ -280,10 +299,11 @@ def _triangulate_kept(kept: dict, pos, triangulate, R: float):
 
 def _whole_faces(rows, block, kept_whole: dict):
     """(F', width) the whole faces in polygon order: the untouched ``block`` (rows of ``rows``)
-    and the kept ones."""
+    and the kept ones; and (F',) their polygon indices."""
     p = np.concatenate([block, np.array(list(kept_whole), dtype=np.int64)])
     kept_rows = np.array(list(kept_whole.values()), dtype=np.int64).reshape(-1, rows.shape[1])
-    return np.concatenate([rows[block], kept_rows])[np.argsort(p, kind="stable")]
+    order = np.argsort(p, kind="stable")
+    return np.concatenate([rows[block], kept_rows])[order], p[order]
 
 
 def _side_uses(whole_faces, outlines, key, M: int):

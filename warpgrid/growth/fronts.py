@@ -1,5 +1,7 @@
-"""Checks on a growing front: which predicted nodes landed on the surface, and whether a relaxed
-front folded over itself or overlapped the grid (where PBPM breaks down, paper 4.2.2)."""
+"""Checks on a growing front: which predicted nodes landed on the surface, whether a relaxed front
+met another part of the grid (a ring wrapping round a hole meets itself: a seam closes the gap,
+``growth.seams``), and whether it folded over itself or overlapped the grid (where PBPM breaks
+down, paper 4.2.2)."""
 
 from __future__ import annotations
 
@@ -7,11 +9,20 @@ import numpy as np
 import warp as wp
 
 from ..kernels.closest import project_kernel
+from .nodes import NODE_UNBORN
 
-__all__ = ["project_front", "find_folds", "pinned_at_boundary", "surface_normals"]
+__all__ = ["project_front", "find_folds", "meeting", "pinned_at_boundary", "surface_normals"]
 
 # Closer than this (times R) and not linked: two nodes overlap.
 OVERLAP_FRACTION = 0.5
+
+MEET_FRACTION = 0.7
+"""Times R: a new node this close to an unlinked node far away in the lattice has met another part
+of the front (at most the overlap radius plus half the skin, which the neighbour lists hold)."""
+
+MEET_STEPS = 3
+"""Lattice steps: nodes at least this far apart in the lattice but close on the surface belong to
+different parts of the front (nearer ones, crowding in a shrinking ring, are a fold)."""
 
 
 def project_front(mesh: wp.Mesh, points: np.ndarray, R: float, device) -> tuple[np.ndarray, np.ndarray]:
@@ -43,6 +54,28 @@ def find_folds(growth, surface, ids: np.ndarray, R: float, relaxer) -> dict | No
     if not flipped and not len(overlaps):
         return None
     return {"flipped": int(flipped), "overlaps": int(len(overlaps)), "nodes": overlaps.tolist()[:20]}
+
+
+def meeting(growth, ids: np.ndarray, context: np.ndarray, R: float, relaxer) -> np.ndarray:
+    """The new nodes of `ids` (movers of `relaxer`'s last round) where the front met another part
+    of the grid: each has, among the placed `context` nodes, one closer than ``MEET_FRACTION R``
+    that is ``MEET_STEPS`` or more lattice steps away; of two new nodes that meet, both.
+
+    These nodes are stopped before they fold; the gap they leave is closed by a seam. Returns
+    their ids (sorted)."""
+    ids = np.asarray(ids, dtype=np.int64)
+    s = relaxer.settings
+    radius = min(MEET_FRACTION, s.overlap + 0.5 * s.skin) * R
+    flagged = ids[relaxer.overlapping(ids, radius)] if len(ids) else ids
+    if not len(flagged):
+        return np.zeros(0, dtype=np.int64)
+    context = np.asarray(context, dtype=np.int64)
+    context = context[growth.state[context] != NODE_UNBORN]
+    gap = np.linalg.norm(growth.positions(flagged)[:, None] - growth.positions(context)[None], axis=2)
+    far = growth.lattice.steps(growth.coords[flagged][:, None], growth.coords[context][None]) >= MEET_STEPS
+    met = (gap < radius) & far
+    partners = context[met.any(axis=0)]
+    return np.union1d(flagged[met.any(axis=1)], np.intersect1d(partners, ids))
 
 
 def surface_normals(surface, points: np.ndarray) -> np.ndarray:

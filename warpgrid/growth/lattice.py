@@ -40,6 +40,12 @@ class HexLattice:
         return np.array(out, dtype=np.int64)
 
     @staticmethod
+    def steps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Lattice steps between coordinates a and b (broadcast, (..., 2)): the hex distance."""
+        d = np.asarray(a, dtype=np.int64) - np.asarray(b, dtype=np.int64)
+        return (np.abs(d[..., 0]) + np.abs(d[..., 1]) + np.abs(d[..., 0] + d[..., 1])) // 2
+
+    @staticmethod
     def planar(coords: np.ndarray) -> np.ndarray:
         """(N, 2) positions of the unit lattice in its plane."""
         q, r = np.asarray(coords, dtype=np.float64).reshape(-1, 2).T
@@ -65,6 +71,12 @@ class QuadLattice:
         """(N,) chequerboard colour (i + j) mod 2."""
         coords = np.asarray(coords).reshape(-1, 2)
         return (coords[:, 0] + coords[:, 1]) % 2
+
+    @staticmethod
+    def steps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Lattice steps between coordinates a and b (broadcast, (..., 2)): |di| + |dj|."""
+        d = np.asarray(a, dtype=np.int64) - np.asarray(b, dtype=np.int64)
+        return np.abs(d[..., 0]) + np.abs(d[..., 1])
 
     @staticmethod
     def planar(coords: np.ndarray) -> np.ndarray:

@@ -16,7 +16,17 @@ import numpy as np
 
 from ..boundary import inside
 from ..errors import FoldError, GrowthWarning
-from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, HexLattice, RelaxSettings, find_folds, pinned_at_boundary
+from ..growth import (
+    NODE_FIXED,
+    NODE_FREE,
+    NODE_UNBORN,
+    HexLattice,
+    RelaxSettings,
+    close_seams,
+    find_folds,
+    meeting,
+    pinned_at_boundary,
+)
 from ..sizing import as_schedule
 from ..surface import Surface
 from .defaults import default_centre
@@ -26,6 +36,9 @@ __all__ = ["pbpm", "MODES"]
 
 MODES = ("default", "paper")
 ON_FOLD = ("stop", "raise", "warn")
+
+MEET_PASSES = 3
+"""Rounds of stopping met nodes and relaxing the rest again, per ring."""
 
 FINAL_BAND = 1.05
 """The final relaxation keeps the growth-band nodes within this many R of the true boundary: one
@@ -150,7 +163,10 @@ def pbpm(
     }
     meta.update(run.run_meta(trim))
     meta["extension"] = float(extension) if trim else 0.0
-    return run.finish(run.grid("pbpm", meta), trim=trim, merge=merge)
+    grid = run.grid("pbpm", meta)
+    if rings.sites:
+        grid = close_seams(grid, run.surface, surface, np.concatenate(rings.sites))
+    return run.finish(grid, trim=trim, merge=merge)
 
 
 @dataclass
@@ -166,6 +182,7 @@ class _Rings:
     ids: list = field(default_factory=list)  # node ids per ring, ring 0 the centre
     info: list = field(default_factory=list)
     folds: list = field(default_factory=list)
+    sites: list = field(default_factory=list)  # (M, 3) world positions of nodes stopped where fronts met
     stop_reason: str = "max_rings"
 
     def start(self, center_world: np.ndarray, alpha: float):
@@ -208,6 +225,7 @@ class _Rings:
         pinned = pinned_at_boundary(growth, surface, ids, R, error=0.0 if surface is not run.truth else 0.01 * R)
         growth.set_state(pinned, NODE_UNBORN)
         ids = np.setdiff1d(ids, pinned)
+        ids, result = self._stop_meeting(ids, np.setdiff1d(movers, pinned), context, result)
         self.ids.append(ids)
 
         fold = find_folds(growth, surface, ids, R, run.relaxer)
@@ -219,6 +237,23 @@ class _Rings:
         if self.progress is not None:
             self.progress(dict(info, total_nodes=growth.alive_count))
         return not fold or self._on_fold(fold, ids)
+
+    def _stop_meeting(self, ids: np.ndarray, movers: np.ndarray, context: np.ndarray, result):
+        """Stop the new nodes that met another part of the grid (a ring wrapping round a hole meets
+        itself) and relax the rest again without them; their places are the seam's sites. Returns
+        the ring's remaining ids and the last relaxation's result."""
+        run, growth = self.run, self.run.growth
+        for _ in range(MEET_PASSES):
+            met = meeting(growth, ids, context, run.R, run.relaxer)
+            if not len(met):
+                break
+            self.sites.append(run.surface.to_world(growth.positions(met)))
+            growth.set_state(met, NODE_UNBORN)
+            ids, movers = np.setdiff1d(ids, met), np.setdiff1d(movers, met)
+            growth.set_state(movers, NODE_FREE)
+            result = run.relax(movers, context, round_index=self.k, label=f"ring {self.k}, stopped where it met")
+            growth.set_state(movers, NODE_FIXED)
+        return ids, result
 
     def _predict(self, k: int, rest: float) -> tuple[np.ndarray, np.ndarray]:
         """Lattice coordinates of ring k and their predicted positions (local frame): ring 1 laid

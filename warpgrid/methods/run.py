@@ -14,7 +14,7 @@ import numpy as np
 from ..boundary import trim as trim_grid
 from ..checks import positive
 from ..grid import Grid
-from ..growth import Growth, GrowthRecording, Relaxer, RelaxResult, RelaxSettings, project_front
+from ..growth import Growth, GrowthRecording, Relaxer, RelaxResult, RelaxSettings, project_front, seam_report
 from ..surface import Surface
 
 __all__ = ["GrowthRun", "check_surface_and_R", "growth_surface"]
@@ -99,10 +99,12 @@ class GrowthRun:
         return self.growth.to_grid(self.surface, self.R, method=method, meta=meta)
 
     def finish(self, grid: Grid, *, trim: bool, merge: float) -> Grid:
-        """Trim `grid` at the true boundary (if asked) and record it as the last time code."""
+        """Trim `grid` at the true boundary (if asked), describe its seams in ``meta["seams"]``
+        (``growth.seam_report``) and record it as the last time code."""
         if trim:
             start = time.perf_counter()
             grid = trim_grid(grid, self.truth, merge=merge)
             grid.meta["trim_seconds"] = time.perf_counter() - start
+        grid.meta["seams"] = seam_report(grid)
         self.track.finish(grid)
         return grid
