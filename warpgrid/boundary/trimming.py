@@ -60,10 +60,11 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
         A new grid (same method and R): the inside nodes (original order), then the boundary
         nodes (``rounds`` -1, lattice copied from the inside end of their rod); rods cut to their
         inside pieces (they keep their ``rod_rest``), boundary rods along every loop
-        (``boundary_rods`` True, ``rod_rest`` R); whole faces in ``faces``, whole seam triangles in
-        ``seam_faces``, the clipped faces (seam ones too) triangulated in ``boundary_faces``. ``meta["trim"]`` holds ``merge``, ``boundary_nodes``
-        (nodes on the boundary), ``merged`` (merges done), ``dropped_nodes`` (input nodes removed),
-        ``corner_nodes``, ``boundary_faces``, ``short_rods`` (rods at a boundary node still under
+        (``boundary_rods`` True, ``rod_rest`` R); whole faces in ``faces``, whole seam triangles
+        in ``seam_faces``, the clipped faces (seam ones too) triangulated in ``boundary_faces``.
+        ``meta["trim"]`` holds ``merge``, ``boundary_nodes`` (nodes on the boundary), ``merged``
+        (merges done), ``dropped_nodes`` (input nodes removed),
+        ``corner_nodes``, ``boundary_faces``, ``seam_faces``, ``short_rods`` (rods at a boundary node still under
         ``merge R`` where a merge would have folded a face), ``removed_rods`` (see Notes),
         ``repaired_faces`` (faces clipped by the fallback polygon, see Notes) and
         ``reclassified`` (nodes near the boundary where the side test overrode :func:`inside`).

@@ -50,7 +50,7 @@ MIN_SPACING = 0.55
 MIN_ANGLE = 15.0
 """Degrees: no seam triangle has a smaller angle."""
 
-LONGEST = 2.0
+LONGEST = 1.5
 """Times R: no seam rod is longer."""
 
 OUTSIDE = 1.0
@@ -284,7 +284,8 @@ class _Front:
         p = closest[0]
         if face[0] < 0 or dist[0] > 0.5 * self.R or self.surface.distance_to_boundary(p[None])[0] < 1e-3 * self.R:
             return None
-        if not inside(p[None], self.truth, self.R)[0] and self.truth.distance_to_boundary(p[None])[0] > OUTSIDE * self.R:
+        beyond = not inside(p[None], self.truth, self.R)[0]
+        if beyond and self.truth.distance_to_boundary(p[None])[0] > OUTSIDE * self.R:
             return None
         if self._nearby(p, MIN_SPACING * self.R):
             return None

@@ -19,9 +19,20 @@ from ..checks import positive
 from ..curve import Curve, crossing
 from ..errors import GrowthWarning
 from ..grid import Grid
-from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, QuadLattice, RelaxSettings, pinned_at_boundary, surface_normals
+from ..growth import (
+    NODE_FIXED,
+    NODE_FREE,
+    NODE_UNBORN,
+    QuadLattice,
+    RelaxSettings,
+    close_seams,
+    meeting,
+    pinned_at_boundary,
+    surface_normals,
+)
 from ..sizing import as_schedule
 from ..surface import Surface
+from .defaults import default_curves
 from .run import GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["cbpm", "DIAGONALS"]
@@ -32,7 +43,7 @@ DIAGONALS = ("consistent", "shorter")
 def cbpm(
     surface: Surface,
     R: float,
-    curves,
+    curves=None,
     *,
     triangulate: bool = False,
     diagonal: str = "consistent",
@@ -48,6 +59,7 @@ def cbpm(
     trim: bool = True,
     merge: float = 0.3,
     extension: float = 3.0,
+    holes: str = "auto",
     progress: Callable[[dict], None] | None = None,
 ):
     """Grow a quad (or triangulated) grid on `surface` from two crossing base curves.
@@ -57,8 +69,10 @@ def cbpm(
     surface : Surface
     R : float
         Specified rod length [m].
-    curves : (Curve, Curve) or ((K, 3), (K, 3))
-        Base curves B1 (lattice direction i) and B2 (direction j); pulled onto the surface.
+    curves : (Curve, Curve) or ((K, 3), (K, 3)), optional
+        Base curves B1 (lattice direction i) and B2 (direction j); pulled onto the surface. Default:
+        two perpendicular plane sections through the point farthest from the boundary, at the
+        heading where the shorter of them is longest (``warpgrid.methods.defaults.default_curves``).
     triangulate : bool
         Split every quad into two triangles.
     diagonal : "consistent" or "shorter"
@@ -75,10 +89,16 @@ def cbpm(
         How close the curves must come to count as crossing [m] (default 0.05 R).
     max_fronts : int, optional
         Stop after this many fronts.
-    trim, merge, extension
+    trim, merge, extension, holes
         As for ``pbpm``: grow on the surface extended beyond its boundary (by ``extension * R``
         divided by the sine of the base curves' angle, so the quadrants' parallelograms reach the
         far corners), with the base curves continued onto it, then cut at the true boundary.
+
+    Notes
+    -----
+    Where the growth meets another part of the grid (quadrants growing round a hole from both
+    sides), the meeting nodes stop and a seam closes the gap (``meta["seams"]``, ``seam_faces``;
+    stops with reason "seam").
 
     Returns
     -------
@@ -92,13 +112,13 @@ def cbpm(
     fold_angle = positive(fold_angle, "fold_angle", "cbpm")
     settings = settings or RelaxSettings(tolerance=1e-5, still=1e-6)
     schedule_i, schedule_j = as_schedule(sizing_i), as_schedule(sizing_j)
-    b1, b2 = _base_curves(curves, surface)
+    b1, b2 = _base_curves(default_curves(surface) if curves is None else curves, surface)
     tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", "cbpm")
     origin, s1, s2 = crossing(b1, b2, tolerance=tolerance)
     grow_on = surface
     if trim:
         margin = _covering_margin(surface, b1, b2, s1, s2, origin, extension * R)
-        grow_on = growth_surface(surface, margin)
+        grow_on = growth_surface(surface, margin, holes)
         b1, b2 = _base_curves((b1.extended(2 * margin), b2.extended(2 * margin)), grow_on)
         origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
     run = GrowthRun(surface, grow_on, R, QuadLattice, settings=settings, seed=seed, recorder=recorder)
@@ -134,6 +154,8 @@ def cbpm(
     grid = run.grid("cbpm", meta)
     if fronts.sign0 < 0:  # lattice (i, j) turns clockwise about the surface normal: flip the quads
         grid.faces = grid.faces[:, ::-1].copy()
+    if fronts.sites:
+        grid = close_seams(grid, grow_on, surface, np.concatenate(fronts.sites))
     if triangulate:
         grid = _triangulate(grid, diagonal, R)
     return run.finish(grid, trim=trim, merge=merge)
@@ -153,6 +175,7 @@ class _Fronts:
     stops: list = field(default_factory=list)
     info: list = field(default_factory=list)
     base_counts: dict = field(default_factory=dict)
+    sites: list = field(default_factory=list)  # (M, 3) world positions of nodes stopped where fronts met
 
     def rod_rest(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Rest lengths of the rods between lattice nodes a and b, both (P, 2) (eq. 17): a rod
@@ -197,6 +220,7 @@ class _Fronts:
         nearby = growth.index.get(_band_coords(k))
         result = run.relax(ids, nearby[nearby >= 0], round_index=k, label=f"front {k}")
         growth.set_state(ids, NODE_FIXED)
+        ids = self._stop_meeting(ids, nearby[nearby >= 0], k)
         dropped = self._stop_branches(ids, k)
         growth.set_state(np.array(dropped, dtype=np.int64), NODE_UNBORN)
         info = {"ring": k, "nodes": int(len(ids) - len(dropped)), "dropped": int((~on).sum() + len(dropped)),
@@ -207,6 +231,19 @@ class _Fronts:
         if self.progress is not None:
             self.progress(dict(info, total_nodes=growth.alive_count))
         return True
+
+    def _stop_meeting(self, ids: np.ndarray, context: np.ndarray, k: int) -> np.ndarray:
+        """Stop the nodes of front k that met another part of the grid (listed in ``stops`` with
+        reason "seam", their places the seam's sites); the rest of the front's ids."""
+        run, growth = self.run, self.run.growth
+        met = meeting(growth, ids, context, run.R, run.relaxer)
+        if not len(met):
+            return ids
+        self.sites.append(run.surface.to_world(growth.positions(met)))
+        for c in growth.coords[met]:
+            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "seam"})
+        growth.set_state(met, NODE_UNBORN)
+        return np.setdiff1d(ids, met)
 
     def _stop_branches(self, ids: np.ndarray, k: int) -> list[int]:
         """Nodes of front k whose quad folds, or that are held on the growth surface's edge: their
