@@ -137,7 +137,7 @@ class Scene:
         _unknown(where, method, params, spec["required"] | spec["optional"])
         for name in sorted(spec["required"] - set(params)):
             raise SceneError(f"{where}: missing field {method}.{name}")
-        if method == "cbpm":
+        if method == "cbpm" and "curves" in params:
             _check_curves(where, params["curves"])
         surface = _table(where, data, "surface")
         _unknown(where, "surface", surface, {"builder", "file", "params", "prim"})
@@ -189,7 +189,7 @@ class Scene:
         """Grow the grid of this scene; returns (grid, surface)."""
         surface = surface or self.build_surface()
         params = dict(self.params)
-        if self.method == "cbpm":
+        if self.method == "cbpm" and "curves" in params:  # else cbpm's default base curves
             params["curves"] = self.build_curves(surface)
         methods = {"pbpm": pbpm, "cbpm": cbpm}
         try:

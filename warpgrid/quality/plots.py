@@ -12,7 +12,7 @@ without it they raise ImportError naming the extra.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +29,7 @@ PLOT_EXTRA = "pip install warpgrid[plot]"
 _LEVELS = 65  # colour levels of the rods (odd: one is exactly 0)
 _BACKDROP_FACES = 20_000  # surface triangles drawn at most (more are clustered down)
 _GREEN, _GREY, _DARK = "#2e9d4f", "#b9bec5", "#1d232b"
+_SEAM = "#f2c46d"  # the seam faces, where the growth met itself: amber under the rods
 _TYPE_COLOUR = "#2f6db5"  # the rod types' marks: blue, apart from the green and grey of the bars
 # Diverging colours of (l - R) / R, centred on 0: short rods blue, long rods red, rods on target a
 # dark neutral grey (not white: they must stand out against the light grey surface).
@@ -63,6 +64,7 @@ class _RodView:
     points: np.ndarray  # the nodes and the backdrop's vertices: what the box holds
     lo: np.ndarray
     hi: np.ndarray
+    seams: np.ndarray = field(default_factory=lambda: np.zeros((0, 3, 3)))  # (S, 3, 3) seam triangles [m]
 
     def colour(self, level: int):
         return self.cmap(level / (_LEVELS - 1))
@@ -125,7 +127,7 @@ def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Pat
         segments=segments, flagged=flagged, lines=list(_rod_polylines(segments, np.where(~flagged, level, -1))),
         cmap=LinearSegmentedColormap.from_list("warpgrid_rod_error", _ERROR_COLOURS),
         width=float(np.clip(1.6 * math.sqrt(2000.0 / max(len(rods), 1)), 0.15, 1.6)),
-        backdrop=backdrop, points=points, lo=lo, hi=hi,
+        backdrop=backdrop, points=points, lo=lo, hi=hi, seams=_seam_triangles(grid, nodes),
     )
 
     fig = plt.figure(figsize=(14.0, 6.4))
@@ -151,6 +153,12 @@ def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Pat
     return path
 
 
+def _seam_triangles(grid, nodes: np.ndarray) -> np.ndarray:
+    """(S, 3, 3) corners of the grid's seam faces (where its growth met itself) [m]."""
+    seams = np.asarray(getattr(grid, "seam_faces", np.zeros((0, 3))), dtype=np.int64).reshape(-1, 3)
+    return nodes[seams] if len(seams) else np.zeros((0, 3, 3))
+
+
 def _draw_3d(ax3, view: _RodView) -> None:
     """The 3D panel: the shaded surface, then the rods on top, boundary rods last and thicker."""
     from matplotlib.ticker import FormatStrFormatter, MaxNLocator
@@ -166,6 +174,8 @@ def _draw_3d(ax3, view: _RodView) -> None:
         colours = np.repeat(shade[:, None], 3, axis=1)
         ax3.add_collection3d(Poly3DCollection(tri, facecolors=colours, edgecolors="none",
                                               linewidths=0.0, zorder=1))
+    if len(view.seams):
+        ax3.add_collection3d(Poly3DCollection(view.seams, facecolors=_SEAM, edgecolors="none", zorder=1.5))
     for k, xyz in view.lines:
         ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color=view.colour(k), lw=view.width,
                  solid_capstyle="round", zorder=2)
@@ -202,18 +212,24 @@ def _draw_top(ax2, view: _RodView) -> None:
     """The top (xy) panel: the surface flat in light grey, the rods, the boundary rods' legend."""
     from matplotlib.collections import PolyCollection
     from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
 
     if view.backdrop is not None:
         v, f = view.backdrop
         ax2.add_collection(PolyCollection(v[f][:, :, :2], facecolors="#e4e6e9", edgecolors="#e4e6e9",
                                           linewidths=0.3, zorder=1))
+    handles = []
+    if len(view.seams):
+        ax2.add_collection(PolyCollection(view.seams[:, :, :2], facecolors=_SEAM, edgecolors="none", zorder=1.5))
+        handles.append(Patch(facecolor=_SEAM, label=f"seam faces ({len(view.seams)})"))
     for k, xyz in view.lines:
         ax2.plot(xyz[:, 0], xyz[:, 1], color=view.colour(k), lw=view.width, solid_capstyle="round", zorder=2)
     if view.flagged.any():
         for _, xyz in _rod_polylines(view.segments, np.where(view.flagged, 0, -1)):
             ax2.plot(xyz[:, 0], xyz[:, 1], color=_DARK, lw=1.8 * view.width, solid_capstyle="round", zorder=3)
-        handle = Line2D([], [], color=_DARK, lw=2.0, label=f"boundary rods ({int(view.flagged.sum())})")
-        ax2.legend(handles=[handle], loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8,
+        handles.insert(0, Line2D([], [], color=_DARK, lw=2.0, label=f"boundary rods ({int(view.flagged.sum())})"))
+    if handles:
+        ax2.legend(handles=handles, loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8, ncol=len(handles),
                    frameon=False, borderaxespad=0.2)
     lo, hi = view.lo, view.hi
     pad = 0.03 * max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 1e-9)

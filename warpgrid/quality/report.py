@@ -97,7 +97,7 @@ def _schedule_section(grid) -> list[str]:
     return lines
 
 _SHOWN = ("method", "R", "rings", "fronts", "iterations", "final_iterations", "stop", "folds", "stops",
-          "trim", "device", "relax_seconds", "launches")
+          "trim", "device", "relax_seconds", "launches", "seams")
 _HIDDEN = ("rings", "fronts", "base_points")
 
 
@@ -107,7 +107,8 @@ def _summary(grid) -> list[str]:
     faces = {3: "triangles", 4: "quads"}.get(grid.faces.shape[1] if grid.faces.ndim == 2 else 3, "faces")
     items = [f"method: **{meta.get('method', grid.method) or '?'}**, R = {float(grid.R):g} m",
              f"grid: {len(grid.nodes)} nodes, {len(grid.rods)} rods, {len(grid.faces)} {faces}"
-             + (f" + {len(grid.boundary_faces)} boundary triangles" if len(grid.boundary_faces) else "")]
+             + (f" + {len(grid.boundary_faces)} boundary triangles" if len(grid.boundary_faces) else "")
+             + (f" + {len(grid.seam_faces)} seam triangles" if len(grid.seam_faces) else "")]
     params = [f"{key} = {_value(value)}" for key, value in meta.items()
               if key not in _SHOWN and key not in _HIDDEN and _short(value)]
     if params:
@@ -136,6 +137,7 @@ def _summary(grid) -> list[str]:
     if isinstance(meta.get("stops"), list) and meta["stops"]:
         reasons = Counter(s.get("reason", "?") for s in meta["stops"] if isinstance(s, dict))
         items.append("stops: " + ", ".join(f"{n} {reason}" for reason, n in sorted(reasons.items())))
+    items += _seam_items(meta.get("seams"))
     if isinstance(meta.get("trim"), dict):
         t = meta["trim"]
         keys = ("boundary_nodes", "merged", "dropped_nodes", "corner_nodes", "boundary_faces", "short_rods")
@@ -143,6 +145,21 @@ def _summary(grid) -> list[str]:
         items.append(f"trimmed at the boundary: {done}")
     if "device" in meta:
         items.append(f"device: {meta['device']}")
+    return items
+
+
+def _seam_items(seams) -> list[str]:
+    """Bullet items of the seams (``meta["seams"]``): how many, and per seam where it is, its
+    irregular nodes and its rod-length range."""
+    if not isinstance(seams, list) or not seams:
+        return []
+    items = [f"seams (where the growth met itself, closed by triangles; amber in the picture): {len(seams)}"]
+    for k, seam in enumerate(s for s in seams if isinstance(s, dict)):
+        lo, hi = seam.get("rod_range_R", [0.0, 0.0])
+        centre = ", ".join(f"{v:.1f}" for v in seam.get("centre", []))
+        items.append(f"seam {k + 1}: at ({centre}) m, {seam.get('faces', 0)} triangles, "
+                     f"{seam.get('new_nodes', 0)} new nodes, {seam.get('irregular_nodes', 0)} irregular nodes, "
+                     f"rods {lo:.2f}-{hi:.2f} R")
     return items
 
 
