@@ -16,15 +16,29 @@ import numpy as np
 
 from ..boundary import inside
 from ..errors import FoldError, GrowthWarning
-from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, HexLattice, RelaxSettings, find_folds, pinned_at_boundary
+from ..growth import (
+    NODE_FIXED,
+    NODE_FREE,
+    NODE_UNBORN,
+    HexLattice,
+    RelaxSettings,
+    close_seams,
+    find_folds,
+    meeting,
+    pinned_at_boundary,
+)
 from ..sizing import as_schedule
 from ..surface import Surface
+from .defaults import default_centre
 from .run import GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["pbpm", "MODES"]
 
 MODES = ("default", "paper")
 ON_FOLD = ("stop", "raise", "warn")
+
+MEET_PASSES = 3
+"""Rounds of stopping met nodes and relaxing the rest again, per ring."""
 
 FINAL_BAND = 1.05
 """The final relaxation keeps the growth-band nodes within this many R of the true boundary: one
@@ -50,6 +64,7 @@ def pbpm(
     trim: bool = True,
     merge: float = 0.3,
     extension: float = 3.0,
+    holes: str = "auto",
     progress: Callable[[dict], None] | None = None,
 ):
     """Grow a triangular grid on `surface` by PBPM.
@@ -63,8 +78,9 @@ def pbpm(
         Grid direction [degrees]: ring 1 starts at this angle from the global x axis, measured in
         the tangent plane at the centre (paper 3.2).
     center : (3,) array, optional
-        Centre point [m]; default the surface point nearest the centroid. It must lie within R of
-        the surface.
+        Centre point [m]; default the surface point farthest from the boundary, where a ring grows
+        farthest before it meets the boundary (``warpgrid.methods.defaults.default_centre``; the
+        point nearest the centroid where that is as far). It must lie within R of the surface.
     seed : int
         Seed of the Monte Carlo steps; the same inputs and seed give the same grid.
     device : warp device, optional
@@ -95,6 +111,10 @@ def pbpm(
         With trim: boundary nodes closer than ``merge * R`` to another node are merged.
     extension : float
         With trim: width of the growth band beyond the boundary, in rod lengths (paper: 2-3).
+    holes : "auto", "open" or "cap"
+        With trim: whether the grid grows across a hole (a cap for growth only, trimmed away) or
+        round it (an oculus is open sky); "auto" leaves open the holes with steep walls (see
+        ``Surface.extended``).
     progress : callable, optional
         Called after every ring with a dict (ring, nodes, iterations, energy, estimate).
 
@@ -116,7 +136,7 @@ def pbpm(
     schedule = as_schedule(sizing)
 
     center_world = _centre(surface, center, R)
-    run = GrowthRun(surface, growth_surface(surface, extension * R if trim else 0.0), R, HexLattice,
+    run = GrowthRun(surface, growth_surface(surface, extension * R if trim else 0.0, holes), R, HexLattice,
                     settings=settings, seed=seed, recorder=recorder)
     rings = _Rings(run, schedule, keep_moving, on_fold, progress)
     rings.start(center_world, alpha)
@@ -143,7 +163,10 @@ def pbpm(
     }
     meta.update(run.run_meta(trim))
     meta["extension"] = float(extension) if trim else 0.0
-    return run.finish(run.grid("pbpm", meta), trim=trim, merge=merge)
+    grid = run.grid("pbpm", meta)
+    if rings.sites:
+        grid = close_seams(grid, run.surface, surface, np.concatenate(rings.sites))
+    return run.finish(grid, trim=trim, merge=merge)
 
 
 @dataclass
@@ -159,6 +182,7 @@ class _Rings:
     ids: list = field(default_factory=list)  # node ids per ring, ring 0 the centre
     info: list = field(default_factory=list)
     folds: list = field(default_factory=list)
+    sites: list = field(default_factory=list)  # (M, 3) world positions of nodes stopped where fronts met
     stop_reason: str = "max_rings"
 
     def start(self, center_world: np.ndarray, alpha: float):
@@ -201,6 +225,7 @@ class _Rings:
         pinned = pinned_at_boundary(run, ids, error=0.0 if surface is not run.truth else 0.01 * R)
         growth.set_state(pinned, NODE_UNBORN)
         ids = np.setdiff1d(ids, pinned)
+        ids, result = self._stop_meeting(ids, np.setdiff1d(movers, pinned), context, result)
         self.ids.append(ids)
 
         fold = find_folds(run, ids)
@@ -212,6 +237,23 @@ class _Rings:
         if self.progress is not None:
             self.progress(dict(info, total_nodes=growth.alive_count))
         return not fold or self._on_fold(fold, ids)
+
+    def _stop_meeting(self, ids: np.ndarray, movers: np.ndarray, context: np.ndarray, result):
+        """Stop the new nodes that met another part of the grid (a ring wrapping round a hole meets
+        itself) and relax the rest again without them; their places are the seam's sites. Returns
+        the ring's remaining ids and the last relaxation's result."""
+        run, growth = self.run, self.run.growth
+        for _ in range(MEET_PASSES):
+            met = meeting(growth, ids, context, run.R, run.relaxer)
+            if not len(met):
+                break
+            self.sites.append(run.surface.to_world(growth.positions(met)))
+            growth.set_state(met, NODE_UNBORN)
+            ids, movers = np.setdiff1d(ids, met), np.setdiff1d(movers, met)
+            growth.set_state(movers, NODE_FREE)
+            result = run.relax(movers, context, round_index=self.k, label=f"ring {self.k}, stopped where it met")
+            growth.set_state(movers, NODE_FIXED)
+        return ids, result
 
     def _predict(self, k: int, rest: float) -> tuple[np.ndarray, np.ndarray]:
         """Lattice coordinates of ring k and their predicted positions (local frame): ring 1 laid
@@ -269,7 +311,7 @@ def _final_relaxation(run: GrowthRun, rings: _Rings, settings: RelaxSettings, se
 
 def _centre(surface: Surface, center, R: float) -> np.ndarray:
     if center is None:
-        return surface.centroid_point()
+        return default_centre(surface)
     center = np.asarray(center, dtype=np.float64)
     if center.shape != (3,) or not np.all(np.isfinite(center)):
         raise ValueError(f"pbpm: center must be a finite (3,) point, got {center!r}")

@@ -16,20 +16,21 @@ import warp as wp
 from ..boundary import trim as trim_grid
 from ..checks import positive
 from ..grid import Grid
-from ..growth import Growth, GrowthRecording, Relaxer, RelaxResult, RelaxSettings, project_front
+from ..growth import Growth, GrowthRecording, Relaxer, RelaxResult, RelaxSettings, project_front, seam_report
 from ..surface import Surface
 from ..surface.mesh import boundary_sides
 
 __all__ = ["GrowthRun", "check_surface_and_R", "growth_surface"]
 
 
-def growth_surface(surface: Surface, margin: float) -> Surface:
+def growth_surface(surface: Surface, margin: float, holes: str = "auto") -> Surface:
     """The surface a grid grows on: `surface` extended `margin` metres beyond its boundary (the
-    grid is trimmed at the true boundary afterwards), or `surface` itself for margin 0 or a closed
-    surface. Both share one local frame."""
+    grid is trimmed at the true boundary afterwards; `holes` capped for growth or left open, see
+    ``Surface.extended``), or `surface` itself for margin 0 or a closed surface. Both share one
+    local frame."""
     if margin <= 0.0 or not surface.boundary_loops:
         return surface
-    return surface.extended(margin)
+    return surface.extended(margin, holes=holes)
 
 
 _FACE_SIDES: dict[tuple[int, str], wp.array] = {}  # (id of a faces array, device) -> its boundary sides
@@ -116,10 +117,12 @@ class GrowthRun:
         return self.growth.to_grid(self.surface, self.R, method=method, meta=meta)
 
     def finish(self, grid: Grid, *, trim: bool, merge: float) -> Grid:
-        """Trim `grid` at the true boundary (if asked) and record it as the last time code."""
+        """Trim `grid` at the true boundary (if asked), describe its seams in ``meta["seams"]``
+        (``growth.seam_report``) and record it as the last time code."""
         if trim:
             start = time.perf_counter()
             grid = trim_grid(grid, self.truth, merge=merge)
             grid.meta["trim_seconds"] = time.perf_counter() - start
+        grid.meta["seams"] = seam_report(grid)
         self.track.finish(grid)
         return grid
