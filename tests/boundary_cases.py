@@ -55,12 +55,18 @@ def surface_named(name):
 
 
 def signed_areas(nodes, faces):
-    """Signed area (seen from +z) of each triangle or quad."""
-    if not len(faces):
-        return np.zeros(0)
-    p = nodes[faces][..., :2]
-    x, y = p[..., 0], p[..., 1]
-    return 0.5 * np.sum(x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y, axis=1)
+    """Signed area (seen from +z) of each face: an (F, k) array or a list of polygons."""
+    areas = []
+    for face in faces:
+        x, y = nodes[face, 0], nodes[face, 1]
+        areas.append(0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+    return np.array(areas)
+
+
+def edges_without_rods(grid):
+    """The face sides (faces and boundary faces) that are no rod of ``grid``, as (low, high) pairs."""
+    rods = {tuple(r) for r in np.sort(grid.rods, axis=1).tolist()}
+    return {tuple(e) for e in grid.face_edges().tolist()} - rods
 
 
 def ring_area(points):
@@ -108,20 +114,14 @@ def check_trimmed(out, grid, surface, *, merge=0.3, exact=True):
     used = np.zeros(len(nodes), dtype=bool)
     used[out.rods.ravel()] = True
     assert used.all()
-    # faces: positive area, +z; every face side a rod, except the diagonals that triangulate a
-    # clipped polygon (they are no rods), each between two boundary triangles
+    # faces: positive area, +z; every side of every face, boundary faces included, a rod
     a_faces, a_bound = signed_areas(nodes, out.faces), signed_areas(nodes, out.boundary_faces)
     assert np.concatenate([a_faces, a_bound]).min() > 1e-9
-    rod_keys = {tuple(r) for r in key.tolist()}
-    uses = {}
-    for kind, faces in (("whole", out.faces), ("boundary", out.boundary_faces)):
-        for face in faces.tolist():
-            for a, b in zip(face, face[1:] + face[:1], strict=True):
-                uses.setdefault((min(a, b), max(a, b)), []).append(kind)
-    for edge, kinds in uses.items():
-        assert edge in rod_keys or kinds == ["boundary", "boundary"]
-    # whole faces in faces, of the input's kind; clipped ones as triangles in boundary_faces
-    assert out.faces.shape[1] == grid.faces.shape[1] and out.boundary_faces.shape[1] == 3
+    assert edges_without_rods(out) == set()
+    # whole faces in faces, of the input's kind; clipped ones as polygons in boundary_faces, each a
+    # simple polygon of 3 or more nodes, no node twice
+    assert out.faces.shape[1] == grid.faces.shape[1]
+    assert all(len(face) >= 3 and len(set(face.tolist())) == len(face) for face in out.boundary_faces)
     # no overlaps and no gaps: the face areas sum to the area of the trimmed region ...
     total = a_faces.sum() + a_bound.sum()
     if exact:

@@ -17,6 +17,7 @@ __all__ = [
     "lengths",
     "point_array",
     "points",
+    "polygons",
     "positive",
     "shaped",
     "value_range",
@@ -138,6 +139,21 @@ def index_range(array: np.ndarray, name: str, where: str, *, count: int) -> None
     if array.size and (array.min() < 0 or array.max() >= count):
         raise GridError(f"{where}: {name} index nodes outside 0..{count - 1} "
                         f"(found {int(array.min())}..{int(array.max())})")
+
+
+def polygons(value, name: str, where: str, *, count: int) -> list[np.ndarray]:
+    """Polygons of node indices into ``count`` nodes: a list of (k,) int64 arrays, k >= 3 each
+    (None, an empty list, or an (M, k) integer array of equal-sized ones also work), else GridError."""
+    if value is None:
+        return []
+    out = []
+    for k, row in enumerate(value):
+        ids = np.asarray(row)
+        if ids.ndim != 1 or len(ids) < 3 or (ids.size and ids.dtype.kind not in "iu"):
+            raise GridError(f"{where}: {name}[{k}] must be 3 or more integer node indices, got {row!r}")
+        index_range(ids, name, where, count=count)
+        out.append(ids.astype(np.int64))
+    return out
 
 
 def shaped(value, name: str, where: str, *, shape: tuple, dtype, fill) -> np.ndarray:

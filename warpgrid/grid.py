@@ -61,12 +61,17 @@ class Grid:
         "pbpm", "cbpm" or "mapping".
     meta : dict
         JSON-serialisable facts about the run (parameters, iteration counts, warnings).
-    boundary_faces : (B, 3) int64
-        Triangles along the trimmed boundary (``warpgrid.boundary.trim``): the parts of regular
-        faces cut by the surface boundary, as clipped polygons triangulated, counter-clockwise seen
-        from the surface normal like ``faces``. ``faces`` keeps only whole regular faces, so the
-        shape indices Qt / Qq stay meaningful; ``faces`` and ``boundary_faces`` together cover the
-        grid's part of the surface. Empty for an untrimmed grid.
+    boundary_faces : list of (k,) int64
+        The faces along the trimmed boundary (``warpgrid.boundary.trim``), each the polygon of a
+        regular face's inside part, k >= 3 nodes: a panel as built, every side a rod (no invented
+        diagonals). Counter-clockwise seen from the surface normal like ``faces``. ``faces`` keeps
+        only whole regular faces, so the shape indices Qt / Qq stay meaningful; ``faces`` and
+        ``boundary_faces`` together cover the grid's part of the surface. Empty for an untrimmed
+        grid. ``warpgrid.quality.grid_triangles`` splits them for areas and coverage.
+    node_ids : (N,) int64
+        A stable id for each node: the growth's node id (its slot, fixed from birth, whatever
+        renumbering the rows see), kept through trimming; nodes the trimming adds get new ids above
+        the grid's. Unique. Default ``0..N-1``.
     """
 
     nodes: np.ndarray
@@ -79,7 +84,8 @@ class Grid:
     boundary_rods: np.ndarray | None = None
     method: str = ""
     meta: dict = field(default_factory=dict)
-    boundary_faces: np.ndarray | None = None
+    boundary_faces: list | None = None
+    node_ids: np.ndarray | None = None
 
     def __post_init__(self):
         self.nodes = np.asarray(self.nodes, dtype=np.float64).reshape(-1, 3)
@@ -93,19 +99,26 @@ class Grid:
         self.rounds = checks.shaped(self.rounds, "rounds", "Grid", shape=(n,), dtype=np.int64, fill=0)
         self.boundary_rods = checks.shaped(self.boundary_rods, "boundary_rods", "Grid", shape=(e,), dtype=bool,
                                            fill=False)
-        bf = np.asarray(np.zeros((0, 3)) if self.boundary_faces is None else self.boundary_faces, dtype=np.int64)
-        bf = bf.reshape(0, 3) if bf.size == 0 else bf
-        if bf.ndim != 2 or bf.shape[1] != 3:
-            raise GridError(f"Grid: boundary_faces must have shape (B, 3), got {bf.shape}")
-        self.boundary_faces = bf
+        self.boundary_faces = checks.polygons(self.boundary_faces, "boundary_faces", "Grid", count=n)
+        self.node_ids = (np.arange(n, dtype=np.int64) if self.node_ids is None
+                         else checks.shaped(self.node_ids, "node_ids", "Grid", shape=(n,), dtype=np.int64, fill=0))
+        if len(np.unique(self.node_ids)) != n:
+            raise GridError("Grid: node_ids must be unique (one stable id per node)")
         checks.positive(self.R, "R", "Grid")
-        for name, idx in (("rods", self.rods), ("faces", self.faces), ("boundary_faces", self.boundary_faces)):
+        for name, idx in (("rods", self.rods), ("faces", self.faces)):
             checks.index_range(idx, name, "Grid", count=n)
 
     @property
     def rod_lengths(self) -> np.ndarray:
         """(E,) float64 rod lengths [m]."""
         return rod_lengths(self.nodes, self.rods)
+
+    def face_edges(self) -> np.ndarray:
+        """(K, 2) int64 the distinct sides of all faces and boundary faces, each as (low, high)
+        node index, sorted; in a consistent grid every one is a rod."""
+        faces = (self.faces, *self.boundary_faces)
+        sides = [np.stack([f, np.roll(f, -1, axis=-1)], axis=-1).reshape(-1, 2) for f in faces]
+        return np.unique(np.sort(np.concatenate(sides), axis=1), axis=0)
 
     def valence(self) -> np.ndarray:
         """(N,) int64 number of rods at each node."""
@@ -115,7 +128,7 @@ class Grid:
         kind = {3: "triangles", 4: "quads"}.get(self.faces.shape[1], "faces")
         return (f"Grid({self.method or 'grid'}: {len(self.nodes)} nodes, {len(self.rods)} rods, "
                 f"{len(self.faces)} {kind}"
-                + (f" + {len(self.boundary_faces)} boundary triangles" if len(self.boundary_faces) else "")
+                + (f" + {len(self.boundary_faces)} boundary faces" if len(self.boundary_faces) else "")
                 + f", R={self.R:g} m)")
 
     # ---- files -------------------------------------------------------------------------------

@@ -9,11 +9,22 @@ import json
 import numpy as np
 import pytest
 import trimesh
-from boundary_cases import SURFACES, R, boundary_components, check_trimmed, disc, signed_areas, squares, surface_named
+from boundary_cases import (
+    SURFACES,
+    R,
+    boundary_components,
+    check_trimmed,
+    disc,
+    edges_without_rods,
+    signed_areas,
+    squares,
+    surface_named,
+)
 from lattices import LATTICES, quad_lattice, tri_lattice
 
 from warpgrid.boundary import inside, trim
 from warpgrid.errors import GridError
+from warpgrid.geometry.polygons import newell_normal
 from warpgrid.grid import Grid
 from warpgrid.quality import coverage
 from warpgrid.surface import Surface
@@ -80,12 +91,12 @@ def test_trim_a_curved_surface(footprint, lattice, placement, corners):
     key = np.sort(out.rods, axis=1)
     assert len(np.unique(key, axis=0)) == len(key)
     assert out.meta["trim"]["corner_nodes"] == corners
+    assert edges_without_rods(out) == set()  # every side of every face, boundary panels too, a rod
     # faces keep facing up (the surface normal is within 30 degrees of +z here), none a sliver
     # standing on the boundary
-    for faces in (out.faces, out.boundary_faces):
-        p = out.nodes[faces]
-        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-        assert (n[:, 2] / np.linalg.norm(n, axis=1)).min() > 0.8
+    for face in [*out.faces, *out.boundary_faces]:
+        n = newell_normal(out.nodes[face])
+        assert n[2] > 0.8
     assert coverage(out, surface, samples=4000) >= 0.995
 
 
@@ -123,7 +134,8 @@ def test_bad_merge_raises(merge):
 def test_trimmed_grid_saves_and_loads(tmp_path):
     out = trim(tri_lattice(8.0, 17.0, (0.13, 0.29)), surface_named("square"))
     back = Grid.load(out.save(tmp_path / "g.json"))
-    np.testing.assert_array_equal(back.boundary_faces, out.boundary_faces)
+    assert [f.tolist() for f in back.boundary_faces] == [f.tolist() for f in out.boundary_faces]
+    np.testing.assert_array_equal(back.node_ids, out.node_ids)
     np.testing.assert_array_equal(back.boundary_rods, out.boundary_rods)
     assert back.meta["trim"] == out.meta["trim"]
     obj = out.save(tmp_path / "g.obj").read_text().splitlines()
@@ -132,9 +144,9 @@ def test_trimmed_grid_saves_and_loads(tmp_path):
     data = json.loads((tmp_path / "g.json").read_text())
     del data["boundary_faces"]
     (tmp_path / "old.json").write_text(json.dumps(data))
-    assert Grid.load(tmp_path / "old.json").boundary_faces.shape == (0, 3)
-    assert "boundary triangles" in repr(out)
-    # USD: whole quads and boundary triangles in one mesh
+    assert Grid.load(tmp_path / "old.json").boundary_faces == []
+    assert "boundary faces" in repr(out)
+    # USD: whole quads and boundary polygons in one mesh
     from warpgrid.usd import read_frame
 
     quads = trim(quad_lattice(8.0, 17.0, (0.13, 0.29)), surface_named("square"))
@@ -177,3 +189,21 @@ def test_trim_measures_only_the_boundary_band(monkeypatch):
     points = np.concatenate(asked)
     assert surface.distance_to_boundary(points).max() < 4.0 * R
     assert np.count_nonzero(surface.distance_to_boundary(grid.nodes) > 4.0 * R) > 0.3 * len(grid.nodes)
+
+
+def test_node_ids_survive_trimming():
+    # ids as a growth gives them (unique, not 0..N-1); trimming renumbers the rows, not the ids
+    grid = tri_lattice(8.0, 17.0, (0.13, 0.29))
+    grid.node_ids = 1000 + 3 * np.arange(len(grid.nodes))
+    out = trim(grid, surface_named("square"))
+    assert len(np.unique(out.node_ids)) == len(out.nodes)
+    by_position = {tuple(np.round(p, 9).tolist()): i for i, p in enumerate(grid.nodes)}
+    kept = 0
+    for p, node_id, born in zip(out.nodes, out.node_ids, out.rounds, strict=True):
+        source = by_position.get(tuple(np.round(p, 9).tolist()))
+        if source is not None:  # an input node where it was: its id
+            assert node_id == grid.node_ids[source]
+            kept += 1
+        elif born == -1:  # a node the trimming added: a new id above the input's
+            assert node_id > grid.node_ids.max()
+    assert 0 < kept < len(out.nodes)

@@ -10,6 +10,7 @@ from warpgrid.scenes import builders
 
 import warpgrid as wg
 from warpgrid.boundary import inside
+from warpgrid.quality.coverage import grid_triangles
 
 R = 1.5
 
@@ -56,13 +57,7 @@ def grow(method, surface):
 
 
 def face_areas(grid):
-    tris = [grid.boundary_faces]
-    if grid.faces.shape[1] == 4:
-        tris += [grid.faces[:, [0, 1, 2]], grid.faces[:, [0, 2, 3]]]
-    else:
-        tris.append(grid.faces)
-    tris = np.concatenate(tris)
-    p = grid.nodes[tris]
+    p = grid.nodes[grid_triangles(grid)]
     return 0.5 * np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])  # (F, 3), along the face normal
 
 
@@ -77,6 +72,9 @@ def test_trimmed_grid_ends_on_the_boundary(method, name):
     assert inside(grid.nodes, surface, R).all()
     assert grid.rod_lengths.min() >= 0.3 * R - 1e-9
     assert len(np.unique(np.sort(grid.rods, axis=1), axis=0)) == len(grid.rods)
+    # every side of every face, boundary panels included, is a rod
+    rods = {tuple(r) for r in np.sort(grid.rods, axis=1).tolist()}
+    assert {tuple(e) for e in grid.face_edges().tolist()} <= rods
     areas = face_areas(grid)
     # positive area, oriented with the surface normal (+z), no overlaps: the faces' area adds up
     # to the surface's (the trimmed edge follows the boundary polygon)

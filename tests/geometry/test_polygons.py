@@ -17,6 +17,7 @@ from warpgrid.geometry.polygons import (
     to_plane,
     triangle_quality,
     triangulate,
+    triangulate_polygons,
 )
 
 SQUARE = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
@@ -132,3 +133,30 @@ def test_triangulate_refuses_what_it_cannot_do():
     assert triangulate(BOWTIE, min_area=0.0) is None  # not simple
     assert triangulate(SQUARE, min_area=1.0) is None  # no area above the limit
     assert triangulate([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], min_area=0.0) == [(0, 1, 2)]
+
+
+def test_triangulate_polygons_covers_each_polygon_in_its_own_plane():
+    # an L-shaped hexagon (concave, area 3) tilted out of the xy plane, a triangle and a square
+    L = [[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]]
+    c, s = math.cos(0.4), math.sin(0.4)
+    points = np.array([[x, y * c, y * s] for x, y in L] + [[5, 0, 0], [6, 0, 0], [5, 1, 0]]
+                      + [[8, 0, 0], [9, 0, 0], [9, 1, 0], [8, 1, 0]], dtype=float)
+    polygons = [list(range(6)), [6, 7, 8], np.array([9, 10, 11, 12])]
+    tris = triangulate_polygons(points, polygons)
+    assert tris.dtype == np.int64 and tris.shape == (4 + 1 + 2, 3)
+    p = points[tris]
+    normals = 0.5 * np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    # every triangle turns like its polygon, and each polygon's triangles add up to its area
+    np.testing.assert_allclose(np.linalg.norm(normals[:4], axis=1).sum(), 3.0, rtol=1e-12)
+    np.testing.assert_allclose(normals[:4] / np.linalg.norm(normals[:4], axis=1, keepdims=True),
+                               np.tile([0.0, -s, c], (4, 1)), atol=1e-12)
+    assert normals[4:, 2].min() > 0 and normals[4:, 2].sum() == pytest.approx(0.5 + 1.0)
+    # the concave corner (1, 1) is a vertex of triangles, never cut across: each triangle's
+    # vertices are the polygon's own
+    assert set(tris[:4].ravel().tolist()) <= set(range(6))
+    assert triangulate_polygons(points, []).shape == (0, 3)
+
+
+def test_triangulate_polygons_falls_back_to_a_fan_for_a_folded_polygon():
+    bowtie = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    np.testing.assert_array_equal(triangulate_polygons(bowtie, [[0, 1, 2, 3]]), [[0, 1, 2], [0, 2, 3]])

@@ -6,7 +6,7 @@ import warpgrid
 
 
 def test_suffix_picks_the_format(tmp_path, tri_grid):
-    assert warpgrid.export(tri_grid, tmp_path / "a.json").read_text().startswith('{"schema_version": 1')
+    assert warpgrid.export(tri_grid, tmp_path / "a.json").read_text().startswith('{"schema_version": 2')
     assert warpgrid.export(tri_grid, tmp_path / "a.OBJ").read_text().startswith("# warpgrid pbpm grid")
     assert warpgrid.export(tri_grid, tmp_path / "a.usda").read_text().startswith("#usda")
     # `to` wins over the suffix, and Grid.save is export

@@ -45,8 +45,12 @@ def test_points_layers_per_type_and_mesh(tmp_path, grid):
     (mesh,) = found["faces"]
     mesh = mesh.Geometry
     assert len(mesh.Vertices) == len(grid.nodes)
-    assert mesh.Faces.Count == len(grid.faces) + len(grid.boundary_faces)
-    assert (mesh.Faces.QuadCount, mesh.Faces.TriangleCount) == (len(grid.faces), len(grid.boundary_faces))
+    # quads and boundary panels of 3 or 4 nodes as they are, larger panels as k - 2 triangles
+    sizes = np.array([len(face) for face in grid.boundary_faces])
+    quads, triangles = len(grid.faces) + np.sum(sizes == 4), np.sum(sizes == 3) + np.sum(sizes[sizes > 4] - 2)
+    assert np.any(sizes > 4)
+    assert (mesh.Faces.QuadCount, mesh.Faces.TriangleCount) == (quads, triangles)
+    assert mesh.Faces.Count == quads + triangles
 
 
 def test_without_rhino3dm_the_error_names_the_extra(tmp_path, grid, monkeypatch):

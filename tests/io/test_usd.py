@@ -19,7 +19,7 @@ def test_static_stage_reads_back(tmp_path, grid, cap):
     np.testing.assert_array_equal(rods.reshape(-1, 2), grid.rods)
     mesh = UsdGeom.Mesh.Get(stage, "/World/Grid/Faces")
     counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
-    assert counts.tolist() == [4] * len(grid.faces) + [3] * len(grid.boundary_faces)
+    assert counts.tolist() == [4] * len(grid.faces) + [len(face) for face in grid.boundary_faces]
     surface = UsdGeom.Mesh.Get(stage, "/World/Surface")
     assert len(surface.GetPointsAttr().Get()) == len(cap.vertices)
     _, _, faces = read_frame(path)

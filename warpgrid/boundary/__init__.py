@@ -11,11 +11,11 @@ works by hand:
 3. between consecutive boundary nodes of a loop a boundary rod follows the boundary as a straight
    chord, through a node at every sharp corner of the loop (a square's corner);
 4. everything outside is dropped; a face cut by the boundary becomes the polygon of its inside
-   part (inside nodes, boundary nodes, corner nodes), triangulated into ``Grid.boundary_faces``
-   (:mod:`.faces`); whole faces stay in ``Grid.faces``;
+   part (inside nodes, boundary nodes, corner nodes), kept whole in ``Grid.boundary_faces`` (a
+   panel as built: every side a rod; :mod:`.faces` triangulates it only to test it); whole faces
+   stay in ``Grid.faces``;
 5. boundary nodes closer than ``merge * R`` to a neighbour are merged with it (an inside node snaps
-   onto the boundary node), faces that collapse are dropped, polygons re-triangulated
-   (:mod:`.merge`).
+   onto the boundary node), faces that collapse are dropped (:mod:`.merge`).
 
 :mod:`.trimming` runs the steps and assembles the trimmed :class:`~warpgrid.grid.Grid` (with
 ``boundary_faces`` and ``meta["trim"]``).

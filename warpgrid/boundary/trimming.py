@@ -59,8 +59,9 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
         A new grid (same method and R): the inside nodes (original order), then the boundary
         nodes (``rounds`` -1, lattice copied from the inside end of their rod); rods cut to their
         inside pieces (they keep their ``rod_rest``), boundary rods along every loop
-        (``boundary_rods`` True, ``rod_rest`` R); whole faces in ``faces``, the clipped faces
-        triangulated in ``boundary_faces``. ``meta["trim"]`` holds ``merge``, ``boundary_nodes``
+        (``boundary_rods`` True, ``rod_rest`` R); whole faces in ``faces``, the clipped faces as
+        polygons in ``boundary_faces`` (every side a rod); ``node_ids`` kept for the input nodes,
+        new ones for the nodes trimming adds. ``meta["trim"]`` holds ``merge``, ``boundary_nodes``
         (nodes on the boundary), ``merged`` (merges done), ``dropped_nodes`` (input nodes removed),
         ``corner_nodes``, ``boundary_faces``, ``short_rods`` (rods at a boundary node still under
         ``merge R`` where a merge would have folded a face), ``removed_rods`` (see Notes),
@@ -103,8 +104,11 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
     crossings in outline order, counted in ``repaired_faces``. A hole smaller than a face, lying
     inside it without crossing its rods, is not cut out.
 
-    Clipped polygons are triangulated for the best worst triangle (shape quality Qt in 3D, by
-    dynamic programming over the diagonals; ear clipping as a fallback). The diagonals are no rods.
+    A clipped polygon stays one polygon, the panel as built: its sides are the inside pieces of
+    the face's rods and boundary rods, so every face side is a rod and no diagonal is invented. It
+    is kept when it can be triangulated (a simple polygon of positive area; the triangles, for the
+    best worst triangle by dynamic programming over the diagonals, serve only that test and
+    merging's fold checks).
 
     Merging. Pairs closer than ``merge * R`` with a boundary node, along a rod or across a
     clipped polygon (a corner node beside an inside node), are contracted, shortest first: an
@@ -154,18 +158,18 @@ def _assemble(grid, merger: Merge, sides, edges, repaired: int, unmatched: int, 
     final = merger.union.roots().copy()
     block, kept, slivers = _final_polygons(merger, final)
     chords = _drop_slivers(kept, slivers, nodes.pos, len(nodes))
-    whole_faces, tris, outlines, dropped_faces = _triangulate_kept(kept, nodes.pos, merger.triangulate, R)
+    whole_faces, outlines, dropped_faces = _clipped_polygons(kept, nodes.pos, merger.triangulate, R)
     whole_faces = _whole_faces(merger.faces.whole, block, whole_faces)
     rods, rests, flags, gone = _final_rods(merger, final, rests, chords, whole_faces, outlines, loops, tol)
     short_rods = _short_rods(rods, nodes, merge * R)
-    used = _used_nodes(rods, whole_faces, tris, sides.inside, final, N)
+    used = _used_nodes(rods, whole_faces, outlines, sides.inside, final, N)
     new_index = np.full(len(nodes), -1, dtype=np.int64)
     new_index[used] = np.arange(int(used.sum()))
     out_rods, out_rest, out_flag = _unique_rods(new_index[rods], rests, flags, R, len(nodes))
     out_faces = new_index[whole_faces]
-    out_tris = new_index[tris]
+    out_panels = [new_index[ids] for ids in outlines]
     if edges.flip:
-        out_faces, out_tris = out_faces[:, ::-1], out_tris[:, ::-1]
+        out_faces, out_panels = out_faces[:, ::-1], [ids[::-1] for ids in out_panels]
     if repaired or dropped_faces or unmatched:
         warnings.warn(
             f"trim: {repaired} faces clipped by the fallback polygon, {dropped_faces} dropped as "
@@ -179,7 +183,7 @@ def _assemble(grid, merger: Merge, sides, edges, repaired: int, unmatched: int, 
         "merged": int(merger.merged),
         "dropped_nodes": int(N - np.count_nonzero(used[:N])),
         "corner_nodes": int(np.count_nonzero(nodes.is_corner[used])),
-        "boundary_faces": len(out_tris),
+        "boundary_faces": len(out_panels),
         "short_rods": short_rods,
         "removed_rods": int(np.count_nonzero(merger.removed)) + gone,
         "repaired_faces": int(repaired),
@@ -187,7 +191,15 @@ def _assemble(grid, merger: Merge, sides, edges, repaired: int, unmatched: int, 
     }
     return Grid(nodes=nodes.pos[used], rods=out_rods, faces=out_faces, R=grid.R, rod_rest=out_rest,
                 lattice=nodes.lattice[used], rounds=nodes.rounds[used], boundary_rods=out_flag,
-                method=grid.method, meta=meta, boundary_faces=out_tris)
+                method=grid.method, meta=meta, boundary_faces=out_panels,
+                node_ids=_node_ids(grid.node_ids, used, N))
+
+
+def _node_ids(ids, used, N: int):
+    """(M',) the stable ids of the used nodes: an input node keeps its id, a node the trimming
+    added (index N and up in the cut grid) gets the next free one, in index order."""
+    cut = np.concatenate([ids, ids.max(initial=-1) + 1 + np.arange(len(used) - N, dtype=np.int64)])
+    return cut[used]
 
 
 def _unit_face_normals(X, faces):
@@ -260,22 +272,20 @@ def _drop_slivers(kept: dict, slivers, pos, M: int) -> set:
     return chords
 
 
-def _triangulate_kept(kept: dict, pos, triangulate, R: float):
-    """The kept polygons: whole faces as {polygon: ids}, the clipped polygons' triangles (T, 3),
-    the outlines of the clipped ones, and the count of clipped polygons dropped as invalid (above
-    ``DROPPED_AREA``)."""
-    whole_faces, tris, outlines, dropped = {}, [], [], 0
+def _clipped_polygons(kept: dict, pos, triangulate, R: float):
+    """The kept polygons: whole faces as {polygon: ids}, the outlines of the clipped ones (each a
+    list of node ids, a panel as built) and the count of clipped polygons dropped as invalid (above
+    ``DROPPED_AREA``). A clipped polygon is valid when it triangulates (simple, counter-clockwise,
+    of positive area); its triangles only test that, the panel stays one polygon."""
+    whole_faces, outlines, dropped = {}, [], 0
     for p, (ids, normal, whole) in kept.items():
         if whole:
             whole_faces[p] = ids
-            continue
-        got = triangulate(ids, pos, normal)
-        if got is None:
+        elif triangulate(ids, pos, normal) is not None:
+            outlines.append(ids)
+        else:
             dropped += int(abs(project(ids, pos, normal)[1]) > DROPPED_AREA * R * R)  # zero-area ones quietly
-            continue
-        tris += got
-        outlines.append(ids)
-    return whole_faces, np.array(tris, dtype=np.int64).reshape(-1, 3), outlines, dropped
+    return whole_faces, outlines, dropped
 
 
 def _whole_faces(rows, block, kept_whole: dict):
@@ -331,13 +341,13 @@ def _short_rods(rods, nodes, limit: float) -> int:
     return int(np.count_nonzero((length < limit) & (nodes.bnd[rods[once, 0]] | nodes.bnd[rods[once, 1]])))
 
 
-def _used_nodes(rods, whole_faces, tris, cls, final, N: int):
+def _used_nodes(rods, whole_faces, outlines, cls, final, N: int):
     """(M,) bool: the surviving nodes of a rod or face, and the inside input nodes."""
     M = len(final)
     used = np.zeros(M, dtype=bool)
     used[rods.ravel()] = True
     used[whole_faces.ravel()] = True
-    used[tris.ravel()] = True
+    used[[i for ids in outlines for i in ids]] = True
     used[:N] |= cls & (final[:N] == np.arange(N))
     used &= final == np.arange(M)
     return used

@@ -39,6 +39,7 @@ __all__ = [
     "to_plane",
     "triangle_quality",
     "triangulate",
+    "triangulate_polygons",
 ]
 
 
@@ -385,3 +386,36 @@ def triangulate(xy, *, min_area: float, points=None) -> list[tuple[int, int, int
     if abs(total - area) > 1e-6 * area:
         return None
     return tris
+
+
+def triangulate_polygons(points, polygons) -> np.ndarray:
+    """Triangles of 3D polygons (faces of a grid, clipped boundary panels), for areas and coverage.
+
+    Each polygon is seen from its :func:`newell_normal` and split by :func:`triangulate` (the worst
+    triangle as good as can be); one that it refuses (folded, flat) is split as a fan from its
+    first vertex, so the triangles always cover every polygon.
+
+    Parameters
+    ----------
+    points : (N, 3) array_like
+        Vertex positions [m].
+    polygons : sequence of (k,) int sequences, or an (F, k) int array
+        Vertex indices of each polygon, k >= 3.
+
+    Returns
+    -------
+    (T, 3) int64 ndarray
+        Vertex index triples, polygon after polygon, each with its polygon's orientation.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    tris = []
+    for ids in polygons:
+        ids = [int(i) for i in ids]
+        if len(ids) == 3:
+            tris.append(ids)
+            continue
+        p = points[ids]
+        local = triangulate(to_plane(p, newell_normal(p)).tolist(), min_area=0.0, points=p.tolist())
+        local = local or [(0, k, k + 1) for k in range(1, len(ids) - 1)]
+        tris += [[ids[a], ids[b], ids[c]] for a, b, c in local]
+    return np.array(tris, dtype=np.int64).reshape(-1, 3)

@@ -271,8 +271,9 @@ class Growth:
         return remap[ids[(ids >= 0).all(axis=1)]]
 
     def to_grid(self, surface, R: float, *, method: str, meta: dict) -> Grid:
-        """The placed nodes as a Grid in world coordinates."""
+        """The placed nodes as a Grid in world coordinates; a node's id is its slot (stable from
+        birth, whatever nodes are dropped before it)."""
         alive, rods, rest, faces = self.topology()
         nodes = surface.to_world(self.positions()[alive])
-        return Grid(nodes=nodes, rods=rods, faces=faces, R=R, rod_rest=rest,
-                    lattice=self.coords[alive], rounds=self.rounds[alive], method=method, meta=meta)
+        return Grid(nodes=nodes, rods=rods, faces=faces, R=R, rod_rest=rest, lattice=self.coords[alive],
+                    rounds=self.rounds[alive], method=method, meta=meta, node_ids=alive)

@@ -50,7 +50,6 @@ class GrowthRecording:
         """The final grid is the last time code."""
         if self.recorder is not None:
             start = time.perf_counter()
-            boundary = getattr(grid, "boundary_faces", None)
-            faces = (grid.faces, boundary) if boundary is not None and len(boundary) else grid.faces
+            faces = (grid.faces, *(face[None] for face in grid.boundary_faces))
             self.recorder.record(grid.nodes, grid.rods, faces, force=True)
             self.seconds += time.perf_counter() - start

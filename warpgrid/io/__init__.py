@@ -37,7 +37,7 @@ def write_usd(grid, path, *, surface=None) -> Path:
     under ``/World/Surface`` when given."""
     from ..usd import write_grid
 
-    faces = (grid.faces, grid.boundary_faces) if len(grid.boundary_faces) else grid.faces
+    faces = (grid.faces, *(face[None] for face in grid.boundary_faces))
     mesh = None if surface is None else (surface.vertices, surface.faces)
     write_grid(path, grid.nodes, grid.rods, faces, surface=mesh)
     return Path(path)

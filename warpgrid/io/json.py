@@ -1,13 +1,13 @@
 """``grid.json``: warpgrid's own file of a grid, everything :class:`~warpgrid.Grid` holds, reloadable.
 
-Schema, version 1 (``schema_version``); one JSON object, lengths in metres, indices 0-based into
+Schema, version 2 (``schema_version``); one JSON object, lengths in metres, indices 0-based into
 ``nodes``:
 
 =================  ==========================  ==================================================
 key                type, shape                 meaning
 =================  ==========================  ==================================================
-schema_version     int                         1; a reader refuses a newer version. Files written
-                                               before the key existed are version 1 too.
+schema_version     int                         2; a reader refuses a newer version. Files written
+                                               before the key existed are version 1.
 format             str                         ``"warpgrid.grid/1"`` (a tag for file sniffers)
 method             str                         ``"pbpm"``, ``"cbpm"``, ``"mapping"`` or ``""``
 R                  float                       the specified rod length [m]
@@ -21,8 +21,12 @@ lattice            (N, 2) int                  lattice coordinates: axial (q, r)
 rounds             (N,) int                    ring or front in which each node was born; -1 for
                                                nodes the trimming added
 boundary_rods      (E,) bool                   rods along the trimmed surface boundary
-boundary_faces     (B, 3) int                  triangles along the trimmed boundary (optional:
-                                               absent in files from before trimming, read as none)
+boundary_faces     (B,) lists of k >= 3 int    the faces along the trimmed boundary, each a
+                                               polygon (a panel as built, every side a rod;
+                                               version 1: triangles). Optional: absent in files
+                                               from before trimming, read as none
+node_ids           (N,) int                    stable id of each node (the growth's, kept by
+                                               trimming); optional (version 2), default 0..N-1
 meta               object                      JSON facts about the run (parameters, iteration
                                                counts, warnings); free-form
 =================  ==========================  ==================================================
@@ -42,8 +46,8 @@ from ..errors import GridError
 
 __all__ = ["FORMAT", "SCHEMA_VERSION", "grid_from_dict", "grid_to_dict", "read_json", "write_json"]
 
-SCHEMA_VERSION = 1
-FORMAT = "warpgrid.grid/1"
+SCHEMA_VERSION = 2
+FORMAT = "warpgrid.grid/2"
 
 
 def grid_to_dict(grid) -> dict:
@@ -60,7 +64,8 @@ def grid_to_dict(grid) -> dict:
         "lattice": grid.lattice.tolist(),
         "rounds": grid.rounds.tolist(),
         "boundary_rods": grid.boundary_rods.tolist(),
-        "boundary_faces": grid.boundary_faces.tolist(),
+        "boundary_faces": [face.tolist() for face in grid.boundary_faces],
+        "node_ids": grid.node_ids.tolist(),
         "meta": grid.meta,
     }
 
@@ -88,8 +93,9 @@ def grid_from_dict(data: dict, *, source: str = "grid.json"):
             boundary_rods=np.array(data["boundary_rods"], dtype=bool),
             method=data.get("method", ""),
             meta=data.get("meta", {}),
-            # files written before trimming existed have no boundary faces
-            boundary_faces=np.array(data.get("boundary_faces", []), dtype=np.int64).reshape(-1, 3),
+            # files written before trimming existed have no boundary faces, version 1 no node ids
+            boundary_faces=[np.array(face, dtype=np.int64) for face in data.get("boundary_faces", [])],
+            node_ids=None if "node_ids" not in data else np.array(data["node_ids"], dtype=np.int64),
         )
     except KeyError as err:
         raise GridError(f"Grid.load: {source} is not a warpgrid grid file (missing {err})") from None

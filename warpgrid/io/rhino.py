@@ -1,10 +1,13 @@
 """Rhino ``.3dm`` of a grid through rhino3dm (an optional extra: ``pip install warpgrid[rhino]``):
 the nodes as points on layer ``nodes``, the rods as lines with one sub-layer of ``rods`` per rod
-type, the faces and boundary faces as one mesh on layer ``faces``. Model units metres."""
+type, the faces and boundary faces as one mesh on layer ``faces`` (a Rhino mesh face has 3 or 4
+corners: a boundary panel of more is split into triangles there). Model units metres."""
 
 from __future__ import annotations
 
 from pathlib import Path
+
+from ..geometry.polygons import triangulate_polygons
 
 __all__ = ["RHINO_EXTRA", "write_3dm"]
 
@@ -39,6 +42,13 @@ def _type_name(schedule, t: int) -> str:
     """``type 3 (2.004 m)``, or ``type 9 boundary (1.210 m)``."""
     kind = " boundary" if schedule.boundary[t] else ""
     return f"type {t}{kind} ({schedule.nominal[t]:.3f} m)"
+
+
+def _mesh_faces(grid) -> list[list[int]]:
+    """The faces, then the boundary panels, of at most 4 corners each (larger panels triangulated)."""
+    panels = [face.tolist() for face in grid.boundary_faces if len(face) <= 4]
+    large = [face for face in grid.boundary_faces if len(face) > 4]
+    return [*grid.faces.tolist(), *panels, *triangulate_polygons(grid.nodes, large).tolist()]
 
 
 def write_3dm(grid, path, *, schedule=None) -> Path:
@@ -86,7 +96,7 @@ def write_3dm(grid, path, *, schedule=None) -> Path:
     mesh.Vertices.UseDoublePrecisionVertices = True
     for x, y, z in grid.nodes.tolist():
         mesh.Vertices.Add(x, y, z)
-    for face in [*grid.faces.tolist(), *grid.boundary_faces.tolist()]:
+    for face in _mesh_faces(grid):
         mesh.Faces.AddFace(*face)
     if mesh.Faces.Count:
         model.Objects.AddMesh(mesh, _on_layer(rhino3dm, faces_layer, "faces"))

@@ -362,4 +362,5 @@ def _triangulate(grid, diagonal: str, R: float):
     rest = np.concatenate([grid.rod_rest, np.full(len(diagonals), R)])
     meta = dict(grid.meta, diagonal_rods=int(len(diagonals)))
     return Grid(nodes=grid.nodes, rods=rods, faces=tris, R=grid.R, rod_rest=rest, lattice=grid.lattice,
-                rounds=grid.rounds, boundary_rods=np.zeros(len(rods), bool), method="cbpm", meta=meta)
+                rounds=grid.rounds, boundary_rods=np.zeros(len(rods), bool), method="cbpm", meta=meta,
+                node_ids=grid.node_ids)

@@ -8,6 +8,7 @@ import numpy as np
 import warp as wp
 
 from .. import checks
+from ..geometry.polygons import triangulate_polygons
 from ..kernels import coverage as _coverage_kernels
 
 __all__ = ["coverage", "grid_offsets", "grid_triangles"]
@@ -26,7 +27,7 @@ PLANE_TOLERANCE = 1e-3
 
 def grid_triangles(grid) -> np.ndarray:
     """(T, 3) int triangles of a grid: its faces (quads split along the 0-2 diagonal) and its
-    boundary faces."""
+    boundary faces (polygons, each split in its own plane: ``triangulate_polygons``)."""
     parts = []
     faces = getattr(grid, "faces", None)
     if faces is not None:
@@ -35,8 +36,8 @@ def grid_triangles(grid) -> np.ndarray:
             faces = faces.reshape(len(faces), -1)
             parts += [faces[:, [0, k, k + 1]] for k in range(1, faces.shape[1] - 1)]
     extra = getattr(grid, "boundary_faces", None)
-    if extra is not None and np.asarray(extra).size:
-        parts.append(np.asarray(extra, dtype=np.int64).reshape(-1, 3))
+    if extra is not None and len(extra):
+        parts.append(triangulate_polygons(grid.nodes, extra))
     return np.concatenate(parts) if parts else np.zeros((0, 3), dtype=np.int64)
 
 
@@ -87,8 +88,8 @@ def coverage(grid, surface, *, samples: int = 20000, seed: int = 0, device=None)
     Parameters
     ----------
     grid : Grid-like
-        ``nodes`` (N, 3), ``faces`` (F, 3) or (F, 4), ``R``; optionally ``boundary_faces`` (B, 3)
-        (the triangles :func:`warpgrid.boundary.trim` leaves along the boundary).
+        ``nodes`` (N, 3), ``faces`` (F, 3) or (F, 4), ``R``; optionally ``boundary_faces`` (polygons
+        of node indices: the panels :func:`warpgrid.boundary.trim` leaves along the boundary).
     surface : Surface-like
         ``vertices`` (V, 3), ``faces`` (F, 3) and ``closest_point``; e.g. a :class:`warpgrid.Surface`
         (of an extended surface, its ``core``: the true surface).

@@ -107,7 +107,7 @@ def _summary(grid) -> list[str]:
     faces = {3: "triangles", 4: "quads"}.get(grid.faces.shape[1] if grid.faces.ndim == 2 else 3, "faces")
     items = [f"method: **{meta.get('method', grid.method) or '?'}**, R = {float(grid.R):g} m",
              f"grid: {len(grid.nodes)} nodes, {len(grid.rods)} rods, {len(grid.faces)} {faces}"
-             + (f" + {len(grid.boundary_faces)} boundary triangles" if len(grid.boundary_faces) else "")]
+             + (f" + {len(grid.boundary_faces)} boundary faces" if len(grid.boundary_faces) else "")]
     params = [f"{key} = {_value(value)}" for key, value in meta.items()
               if key not in _SHOWN and key not in _HIDDEN and _short(value)]
     if params:
