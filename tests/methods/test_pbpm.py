@@ -99,7 +99,7 @@ def test_usd_recording_replays_the_growth(cap, tmp_path):
         assert len(faces) == 0 or np.max(faces) < len(nodes)
     labels = [label for label, _ in read_rounds(path)]
     assert labels[:4] == ["ring 1", "ring 2", "ring 3", "ring 4"]
-    assert labels[-1] == "final relaxation"
+    assert labels[-2:] == ["final relaxation", "trim"]
 
 
 def test_bad_input_gets_a_clear_error(plane):

@@ -32,14 +32,13 @@ FORMATS = {".json": "json", ".obj": "obj", ".3dm": "3dm", ".usd": "usd", ".usda"
 
 
 def write_usd(grid, path, *, surface=None) -> Path:
-    """Write ``grid`` as a static USD stage (the final grid as default values, no time samples):
-    whole faces and boundary triangles in one mesh; ``surface`` (with ``vertices`` and ``faces``)
-    under ``/World/Surface`` when given."""
-    from ..usd import write_grid
+    """Write ``grid`` as a static USD stage (the final grid as default values, no time samples:
+    :func:`warpgrid.usd.write_final_grid`): whole faces and boundary panels in one mesh, stable
+    node ids, colours by node state and rod length deviation; ``surface`` (a Surface) under
+    ``/World/Surface`` when given."""
+    from ..usd import write_final_grid
 
-    faces = (grid.faces, *(face[None] for face in grid.boundary_faces))
-    mesh = None if surface is None else (surface.vertices, surface.faces)
-    write_grid(path, grid.nodes, grid.rods, faces, surface=mesh)
+    write_final_grid(path, grid, surface=surface)
     return Path(path)
 
 

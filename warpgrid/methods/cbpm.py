@@ -173,8 +173,7 @@ class _Fronts:
             factor.halves = [h for h in halves if h is not None]
             for sign, half in zip((-1, 1), halves):
                 self.base_counts[(axis, sign)] = _place_base(run, half, axis, sign, factor, self.rod_rest, self.stops)
-        run.track.begin("base curves")
-        run.track.iteration(0)
+        run.track.show("base curves")
 
     def grow(self) -> bool:
         """Predict, relax and check front k + 1; False when no node of it can be placed."""

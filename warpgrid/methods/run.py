@@ -64,7 +64,7 @@ class GrowthRun:
         self.mesh = surface.wp_mesh()
         self.growth = Growth(lattice, device=self.device)
         self.relaxer = self.new_relaxer(settings, seed)
-        self.track = GrowthRecording(self.growth, truth, recorder)
+        self.track = GrowthRecording(self.growth, truth, recorder, R=R, grown_on=surface)
 
     def new_relaxer(self, settings: RelaxSettings, seed: int) -> Relaxer:
         """A relaxer of this run's nodes with other settings (PBPM's final relaxation has its own)."""
@@ -77,7 +77,7 @@ class GrowthRun:
 
     def relax(self, movers, context, *, round_index: int, label: str, relaxer: Relaxer | None = None) -> RelaxResult:
         """Relax `movers` among `context` as one recorded round named `label`."""
-        self.track.begin(label)
+        self.track.begin(label, movers)
         relaxer = relaxer or self.relaxer
         on_iteration = self.track.iteration if self.track.recording else None
         result = relaxer.relax(movers, context, round_index=round_index, on_iteration=on_iteration)
@@ -99,9 +99,10 @@ class GrowthRun:
 
     def finish(self, grid: Grid, *, trim: bool, merge: float) -> Grid:
         """Trim `grid` at the true boundary (if asked) and record it as the last time code."""
+        trim = bool(trim and self.truth.boundary_loops)
         if trim:
             start = time.perf_counter()
             grid = trim_grid(grid, self.truth, merge=merge)
             grid.meta["trim_seconds"] = time.perf_counter() - start
-        self.track.finish(grid)
+        self.track.finish(grid, trimmed=trim)
         return grid

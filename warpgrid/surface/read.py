@@ -35,6 +35,19 @@ def read_mesh(path: Path, prim: str | None) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(loaded.vertices), np.asarray(loaded.faces)
 
 
+def _true_points(mesh, time) -> np.ndarray:
+    """(V, 3) the mesh's points; a surface warpgrid drew behind its true place (a recording's, with
+    ``warpgrid:displayOffset`` [m] along its vertex normals) is moved back."""
+    from ..usd.layout import DISPLAY_OFFSET_ATTR
+
+    points = np.asarray(mesh.GetPointsAttr().Get(time) or [], dtype=np.float64).reshape(-1, 3)
+    offset = mesh.GetPrim().GetAttribute(DISPLAY_OFFSET_ATTR)
+    normals = mesh.GetNormalsAttr().Get(time)
+    if offset and offset.Get(time) and normals is not None and len(normals) == len(points):
+        points = points + float(offset.Get(time)) * np.asarray(normals, dtype=np.float64)
+    return points
+
+
 def _read_usd(path: Path, prim_path: str | None) -> tuple[np.ndarray, np.ndarray]:
     """Triangles of a UsdGeom.Mesh in world metres, Z-up."""
     from pxr import Usd, UsdGeom
@@ -52,7 +65,7 @@ def _read_usd(path: Path, prim_path: str | None) -> tuple[np.ndarray, np.ndarray
             raise GridError(f"Surface.load: {path} holds no UsdGeom.Mesh prim")
     mesh = UsdGeom.Mesh(prim)
     time = Usd.TimeCode.Default()
-    points = np.asarray(mesh.GetPointsAttr().Get(time) or [], dtype=np.float64).reshape(-1, 3)
+    points = _true_points(mesh, time)
     counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(time) or [], dtype=np.int64)
     indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(time) or [], dtype=np.int64)
     if counts.sum() != len(indices):

@@ -11,7 +11,8 @@ from pxr import Sdf, Usd, UsdGeom
 from ..errors import GridError
 from .layout import FACES_PATH, METADATA_KEY, NODES_PATH, ROD_INDICES_ATTR, RODS_PATH
 
-__all__ = ["open_stage", "read_frame", "read_rounds", "read_time_codes", "to_world_metres"]
+__all__ = ["open_stage", "read_frame", "read_metadata", "read_node_ids", "read_rounds", "read_time_codes",
+           "to_world_metres"]
 
 
 def open_stage(path, who: str = "warpgrid.usd"):
@@ -41,6 +42,18 @@ def to_world_metres(stage, prim, points, time) -> np.ndarray:
     return points
 
 
+def read_metadata(path) -> dict:
+    """The recording's facts in its layer metadata (``customLayerData["warpgrid"]``): round labels
+    and starts, ``iterations`` (relaxation iterations), ``frames`` (time codes), ``every``,
+    ``final_frame`` (time code of the final grid, -1 none), ``scale`` and ``rod_tolerance`` [m],
+    ``deviation_scale``, ``states``; empty for a static file."""
+    layer = Sdf.Layer.FindOrOpen(os.path.abspath(os.fspath(path)))
+    if layer is None:
+        raise OSError(f"cannot open USD layer {os.fspath(path)!r}")
+    return {key: (list(value) if hasattr(value, "__len__") and not isinstance(value, str) else value)
+            for key, value in dict(layer.customLayerData.get(METADATA_KEY, {})).items()}
+
+
 def read_rounds(path):
     """Rounds stored in a recording.
 
@@ -55,10 +68,7 @@ def read_rounds(path):
         ``[(label, start_time_code), ...]`` in recording order; empty when the
         file has no round metadata (e.g. from :func:`write_grid`).
     """
-    layer = Sdf.Layer.FindOrOpen(os.path.abspath(os.fspath(path)))
-    if layer is None:
-        raise OSError(f"cannot open USD layer {os.fspath(path)!r}")
-    meta = layer.customLayerData.get(METADATA_KEY, {})
+    meta = read_metadata(path)
     labels = list(meta.get("round_labels", []))
     starts = [int(s) for s in meta.get("round_starts", [])]
     return list(zip(labels, starts, strict=True))
@@ -77,6 +87,26 @@ def read_time_codes(path):
     return [int(round(t)) for t in attr.GetTimeSamples()]
 
 
+def _time(points_attr, time):
+    """``time`` as a Usd.TimeCode; None means the last sample, or the default of a static file."""
+    if time is None:
+        samples = points_attr.GetTimeSamples()
+        return Usd.TimeCode(samples[-1]) if samples else Usd.TimeCode.Default()
+    return time if isinstance(time, Usd.TimeCode) else Usd.TimeCode(float(time))
+
+
+def read_node_ids(path, time=None) -> np.ndarray:
+    """(N,) int64 stable node ids at a time code (``time`` as for :func:`read_frame`); 0..N-1 for
+    a file without ids."""
+    stage = open_stage(path)
+    nodes = UsdGeom.Points.Get(stage, NODES_PATH)
+    time = _time(nodes.GetPointsAttr(), time)
+    ids = nodes.GetIdsAttr().Get(time)
+    if ids is None:
+        return np.arange(len(nodes.GetPointsAttr().Get(time) or []), dtype=np.int64)
+    return np.asarray(ids, dtype=np.int64)
+
+
 def read_frame(path, time=None):
     """Read the grid shown at one time code.
 
@@ -84,9 +114,10 @@ def read_frame(path, time=None):
     ----------
     path : str or os.PathLike
         A file written by :class:`UsdRecorder` or :func:`write_grid`.
-    time : int or float, optional
+    time : int, float or Usd.TimeCode, optional
         Time code; ``None`` means the last sampled one (the final grid), or the
-        default values of a single-frame file.
+        default values of a single-frame file; ``Usd.TimeCode.Default()`` the default values
+        (a recording's final grid).
 
     Returns
     -------
@@ -100,11 +131,7 @@ def read_frame(path, time=None):
     stage = open_stage(path)
     nodes_prim = UsdGeom.Points.Get(stage, NODES_PATH)
     points_attr = nodes_prim.GetPointsAttr()
-    if time is None:
-        samples = points_attr.GetTimeSamples()
-        time = Usd.TimeCode(samples[-1]) if samples else Usd.TimeCode.Default()
-    elif not isinstance(time, Usd.TimeCode):
-        time = Usd.TimeCode(float(time))
+    time = _time(points_attr, time)
 
     def _array(attr, dtype, shape):
         value = attr.Get(time) if attr and attr.IsValid() else None
