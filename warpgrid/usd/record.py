@@ -25,6 +25,7 @@ from pxr import Sdf, Usd, UsdGeom, Vt
 
 from .. import checks
 from ..errors import GridError
+from ..grid import rod_lengths
 from .frame import Frame, author_surface, extent, frame, grid_frame
 from .keys import RodKeys
 from .layout import EXTENSIONS, ITERATION_ATTR, METADATA_KEY, ROD_INDICES_ATTR, TIME_CODES_PER_SECOND, new_stage
@@ -60,7 +61,7 @@ def _median_rod(fr: Frame) -> float | None:
     """Median rod length of a frame [m], None without rods (or all of zero length)."""
     if not len(fr.rods):
         return None
-    median = float(np.median(np.linalg.norm(fr.nodes[fr.rods[:, 1]] - fr.nodes[fr.rods[:, 0]], axis=1)))
+    median = float(np.median(rod_lengths(fr.nodes, fr.rods)))
     return median if median > 0.0 else None
 
 

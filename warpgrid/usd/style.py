@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..grid import rod_lengths
+
 __all__ = [
     "DEVIATION_SCALE",
     "DEVIATION_STEPS",
@@ -75,8 +77,7 @@ def rod_deviation(nodes: np.ndarray, rods: np.ndarray, rest: np.ndarray) -> np.n
     rest : (E,) float
         Rest (target) length of each rod [m], > 0.
     """
-    nodes = np.asarray(nodes, dtype=np.float64)
-    length = np.linalg.norm(nodes[rods[:, 1]] - nodes[rods[:, 0]], axis=1)
+    length = rod_lengths(np.asarray(nodes, dtype=np.float64), np.asarray(rods).reshape(-1, 2))
     return length / np.asarray(rest, dtype=np.float64) - 1.0
 
 
