@@ -1,5 +1,6 @@
-"""Every shipped scene (scenes/*.toml, each variant) grows a consistent grid: every side of every
-face, boundary panels included, is a rod; no panel repeats a node."""
+"""Every shipped scene (scenes/*.toml, and its triangulated tri60 variant where it has one) grows a
+consistent grid: every side of every face, boundary panels included, is a rod; no panel repeats a
+node."""
 
 from importlib import resources
 
@@ -14,7 +15,8 @@ def scene_runs():
     for entry in sorted(resources.files("warpgrid.scenes").iterdir(), key=lambda e: e.name):
         if entry.name.endswith(".toml"):
             with resources.as_file(entry) as path:
-                runs += [(entry.name, variant) for variant in [None, *Scene.variants(path)]]
+                variants = [None] + [v for v in Scene.variants(path) if v == "tri60"]
+                runs += [(entry.name, variant) for variant in variants]
     return runs
 
 

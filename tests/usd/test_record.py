@@ -476,6 +476,8 @@ def test_final_grid_is_the_default_and_hides_the_growth_surface(tmp_path):
         assert rec.record_final(grid, label="trim") == len(frames)
         with pytest.raises(RuntimeError, match="final grid is recorded"):
             rec.record(frames[0], rods, tris)
+        with pytest.raises(RuntimeError, match="final grid is recorded already"):
+            rec.record_final(grid)
     meta = read_metadata(path)
     assert (meta["iterations"], meta["frames"], meta["final_frame"]) == (len(frames), len(frames) + 1, len(frames))
     assert meta["round_labels"] == ["ring 1", "trim"] and meta["round_starts"] == [0, len(frames)]

@@ -263,10 +263,7 @@ class UsdRecorder:
             return
         self._scale = checks.positive(scale, "scale", "UsdRecorder.set_scale")
         self._writer.set_scale(self._scale, self._rod_tolerance * self._scale)
-        for key, vertices, faces, normals in self._surfaces:
-            author_surface(self._prims[key], vertices, faces, offset=SURFACE_OFFSET * self._scale, normals=normals,
-                           where="UsdRecorder.set_surface")
-        self._surfaces.clear()
+        self._draw_surfaces(SURFACE_OFFSET * self._scale)
 
     def set_surface(self, vertices, faces, *, normals=None):
         """The static true surface ``/World/Surface`` (no time samples), drawn a rod width behind
@@ -296,11 +293,16 @@ class UsdRecorder:
         self._check_open(f"set_{key}")
         v = checks.point_array(vertices, f"UsdRecorder.set_{key}", name="vertices")
         f = checks.index_array(faces, "faces", f"UsdRecorder.set_{key}", count=len(v), min_width=3)
-        if self._scale is None:  # drawn once the scale (the offset) is known
-            self._surfaces.append((key, v, f, normals))
-        else:
-            author_surface(self._prims[key], v, f, offset=SURFACE_OFFSET * self._scale, normals=normals,
+        self._surfaces.append((key, v, f, normals))
+        if self._scale is not None:  # else drawn once the scale (and so the offset) is known
+            self._draw_surfaces(SURFACE_OFFSET * self._scale)
+
+    def _draw_surfaces(self, offset: float):
+        """Author the surfaces given so far, ``offset`` metres behind their true place."""
+        for key, vertices, faces, normals in self._surfaces:
+            author_surface(self._prims[key], vertices, faces, offset=offset, normals=normals,
                            where=f"UsdRecorder.set_{key}")
+        self._surfaces.clear()
 
     def begin_round(self, label):
         """Mark that the next written frame starts a new round called ``label``.
@@ -376,6 +378,8 @@ class UsdRecorder:
         the growth surface is hidden from this time code on. Not a relaxation iteration. Returns
         the time code; the recorder takes no frame after it."""
         self._check_open("record_final")
+        if self._final_frame >= 0:
+            raise RuntimeError("UsdRecorder.record_final: the final grid is recorded already")
         self.set_scale(grid.R)  # ignored when known
         fr = grid_frame(grid)
         self.begin_round(label)
@@ -464,9 +468,7 @@ class UsdRecorder:
         Idempotent; after a failed save it does nothing."""
         if self._closed:
             return
-        for key, vertices, faces, normals in self._surfaces:  # never scaled: drawn where they are
-            author_surface(self._prims[key], vertices, faces, offset=0.0, normals=normals, where="UsdRecorder.close")
-        self._surfaces.clear()
+        self._draw_surfaces(0.0)  # surfaces of a recording that never learnt its scale: where they are
         self._writer.flush()
         self._save()
         self._closed = True
