@@ -421,7 +421,8 @@ class _Front:
                    rod_rest=np.concatenate([g.rod_rest, np.full(len(sides), g.R)]), lattice=lattice,
                    rounds=np.concatenate([g.rounds, np.full(len(new), SEAM_ROUND)]),
                    boundary_rods=np.concatenate([g.boundary_rods, np.zeros(len(sides), bool)]),
-                   method=g.method, meta=dict(g.meta), seam_faces=np.concatenate([g.seam_faces, tris]))
+                   method=g.method, meta=dict(g.meta), seam_faces=np.concatenate([g.seam_faces, tris]),
+                   node_ids=np.concatenate([g.node_ids, g.node_ids.max(initial=-1) + 1 + np.arange(len(new))]))
         out.meta["seams"] = seam_report(out)
         return out
 

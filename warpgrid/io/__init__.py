@@ -32,15 +32,13 @@ FORMATS = {".json": "json", ".obj": "obj", ".3dm": "3dm", ".usd": "usd", ".usda"
 
 
 def write_usd(grid, path, *, surface=None) -> Path:
-    """Write ``grid`` as a static USD stage (the final grid as default values, no time samples):
-    whole faces, boundary and seam triangles in one mesh; ``surface`` (with ``vertices`` and ``faces``)
-    under ``/World/Surface`` when given."""
-    from ..usd import write_grid
+    """Write ``grid`` as a static USD stage (the final grid as default values, no time samples:
+    :func:`warpgrid.usd.write_final_grid`): whole faces, boundary panels and seam triangles in one mesh, stable
+    node ids, colours by node state and rod length deviation; ``surface`` (a Surface) under
+    ``/World/Surface`` when given."""
+    from ..usd import write_final_grid
 
-    blocks = grid.face_blocks()
-    faces = blocks if len(blocks) > 1 else grid.faces
-    mesh = None if surface is None else (surface.vertices, surface.faces)
-    write_grid(path, grid.nodes, grid.rods, faces, surface=mesh)
+    write_final_grid(path, grid, surface=surface)
     return Path(path)
 
 

@@ -197,8 +197,7 @@ class _Fronts:
             factor.halves = [h for h in halves if h is not None]
             for sign, half in zip((-1, 1), halves):
                 self.base_counts[(axis, sign)] = _place_base(run, half, axis, sign, factor, self.rod_rest, self.stops)
-        run.track.begin("base curves")
-        run.track.iteration(0)
+        run.track.show("base curves")
 
     def grow(self) -> bool:
         """Predict, relax and check front k + 1; False when no node of it can be placed."""
@@ -408,4 +407,5 @@ def _triangulate(grid, diagonal: str, R: float):
     rest = np.concatenate([grid.rod_rest, np.full(len(diagonals), R)])
     meta = dict(grid.meta, diagonal_rods=int(len(diagonals)))
     return Grid(nodes=grid.nodes, rods=rods, faces=tris, R=grid.R, rod_rest=rest, lattice=grid.lattice,
-                rounds=grid.rounds, boundary_rods=np.zeros(len(rods), bool), method="cbpm", meta=meta)
+                rounds=grid.rounds, boundary_rods=np.zeros(len(rods), bool), method="cbpm", meta=meta,
+                node_ids=grid.node_ids)
