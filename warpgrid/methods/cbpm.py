@@ -130,21 +130,12 @@ def cbpm(
             break
 
     stops = fronts.stops
-    meta = {
-        "method": "cbpm",
-        "R": R,
-        "seed": int(seed),
-        "origin": [float(v) for v in origin],
-        "triangulate": bool(triangulate),
-        "diagonal": diagonal,
-        "sizing_i": schedule_i.kind,
-        "sizing_j": schedule_j.kind,
-        "base_points": {f"{'ij'[a]}{'-' if s < 0 else '+'}": n for (a, s), n in fronts.base_counts.items()},
-        "fronts": fronts.info,
-        "stops": stops,
-        "folds": [s for s in stops if s["reason"] == "fold"],
-        "iterations": int(sum(r["iterations"] for r in fronts.info)),
-    }
+    meta = {"method": "cbpm", "R": R, "seed": int(seed), "origin": [float(v) for v in origin],
+            "triangulate": bool(triangulate), "diagonal": diagonal, "sizing_i": schedule_i.kind,
+            "sizing_j": schedule_j.kind,
+            "base_points": {f"{'ij'[a]}{'-' if s < 0 else '+'}": n for (a, s), n in fronts.base_counts.items()},
+            "fronts": fronts.info, "stops": stops, "folds": [s for s in stops if s["reason"] == "fold"],
+            "iterations": int(sum(r["iterations"] for r in fronts.info))}
     meta.update(run.run_meta(trim))
     if meta["folds"]:
         first = meta["folds"][0]

@@ -120,45 +120,14 @@ def mapping(
     surface, R = check_surface_and_R(surface, R, where, device)
     if lattice not in LATTICES:
         raise ValueError(f"{where}: lattice must be 'tri' or 'quad', got {lattice!r}")
-    try:
-        alpha = float(alpha)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: alpha must be an angle in degrees, got {alpha!r}") from None
-    if not math.isfinite(alpha):
-        raise ValueError(f"{where}: alpha must be a finite angle in degrees, got {alpha}")
+    alpha = _angle(alpha, where)
     down = _unit_direction(direction, where)
-    axis_1, axis_2 = _lattice_axes(down, alpha)
-    device = surface.device
-
-    # ---- what the rays hit: the extension, when it can be trimmed back afterwards
+    # what the rays hit: the extension, when it can be trimmed back afterwards
     margin = FOOTPRINT_MARGIN * R
     target = growth_surface(surface, margin if trim else 0.0)
-
-    # ---- the planar lattice over the footprint
-    centre = 0.5 * (surface.bounds[0] + surface.bounds[1])
-    offset = surface.vertices - centre
-    s, t = offset @ axis_1, offset @ axis_2
-    box = (s.min() - margin, s.max() + margin, t.min() - margin, t.max() + margin)
-    coords = _lattice_coords(lattice, box, R, where)
-    planar = LATTICES[lattice].planar(coords) * R
-
-    # ---- the rays: from beyond the target's highest point, along `down`
-    height = (target.vertices - centre) @ down  # along the rays: small is high
-    lift = float(height.min()) - R
-    max_t = float(height.max() - height.min()) + 2.0 * R
-    starts = centre + planar[:, :1] * axis_1 + planar[:, 1:] * axis_2 + lift * down
-    t_hit, face = _cast(target, target.to_local(starts), down, max_t, device)
-    hit = face >= 0
-    if not hit.any():
-        raise ValueError(
-            f"{where}: no lattice node hits {surface.name!r} along direction {down.round(6).tolist()} "
-            f"({len(coords)} rays cast over the footprint; does the direction point at the surface?)"
-        )
-    nodes = starts + t_hit[:, None] * down
-
+    coords, nodes, hit, face = _project_lattice(surface, target, lattice, R, alpha, down, margin, where)
     rods, faces = _topology(lattice, coords, hit, target.mesh.face_normals[face[hit]] @ (-down))
-
-    # ---- keep the nodes that hit and carry a rod
+    # keep the nodes that hit and carry a rod
     keep = np.zeros(len(coords), dtype=bool)
     keep[rods.ravel()] = True
     if not keep.any():
@@ -166,34 +135,52 @@ def mapping(
                          f"R = {R:g} m is too large for the surface")
     renumber = np.full(len(coords), -1, dtype=np.int64)
     renumber[keep] = np.arange(int(keep.sum()))
-    meta = {
-        "method": "mapping",
-        "lattice": lattice,
-        "alpha": alpha,
-        "direction": [float(v) for v in down],
-        "R": R,
-        "cast": int(len(coords)),
-        "hit": int(hit.sum()),
-        "extension": margin if target is not surface else 0.0,
-        "trimmed": bool(trim),
-        "device": str(device),
-    }
-    grid = Grid(
-        nodes=nodes[keep],
-        rods=renumber[rods],
-        faces=renumber[faces] if len(faces) else np.zeros((0, 3 if lattice == "tri" else 4)),
-        R=R,
-        lattice=coords[keep],
-        rounds=np.zeros(int(keep.sum()), dtype=np.int64),
-        method="mapping",
-        meta=meta,
-    )
-    if trim:
-        grid = trim_grid(grid, surface)
-    return grid
+    meta = {"method": "mapping", "lattice": lattice, "alpha": alpha, "direction": [float(v) for v in down], "R": R,
+            "cast": int(len(coords)), "hit": int(hit.sum()), "extension": margin if target is not surface else 0.0,
+            "trimmed": bool(trim), "device": str(surface.device)}
+    grid = Grid(nodes=nodes[keep], rods=renumber[rods],
+                faces=renumber[faces] if len(faces) else np.zeros((0, 3 if lattice == "tri" else 4)),
+                R=R, lattice=coords[keep], rounds=np.zeros(int(keep.sum()), dtype=np.int64), method="mapping",
+                meta=meta)
+    return trim_grid(grid, surface) if trim else grid
 
 
 # ---- helpers -----------------------------------------------------------------------------------
+
+
+def _angle(alpha, where: str) -> float:
+    try:
+        alpha = float(alpha)
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: alpha must be an angle in degrees, got {alpha!r}") from None
+    if not math.isfinite(alpha):
+        raise ValueError(f"{where}: alpha must be a finite angle in degrees, got {alpha}")
+    return alpha
+
+
+def _project_lattice(surface, target, lattice: str, R: float, alpha: float, down, margin: float, where: str):
+    """The planar lattice over the footprint (plus `margin` all round), cast along `down` onto
+    `target` from beyond its highest point: (lattice coordinates (P, 2), nodes (P, 3) [m], hit
+    (P,) bool, hit face (P,))."""
+    axis_1, axis_2 = _lattice_axes(down, alpha)
+    centre = 0.5 * (surface.bounds[0] + surface.bounds[1])
+    offset = surface.vertices - centre
+    s, t = offset @ axis_1, offset @ axis_2
+    box = (s.min() - margin, s.max() + margin, t.min() - margin, t.max() + margin)
+    coords = _lattice_coords(lattice, box, R, where)
+    planar = LATTICES[lattice].planar(coords) * R
+    height = (target.vertices - centre) @ down  # along the rays: small is high
+    lift = float(height.min()) - R
+    max_t = float(height.max() - height.min()) + 2.0 * R
+    starts = centre + planar[:, :1] * axis_1 + planar[:, 1:] * axis_2 + lift * down
+    t_hit, face = _cast(target, target.to_local(starts), down, max_t, surface.device)
+    hit = face >= 0
+    if not hit.any():
+        raise ValueError(
+            f"{where}: no lattice node hits {surface.name!r} along direction {down.round(6).tolist()} "
+            f"({len(coords)} rays cast over the footprint; does the direction point at the surface?)"
+        )
+    return coords, starts + t_hit[:, None] * down, hit, face
 
 
 def _topology(lattice: str, coords: np.ndarray, hit: np.ndarray, facing: np.ndarray):

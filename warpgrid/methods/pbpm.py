@@ -145,22 +145,11 @@ def pbpm(
             break
     final = _final_relaxation(run, rings, settings, seed) if final_relax else None
 
-    meta = {
-        "method": "pbpm",
-        "mode": mode,
-        "R": R,
-        "alpha": float(alpha),
-        "seed": int(seed),
-        "center": [float(v) for v in rings.origin],
-        "keep_moving": keep_moving,
-        "final_relax": final_relax,
-        "sizing": schedule.kind,
-        "rings": rings.info,
-        "folds": rings.folds,
-        "stop": rings.stop_reason,
-        "iterations": int(sum(r["iterations"] for r in rings.info) + (final.iterations if final else 0)),
-        "final_iterations": final.iterations if final else 0,
-    }
+    meta = {"method": "pbpm", "mode": mode, "R": R, "alpha": float(alpha), "seed": int(seed),
+            "center": [float(v) for v in rings.origin], "keep_moving": keep_moving, "final_relax": final_relax,
+            "sizing": schedule.kind, "rings": rings.info, "folds": rings.folds, "stop": rings.stop_reason,
+            "iterations": int(sum(r["iterations"] for r in rings.info) + (final.iterations if final else 0)),
+            "final_iterations": final.iterations if final else 0}
     meta.update(run.run_meta(trim))
     meta["extension"] = float(extension) if trim else 0.0
     grid = run.grid("pbpm", meta)

@@ -4,13 +4,9 @@
 closest-point queries on a :class:`warp.Mesh`, interpolated normals and tangent frames, the
 boundary polylines, distances to the boundary and an estimate of the mean curvature.
 
-Warp works in float32, so the mesh is handed to Warp recentred on :attr:`Surface.origin` (the
-bounding-box centre): a roof 40 m wide placed at x = 1e5 m keeps micrometre precision in Warp
-instead of centimetres.
-
-A surface lives on one Warp device (:attr:`Surface.device`, Warp's default device when it was
-made, unless given); every query runs there. :meth:`Surface.on` gives the same surface with its
-queries on another device, sharing everything else.
+Warp works in float32, so the mesh goes to Warp recentred on :attr:`Surface.origin` (the box
+centre): a roof placed at x = 1e5 m keeps micrometre precision. A surface lives on one Warp device
+(:attr:`Surface.device`); every query runs there; :meth:`Surface.on` gives it on another device.
 """
 
 from __future__ import annotations
@@ -325,20 +321,11 @@ class Surface:
             ``fn(u, v) -> (..., 3)`` xyz [m], vectorised over numpy arrays.
         u_range, v_range : (float, float)
             Parameter ranges.
-        chord_tol : float, optional
-            Chord tolerance [m].
-        max_triangles : int, optional
-            Resolution cap.
-        name : str, optional
-            Label.
-        device : warp device-like, optional
-            Where the queries run; Warp's default device by default.
+        chord_tol, max_triangles, name, device : optional
+            As for :meth:`height_field`.
 
-        Raises
-        ------
-        GridError
-            On bad ranges, non-finite or wrongly shaped ``fn`` output, or when
-            ``chord_tol`` needs more than ``max_triangles`` triangles.
+        Raises GridError on bad ranges, non-finite or wrongly shaped ``fn`` output, or when
+        ``chord_tol`` needs more than ``max_triangles`` triangles.
         """
         who = "Surface.parametric"
         if not callable(fn):
