@@ -230,26 +230,8 @@ class Curve:
         return self.points[i] + frac[..., None] * (self.points[i + 1] - self.points[i])
 
     def tangent_at(self, s) -> np.ndarray:
-        """Unit tangent at arc length ``s``: the direction of the segment there.
-
-        At a vertex the segment that starts there is used (the last segment
-        at ``s == length``).
-
-        Parameters
-        ----------
-        s : float or array_like, shape (...)
-            Arc length from the start [m], in [0, length].
-
-        Returns
-        -------
-        ndarray, shape (..., 3)
-            Unit vectors.
-
-        Raises
-        ------
-        GridError
-            If ``s`` is not finite or lies outside [0, length].
-        """
+        """Unit tangent (..., 3) at arc length ``s`` (as for :meth:`point_at`): the direction of the
+        segment there; at a vertex the segment that starts there (the last one at ``s == length``)."""
         _, i = self._locate(s, "Curve.tangent_at")
         d = self.points[i + 1] - self.points[i]
         return d / np.linalg.norm(d, axis=-1, keepdims=True)

@@ -101,12 +101,8 @@ def near_segment_distance(points, segments, skip, radius: float) -> np.ndarray:
 
     Parameters
     ----------
-    points : ndarray, shape (N, 3)
-        Query points [m].
-    segments : ndarray, shape (S, 2, 3)
-        Segment end points [m].
-    skip : ndarray of int, shape (N, m)
-        Per point, segment indices to leave out.
+    points, segments, skip
+        As for :func:`nearest_on_segments` (``skip`` required here).
     radius : float
         Distances below it are exact [m].
 

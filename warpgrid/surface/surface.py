@@ -418,19 +418,8 @@ class Surface:
         return closest, distance, face
 
     def distance_to_boundary(self, points) -> np.ndarray:
-        """Distance from each point to the nearest boundary segment.
-
-        Parameters
-        ----------
-        points : array_like, shape (..., 3)
-            World [m].
-
-        Returns
-        -------
-        ndarray, shape (...), float64
-            Euclidean distance [m] to the boundary polylines; ``inf`` on a
-            closed surface.
-        """
+        """Euclidean distance [m], shape (...), from each point (..., 3) world [m] to the nearest
+        boundary segment; ``inf`` on a closed surface."""
         p = checked_points(points, "Surface.distance_to_boundary")
         return self.boundary_index.distance(p.reshape(-1, 3)).reshape(p.shape[:-1])
 
