@@ -57,9 +57,11 @@ def start_kernel(
     status[2] = e  # energy at the end
     status[3] = wp.float64(0.0)  # converged
     status[4] = wp.float64(0.0)  # node-iterations: active movers summed over iterations
+    status[5] = wp.float64(0.0)  # finished: converged or at the cap (else paused, or running)
     keep_going[0] = 1
     if e <= floor[0]:
         status[3] = wp.float64(1.0)
+        status[5] = wp.float64(1.0)
         keep_going[0] = 0
 
 
@@ -67,6 +69,7 @@ def start_kernel(
 def plateau_kernel(
     total: wp.array(dtype=wp.int64),
     active: wp.array(dtype=wp.int32),
+    rebuild: wp.array(dtype=wp.int32),
     floor: wp.array(dtype=wp.float64),
     r2: float,
     lag: int,
@@ -80,7 +83,8 @@ def plateau_kernel(
 ):
     """After an iteration: record its energy and stop at equilibrium (the energy dropped by less
     than `tolerance` of itself over the last `lag` iterations, or is below `floor` [m^2]), when
-    no mover was active, or at `max_iterations`."""
+    no mover was active, or at `max_iterations` (``status[5] = 1``: finished); else pause when a
+    node asked for new neighbour lists (``rebuild[0]``), for the host to build them."""
     e = wp.float64(total[0]) / wp.float64(FIXED_ONE) * wp.float64(r2)
     total[0] = wp.int64(0)
     it = iteration[0] + 1
@@ -97,6 +101,10 @@ def plateau_kernel(
     status[2] = e
     if done:
         status[3] = wp.float64(1.0)
+        status[5] = wp.float64(1.0)
         keep_going[0] = 0
     elif it >= max_iterations:
+        status[5] = wp.float64(1.0)
+        keep_going[0] = 0
+    elif rebuild[0] != 0:
         keep_going[0] = 0

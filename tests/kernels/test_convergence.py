@@ -49,7 +49,8 @@ class Loop:
         self.iteration = wp.zeros(1, dtype=wp.int32, device=device)
         self.active = wp.zeros(1, dtype=wp.int32, device=device)
         self.history = wp.zeros(int(HISTORY), dtype=wp.float64, device=device)
-        self.status = wp.zeros(5, dtype=wp.float64, device=device)
+        self.status = wp.zeros(6, dtype=wp.float64, device=device)
+        self.rebuild = wp.zeros(1, dtype=wp.int32, device=device)
         self.keep_going = wp.zeros(1, dtype=wp.int32, device=device)
 
     def feed(self, e):
@@ -61,11 +62,12 @@ class Loop:
                   outputs=[self.iteration, self.history, self.status, self.keep_going, self.active])
         return bool(self.keep_going.numpy()[0])
 
-    def step(self, e, active=1, lag=3, tolerance=0.01, max_iterations=100):
+    def step(self, e, active=1, lag=3, tolerance=0.01, max_iterations=100, rebuild=0):
         self.feed(e)
         self.active.assign(np.array([active], dtype=np.int32))
+        self.rebuild.assign(np.array([rebuild], dtype=np.int32))
         wp.launch(plateau_kernel, dim=1, device=self.d,
-                  inputs=[self.total, self.active, self.floor, 1.0, lag, tolerance, max_iterations],
+                  inputs=[self.total, self.active, self.rebuild, self.floor, 1.0, lag, tolerance, max_iterations],
                   outputs=[self.iteration, self.history, self.status, self.keep_going])
         return bool(self.keep_going.numpy()[0])
 
@@ -91,8 +93,8 @@ def test_plateau_stops_where_the_numpy_rule_does(device, rate):
         if not loop.step(energies[t], max_iterations=10**6):
             break
     assert t == expected
-    iterations, e_start, e_end, converged, _ = loop.status.numpy()
-    assert (iterations, converged) == (t, 1.0)
+    iterations, e_start, e_end, converged, _, finished = loop.status.numpy()
+    assert (iterations, converged, finished) == (t, 1.0, 1.0)
     np.testing.assert_allclose([e_start, e_end], [energies[0], energies[t]], rtol=1e-9)
 
 
@@ -109,3 +111,14 @@ def test_loop_ends_when_no_mover_is_active_at_the_floor_or_the_cap(device):
         going = loop.step(1.0 - 0.2 * t, max_iterations=4, lag=50)
     assert not going and loop.status.numpy()[3] == 0.0  # the cap: not converged
     assert loop.status.numpy()[4] == 4  # node-iterations: one active mover in each of 4
+    assert loop.status.numpy()[5] == 1.0  # finished
+
+
+def test_loop_pauses_for_new_neighbour_lists_without_finishing(device):
+    loop = Loop(device)
+    loop.start(1.0)
+    assert not loop.step(0.5, rebuild=1)  # paused
+    assert loop.status.numpy()[5] == 0.0 and loop.status.numpy()[3] == 0.0
+    loop.keep_going.fill_(1)
+    assert loop.step(0.3)  # goes on where it stopped
+    assert loop.status.numpy()[0] == 2

@@ -1,12 +1,14 @@
 """One front's equilibration on the device: the threshold Coulomb kernels until E_s plateaus.
 
-A round (a ring or front) is one captured graph: its prologue (neighbour lists, starting energy)
-and a device-side loop (``wp.capture_while``) of iterations, each a move and a commit per colour
-class, new neighbour lists when a node has moved more than half the skin, an energy sum and the
-plateau test. The host uploads the round's movers and context, launches one graph and reads back
-four numbers. Graphs are cached by launch sizes (powers of two), so rounds of similar size share
-one. With a per-iteration callback (recording) the same kernels run eagerly, one iteration at a
-time, and give the same result.
+A round (a ring or front) is a prologue (neighbour lists, starting energy) and a captured graph:
+a device-side loop (``wp.capture_while``) of iterations, each a move and a commit per colour
+class, an energy sum and the plateau test. The loop pauses when a node has moved more than half
+the skin since the neighbour lists were built; the host rebuilds them (a hash-grid build is no
+graph operation on CUDA) and launches the loop again, a few times per round, mostly early. The
+host uploads the round's movers and context and reads back six numbers per launch. Graphs are
+cached by launch sizes (powers of two), so rounds of similar size share one. With a per-iteration
+callback (recording) the same kernels run eagerly, one iteration at a time, and give the same
+result.
 """
 
 from __future__ import annotations
@@ -195,7 +197,7 @@ class Relaxer:
         self.overflow = wp.zeros(1, dtype=wp.int32, device=d)
         self.keep_going = wp.zeros(1, dtype=wp.int32, device=d)
         self.history = wp.zeros(int(HISTORY), dtype=wp.float64, device=d)
-        self.status = wp.zeros(5, dtype=wp.float64, device=d)
+        self.status = wp.zeros(6, dtype=wp.float64, device=d)
 
     @property
     def launches(self) -> int:
@@ -254,25 +256,30 @@ class Relaxer:
         start = time.perf_counter()
         self._fit_capacity()
         bufs = self._upload(movers, np.asarray(context, dtype=np.int32), round_index)
-        serial = self.settings.one_at_a_time
-        if on_iteration is None and not serial:
-            if bufs.graph is None:
-                with wp.ScopedCapture(device=self.device) as capture:
-                    self._round(bufs)
-                bufs.graph = capture.graph
-            wp.capture_launch(bufs.graph)
-            self.graph_launches += 1
-        else:
-            self._prologue(bufs)
-            iteration = 0
-            while self.keep_going.numpy()[0]:
-                self._iteration(bufs)
-                iteration += 1
-                if on_iteration is not None:
-                    called = time.perf_counter()
-                    on_iteration(iteration)
-                    start += time.perf_counter() - called  # the callback's time is not relaxation
-        iterations, e_start, e_end, converged, node_iterations = self.status.numpy().tolist()
+        graph = on_iteration is None and not self.settings.one_at_a_time
+        self._prologue(bufs)
+        iteration = 0
+        while True:  # iterations until the round ends, new neighbour lists between them when due
+            if graph:
+                if bufs.graph is None:
+                    with wp.ScopedCapture(device=self.device) as capture:
+                        wp.capture_while(self.keep_going, self._iteration, bufs=bufs)
+                    bufs.graph = capture.graph
+                wp.capture_launch(bufs.graph)
+                self.graph_launches += 1
+            else:
+                while self.keep_going.numpy()[0]:
+                    self._iteration(bufs)
+                    iteration += 1
+                    if on_iteration is not None:
+                        called = time.perf_counter()
+                        on_iteration(iteration)
+                        start += time.perf_counter() - called  # the callback's time is not relaxation
+            if self.status.numpy()[5]:  # finished (not paused for new lists)
+                break
+            self._neighbour_lists(bufs)
+            self.keep_going.fill_(1)
+        iterations, e_start, e_end, converged, node_iterations, _ = self.status.numpy().tolist()
         self.seconds += time.perf_counter() - start
         self.node_iterations += int(node_iterations)
         return RelaxResult(int(iterations), e_start, e_end, bool(converged), int(node_iterations))
@@ -306,11 +313,6 @@ class Relaxer:
         wp.copy(self.floor, wp.array([floor], dtype=wp.float64, device="cpu"))
         return bufs
 
-    def _round(self, bufs: _RoundBuffers):
-        """The whole round, as captured: prologue, then iterations while the plateau test says so."""
-        self._prologue(bufs)
-        wp.capture_while(self.keep_going, self._iteration, bufs=bufs)
-
     def _prologue(self, bufs: _RoundBuffers):
         """Mark the movers as just moved (the context as never), list their neighbours and take
         the starting energy."""
@@ -329,8 +331,9 @@ class Relaxer:
                   outputs=[self.iteration, self.history, self.status, self.keep_going, self.active])
 
     def _iteration(self, bufs: _RoundBuffers):
-        """One sweep: a Monte Carlo move and its commit per colour class, new neighbour lists if
-        due, the energy sum and the plateau test."""
+        """One sweep: a Monte Carlo move and its commit per colour class, the energy sum and the
+        plateau test, which also pauses the loop when the neighbour lists are due (they are built
+        between graph launches: a hash-grid build is no graph operation on CUDA)."""
         s, g, d = self.settings, self.growth, self.device
         for c, ids in enumerate(bufs.colours):
             wp.launch(coulomb_move_kernel, dim=bufs.sizes[c], device=d,
@@ -341,11 +344,10 @@ class Relaxer:
                       inputs=[ids, self.counts, COUNT_SLOTS + c, bufs.candidate, bufs.energy, bufs.accepted,
                               self.iteration, self.node_x_built, s.still * self.R, 0.5 * s.skin * self.R],
                       outputs=[g.node_x, self.node_energy, self.node_moved_at, self.rebuild])
-        wp.capture_if(self.rebuild, on_true=self._neighbour_lists, bufs=bufs)
         self._energy_sum(bufs)
         wp.launch(plateau_kernel, dim=1, device=d,
-                  inputs=[self.total, self.active, self.floor, self.R * self.R, s.check_every, s.tolerance,
-                          s.max_iterations],
+                  inputs=[self.total, self.active, self.rebuild, self.floor, self.R * self.R, s.check_every,
+                          s.tolerance, s.max_iterations],
                   outputs=[self.iteration, self.history, self.status, self.keep_going])
 
     def _neighbour_lists(self, bufs: _RoundBuffers):
