@@ -8,9 +8,18 @@ and CUDA, whatever the thread order).
 Interaction set of node i: its lattice links (rest length R_ij each) plus the unlinked nodes of
 its neighbour list (``kernels.neighbours``) closer than the overlap radius r_o (they only repel).
 
+Two objectives price a link whose length is off its rest by x: the paper's squares (eq. 7, x^2,
+which spreads the error over every rod) and the tolerance objective of a fabricator, who would
+rather have most rods exact and a few off: nothing within a band of the rest, a pseudo-Huber
+cost (about 2 c |x|, the L1 norm that leaves most residuals at zero) beyond it, plus a small share
+of the squares that keeps the few off rods from straying far (:func:`link_cost`).
+
 A node moves only while its neighbourhood does: it is *active* when it, or a node it interacts
 with, moved more than the standstill distance within the last `patience` iterations. A node at
 equilibrium among still neighbours costs one check, not four surface queries per iteration.
+
+Nodes on a boundary track (``kernels.track``: a finished grid's boundary nodes) move along the
+boundary polyline instead of over the surface.
 
 Launch sizes are buckets (powers of two) so that one captured graph serves many rounds: threads
 at or beyond ``count[colour]`` return at once.
@@ -20,12 +29,16 @@ import warp as wp
 
 from .buffers import NODE_UNBORN, SLOT_ROUND, Interactions
 from .closest import limit_motion, pull_back
+from .track import BoundaryTrack, closest_on_track
 
 wp.set_module_options({"enable_backward": False})
 
 NEVER_MOVED = wp.constant(-(1 << 30))  # moved_at of a node that has not moved in this round
 FNV_OFFSET = wp.constant(wp.uint32(0x811C9DC5))
 FNV_PRIME = wp.constant(wp.uint32(0x01000193))
+LOSS_SQUARED = wp.constant(0)  # eq. 7: the sum of (L_ij - R_ij)^2
+LOSS_TOLERANCE = wp.constant(1)  # free within a band of the rest, about L1 beyond (link_cost)
+PRECONDITION_MAX = wp.constant(8.0)  # the tolerance step's preconditioner is capped here
 
 
 @wp.func
@@ -43,7 +56,10 @@ def mix_seed(seed: int, round_index: int, iteration: int, colour: int) -> int:
 class MoveParameters:
     """The Monte Carlo step (paper 2.3, eq. 15): eta, surface attraction k_s, motion limit k_l,
     overlap radius r_o [m], surface query distance [m], step halvings, patience (iterations at rest
-    before a node stops trying) and the run's seed."""
+    before a node stops trying) and the run's seed; the objective (``LOSS_SQUARED`` or
+    ``LOSS_TOLERANCE`` with its band, scale [m] and squares share, :func:`link_cost`), the shortest
+    link [m] below which linked nodes repel (0: none) and whether nodes on the boundary track
+    slide along it (1) or the track is unused (0)."""
 
     eta: float
     attraction: float
@@ -53,6 +69,34 @@ class MoveParameters:
     tries: int
     patience: int
     seed: int
+    loss: int
+    band: float
+    scale: float
+    spread: float
+    min_link: float
+    sliding: int
+
+
+@wp.func
+def link_cost(x: float, step: MoveParameters):
+    """(cost, pull, weight) of a link whose length is off its rest by x [m].
+
+    Squares: x^2, pull x (half the derivative: the paper's threshold force). Tolerance: with the
+    excess e = max(|x| - band, 0) and the scale c, (1 - s) 2 c^2 (sqrt(1 + (e / c)^2) - 1) + s x^2
+    for the squares share s: nothing within the band, x^2-like just beyond, 2 c |x|-like far
+    beyond. The weight is pull / x (the link's stiffness in a reweighted least-squares step), 1
+    for squares."""
+    if step.loss == LOSS_SQUARED:
+        return x * x, x, 1.0
+    excess = wp.max(wp.abs(x) - step.band, 0.0)
+    root = wp.sqrt(1.0 + (excess / step.scale) * (excess / step.scale))
+    keep = 1.0 - step.spread
+    cost = keep * 2.0 * step.scale * step.scale * (root - 1.0) + step.spread * x * x
+    pull = keep * wp.sign(x) * excess / root + step.spread * x
+    weight = keep / root
+    if wp.abs(x) > 0.0:
+        weight = pull / x
+    return cost, pull, weight
 
 
 @wp.func
@@ -61,15 +105,21 @@ def neighbour_terms(
     p: wp.vec3,
     node_x: wp.array(dtype=wp.vec3),
     nodes: Interactions,
-    overlap_radius: float,
+    step: MoveParameters,
     with_direction: bool,
 ):
-    """The one neighbour walk of node i placed at p: E_s of eq. 7 (sum of (L_ij - R_ij)^2 over its
-    links, plus (L - r_o)^2 for each unlinked neighbour inside the overlap radius) and, if
-    `with_direction`, the search direction d_i = sum_j (R_ij / L_ij)^2 (L_ij - R_ij) u_ij: a pair
-    closer than its threshold repels, a farther one attracts, with a Coulomb weight."""
+    """The one neighbour walk of node i placed at p: E_s (eq. 7 or the tolerance objective over
+    its links, :func:`link_cost`, plus (L - r_o)^2 for each unlinked neighbour inside the overlap
+    radius and (L - min_link)^2 for each link shorter than ``min_link``) and, if
+    `with_direction`, the search direction d_i = sum_j (R_ij / L_ij)^2 pull(L_ij - R_ij) u_ij: a
+    pair closer than its threshold repels, a farther one attracts, with a Coulomb weight. Under the
+    tolerance objective d_i is divided by the links' mean weight (at most ``PRECONDITION_MAX``):
+    the step a reweighted least-squares solve would take, where the links beyond the band pull
+    with a bounded force."""
     e = float(0.0)
     d = wp.vec3(0.0)
+    weights = float(0.0)
+    stiffness = float(0.0)
     for k in range(nodes.link.shape[1]):
         j = nodes.link[i, k]
         if j >= 0:
@@ -77,19 +127,28 @@ def neighbour_terms(
                 delta = node_x[j] - p
                 l = wp.length(delta)
                 rest = nodes.rest[i, k]
-                e += (l - rest) * (l - rest)
+                cost, pull, weight = link_cost(l - rest, step)
+                e += cost
+                short = wp.max(step.min_link - l, 0.0)
+                e += short * short
                 if with_direction and l > 0.0:
                     w = (rest / l) * (rest / l)
-                    d += w * (l - rest) * (delta / l)
+                    d += w * (pull - short) * (delta / l)
+                    weights += w
+                    stiffness += w * wp.max(weight, 0.0)
     for k in range(nodes.near_count[i]):
         j = nodes.near[i, k]
         delta = node_x[j] - p
         l = wp.length(delta)
-        if l < overlap_radius:
-            e += (l - overlap_radius) * (l - overlap_radius)
+        if l < step.overlap_radius:
+            e += (l - step.overlap_radius) * (l - step.overlap_radius)
             if with_direction and l > 0.0:
-                w = (overlap_radius / l) * (overlap_radius / l)
-                d += w * (l - overlap_radius) * (delta / l)
+                w = (step.overlap_radius / l) * (step.overlap_radius / l)
+                d += w * (l - step.overlap_radius) * (delta / l)
+                weights += w
+                stiffness += w
+    if step.loss != LOSS_SQUARED and with_direction:
+        d = d * wp.min(weights / wp.max(stiffness, weights / PRECONDITION_MAX), PRECONDITION_MAX)
     return e, d
 
 
@@ -131,6 +190,7 @@ def coulomb_move_kernel(
     slot: int,
     iteration: wp.array(dtype=wp.int32),
     step: MoveParameters,
+    track: BoundaryTrack,
     # outputs
     candidate: wp.array(dtype=wp.vec3),
     energy: wp.array(dtype=float),
@@ -139,7 +199,9 @@ def coulomb_move_kernel(
 ):
     """One Monte Carlo step of each active mover (eq. 10): x' = x + lambda d with lambda in
     (0, eta], pulled back onto the surface (k_s), clamped to k_l R round its anchor (eq. 15),
-    accepted only if E_s drops; otherwise retried with half the step. ``accepted[t]`` is 1 for a
+    accepted only if E_s drops; otherwise retried with half the step. With ``step.sliding`` a node
+    on the boundary track is put on its stretch of the track instead of the surface (at its closest
+    point, before and after the clamp). ``accepted[t]`` is 1 for a
     move to commit, 2 for no move (``energy[t]`` then holds E_s where the node stands), 0 for an
     inactive mover; ``active[0]`` counts the movers that tried. The movers are one colour class,
     counted in ``counts[slot]``; the slot also seeds their random steps."""
@@ -153,17 +215,27 @@ def coulomb_move_kernel(
         return  # at rest among resting neighbours
     wp.atomic_add(active, 0, 1)
     p = node_x[i]
-    e0, d = neighbour_terms(i, p, node_x, nodes, step.overlap_radius, True)
+    e0, d = neighbour_terms(i, p, node_x, nodes, step, True)
     # Seeded by node id, not thread id: the same node draws the same numbers on any device.
     rng = wp.rand_init(mix_seed(step.seed, counts[SLOT_ROUND], it, slot), i)
     lam = step.eta * (1.0 - wp.randf(rng))
     limit = step.motion_limit * mean_rest(i, nodes)
+    on_track = False
+    if step.sliding != 0:  # the track's arrays are node-sized only when it is used
+        on_track = track.first[i] >= 0
     for _attempt in range(step.tries):
-        c = pull_back(mesh, p + lam * d, step.attraction, step.max_dist)
-        clamped = limit_motion(c, node_anchor[i], limit)
-        if wp.length_sq(clamped - c) > 0.0:  # the clamp moved it off the surface again
-            c = pull_back(mesh, clamped, step.attraction, step.max_dist)
-        e, _d = neighbour_terms(i, c, node_x, nodes, step.overlap_radius, False)
+        c = p + lam * d
+        if on_track:
+            c = closest_on_track(track, i, c)
+            clamped = limit_motion(c, node_anchor[i], limit)
+            if wp.length_sq(clamped - c) > 0.0:
+                c = closest_on_track(track, i, clamped)
+        else:
+            c = pull_back(mesh, c, step.attraction, step.max_dist)
+            clamped = limit_motion(c, node_anchor[i], limit)
+            if wp.length_sq(clamped - c) > 0.0:  # the clamp moved it off the surface again
+                c = pull_back(mesh, clamped, step.attraction, step.max_dist)
+        e, _d = neighbour_terms(i, c, node_x, nodes, step, False)
         if e < e0:
             candidate[t] = c
             energy[t] = e
@@ -219,7 +291,7 @@ def energy_kernel(
     movers: wp.array(dtype=wp.int32),
     counts: wp.array(dtype=wp.int32),
     slot: int,
-    overlap_radius: float,
+    step: MoveParameters,
     # outputs
     node_energy: wp.array(dtype=float),
 ):
@@ -228,5 +300,5 @@ def energy_kernel(
     if t >= counts[slot]:
         return
     i = movers[t]
-    e, _d = neighbour_terms(i, node_x[i], node_x, nodes, overlap_radius, False)
+    e, _d = neighbour_terms(i, node_x[i], node_x, nodes, step, False)
     node_energy[i] = e

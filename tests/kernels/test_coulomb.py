@@ -14,15 +14,20 @@ from warpgrid.kernels.buffers import (
 )
 from warpgrid.kernels.closest import project_kernel
 from warpgrid.kernels.coulomb import (
+    LOSS_SQUARED,
+    LOSS_TOLERANCE,
     NEVER_MOVED,
+    PRECONDITION_MAX,
     MoveParameters,
     commit_kernel,
     coulomb_move_kernel,
     energy_kernel,
+    link_cost,
     mix_seed,
 )
 from warpgrid.kernels.mirror import mirror_predict_kernel
 from warpgrid.kernels.neighbours import gather_context_kernel, neighbour_list_kernel, overlap_kernel
+from warpgrid.kernels.track import BoundaryTrack, closest_on_track_kernel
 
 NEAR = 16
 
@@ -57,12 +62,41 @@ def near_reference(i, x, link, state, context, radius):
             and np.linalg.norm(x[j] - x[i]) < radius}
 
 
-def energy_reference(i, p, x, link, rest, state, near, r_o):
+class Objective:
+    """A link's cost in numpy: squares (eq. 7) or the tolerance objective (band, scale [m], the
+    squares' share), and the shortest link below which linked nodes repel."""
+
+    def __init__(self, tolerance=False, band=0.0, scale=1.0, spread=0.0, min_link=0.0):
+        self.tolerance, self.band, self.scale, self.spread, self.min_link = tolerance, band, scale, spread, min_link
+
+    def cost(self, x):
+        """(cost, pull, weight) of a link off its rest by x."""
+        if not self.tolerance:
+            return x * x, x, 1.0
+        excess = max(abs(x) - self.band, 0.0)
+        root = np.sqrt(1.0 + (excess / self.scale) ** 2)
+        keep = 1.0 - self.spread
+        cost = keep * 2 * self.scale**2 * (root - 1) + self.spread * x * x
+        pull = keep * np.sign(x) * excess / root + self.spread * x
+        return cost, pull, (pull / x if x != 0 else keep / root)
+
+    def parameters(self, step):
+        step.loss = int(LOSS_TOLERANCE) if self.tolerance else int(LOSS_SQUARED)
+        step.band, step.scale, step.spread, step.min_link = self.band, self.scale, self.spread, self.min_link
+        step.sliding = 0
+        return step
+
+
+SQUARED = Objective()
+
+
+def energy_reference(i, p, x, link, rest, state, near, r_o, objective=SQUARED):
     e = 0.0
     for k in range(link.shape[1]):
         j = link[i, k]
         if j >= 0 and state[j] != NODE_UNBORN:
-            e += (np.linalg.norm(p - x[j]) - rest[i, k]) ** 2
+            l = np.linalg.norm(p - x[j])
+            e += objective.cost(l - rest[i, k])[0] + max(objective.min_link - l, 0.0) ** 2
     for j in near:
         l = np.linalg.norm(p - x[j])
         if l < r_o:
@@ -70,20 +104,38 @@ def energy_reference(i, p, x, link, rest, state, near, r_o):
     return e
 
 
-def direction_reference(i, p, x, link, rest, state, near, r_o):
+def direction_reference(i, p, x, link, rest, state, near, r_o, objective=SQUARED):
     d = np.zeros(3)
+    weights = stiffness = 0.0
     for k in range(link.shape[1]):
         j = link[i, k]
         if j >= 0 and state[j] != NODE_UNBORN:
             delta = x[j] - p
             l = np.linalg.norm(delta)
-            d += (rest[i, k] / l) ** 2 * (l - rest[i, k]) * delta / l
+            _, pull, weight = objective.cost(l - rest[i, k])
+            w = (rest[i, k] / l) ** 2
+            d += w * (pull - max(objective.min_link - l, 0.0)) * delta / l
+            weights, stiffness = weights + w, stiffness + w * max(weight, 0.0)
     for j in near:
         delta = x[j] - p
         l = np.linalg.norm(delta)
         if 0 < l < r_o:
-            d += (r_o / l) ** 2 * (l - r_o) * delta / l
+            w = (r_o / l) ** 2
+            d += w * (l - r_o) * delta / l
+            weights, stiffness = weights + w, stiffness + w
+    if objective.tolerance:  # the reweighted step, capped
+        d *= min(weights / max(stiffness, weights / PRECONDITION_MAX), PRECONDITION_MAX)
     return d
+
+
+def empty_track(device):
+    """A boundary track no node is on."""
+    track = BoundaryTrack()
+    track.first = wp.full(1, -1, dtype=wp.int32, device=device)
+    track.count = wp.zeros(1, dtype=wp.int32, device=device)
+    track.start = wp.zeros(1, dtype=wp.vec3, device=device)
+    track.end = wp.zeros(1, dtype=wp.vec3, device=device)
+    return track
 
 
 class System:
@@ -141,19 +193,25 @@ class System:
         counts[int(SLOT_ROUND)] = 3
         self.counts = wp.array(counts, dtype=wp.int32, device=self.device)
 
-    def move(self, mesh, *, eta=0.5, limit=0.5, tries=4, seed=7, patience=2):
+    def step(self, *, eta=0.5, limit=0.5, tries=4, seed=7, patience=2, objective=SQUARED):
+        step = MoveParameters()
+        step.eta, step.attraction, step.motion_limit, step.overlap_radius = eta, 1.0, limit, self.r_o
+        step.max_dist, step.tries, step.patience, step.seed = 30.0, tries, patience, seed
+        return objective.parameters(step)
+
+    def move(self, mesh, *, track=None, **kw):
         n = len(self.movers) + 8
         d = self.device
         candidate = wp.zeros(n, dtype=wp.vec3, device=d)
         energy = wp.zeros(n, dtype=float, device=d)
         accepted = wp.full(n, -7, dtype=wp.int32, device=d)
         active = wp.zeros(1, dtype=wp.int32, device=d)
-        step = MoveParameters()
-        step.eta, step.attraction, step.motion_limit, step.overlap_radius = eta, 1.0, limit, self.r_o
-        step.max_dist, step.tries, step.patience, step.seed = 30.0, tries, patience, seed
+        step = self.step(**kw)
+        if track is not None:
+            step.sliding = 1
         wp.launch(coulomb_move_kernel, dim=n, device=d,
                   inputs=[mesh.id, self.node_x, self.node_anchor, self.nodes, self.node_moved_at, self.movers_dev,
-                          self.counts, COUNT_SLOTS, self.iteration, step],
+                          self.counts, COUNT_SLOTS, self.iteration, step, track or empty_track(d)],
                   outputs=[candidate, energy, accepted, active])
         return candidate.numpy(), energy.numpy(), accepted.numpy(), int(active.numpy()[0])
 
@@ -176,37 +234,70 @@ def test_neighbour_lists_count_what_does_not_fit(device):
     assert s.overflow.numpy()[0] > 0
 
 
+TOLERANCE = Objective(tolerance=True, band=0.05, scale=0.02, spread=0.01)
+SHORT_LINKS = Objective(min_link=0.9)  # the random links are 0.1-11 long: some are shorter
+
+
+@pytest.mark.parametrize("objective", [SQUARED, TOLERANCE, SHORT_LINKS], ids=["squared", "tolerance", "min_link"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_energy_kernel_matches_numpy(seed, device):
+def test_energy_kernel_matches_numpy(seed, objective, device):
     s = System(seed, device, r_o=1.2)
     wp.launch(energy_kernel, dim=len(s.movers) + 8, device=device,
-              inputs=[s.node_x, s.nodes, s.movers_dev, s.counts, int(SLOT_ALL), s.r_o], outputs=[s.node_energy])
-    expected = [energy_reference(i, s.x[i], s.x, s.link, s.rest, s.state, s.near[int(i)], s.r_o) for i in s.movers]
+              inputs=[s.node_x, s.nodes, s.movers_dev, s.counts, int(SLOT_ALL), s.step(objective=objective)],
+              outputs=[s.node_energy])
+    expected = [energy_reference(i, s.x[i], s.x, s.link, s.rest, s.state, s.near[int(i)], s.r_o, objective)
+                for i in s.movers]
     np.testing.assert_allclose(s.node_energy.numpy()[s.movers], expected, rtol=1e-5, atol=1e-6)
     assert any(s.near[int(i)] for i in s.movers)  # the overlap terms were exercised
 
 
+@wp.kernel
+def _link_cost_kernel(x: wp.array(dtype=float), step: MoveParameters, out: wp.array2d(dtype=float)):
+    t = wp.tid()
+    cost, pull, weight = link_cost(x[t], step)
+    out[t, 0] = cost
+    out[t, 1] = pull
+    out[t, 2] = weight
+
+
+def test_the_tolerance_cost_is_free_in_its_band_and_about_linear_far_beyond(device):
+    objective = Objective(tolerance=True, band=0.005, scale=0.001, spread=0.0)
+    x = np.array([-0.2, -0.01, -0.005, -0.001, 0.0, 0.003, 0.0051, 0.02, 0.5], dtype=np.float32)
+    out = wp.zeros((len(x), 3), dtype=float, device=device)
+    wp.launch(_link_cost_kernel, dim=len(x), device=device,
+              inputs=[wp.array(x, dtype=float, device=device), objective.parameters(MoveParameters())],
+              outputs=[out])
+    got = out.numpy()
+    np.testing.assert_allclose(got, [objective.cost(float(v)) for v in x], rtol=1e-4, atol=1e-9)
+    inside = np.abs(x) <= 0.005
+    assert (got[inside, 0] == 0).all() and (got[inside, 1] == 0).all()
+    far = np.abs(x) > 0.1
+    np.testing.assert_allclose(got[far, 1], np.sign(x[far]) * 0.001, rtol=1e-3)  # a bounded pull: c
+    np.testing.assert_allclose(got[far, 0], 2 * 0.001 * (np.abs(x[far]) - 0.005), rtol=2e-2)
+
+
+@pytest.mark.parametrize("objective", [SQUARED, TOLERANCE], ids=["squared", "tolerance"])
 @pytest.mark.parametrize("seed", [0, 1])
-def test_coulomb_move_follows_the_threshold_direction_and_lowers_energy(seed, device):
+def test_coulomb_move_follows_the_threshold_direction_and_lowers_energy(seed, objective, device):
     s = System(seed, device)
-    candidate, energy, accepted, active = move_all(s, device)
+    candidate, energy, accepted, active = move_all(s, device, objective=objective)
     assert active == len(s.movers)
     assert (accepted[len(s.movers):] == -7).all()  # padding threads leave their slots alone
     moved = 0
     for t, i in enumerate(s.movers):
         p = s.x[i].astype(np.float64)
         near = s.near[int(i)]
-        e0 = energy_reference(i, p, s.x, s.link, s.rest, s.state, near, s.r_o)
+        e0 = energy_reference(i, p, s.x, s.link, s.rest, s.state, near, s.r_o, objective)
         if accepted[t] == 2:  # no step lowered E_s: the node stays, its energy reported
             np.testing.assert_allclose(energy[t], e0, rtol=1e-4, atol=1e-5)
             continue
         assert accepted[t] == 1
         moved += 1
         step = candidate[t] - p
-        e1 = energy_reference(i, candidate[t], s.x, s.link, s.rest, s.state, near, s.r_o)
+        e1 = energy_reference(i, candidate[t], s.x, s.link, s.rest, s.state, near, s.r_o, objective)
         np.testing.assert_allclose(energy[t], e1, rtol=1e-4, atol=1e-5)
         assert e1 < e0
-        d = direction_reference(i, p, s.x, s.link, s.rest, s.state, near, s.r_o)
+        d = direction_reference(i, p, s.x, s.link, s.rest, s.state, near, s.r_o, objective)
         limit = 0.5 * s.rest[i][s.link[i] >= 0].mean()
         # On a plane the pull-back is exact; the step is lambda d (lambda <= eta) unless clamped.
         assert abs(candidate[t][2]) < 1e-6
@@ -369,3 +460,84 @@ def test_project_pulls_onto_plane_and_flags_points_beyond_the_edge(device):
     np.testing.assert_allclose(out.numpy()[:4], expected[:4], atol=1e-5)
     # inside: on; beyond the edge x = 5: off; no surface within max_dist: off
     np.testing.assert_array_equal(off.numpy(), [0, 0, 1, 0, 1])
+
+
+def closest_on_polyline_reference(p, starts, ends):
+    best, best_d = None, np.inf
+    for a, b in zip(starts, ends):
+        ab = b - a
+        t = np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
+        c = a + t * ab
+        if np.linalg.norm(c - p) < best_d:
+            best, best_d = c, np.linalg.norm(c - p)
+    return best
+
+
+def zigzag_track(device, n_nodes, rng):
+    """Every node on its own stretch of 2-5 segments of a random zigzag, as a BoundaryTrack and
+    the (start, end) arrays of each node's stretch."""
+    first, count, starts, ends, stretches = [], [], [], [], []
+    for _ in range(n_nodes):
+        k = int(rng.integers(2, 6))
+        pts = np.cumsum(rng.uniform(-1, 1, size=(k + 1, 3)), axis=0).astype(np.float32)
+        first.append(len(starts))
+        count.append(k)
+        starts += list(pts[:-1])
+        ends += list(pts[1:])
+        stretches.append((pts[:-1], pts[1:]))
+    track = BoundaryTrack()
+    track.first = wp.array(np.array(first, np.int32), dtype=wp.int32, device=device)
+    track.count = wp.array(np.array(count, np.int32), dtype=wp.int32, device=device)
+    track.start = wp.array(np.array(starts), dtype=wp.vec3, device=device)
+    track.end = wp.array(np.array(ends), dtype=wp.vec3, device=device)
+    return track, stretches
+
+
+def test_closest_point_on_a_track_stretch_matches_numpy(device):
+    rng = np.random.default_rng(3)
+    track, stretches = zigzag_track(device, 12, rng)
+    ids = rng.integers(0, 12, size=40).astype(np.int32)
+    points = rng.normal(scale=2.0, size=(40, 3)).astype(np.float32)
+    out = wp.zeros(40, dtype=wp.vec3, device=device)
+    wp.launch(closest_on_track_kernel, dim=40, device=device,
+              inputs=[track, wp.array(ids, dtype=wp.int32, device=device),
+                      wp.array(points, dtype=wp.vec3, device=device)],
+              outputs=[out])
+    expected = [closest_on_polyline_reference(p.astype(float), *stretches[i]) for p, i in zip(points, ids)]
+    np.testing.assert_allclose(out.numpy(), expected, atol=1e-5)
+
+
+def test_nodes_on_the_track_slide_along_their_stretch(device):
+    """Movers on the track land on their stretch of it (here the line y = 0 of the plane), the
+    others on the surface; every accepted move lowers E_s."""
+    s = System(1, device)
+    n = len(s.x)
+    on = s.movers[::2]
+    first = np.full(n, -1, np.int32)
+    first[on] = 0
+    track = BoundaryTrack()
+    track.first = wp.array(first, dtype=wp.int32, device=device)
+    track.count = wp.array(np.where(first >= 0, 2, 0).astype(np.int32), dtype=wp.int32, device=device)
+    a = np.array([[-9.0, 0, 0], [0, 0, 0]], np.float32)
+    b = np.array([[0, 0, 0], [9.0, 0, 0]], np.float32)
+    track.start = wp.array(a, dtype=wp.vec3, device=device)
+    track.end = wp.array(b, dtype=wp.vec3, device=device)
+    # the anchors on the track too, so the motion limit keeps the nodes on it
+    anchor = s.x.copy()
+    anchor[on, 1] = 0.0
+    s.node_anchor = wp.array(anchor, dtype=wp.vec3, device=device)
+    candidate, energy, accepted, _ = s.move(plane_mesh(device), track=track, limit=50.0)
+    moved = 0
+    for t, i in enumerate(s.movers):
+        if accepted[t] != 1:
+            continue
+        moved += 1
+        if i in on:
+            assert abs(candidate[t][1]) < 1e-6 and abs(candidate[t][2]) < 1e-6  # on the line
+        else:
+            assert abs(candidate[t][2]) < 1e-6  # on the plane
+        e0 = energy_reference(i, s.x[i].astype(float), s.x, s.link, s.rest, s.state, s.near[int(i)], s.r_o)
+        e1 = energy_reference(i, candidate[t], s.x, s.link, s.rest, s.state, s.near[int(i)], s.r_o)
+        assert e1 < e0
+    assert moved >= len(s.movers) // 2
+    assert any(accepted[t] == 1 and i in on for t, i in enumerate(s.movers))

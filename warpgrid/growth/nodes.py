@@ -214,6 +214,11 @@ class Growth:
         out[row, slot] = choice[row, k]
         return out
 
+    def colour_classes(self, movers: np.ndarray) -> list[np.ndarray]:
+        """`movers` split by lattice colour: no two nodes of a class are lattice neighbours."""
+        colour = self.lattice.colour(self.coords[movers])
+        return [movers[colour == c] for c in range(self.lattice.colours)]
+
     def placed(self, coords: np.ndarray) -> np.ndarray:
         """Ids of the placed nodes at `coords` (..., 2), -1 where none is (or it was dropped)."""
         ids = self.index.get(coords)

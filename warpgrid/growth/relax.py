@@ -22,10 +22,21 @@ from ..errors import GridError
 from ..kernels import buffers
 from ..kernels.buffers import COUNT_SLOTS, SLOT_ALL, SLOT_CONTEXT, SLOT_ROUND, Interactions
 from ..kernels.convergence import HISTORY, energy_sum_kernel, plateau_kernel, start_kernel
-from ..kernels.coulomb import NEVER_MOVED, MoveParameters, commit_kernel, coulomb_move_kernel, energy_kernel
+from ..kernels.coulomb import (
+    LOSS_SQUARED,
+    LOSS_TOLERANCE,
+    NEVER_MOVED,
+    MoveParameters,
+    commit_kernel,
+    coulomb_move_kernel,
+    energy_kernel,
+)
 from ..kernels.neighbours import gather_context_kernel, neighbour_list_kernel, overlap_kernel
+from ..kernels.track import BoundaryTrack
 
-__all__ = ["RelaxSettings", "RelaxResult", "Relaxer"]
+__all__ = ["OBJECTIVES", "RelaxSettings", "RelaxResult", "Relaxer", "no_track"]
+
+OBJECTIVES = ("squared", "tolerance")
 
 NEAR_SLOTS = 16
 """Unlinked neighbours listed per node. A regular grid has none within the overlap radius plus
@@ -56,6 +67,17 @@ class RelaxSettings:
     one_at_a_time : move the movers of a front one after the other, one launch each (the paper
         treats its points one by one): the serial reference the parallel fronts are measured
         against; the same relaxation, with as many launches per iteration as movers.
+    objective : what a rod's length error costs. "squared": (L - R)^2, eq. 7, the paper's (it
+        spreads the error over every rod: low alpha', few exact rods). "tolerance": free within
+        ``band * rod_tolerance`` of the rest, then a pseudo-Huber cost of scale
+        ``scale * rod_tolerance`` (about L1: most rods end within the tolerance, a few off), plus
+        the share ``spread`` of the squares (which keeps the few from straying far and alpha' low);
+        see ``kernels.coulomb.link_cost``.
+    rod_tolerance : the fabrication tolerance mu [m] the tolerance objective aims at.
+    band, scale : of the tolerance objective, as fractions of ``rod_tolerance``.
+    spread : of the tolerance objective, in [0, 1): the share of the squares kept.
+    min_link : links shorter than this (times R) repel like an overlap (0: no such term); for
+        finished grids, whose boundary nodes could otherwise slide onto each other.
     """
 
     eta: float = 0.5
@@ -70,8 +92,16 @@ class RelaxSettings:
     patience: int = 2
     skin: float = 0.2
     one_at_a_time: bool = False
+    objective: str = "squared"
+    rod_tolerance: float = 0.01
+    band: float = 0.5
+    scale: float = 0.1
+    spread: float = 0.0
+    min_link: float = 0.0
 
     def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise GridError(f"RelaxSettings: objective must be one of {OBJECTIVES}, got {self.objective!r}")
         checks = {
             "eta": 0.0 < self.eta <= 0.5,
             "attraction": 0.0 < self.attraction <= 1.0,
@@ -84,12 +114,17 @@ class RelaxSettings:
             "still": self.still >= 0.0,
             "patience": self.patience >= 1,
             "skin": self.skin > 0.0,
+            "rod_tolerance": self.rod_tolerance > 0.0,
+            "band": self.band >= 0.0,
+            "scale": self.scale > 0.0,
+            "spread": 0.0 <= self.spread < 1.0,
+            "min_link": 0.0 <= self.min_link < 1.0,
         }
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
             raise GridError(f"RelaxSettings: out of range: {', '.join(f'{b}={getattr(self, b)}' for b in bad)} "
                             f"(eta in (0, 0.5], attraction in (0, 1], overlap in (0, 1), check_every in "
-                            f"[1, {int(HISTORY) - 1}], others positive)")
+                            f"[1, {int(HISTORY) - 1}], spread in [0, 1), min_link in [0, 1), others positive)")
 
 
 @dataclass(frozen=True)
@@ -103,13 +138,30 @@ class RelaxResult:
     node_iterations: int = 0  # movers that tried, summed over the iterations
 
 
-def _move_parameters(settings: RelaxSettings, overlap_radius: float, max_dist: float, seed: int) -> MoveParameters:
+def _move_parameters(settings: RelaxSettings, R: float, overlap_radius: float, max_dist: float, seed: int,
+                     sliding: bool) -> MoveParameters:
     """The Monte Carlo step's parameters as the kernel takes them."""
     step = MoveParameters()
     step.eta, step.attraction, step.motion_limit = settings.eta, settings.attraction, settings.motion_limit
     step.overlap_radius, step.max_dist = overlap_radius, max_dist
     step.tries, step.patience, step.seed = settings.tries, settings.patience, seed
+    step.loss = int(LOSS_TOLERANCE) if settings.objective == "tolerance" else int(LOSS_SQUARED)
+    step.band = settings.band * settings.rod_tolerance
+    step.scale = settings.scale * settings.rod_tolerance
+    step.spread = settings.spread
+    step.min_link = settings.min_link * R
+    step.sliding = int(sliding)
     return step
+
+
+def no_track(device) -> BoundaryTrack:
+    """A boundary track with no node on it (a growing lattice has none)."""
+    track = BoundaryTrack()
+    track.first = wp.full(1, -1, dtype=wp.int32, device=device)
+    track.count = wp.zeros(1, dtype=wp.int32, device=device)
+    track.start = wp.zeros(1, dtype=wp.vec3, device=device)
+    track.end = wp.zeros(1, dtype=wp.vec3, device=device)
+    return track
 
 
 def _bucket(n: int) -> int:
@@ -153,7 +205,10 @@ class Relaxer:
 
     Parameters
     ----------
-    growth : Growth
+    growth : Growth or GridNodes
+        The node buffers (``node_x``, ``node_anchor``, ``node_link``, ``node_rest``,
+        ``node_state``, ``capacity``, ``device``) and ``colour_classes(movers)``, the movers split
+        into classes of which no two are linked.
     mesh : wp.Mesh
         The surface in its local frame.
     R : float
@@ -163,9 +218,12 @@ class Relaxer:
     settings : RelaxSettings
     seed : int
         Seed of the Monte Carlo steps.
+    track : BoundaryTrack, optional
+        Nodes on it slide along the boundary (a finished grid's); default none.
     """
 
-    def __init__(self, growth, mesh: wp.Mesh, R: float, bounds: np.ndarray, settings: RelaxSettings, *, seed: int):
+    def __init__(self, growth, mesh: wp.Mesh, R: float, bounds: np.ndarray, settings: RelaxSettings, *, seed: int,
+                 track: BoundaryTrack | None = None):
         self.growth, self.mesh, self.settings = growth, mesh, settings
         self.seed = int(seed)
         self.device = growth.device
@@ -181,7 +239,8 @@ class Relaxer:
         self.hash_grid = wp.HashGrid(int(dims[0]), int(dims[1]), int(dims[2]), device=self.device)
         self.graph_launches = 0
         self.node_iterations = 0
-        self.step = _move_parameters(settings, self.overlap_radius, self.max_dist, self.seed)
+        self.track = track if track is not None else no_track(self.device)
+        self.step = _move_parameters(settings, self.R, self.overlap_radius, self.max_dist, self.seed, track is not None)
         self.seconds = 0.0  # wall time spent in relax(), for the run's report
         self._capacity = 0
         self._rounds: dict[tuple[int, ...], _RoundBuffers] = {}
@@ -283,8 +342,7 @@ class Relaxer:
         if self.settings.one_at_a_time:
             classes = [movers[t:t + 1] for t in range(len(movers))]
         else:
-            colour = self.growth.lattice.colour(self.growth.coords[movers])
-            classes = [movers[colour == c] for c in range(self.growth.lattice.colours)]
+            classes = self.growth.colour_classes(movers)
         parts = classes + [movers, context]
         sizes = tuple(_bucket(len(p)) for p in parts)
         bufs = self._rounds.get(sizes)
@@ -321,8 +379,7 @@ class Relaxer:
                   inputs=[bufs.movers, self.counts, int(SLOT_ALL), 0], outputs=[self.node_moved_at])
         self._neighbour_lists(bufs)
         wp.launch(energy_kernel, dim=all_movers, device=d,
-                  inputs=[self.growth.node_x, self.nodes, bufs.movers, self.counts, int(SLOT_ALL),
-                          self.overlap_radius],
+                  inputs=[self.growth.node_x, self.nodes, bufs.movers, self.counts, int(SLOT_ALL), self.step],
                   outputs=[self.node_energy])
         self._energy_sum(bufs)
         wp.launch(start_kernel, dim=1, device=d, inputs=[self.total, self.floor, self.R * self.R],
@@ -335,7 +392,7 @@ class Relaxer:
         for c, ids in enumerate(bufs.colours):
             wp.launch(coulomb_move_kernel, dim=bufs.sizes[c], device=d,
                       inputs=[self.mesh.id, g.node_x, g.node_anchor, self.nodes, self.node_moved_at, ids,
-                              self.counts, COUNT_SLOTS + c, self.iteration, self.step],
+                              self.counts, COUNT_SLOTS + c, self.iteration, self.step, self.track],
                       outputs=[bufs.candidate, bufs.energy, bufs.accepted, self.active])
             wp.launch(commit_kernel, dim=bufs.sizes[c], device=d,
                       inputs=[ids, self.counts, COUNT_SLOTS + c, bufs.candidate, bufs.energy, bufs.accepted,
