@@ -18,9 +18,6 @@ A node moves only while its neighbourhood does: it is *active* when it, or a nod
 with, moved more than the standstill distance within the last `patience` iterations. A node at
 equilibrium among still neighbours costs one check, not four surface queries per iteration.
 
-Nodes on a boundary track (``kernels.track``: a finished grid's boundary nodes) move along the
-boundary polyline instead of over the surface.
-
 Launch sizes are buckets (powers of two) so that one captured graph serves many rounds: threads
 at or beyond ``count[colour]`` return at once.
 """
@@ -29,7 +26,6 @@ import warp as wp
 
 from .buffers import NODE_UNBORN, SLOT_ROUND, Interactions
 from .closest import limit_motion, pull_back
-from .track import BoundaryTrack, closest_on_track
 
 wp.set_module_options({"enable_backward": False})
 
@@ -57,9 +53,8 @@ class MoveParameters:
     """The Monte Carlo step (paper 2.3, eq. 15): eta, surface attraction k_s, motion limit k_l,
     overlap radius r_o [m], surface query distance [m], step halvings, patience (iterations at rest
     before a node stops trying) and the run's seed; the objective (``LOSS_SQUARED`` or
-    ``LOSS_TOLERANCE`` with its band, scale [m] and squares share, :func:`link_cost`), the shortest
-    link [m] below which linked nodes repel (0: none) and whether nodes on the boundary track
-    slide along it (1) or the track is unused (0)."""
+    ``LOSS_TOLERANCE`` with its band and scale [m] and the share of the squares kept,
+    :func:`link_cost`)."""
 
     eta: float
     attraction: float
@@ -73,8 +68,6 @@ class MoveParameters:
     band: float
     scale: float
     spread: float
-    min_link: float
-    sliding: int
 
 
 @wp.func
@@ -110,7 +103,7 @@ def neighbour_terms(
 ):
     """The one neighbour walk of node i placed at p: E_s (eq. 7 or the tolerance objective over
     its links, :func:`link_cost`, plus (L - r_o)^2 for each unlinked neighbour inside the overlap
-    radius and (L - min_link)^2 for each link shorter than ``min_link``) and, if
+    radius) and, if
     `with_direction`, the search direction d_i = sum_j (R_ij / L_ij)^2 pull(L_ij - R_ij) u_ij: a
     pair closer than its threshold repels, a farther one attracts, with a Coulomb weight. Under the
     tolerance objective d_i is divided by the links' mean weight (at most ``PRECONDITION_MAX``):
@@ -129,11 +122,9 @@ def neighbour_terms(
                 rest = nodes.rest[i, k]
                 cost, pull, weight = link_cost(l - rest, step)
                 e += cost
-                short = wp.max(step.min_link - l, 0.0)
-                e += short * short
                 if with_direction and l > 0.0:
                     w = (rest / l) * (rest / l)
-                    d += w * (pull - short) * (delta / l)
+                    d += w * pull * (delta / l)
                     weights += w
                     stiffness += w * wp.max(weight, 0.0)
     for k in range(nodes.near_count[i]):
@@ -190,7 +181,6 @@ def coulomb_move_kernel(
     slot: int,
     iteration: wp.array(dtype=wp.int32),
     step: MoveParameters,
-    track: BoundaryTrack,
     # outputs
     candidate: wp.array(dtype=wp.vec3),
     energy: wp.array(dtype=float),
@@ -199,9 +189,7 @@ def coulomb_move_kernel(
 ):
     """One Monte Carlo step of each active mover (eq. 10): x' = x + lambda d with lambda in
     (0, eta], pulled back onto the surface (k_s), clamped to k_l R round its anchor (eq. 15),
-    accepted only if E_s drops; otherwise retried with half the step. With ``step.sliding`` a node
-    on the boundary track is put on its stretch of the track instead of the surface (at its closest
-    point, before and after the clamp). ``accepted[t]`` is 1 for a
+    accepted only if E_s drops; otherwise retried with half the step. ``accepted[t]`` is 1 for a
     move to commit, 2 for no move (``energy[t]`` then holds E_s where the node stands), 0 for an
     inactive mover; ``active[0]`` counts the movers that tried. The movers are one colour class,
     counted in ``counts[slot]``; the slot also seeds their random steps."""
@@ -220,21 +208,11 @@ def coulomb_move_kernel(
     rng = wp.rand_init(mix_seed(step.seed, counts[SLOT_ROUND], it, slot), i)
     lam = step.eta * (1.0 - wp.randf(rng))
     limit = step.motion_limit * mean_rest(i, nodes)
-    on_track = False
-    if step.sliding != 0:  # the track's arrays are node-sized only when it is used
-        on_track = track.first[i] >= 0
     for _attempt in range(step.tries):
-        c = p + lam * d
-        if on_track:
-            c = closest_on_track(track, i, c)
-            clamped = limit_motion(c, node_anchor[i], limit)
-            if wp.length_sq(clamped - c) > 0.0:
-                c = closest_on_track(track, i, clamped)
-        else:
-            c = pull_back(mesh, c, step.attraction, step.max_dist)
-            clamped = limit_motion(c, node_anchor[i], limit)
-            if wp.length_sq(clamped - c) > 0.0:  # the clamp moved it off the surface again
-                c = pull_back(mesh, clamped, step.attraction, step.max_dist)
+        c = pull_back(mesh, p + lam * d, step.attraction, step.max_dist)
+        clamped = limit_motion(c, node_anchor[i], limit)
+        if wp.length_sq(clamped - c) > 0.0:  # the clamp moved it off the surface again
+            c = pull_back(mesh, clamped, step.attraction, step.max_dist)
         e, _d = neighbour_terms(i, c, node_x, nodes, step, False)
         if e < e0:
             candidate[t] = c

@@ -83,10 +83,28 @@ def test_rounds_of_one_size_share_a_graph(device):
 
 
 @pytest.mark.parametrize("bad", [{"eta": 0.6}, {"check_every": 0}, {"check_every": 64}, {"patience": 0},
-                                 {"skin": 0.0}, {"still": -1.0}])
+                                 {"skin": 0.0}, {"still": -1.0}, {"rod_tolerance": 0.0}, {"scale": 0.0},
+                                 {"band": -0.1}, {"spread": 1.0}])
 def test_settings_out_of_range_are_refused(bad):
     with pytest.raises(ValueError, match="out of range"):
         RelaxSettings(**bad)
+
+
+def test_an_unknown_objective_is_refused():
+    with pytest.raises(ValueError, match="objective"):
+        RelaxSettings(objective="cubic")
+
+
+def test_the_tolerance_objective_relaxes_a_patch_into_the_tolerance(device):
+    """A jittered planar patch (whose rods can all be exact) ends with every rod within the
+    tolerance, and most near the band where they cost nothing (half the tolerance: the objective
+    stops pulling a rod once it is in)."""
+    settings = RelaxSettings(objective="tolerance", rod_tolerance=0.01)
+    growth, result, _, _ = relax(device, settings=settings)
+    errors = rod_errors(growth)
+    assert result.converged and result.energy_end < 1e-3 * result.energy_start
+    assert errors.max() <= 0.01
+    assert np.mean(errors <= 0.006) > 0.9
 
 
 def test_one_node_at_a_time_reaches_the_same_equilibrium(device):

@@ -27,7 +27,6 @@ from warpgrid.kernels.coulomb import (
 )
 from warpgrid.kernels.mirror import mirror_predict_kernel
 from warpgrid.kernels.neighbours import gather_context_kernel, neighbour_list_kernel, overlap_kernel
-from warpgrid.kernels.track import BoundaryTrack, closest_on_track_kernel
 
 NEAR = 16
 
@@ -64,10 +63,10 @@ def near_reference(i, x, link, state, context, radius):
 
 class Objective:
     """A link's cost in numpy: squares (eq. 7) or the tolerance objective (band, scale [m], the
-    squares' share), and the shortest link below which linked nodes repel."""
+    squares' share)."""
 
-    def __init__(self, tolerance=False, band=0.0, scale=1.0, spread=0.0, min_link=0.0):
-        self.tolerance, self.band, self.scale, self.spread, self.min_link = tolerance, band, scale, spread, min_link
+    def __init__(self, tolerance=False, band=0.0, scale=1.0, spread=0.0):
+        self.tolerance, self.band, self.scale, self.spread = tolerance, band, scale, spread
 
     def cost(self, x):
         """(cost, pull, weight) of a link off its rest by x."""
@@ -82,8 +81,7 @@ class Objective:
 
     def parameters(self, step):
         step.loss = int(LOSS_TOLERANCE) if self.tolerance else int(LOSS_SQUARED)
-        step.band, step.scale, step.spread, step.min_link = self.band, self.scale, self.spread, self.min_link
-        step.sliding = 0
+        step.band, step.scale, step.spread = self.band, self.scale, self.spread
         return step
 
 
@@ -96,7 +94,7 @@ def energy_reference(i, p, x, link, rest, state, near, r_o, objective=SQUARED):
         j = link[i, k]
         if j >= 0 and state[j] != NODE_UNBORN:
             l = np.linalg.norm(p - x[j])
-            e += objective.cost(l - rest[i, k])[0] + max(objective.min_link - l, 0.0) ** 2
+            e += objective.cost(l - rest[i, k])[0]
     for j in near:
         l = np.linalg.norm(p - x[j])
         if l < r_o:
@@ -114,7 +112,7 @@ def direction_reference(i, p, x, link, rest, state, near, r_o, objective=SQUARED
             l = np.linalg.norm(delta)
             _, pull, weight = objective.cost(l - rest[i, k])
             w = (rest[i, k] / l) ** 2
-            d += w * (pull - max(objective.min_link - l, 0.0)) * delta / l
+            d += w * pull * delta / l
             weights, stiffness = weights + w, stiffness + w * max(weight, 0.0)
     for j in near:
         delta = x[j] - p
@@ -126,16 +124,6 @@ def direction_reference(i, p, x, link, rest, state, near, r_o, objective=SQUARED
     if objective.tolerance:  # the reweighted step, capped
         d *= min(weights / max(stiffness, weights / PRECONDITION_MAX), PRECONDITION_MAX)
     return d
-
-
-def empty_track(device):
-    """A boundary track no node is on."""
-    track = BoundaryTrack()
-    track.first = wp.full(1, -1, dtype=wp.int32, device=device)
-    track.count = wp.zeros(1, dtype=wp.int32, device=device)
-    track.start = wp.zeros(1, dtype=wp.vec3, device=device)
-    track.end = wp.zeros(1, dtype=wp.vec3, device=device)
-    return track
 
 
 class System:
@@ -199,7 +187,7 @@ class System:
         step.max_dist, step.tries, step.patience, step.seed = 30.0, tries, patience, seed
         return objective.parameters(step)
 
-    def move(self, mesh, *, track=None, **kw):
+    def move(self, mesh, **kw):
         n = len(self.movers) + 8
         d = self.device
         candidate = wp.zeros(n, dtype=wp.vec3, device=d)
@@ -207,11 +195,9 @@ class System:
         accepted = wp.full(n, -7, dtype=wp.int32, device=d)
         active = wp.zeros(1, dtype=wp.int32, device=d)
         step = self.step(**kw)
-        if track is not None:
-            step.sliding = 1
         wp.launch(coulomb_move_kernel, dim=n, device=d,
                   inputs=[mesh.id, self.node_x, self.node_anchor, self.nodes, self.node_moved_at, self.movers_dev,
-                          self.counts, COUNT_SLOTS, self.iteration, step, track or empty_track(d)],
+                          self.counts, COUNT_SLOTS, self.iteration, step],
                   outputs=[candidate, energy, accepted, active])
         return candidate.numpy(), energy.numpy(), accepted.numpy(), int(active.numpy()[0])
 
@@ -235,10 +221,9 @@ def test_neighbour_lists_count_what_does_not_fit(device):
 
 
 TOLERANCE = Objective(tolerance=True, band=0.05, scale=0.02, spread=0.01)
-SHORT_LINKS = Objective(min_link=0.9)  # the random links are 0.1-11 long: some are shorter
 
 
-@pytest.mark.parametrize("objective", [SQUARED, TOLERANCE, SHORT_LINKS], ids=["squared", "tolerance", "min_link"])
+@pytest.mark.parametrize("objective", [SQUARED, TOLERANCE], ids=["squared", "tolerance"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_energy_kernel_matches_numpy(seed, objective, device):
     s = System(seed, device, r_o=1.2)
@@ -460,84 +445,3 @@ def test_project_pulls_onto_plane_and_flags_points_beyond_the_edge(device):
     np.testing.assert_allclose(out.numpy()[:4], expected[:4], atol=1e-5)
     # inside: on; beyond the edge x = 5: off; no surface within max_dist: off
     np.testing.assert_array_equal(off.numpy(), [0, 0, 1, 0, 1])
-
-
-def closest_on_polyline_reference(p, starts, ends):
-    best, best_d = None, np.inf
-    for a, b in zip(starts, ends):
-        ab = b - a
-        t = np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0)
-        c = a + t * ab
-        if np.linalg.norm(c - p) < best_d:
-            best, best_d = c, np.linalg.norm(c - p)
-    return best
-
-
-def zigzag_track(device, n_nodes, rng):
-    """Every node on its own stretch of 2-5 segments of a random zigzag, as a BoundaryTrack and
-    the (start, end) arrays of each node's stretch."""
-    first, count, starts, ends, stretches = [], [], [], [], []
-    for _ in range(n_nodes):
-        k = int(rng.integers(2, 6))
-        pts = np.cumsum(rng.uniform(-1, 1, size=(k + 1, 3)), axis=0).astype(np.float32)
-        first.append(len(starts))
-        count.append(k)
-        starts += list(pts[:-1])
-        ends += list(pts[1:])
-        stretches.append((pts[:-1], pts[1:]))
-    track = BoundaryTrack()
-    track.first = wp.array(np.array(first, np.int32), dtype=wp.int32, device=device)
-    track.count = wp.array(np.array(count, np.int32), dtype=wp.int32, device=device)
-    track.start = wp.array(np.array(starts), dtype=wp.vec3, device=device)
-    track.end = wp.array(np.array(ends), dtype=wp.vec3, device=device)
-    return track, stretches
-
-
-def test_closest_point_on_a_track_stretch_matches_numpy(device):
-    rng = np.random.default_rng(3)
-    track, stretches = zigzag_track(device, 12, rng)
-    ids = rng.integers(0, 12, size=40).astype(np.int32)
-    points = rng.normal(scale=2.0, size=(40, 3)).astype(np.float32)
-    out = wp.zeros(40, dtype=wp.vec3, device=device)
-    wp.launch(closest_on_track_kernel, dim=40, device=device,
-              inputs=[track, wp.array(ids, dtype=wp.int32, device=device),
-                      wp.array(points, dtype=wp.vec3, device=device)],
-              outputs=[out])
-    expected = [closest_on_polyline_reference(p.astype(float), *stretches[i]) for p, i in zip(points, ids)]
-    np.testing.assert_allclose(out.numpy(), expected, atol=1e-5)
-
-
-def test_nodes_on_the_track_slide_along_their_stretch(device):
-    """Movers on the track land on their stretch of it (here the line y = 0 of the plane), the
-    others on the surface; every accepted move lowers E_s."""
-    s = System(1, device)
-    n = len(s.x)
-    on = s.movers[::2]
-    first = np.full(n, -1, np.int32)
-    first[on] = 0
-    track = BoundaryTrack()
-    track.first = wp.array(first, dtype=wp.int32, device=device)
-    track.count = wp.array(np.where(first >= 0, 2, 0).astype(np.int32), dtype=wp.int32, device=device)
-    a = np.array([[-9.0, 0, 0], [0, 0, 0]], np.float32)
-    b = np.array([[0, 0, 0], [9.0, 0, 0]], np.float32)
-    track.start = wp.array(a, dtype=wp.vec3, device=device)
-    track.end = wp.array(b, dtype=wp.vec3, device=device)
-    # the anchors on the track too, so the motion limit keeps the nodes on it
-    anchor = s.x.copy()
-    anchor[on, 1] = 0.0
-    s.node_anchor = wp.array(anchor, dtype=wp.vec3, device=device)
-    candidate, energy, accepted, _ = s.move(plane_mesh(device), track=track, limit=50.0)
-    moved = 0
-    for t, i in enumerate(s.movers):
-        if accepted[t] != 1:
-            continue
-        moved += 1
-        if i in on:
-            assert abs(candidate[t][1]) < 1e-6 and abs(candidate[t][2]) < 1e-6  # on the line
-        else:
-            assert abs(candidate[t][2]) < 1e-6  # on the plane
-        e0 = energy_reference(i, s.x[i].astype(float), s.x, s.link, s.rest, s.state, s.near[int(i)], s.r_o)
-        e1 = energy_reference(i, candidate[t], s.x, s.link, s.rest, s.state, s.near[int(i)], s.r_o)
-        assert e1 < e0
-    assert moved >= len(s.movers) // 2
-    assert any(accepted[t] == 1 and i in on for t, i in enumerate(s.movers))

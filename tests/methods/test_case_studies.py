@@ -34,9 +34,11 @@ def test_pbpm_reports_the_fold_on_the_admirant_shell(admirant):
 
 
 def test_cbpm_covers_the_admirant_shell_where_pbpm_stops(admirant):
+    # The paper's PBPM (the squares of eq. 7) folds early on the shrinking sections; under the
+    # tolerance objective it gets further (ring 10, not 7), but still folds.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wg.GrowthWarning)
-        pbpm = wg.pbpm(admirant, 2.1)
+        pbpm = wg.pbpm(admirant, 2.1, objective="squared")
     curves = wg.Curve.plane_sections(admirant, admirant.centroid_point(), angle=90.0)
     cbpm = wg.cbpm(admirant, 2.1, curves=curves)
     assert face_area(cbpm) >= 0.8 * admirant.area  # untrimmed: the grid stops short of the edge

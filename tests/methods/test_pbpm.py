@@ -132,3 +132,48 @@ def test_roof_scene_meets_the_quality_bar():
     assert report.interior.regular_valence_share == 1.0
     assert report.max_surface_distance <= 0.005
     assert 200 <= len(grid.nodes) <= 320  # the paper's model: about 270 nodes
+
+
+# The paper's Table 2, model 4 (roof, R = 2 m, alpha = 0): shares of all rods within 1 / 3 / 5 / 8 cm.
+PAPER_TABLE_2 = {0.01: 0.601, 0.03: 0.638, 0.05: 0.675, 0.08: 0.738}
+
+
+@pytest.fixture(scope="module")
+def roof():
+    return builders.roof()
+
+
+def test_the_tolerance_objective_beats_the_papers_table_2_on_the_roof(roof):
+    """Issue 12: most rods exact and a few off. All rods at every mu at or above the paper's,
+    the interior within 1 cm >= 80 %, coverage kept; alpha' pays (0.0090 against 0.0067 with the
+    squares, the bar of issue 12 being 0.008: not met, see the squares' test below)."""
+    grid = wg.pbpm(roof, 2.0)
+    report = wg.evaluate(grid, roof)
+    for mu, share in PAPER_TABLE_2.items():
+        assert report.full.tolerance_shares[mu] >= share
+    assert report.interior.tolerance_shares[0.01] >= 0.80
+    assert report.interior.alpha_prime <= 0.0095
+    assert report.coverage >= 0.99
+    assert grid.meta["objective"] == "tolerance" and grid.meta["boundary_fit"]["slid"] > 0
+
+
+def test_the_squares_keep_the_lowest_spread(roof):
+    """objective="squared" (eq. 7, no boundary fit) is the paper's relaxation: every rod close to
+    R, few exact (interior alpha' <= 0.0070, under half of the rods within 1 cm)."""
+    grid = wg.pbpm(roof, 2.0, objective="squared", rod_tolerance=None)
+    report = wg.evaluate(grid, roof)
+    assert report.interior.alpha_prime <= 0.0070
+    assert report.interior.tolerance_shares[0.01] < 0.5
+    assert "boundary_fit" not in grid.meta
+
+
+def test_the_tolerance_objective_needs_a_tolerance(plane):
+    with pytest.raises(ValueError, match="rod_tolerance"):
+        wg.pbpm(plane, 2.0, rod_tolerance=None)
+    with pytest.raises(ValueError, match="objective"):
+        wg.pbpm(plane, 2.0, objective="l1")
+
+
+def test_on_a_plane_the_tolerance_objective_is_exact_too(plane):
+    grid = wg.pbpm(plane, 2.0, trim=False)
+    assert wg.evaluate(grid, plane).full.tolerance_shares[0.01] == 1.0

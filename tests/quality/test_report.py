@@ -22,6 +22,8 @@ def test_write_report_embeds_pictures_and_table(tmp_path, pbpm_grid, cap):
     assert "stop reason: " + pbpm_grid.meta["stop"] in text
     assert f"rings: {len(pbpm_grid.meta['rings'])}" in text
     assert text.rstrip().endswith("hello")
+    assert "## Rods within tolerance (the paper's Table 2)" in text
+    assert "| rods | count | mu = 1 cm | mu = 3 cm | mu = 5 cm | mu = 8 cm |" in text
     for name in ("grid.png", "rods.png"):
         assert (tmp_path / "out" / name).stat().st_size > 20_000
 
@@ -49,3 +51,28 @@ def test_importing_report_does_not_import_matplotlib(tmp_path):
     # run outside the checkout, so the installed package is imported (as in the other tests)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp_path)
     assert out.stdout.strip() == "False"
+
+
+def test_the_table_2_rows_split_the_rods_by_part(pbpm_grid, cap):
+    """All rods, the interior, the rods along the boundary and the cut rods, as counted by hand."""
+    import numpy as np
+
+    import warpgrid as wg
+    from warpgrid.quality.figures import within_tolerance
+
+    quality = wg.evaluate(pbpm_grid, cap)
+    rows = report.tolerance_rows(pbpm_grid, quality)
+    along = pbpm_grid.boundary_rods
+    ends = np.unique(pbpm_grid.rods[along].ravel())
+    cut = ~along & np.isin(pbpm_grid.rods, ends).any(axis=1)
+    deviation = np.abs(pbpm_grid.rod_lengths - pbpm_grid.rod_rest)
+    assert rows["all"][0] == len(pbpm_grid.rods) and rows["interior"][0] == quality.interior.rods
+    assert rows["boundary"][0] == along.sum() > 0 and rows["cut"][0] == cut.sum() > 0
+    for k, mu in enumerate(report.TABLE2_TOLERANCES):
+        assert rows["boundary"][1][k] == within_tolerance(deviation[along], mu).mean()
+        assert rows["cut"][1][k] == within_tolerance(deviation[cut], mu).mean()
+        assert rows["all"][1][k] == quality.full.tolerance_shares[mu]
+        assert rows["types"][k] == wg.rod_schedule(pbpm_grid, mu).types
+    assert rows["types"] == sorted(rows["types"], reverse=True)
+    table = report.tolerance_table(pbpm_grid, quality)
+    assert table.count("\n") == 6 and "| rod types, whole grid |" in table

@@ -32,9 +32,8 @@ from ..kernels.coulomb import (
     energy_kernel,
 )
 from ..kernels.neighbours import gather_context_kernel, neighbour_list_kernel, overlap_kernel
-from ..kernels.track import BoundaryTrack
 
-__all__ = ["OBJECTIVES", "RelaxSettings", "RelaxResult", "Relaxer", "no_track"]
+__all__ = ["OBJECTIVES", "RelaxSettings", "RelaxResult", "Relaxer"]
 
 OBJECTIVES = ("squared", "tolerance")
 
@@ -76,8 +75,6 @@ class RelaxSettings:
     rod_tolerance : the fabrication tolerance mu [m] the tolerance objective aims at.
     band, scale : of the tolerance objective, as fractions of ``rod_tolerance``.
     spread : of the tolerance objective, in [0, 1): the share of the squares kept.
-    min_link : links shorter than this (times R) repel like an overlap (0: no such term); for
-        finished grids, whose boundary nodes could otherwise slide onto each other.
     """
 
     eta: float = 0.5
@@ -96,8 +93,7 @@ class RelaxSettings:
     rod_tolerance: float = 0.01
     band: float = 0.5
     scale: float = 0.1
-    spread: float = 0.0
-    min_link: float = 0.0
+    spread: float = 0.001
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -118,13 +114,12 @@ class RelaxSettings:
             "band": self.band >= 0.0,
             "scale": self.scale > 0.0,
             "spread": 0.0 <= self.spread < 1.0,
-            "min_link": 0.0 <= self.min_link < 1.0,
         }
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
             raise GridError(f"RelaxSettings: out of range: {', '.join(f'{b}={getattr(self, b)}' for b in bad)} "
                             f"(eta in (0, 0.5], attraction in (0, 1], overlap in (0, 1), check_every in "
-                            f"[1, {int(HISTORY) - 1}], spread in [0, 1), min_link in [0, 1), others positive)")
+                            f"[1, {int(HISTORY) - 1}], spread in [0, 1), others positive)")
 
 
 @dataclass(frozen=True)
@@ -138,8 +133,7 @@ class RelaxResult:
     node_iterations: int = 0  # movers that tried, summed over the iterations
 
 
-def _move_parameters(settings: RelaxSettings, R: float, overlap_radius: float, max_dist: float, seed: int,
-                     sliding: bool) -> MoveParameters:
+def _move_parameters(settings: RelaxSettings, overlap_radius: float, max_dist: float, seed: int) -> MoveParameters:
     """The Monte Carlo step's parameters as the kernel takes them."""
     step = MoveParameters()
     step.eta, step.attraction, step.motion_limit = settings.eta, settings.attraction, settings.motion_limit
@@ -149,19 +143,7 @@ def _move_parameters(settings: RelaxSettings, R: float, overlap_radius: float, m
     step.band = settings.band * settings.rod_tolerance
     step.scale = settings.scale * settings.rod_tolerance
     step.spread = settings.spread
-    step.min_link = settings.min_link * R
-    step.sliding = int(sliding)
     return step
-
-
-def no_track(device) -> BoundaryTrack:
-    """A boundary track with no node on it (a growing lattice has none)."""
-    track = BoundaryTrack()
-    track.first = wp.full(1, -1, dtype=wp.int32, device=device)
-    track.count = wp.zeros(1, dtype=wp.int32, device=device)
-    track.start = wp.zeros(1, dtype=wp.vec3, device=device)
-    track.end = wp.zeros(1, dtype=wp.vec3, device=device)
-    return track
 
 
 def _bucket(n: int) -> int:
@@ -205,7 +187,7 @@ class Relaxer:
 
     Parameters
     ----------
-    growth : Growth or GridNodes
+    growth : Growth
         The node buffers (``node_x``, ``node_anchor``, ``node_link``, ``node_rest``,
         ``node_state``, ``capacity``, ``device``) and ``colour_classes(movers)``, the movers split
         into classes of which no two are linked.
@@ -218,12 +200,9 @@ class Relaxer:
     settings : RelaxSettings
     seed : int
         Seed of the Monte Carlo steps.
-    track : BoundaryTrack, optional
-        Nodes on it slide along the boundary (a finished grid's); default none.
     """
 
-    def __init__(self, growth, mesh: wp.Mesh, R: float, bounds: np.ndarray, settings: RelaxSettings, *, seed: int,
-                 track: BoundaryTrack | None = None):
+    def __init__(self, growth, mesh: wp.Mesh, R: float, bounds: np.ndarray, settings: RelaxSettings, *, seed: int):
         self.growth, self.mesh, self.settings = growth, mesh, settings
         self.seed = int(seed)
         self.device = growth.device
@@ -239,8 +218,7 @@ class Relaxer:
         self.hash_grid = wp.HashGrid(int(dims[0]), int(dims[1]), int(dims[2]), device=self.device)
         self.graph_launches = 0
         self.node_iterations = 0
-        self.track = track if track is not None else no_track(self.device)
-        self.step = _move_parameters(settings, self.R, self.overlap_radius, self.max_dist, self.seed, track is not None)
+        self.step = _move_parameters(settings, self.overlap_radius, self.max_dist, self.seed)
         self.seconds = 0.0  # wall time spent in relax(), for the run's report
         self._capacity = 0
         self._rounds: dict[tuple[int, ...], _RoundBuffers] = {}
@@ -392,7 +370,7 @@ class Relaxer:
         for c, ids in enumerate(bufs.colours):
             wp.launch(coulomb_move_kernel, dim=bufs.sizes[c], device=d,
                       inputs=[self.mesh.id, g.node_x, g.node_anchor, self.nodes, self.node_moved_at, ids,
-                              self.counts, COUNT_SLOTS + c, self.iteration, self.step, self.track],
+                              self.counts, COUNT_SLOTS + c, self.iteration, self.step],
                       outputs=[bufs.candidate, bufs.energy, bufs.accepted, self.active])
             wp.launch(commit_kernel, dim=bufs.sizes[c], device=d,
                       inputs=[ids, self.counts, COUNT_SLOTS + c, bufs.candidate, bufs.energy, bufs.accepted,

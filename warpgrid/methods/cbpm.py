@@ -22,7 +22,7 @@ from ..grid import Grid
 from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, QuadLattice, RelaxSettings, pinned_at_boundary, surface_normals
 from ..sizing import as_schedule
 from ..surface import Surface
-from .run import GrowthRun, check_surface_and_R, growth_surface
+from .run import MERGE, GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["cbpm", "DIAGONALS"]
 
@@ -42,11 +42,13 @@ def cbpm(
     sizing_i=None,
     sizing_j=None,
     settings: RelaxSettings | None = None,
+    rod_tolerance: float | None = 0.01,
+    rod_types: bool = True,
     fold_angle: float = 15.0,
     crossing_tolerance: float | None = None,
     max_fronts: int | None = None,
     trim: bool = True,
-    merge: float = 0.3,
+    merge: float = MERGE,
     extension: float = 3.0,
     progress: Callable[[dict], None] | None = None,
 ):
@@ -66,6 +68,11 @@ def cbpm(
         as in the paper's figures) or the shorter one of each quad.
     seed, device, recorder, settings, progress
         As for ``pbpm``; each front is one round of the recording ("front k").
+    rod_tolerance, rod_types
+        As for ``pbpm``: with ``trim``, the boundary nodes are slid along the boundary to bring
+        the boundary and cut rods within `rod_tolerance` [m] (None: not), then for fewer rod
+        types. The fronts relax by ``settings.objective`` (default the squares of eq. 7: each node
+        meets its two lower neighbours at their rest lengths, so no tolerance is needed there).
     sizing_i, sizing_j : Schedule, callable or dict, optional
         Size control of eq. 17: rods along B1 in column i get k_i R, rods along B2 in row j get
         k_j R, so cell (i, j) has the size k_i k_j R^2 and stays a parallelogram.
@@ -136,7 +143,7 @@ def cbpm(
         grid.faces = grid.faces[:, ::-1].copy()
     if triangulate:
         grid = _triangulate(grid, diagonal, R)
-    return run.finish(grid, trim=trim, merge=merge)
+    return run.finish(grid, trim=trim, merge=merge, rod_tolerance=rod_tolerance, rod_types=rod_types)
 
 
 @dataclass

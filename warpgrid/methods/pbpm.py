@@ -7,6 +7,7 @@ the older rings fixed. Growth ends when a ring has no node left on the surface.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Callable
@@ -15,11 +16,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..boundary import inside
-from ..errors import FoldError, GrowthWarning
+from ..errors import FoldError, GridError, GrowthWarning
 from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, HexLattice, RelaxSettings, find_folds, pinned_at_boundary
 from ..sizing import as_schedule
 from ..surface import Surface
-from .run import GrowthRun, check_surface_and_R, growth_surface
+from .run import MERGE, GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["pbpm", "MODES"]
 
@@ -45,10 +46,13 @@ def pbpm(
     keep_moving: int | None = None,
     final_relax: bool | None = None,
     settings: RelaxSettings | None = None,
+    objective: str = "tolerance",
+    rod_tolerance: float | None = 0.01,
+    rod_types: bool = True,
     max_rings: int | None = None,
     on_fold: str = "stop",
     trim: bool = True,
-    merge: float = 0.3,
+    merge: float = MERGE,
     extension: float = 3.0,
     progress: Callable[[dict], None] | None = None,
 ):
@@ -81,7 +85,21 @@ def pbpm(
         Override the mode: how many older rings move with a new one, and whether all nodes are
         relaxed together at the end.
     settings : RelaxSettings, optional
-        Relaxation parameters (eta, k_s, k_l, ...).
+        Relaxation parameters (eta, k_s, k_l, ...); `objective` and `rod_tolerance` replace its
+        fields of that name.
+    objective : "tolerance" or "squared"
+        What a rod's length error costs in the relaxation (``RelaxSettings.objective``):
+        "tolerance" (default) brings most rods within `rod_tolerance` of R and leaves a few off
+        (the fabricator's measure, the paper's Table 2); "squared" is the paper's eq. 7, which
+        spreads the error over every rod (the lowest alpha', fewer rods within 1 cm).
+    rod_tolerance : float or None
+        The fabrication tolerance mu [m] of the tolerance objective and of the boundary fit: with
+        ``trim``, the boundary nodes are then slid along the boundary to bring the boundary and cut
+        rods within it (``warpgrid.boundary.spacing``). None: no boundary fit (and the objective
+        must be "squared").
+    rod_types : bool
+        With ``trim`` and a `rod_tolerance`: then move the boundary nodes for fewer rod types at
+        that tolerance (``warpgrid.quality.schedule.fit_rod_types``).
     max_rings : int, optional
         Stop after this many rings.
     on_fold : "stop", "raise" or "warn"
@@ -112,7 +130,7 @@ def pbpm(
         raise ValueError(f"pbpm: alpha must be a finite angle in degrees, got {alpha}")
     keep_moving = (1 if mode == "default" else 0) if keep_moving is None else int(keep_moving)
     final_relax = (mode == "default") if final_relax is None else bool(final_relax)
-    settings = settings or RelaxSettings()
+    settings = _settings(settings, objective, rod_tolerance)
     schedule = as_schedule(sizing)
 
     center_world = _centre(surface, center, R)
@@ -134,6 +152,8 @@ def pbpm(
         "center": [float(v) for v in rings.origin],
         "keep_moving": keep_moving,
         "final_relax": final_relax,
+        "objective": settings.objective,
+        "rod_tolerance": rod_tolerance,
         "sizing": schedule.kind,
         "rings": rings.info,
         "folds": rings.folds,
@@ -143,7 +163,17 @@ def pbpm(
     }
     meta.update(run.run_meta(trim))
     meta["extension"] = float(extension) if trim else 0.0
-    return run.finish(run.grid("pbpm", meta), trim=trim, merge=merge)
+    return run.finish(run.grid("pbpm", meta), trim=trim, merge=merge, rod_tolerance=rod_tolerance,
+                      rod_types=rod_types)
+
+
+def _settings(settings: RelaxSettings | None, objective: str, rod_tolerance: float | None) -> RelaxSettings:
+    """The run's relaxation settings with its objective and tolerance."""
+    if objective == "tolerance" and rod_tolerance is None:
+        raise GridError("pbpm: objective='tolerance' needs a rod_tolerance [m] (or pass objective='squared')")
+    settings = settings or RelaxSettings()
+    return dataclasses.replace(settings, objective=objective,
+                               rod_tolerance=settings.rod_tolerance if rod_tolerance is None else rod_tolerance)
 
 
 @dataclass

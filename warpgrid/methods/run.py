@@ -12,12 +12,19 @@ import time
 import numpy as np
 
 from ..boundary import trim as trim_grid
+from ..boundary.spacing import space_boundary
 from ..checks import positive
 from ..grid import Grid
 from ..growth import Growth, GrowthRecording, Relaxer, RelaxResult, RelaxSettings, project_front
 from ..surface import Surface
 
-__all__ = ["GrowthRun", "check_surface_and_R", "growth_surface"]
+__all__ = ["MERGE", "GrowthRun", "check_surface_and_R", "growth_surface"]
+
+MERGE = 0.45
+"""The methods' default merge distance (times R) for trimming: a node this near a boundary node is
+merged with it. Near the trim's limit of 0.5: the fewer short cut rods, the more rods the boundary
+fit (``warpgrid.boundary.spacing``) brings within tolerance (on the roof at R = 2 m, 72 % of all
+rods within 1 cm at 0.45 against 70 % at 0.3)."""
 
 
 def growth_surface(surface: Surface, margin: float) -> Surface:
@@ -97,11 +104,30 @@ class GrowthRun:
         """The placed nodes as a Grid in world coordinates, before trimming."""
         return self.growth.to_grid(self.surface, self.R, method=method, meta=meta)
 
-    def finish(self, grid: Grid, *, trim: bool, merge: float) -> Grid:
-        """Trim `grid` at the true boundary (if asked) and record it as the last time code."""
+    def finish(self, grid: Grid, *, trim: bool, merge: float, rod_tolerance: float | None = None,
+               rod_types: bool = False) -> Grid:
+        """Trim `grid` at the true boundary (if asked), then with a `rod_tolerance` [m] space its
+        boundary nodes for rods within it (and with `rod_types` for fewer rod types), and record it
+        as the last time code."""
         if trim:
             start = time.perf_counter()
             grid = trim_grid(grid, self.truth, merge=merge)
             grid.meta["trim_seconds"] = time.perf_counter() - start
+            if rod_tolerance is not None:
+                grid = self._fit_boundary(grid, rod_tolerance, rod_types)
         self.track.finish(grid)
+        return grid
+
+    def _fit_boundary(self, grid: Grid, rod_tolerance: float, rod_types: bool) -> Grid:
+        """The trimmed grid's boundary nodes spaced for rods within `rod_tolerance`, then (with
+        `rod_types`) moved for fewer rod types; what happened in ``meta["boundary_fit"]``."""
+        from ..quality.schedule import fit_rod_types
+
+        start = time.perf_counter()
+        grid, spacing = space_boundary(grid, self.truth, tolerance=rod_tolerance)
+        rounds = []
+        if rod_types:
+            grid, rounds = fit_rod_types(grid, self.truth, rod_tolerance)
+        grid.meta["boundary_fit"] = {"tolerance": rod_tolerance, **spacing, "type_rounds": rounds,
+                                     "seconds": time.perf_counter() - start}
         return grid

@@ -10,6 +10,10 @@ from __future__ import annotations
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
+
+from ..grid import rod_lengths
+from .figures import within_tolerance
 from .metrics import evaluate
 from .plots import PLOT_EXTRA, plot_grid, plot_rod_lengths
 from .schedule import rod_schedule
@@ -18,7 +22,10 @@ from .schedule import rod_schedule
 # tolerances of the paper's Tables 2 and 4.
 SCHEDULE_TOLERANCES = (0.01, 0.03, 0.05)
 
-__all__ = ["write_report"]
+# The tolerances mu [m] of the paper's Table 2 (rods within 1, 3, 5 and 8 cm of R).
+TABLE2_TOLERANCES = (0.01, 0.03, 0.05, 0.08)
+
+__all__ = ["TABLE2_TOLERANCES", "tolerance_rows", "tolerance_table", "write_report"]
 
 
 def write_report(grid, surface, out_dir, *, name: str = "grid", title=None, extra=None) -> Path:
@@ -51,11 +58,16 @@ def write_report(grid, surface, out_dir, *, name: str = "grid", title=None, extr
     method = grid.meta.get("method", grid.method) or "grid"
     surface_name = getattr(surface, "name", None)
     title = title or f"{name}: {method}" + (f" on {surface_name}" if surface_name else "")
-    quality = evaluate(grid, surface)
+    quality = evaluate(grid, surface, tolerances=TABLE2_TOLERANCES)
 
     lines = [f"# {title}", "", "## Run", ""]
     lines += [f"- {item}" for item in _summary(grid)]
     lines += ["", "## Quality", "", quality.table(), ""]
+    lines += ["## Rods within tolerance (the paper's Table 2)", "",
+              "Shares of rods within mu of their target length, for all rods, the interior ones, the rods along "
+              "the trimmed boundary and the cut rods that end on it; and the rod types (the fewest lengths that "
+              "keep every rod within mu of its type's, `warpgrid.rod_schedule`).", "",
+              tolerance_table(grid, quality), ""]
     lines += _schedule_section(grid)
     try:
         plot_grid(grid, surface, out_dir / "grid.png", title=title)
@@ -79,6 +91,59 @@ def write_report(grid, surface, out_dir, *, name: str = "grid", title=None, extr
     return path
 
 
+def tolerance_rows(grid, quality, tolerances=TABLE2_TOLERANCES) -> dict:
+    """The paper's Table 2 figures of a grid, by part.
+
+    Parameters
+    ----------
+    grid : Grid
+    quality : QualityReport
+        ``evaluate(grid, surface, tolerances=...)`` with at least `tolerances` (its interior is
+        the paper's parenthesised one).
+    tolerances : sequence of float
+        mu [m].
+
+    Returns
+    -------
+    dict
+        ``"all"``, ``"interior"``, ``"boundary"`` (rods along the trimmed boundary), ``"cut"``
+        (the other rods with a node on it): (rod count, [share within each mu]) with shares in
+        [0, 1] (None for a part without rods); ``"types"``: the rod types at each mu over the
+        whole grid.
+    """
+    lengths = rod_lengths(np.asarray(grid.nodes, dtype=np.float64), np.asarray(grid.rods).reshape(-1, 2))
+    deviation = np.abs(lengths - np.asarray(grid.rod_rest, dtype=np.float64))
+    along = np.asarray(grid.boundary_rods, dtype=bool)
+    ends = np.zeros(len(grid.nodes), dtype=bool)
+    ends[np.asarray(grid.rods).reshape(-1, 2)[along].ravel()] = True
+    cut = ~along & ends[np.asarray(grid.rods).reshape(-1, 2)].any(axis=1)
+
+    def part(mask):
+        n = int(mask.sum())
+        return n, [float(within_tolerance(deviation[mask], mu).mean()) if n else None for mu in tolerances]
+
+    return {"all": (len(lengths), [quality.full.tolerance_shares.get(mu) for mu in tolerances]),
+            "interior": (quality.interior.rods, [quality.interior.tolerance_shares.get(mu) for mu in tolerances]),
+            "boundary": part(along), "cut": part(cut),
+            "types": [rod_schedule(grid, mu).types for mu in tolerances]}
+
+
+def tolerance_table(grid, quality, tolerances=TABLE2_TOLERANCES) -> str:
+    """:func:`tolerance_rows` as a Markdown table: a row per part (rods, share within each mu),
+    then the rod types at each mu."""
+    rows = tolerance_rows(grid, quality, tolerances)
+    heads = " | ".join(f"mu = {100 * mu:g} cm" for mu in tolerances)
+    lines = [f"| rods | count | {heads} |", "| :--- | ---: |" + " ---: |" * len(tolerances)]
+    names = {"all": "all rods", "interior": "interior rods", "boundary": "rods along the boundary",
+             "cut": "cut rods (ending on the boundary)"}
+    for key, name in names.items():
+        n, shares = rows[key]
+        cells = " | ".join("-" if v is None else f"{100 * v:.1f} %" for v in shares)
+        lines.append(f"| {name} | {n} | {cells} |")
+    lines.append("| rod types, whole grid | | " + " | ".join(str(t) for t in rows["types"]) + " |")
+    return "\n".join(lines)
+
+
 # ---- helpers -----------------------------------------------------------------------------------
 
 
@@ -97,7 +162,7 @@ def _schedule_section(grid) -> list[str]:
     return lines
 
 _SHOWN = ("method", "R", "rings", "fronts", "iterations", "final_iterations", "stop", "folds", "stops",
-          "trim", "device", "relax_seconds", "launches")
+          "trim", "device", "relax_seconds", "launches", "boundary_fit")
 _HIDDEN = ("rings", "fronts", "base_points")
 
 
@@ -141,9 +206,23 @@ def _summary(grid) -> list[str]:
         keys = ("boundary_nodes", "merged", "dropped_nodes", "corner_nodes", "boundary_faces", "short_rods")
         done = ", ".join(f"{k.replace('_', ' ')} {t[k]}" for k in keys if k in t)
         items.append(f"trimmed at the boundary: {done}")
+    if isinstance(meta.get("boundary_fit"), dict):
+        items.append(_boundary_fit_item(meta["boundary_fit"]))
     if "device" in meta:
         items.append(f"device: {meta['device']}")
     return items
+
+
+def _boundary_fit_item(fit: dict) -> str:
+    """The summary line of the boundary fit (``meta["boundary_fit"]``)."""
+    before, after = fit.get("on_target", [0, 0])
+    text = (f"boundary fit (mu = {float(fit.get('tolerance', 0.0)):g} m): {fit.get('slid', 0)} boundary nodes "
+            f"slid, rods at the boundary within mu {before} -> {after}")
+    rounds = fit.get("type_rounds") or []
+    if rounds:
+        text += (f"; rod types {rounds[0]['types_before']} -> {rounds[-1]['types_after']} "
+                 f"({sum(r['moved'] for r in rounds)} rods moved type in {len(rounds)} rounds)")
+    return text
 
 
 def _short(value) -> bool:

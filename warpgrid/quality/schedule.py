@@ -3,7 +3,9 @@ allows, and its nodes into connector types by valence and angles (issue 8).
 
 A fabricator cuts each type at its nominal length; every rod of the type is then within the
 tolerance of what it should be. :func:`rod_schedule` makes the groups, :class:`RodSchedule` holds
-them and writes ``rods.csv`` and ``types.csv``.
+them and writes ``rods.csv`` and ``types.csv``. :func:`fit_rod_types` turns the types into a
+target (issue 12): the boundary nodes are moved so that rods join the types the grid already has
+(:func:`type_nominals`), the rods regrouped, and so on while the types get fewer.
 """
 
 from __future__ import annotations
@@ -18,7 +20,16 @@ from .. import checks
 from ..grid import rod_lengths
 from .figures import TOLERANCE_SLACK
 
-__all__ = ["ANGLE_TOLERANCE", "RodSchedule", "angle_signatures", "length_types", "rod_schedule", "rod_types"]
+__all__ = [
+    "ANGLE_TOLERANCE",
+    "RodSchedule",
+    "angle_signatures",
+    "fit_rod_types",
+    "length_types",
+    "rod_schedule",
+    "rod_types",
+    "type_nominals",
+]
 
 # Default tolerance of the node angle signature [degrees]: a connector's member-to-member angle
 # within half a degree of its type's reads the same to a fabricator drilling or welding it.
@@ -344,3 +355,77 @@ def rod_schedule(grid, tolerance: float = 0.01, *, angle_tolerance: float = ANGL
         angle_tolerance=angle_tolerance, node_type=node_type, node_valence=node_valence, node_angles=node_angles,
         node_count=node_count, node_boundary=node_boundary,
     )
+
+
+def type_nominals(lengths, boundary_rods, tolerance: float, *, max_types: int | None = None,
+                  min_count: int = 2) -> tuple[np.ndarray, np.ndarray]:
+    """The rod types worth aiming at: the nominal lengths of the optimal grouping (:func:`rod_types`)
+    whose types hold at least `min_count` rods, or with `max_types` the `max_types` most populous
+    of them (ties: the shorter nominal first).
+
+    Returns
+    -------
+    (interior nominals, boundary nominals) : two sorted float64 arrays [m]
+    """
+    lengths = np.asarray(lengths, dtype=np.float64)
+    rod_type, nominal, boundary = rod_types(lengths, np.asarray(boundary_rods, dtype=bool), tolerance)
+    count = np.bincount(rod_type, minlength=len(nominal))
+    keep = count >= min_count
+    if max_types is not None:
+        ranked = np.lexsort((nominal, -count))
+        keep &= np.isin(np.arange(len(nominal)), ranked[:int(max_types)])
+    return np.sort(nominal[keep & ~boundary]), np.sort(nominal[keep & boundary])
+
+
+def fit_rod_types(grid, surface, tolerance: float = 0.01, *, max_types: int | None = None, rounds: int = 3,
+                  min_count: int = 2):
+    """Rod types as a target: move a trimmed grid's boundary nodes along the boundary so that its
+    rods fall into fewer types, regroup, and repeat.
+
+    Each round groups the rods (:func:`rod_types`), keeps the types worth aiming at
+    (:func:`type_nominals`), and places the boundary nodes (with the inside nodes held) for the
+    fewest rods off their target, then the fewest off every kept type
+    (:func:`warpgrid.boundary.spacing.space_boundary`). A round that does not lower the number of
+    types is undone and ends the fit.
+
+    Parameters
+    ----------
+    grid : Grid
+        A trimmed grid (its ``boundary_rods`` mark the rods along the boundary).
+    surface : Surface
+        The true surface the grid was trimmed at.
+    tolerance : float
+        mu [m].
+    max_types : int, keyword-only, optional
+        Aim at no more than this many types (the most populous).
+    rounds : int, keyword-only
+        Rounds of grouping and placing at most.
+    min_count : int, keyword-only
+        Types with fewer rods are not aimed at (their rods are to join bigger ones).
+
+    Returns
+    -------
+    Grid
+        The grid with its boundary nodes moved (or `grid` itself if no round helped).
+    list of dict
+        Per round kept: ``types_before``, ``types_after``, ``moved`` (rods now of another type:
+        their type's nominal changed by more than the tolerance), ``aimed`` (types aimed at).
+    """
+    from ..boundary.spacing import space_boundary
+
+    (tolerance,) = checks.lengths([tolerance], "tolerance", "fit_rod_types")
+    history = []
+    for _ in range(int(rounds)):
+        lengths = rod_lengths(grid.nodes, grid.rods)
+        flags = np.asarray(grid.boundary_rods, dtype=bool)
+        before_type, before_nominal, _ = rod_types(lengths, flags, tolerance)
+        aimed = type_nominals(lengths, flags, tolerance, max_types=max_types, min_count=min_count)
+        moved_grid, _ = space_boundary(grid, surface, tolerance=tolerance, types=aimed)
+        after_type, after_nominal, _ = rod_types(rod_lengths(moved_grid.nodes, moved_grid.rods), flags, tolerance)
+        if len(after_nominal) >= len(before_nominal):
+            break
+        moved = np.abs(after_nominal[after_type] - before_nominal[before_type]) > tolerance
+        history.append({"types_before": len(before_nominal), "types_after": len(after_nominal),
+                        "moved": int(moved.sum()), "aimed": int(len(aimed[0]) + len(aimed[1]))})
+        grid = moved_grid
+    return grid, history

@@ -1,0 +1,355 @@
+"""Spacing the boundary nodes of a trimmed grid along the boundary, so that as many of their rods as
+the geometry allows come out within a fabrication tolerance of their target length.
+
+Trimming puts a boundary node wherever a rod crosses the boundary, so the boundary rods between
+them and the cut rods to them come out of arbitrary length. A boundary node can slide along the
+boundary without leaving the surface or uncovering it; with the inside nodes held, the rods of a
+run of boundary nodes between two corners form a chain (each boundary rod joins two consecutive
+nodes of the run, each cut rod one node and a held one), and :func:`space_boundary` places the
+whole run at once, exactly, by dynamic programming over candidate positions along the boundary:
+the fewest rods off the tolerance, then the smallest errors. Corners never move, nodes keep their
+order along the boundary, and a placement that would fold a face is undone (:func:`undo_folds`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..grid import rod_lengths
+from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops
+
+__all__ = ["space_boundary", "undo_folds"]
+
+REACH = 0.3
+"""Times R: how far along the boundary a boundary node may slide from where trimming put it."""
+
+COARSE = 20
+"""The first placement tries positions ``reach / COARSE`` apart; the second refines it."""
+
+SAMPLES_PER_TOLERANCE = 2
+"""Candidate positions per tolerance along the boundary in the refinement (a step of half the
+tolerance)."""
+
+MIN_GAP = 0.3
+"""Times R: no rod at a boundary node gets shorter than this (nor than it is), and consecutive
+boundary nodes stay this far apart along the boundary: the trim's merge distance
+(``meta["trim"]["merge"]``, this when unknown), below which nodes would have been merged."""
+
+WIDER = (3.0, 5.0, 8.0)
+"""Wider tolerances (times the tolerance): the paper's Table 2 counts rods within 1, 3, 5 and 8 cm,
+so a rod that cannot come within the tolerance should come within as small a multiple as it can."""
+
+WIDER_WEIGHT = 0.25
+"""What being outside each wider tolerance costs, against 1 for being outside the tolerance."""
+
+ERROR_WEIGHT = 1e-3
+"""The cost of a rod is 1 when it is off the tolerance, plus this times its error / R (capped at
+1): the fewest rods off first, then the smallest errors."""
+
+MOVE_WEIGHT = 1e-4
+"""Plus this times a node's slide / R: of equal placements, the one nearest the trim's."""
+
+UNDO_ROUNDS = 8
+"""Rounds of undoing the moves of nodes whose faces a placement folded."""
+
+
+def nearest_gap(length: np.ndarray, nominal: np.ndarray) -> np.ndarray:
+    """|length - the nearest of the sorted `nominal` lengths| [m], elementwise (inf for none)."""
+    if not len(nominal):
+        return np.full(np.shape(length), np.inf)
+    k = np.clip(np.searchsorted(nominal, length), 1, max(len(nominal) - 1, 1))
+    below = nominal[np.minimum(k - 1, len(nominal) - 1)]
+    above = nominal[np.minimum(k, len(nominal) - 1)]
+    return np.minimum(np.abs(length - below), np.abs(length - above))
+
+
+def rod_cost(length: np.ndarray, rest, tolerance: float, R: float, types=None) -> np.ndarray:
+    """The cost of rods of `length` [m] with target `rest`: 1 for each outside `tolerance` of it,
+    ``WIDER_WEIGHT`` for each outside each of the ``WIDER`` tolerances, plus
+    ``ERROR_WEIGHT * min(|error| / R, 1)``; with `types` (sorted nominal lengths [m]), plus 1 for
+    each outside `tolerance` of every type's nominal (a rod of a type is one more rod of a kind
+    already made; off the target and every type it is a type of its own)."""
+    error = np.abs(length - rest)
+    cost = (error > tolerance) + ERROR_WEIGHT * np.minimum(error / R, 1.0)
+    for wider in WIDER:
+        cost = cost + WIDER_WEIGHT * (error > wider * tolerance)
+    if types is not None:
+        cost = cost + (nearest_gap(length, types) > tolerance)
+    return cost
+
+
+class _Loop:
+    """One boundary loop as an arc-length-parametrised polyline."""
+
+    def __init__(self, loops: BoundaryLoops, loop: int):
+        s0, n = int(loops.start[loop]), int(loops.count[loop])
+        self.P = loops.P[s0:s0 + n]
+        self.D = loops.D[s0:s0 + n]
+        seg_length = np.sqrt(loops.len2[s0:s0 + n])
+        self.arc = np.concatenate([[0.0], np.cumsum(seg_length)])
+        self.length = float(self.arc[-1])
+        self.corners = self.arc[loops.corners_of[loop]]
+
+    def point(self, s: np.ndarray) -> np.ndarray:
+        """(..., 3) the points at arc positions `s` [m] (taken modulo the loop's length)."""
+        s = np.mod(s, self.length)
+        k = np.clip(np.searchsorted(self.arc, s, side="right") - 1, 0, len(self.P) - 1)
+        t = (s - self.arc[k]) / np.maximum(self.arc[k + 1] - self.arc[k], 1e-300)
+        return self.P[k] + t[..., None] * self.D[k]
+
+
+def _distances(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """(A, B) distances [m] between the points p (A, 3) and q (B, 3), as one matrix product
+    (relative to p's first point, so that float64 keeps them to well under a micrometre)."""
+    p, q = p - p[0], q - p[0]
+    square = np.einsum("ij,ij->i", p, p)[:, None] + np.einsum("ij,ij->i", q, q)[None] - 2.0 * p @ q.T
+    return np.sqrt(np.maximum(square, 0.0))
+
+
+def _chain_cost(unary: list, pair: list) -> tuple[float, list]:
+    """Min-sum over a chain: ``unary[k]`` (S_k,) costs of node k's candidates, ``pair[k]``
+    (S_k, S_k+1) costs between nodes k and k + 1. Returns the total and the chosen candidates."""
+    total = unary[0].copy()
+    back = []
+    for k in range(1, len(unary)):
+        through = total[:, None] + pair[k - 1]
+        back.append(np.argmin(through, axis=0))
+        total = through[back[-1], np.arange(through.shape[1])] + unary[k]
+    pick = [int(np.argmin(total))]
+    for b in reversed(back):
+        pick.append(int(b[pick[-1]]))
+    return float(total.min()), pick[::-1]
+
+
+@dataclasses.dataclass
+class _Run:
+    """Boundary nodes of one loop between two fixed ones (or round a loop without fixed nodes)."""
+
+    loop: _Loop
+    nodes: np.ndarray  # (K,) node ids in loop order
+    arc: np.ndarray  # (K,) their arc positions [m], increasing (unwrapped)
+    lo: float  # the run lies within (lo, hi) [m] of arc position (the fixed nodes around it)
+    hi: float
+    closed: bool  # round a whole loop without fixed nodes
+
+
+def _runs(loops: BoundaryLoops, x, ids: np.ndarray, fixed: np.ndarray) -> list[_Run]:
+    """The runs of movable boundary nodes `ids` (world positions `x` (N, 3)) between fixed ones,
+    per loop, in loop order."""
+    _, seg, u, _ = loops.nearest(x[ids])
+    runs = []
+    for loop in np.unique(loops.loop[seg]).tolist():
+        poly = _Loop(loops, loop)
+        here = loops.loop[seg] == loop
+        local = seg[here] - int(loops.start[loop])
+        arc = poly.arc[local] + u[here] * (poly.arc[local + 1] - poly.arc[local])
+        order = np.argsort(arc, kind="stable")
+        nodes, arc, still = ids[here][order], arc[order], fixed[ids[here][order]]
+        if not still.any():
+            runs.append(_Run(poly, nodes, arc, arc[0] - poly.length, arc[-1] + poly.length, True))
+            continue
+        start = int(np.flatnonzero(still)[0])  # walk the loop from a fixed node, once round
+        nodes, arc = np.roll(nodes, -start), np.roll(arc, -start)
+        arc = arc + poly.length * (np.arange(len(arc)) > 0) * (arc < arc[0])
+        still = fixed[nodes]
+        edges = np.concatenate([np.flatnonzero(still), [len(nodes)]])
+        for a, b in zip(edges[:-1], edges[1:], strict=True):
+            if b - a > 1:
+                hi = arc[b] if b < len(nodes) else arc[0] + poly.length
+                runs.append(_Run(poly, nodes[a + 1:b], arc[a + 1:b], float(arc[a]), float(hi), False))
+    return runs
+
+
+def _candidates(run: _Run, centre: np.ndarray, reach: float, step: float, limit: float, gap: float) -> list:
+    """Arc positions each node of the run may take: within `reach` of `centre` (K,) on a grid of
+    `step`, within `limit` of where trimming put it (``run.arc``), and at least `gap` inside the
+    fixed nodes around the run."""
+    offsets = np.arange(-np.floor(reach / step), np.floor(reach / step) + 1) * step
+    out = []
+    for s, s0 in zip(centre, run.arc, strict=True):
+        c = s + offsets
+        c = c[np.abs(c - s0) <= limit + 1e-12]
+        if not run.closed:
+            c = c[(c > run.lo + gap) & (c < run.hi - gap)]
+        out.append(c if len(c) else np.array([s]))
+    return out
+
+
+@dataclasses.dataclass
+class _Pricing:
+    """What the rods of the boundary nodes cost: the grid's nodes (world (N, 3)), the rods touching
+    the boundary with their targets and kinds (0 rod, 1 boundary rod), R, the shortest rod [m],
+    and the nominal lengths aimed at per kind (or None)."""
+
+    x: np.ndarray
+    rods: np.ndarray
+    rests: np.ndarray
+    kinds: np.ndarray
+    R: float
+    gap: float
+    types: list | None
+
+    def pricer(self, e: int, tolerance: float):
+        """The cost of rod e at lengths (any shape): :func:`rod_cost`, infinite below the shortest
+        rod (or its own length, if shorter)."""
+        i, j = self.rods[e]
+        floor = min(self.gap, float(np.linalg.norm(self.x[i] - self.x[j])))
+        nominal = None if self.types is None else self.types[int(self.kinds[e])]
+        rest = float(self.rests[e])
+        return lambda length: np.where(length < floor, np.inf, rod_cost(length, rest, tolerance, self.R, nominal))
+
+
+def _place_run(run: _Run, cands: list, pricing: _Pricing, tolerance: float) -> np.ndarray:
+    """(K,) the best arc positions among the candidates of the run's nodes, the others held."""
+    x, R, gap = pricing.x, pricing.R, pricing.gap
+    points = [run.loop.point(c) for c in cands]
+    index = {int(v): k for k, v in enumerate(run.nodes)}
+    unary = [MOVE_WEIGHT * np.abs(c - s) / R for c, s in zip(cands, run.arc, strict=True)]
+    pair = [np.zeros((len(a), len(b))) for a, b in zip(cands[:-1], cands[1:], strict=True)]
+    closing = np.zeros((len(cands[-1]), len(cands[0])))
+    for e, (i, j) in enumerate(pricing.rods.tolist()):
+        a, b = index.get(i), index.get(j)
+        if a is None and b is None:
+            continue
+        price = pricing.pricer(e, tolerance)
+        if a is None or b is None:  # a rod to a held node
+            k, other = (a, j) if b is None else (b, i)
+            unary[k] += price(np.linalg.norm(points[k] - x[other], axis=1))
+        elif abs(a - b) == 1:
+            pair[min(a, b)] += price(_distances(points[min(a, b)], points[max(a, b)]))
+        elif run.closed and {a, b} == {0, len(cands) - 1}:
+            closing += price(_distances(points[-1], points[0]))
+        else:  # rods across the run (rare): priced with its other end where it stands
+            unary[a] += price(np.linalg.norm(points[a] - x[j], axis=1))
+    for k in range(len(pair)):  # order along the boundary, at least the gap apart
+        pair[k][cands[k + 1][None] - cands[k][:, None] < gap] = np.inf
+    if not run.closed or len(cands) < 3:
+        pick = _chain_cost(unary, pair)[1]
+    else:
+        pick = _pick_closed(run, cands, unary, pair, closing, gap)
+    return np.array([c[k] for c, k in zip(cands, pick, strict=True)])
+
+
+def _pick_closed(run: _Run, cands, unary, pair, closing, gap: float) -> list:
+    """A run round a whole loop: the chain solved open (without the closing rod, the last node
+    to the first), then again with the first node held where the open chain put it and the
+    closing rod a cost on the last node."""
+    _, open_pick = _chain_cost(unary, pair)
+    c0 = open_pick[0]
+    first = np.full(len(cands[0]), np.inf)
+    first[c0] = unary[0][c0]
+    last = unary[-1] + closing[:, c0]
+    last = np.where(cands[0][c0] + run.loop.length - cands[-1] < gap, np.inf, last)
+    return _chain_cost([first] + unary[1:-1] + [last], pair)[1]
+
+
+def _space_run(run: _Run, pricing: _Pricing, tolerance: float, reach: float) -> np.ndarray:
+    """(K, 3) the run's nodes placed coarse to fine: candidates ``reach / COARSE`` apart, a rod
+    counting as on target within `tolerance` plus that step; then candidates half a tolerance
+    apart within a coarse step of that placement, for the tolerance itself."""
+    coarse = reach / COARSE
+    arc = run.arc
+    for span, step, within in ((reach, coarse, tolerance + 0.5 * coarse),
+                               (coarse, tolerance / SAMPLES_PER_TOLERANCE, tolerance)):
+        cands = _candidates(run, arc, span, step, reach, pricing.gap)
+        arc = _place_run(run, cands, pricing, within)
+    return run.loop.point(arc)
+
+
+def space_boundary(grid, surface, *, tolerance: float, reach: float = REACH, types=None,
+                   corner_angle: float = CORNER_ANGLE):
+    """Slide the boundary nodes of a trimmed grid along the boundary to bring their rods within
+    `tolerance` of their targets.
+
+    Parameters
+    ----------
+    grid : Grid
+        A trimmed grid (``boundary_rods`` marks the rods along the boundary; their ends are the
+        boundary nodes).
+    surface : Surface
+        The true surface (or an extension of it: its ``core``).
+    tolerance : float, keyword-only
+        mu [m]: a rod within it of its ``rod_rest`` is on target.
+    reach : float, keyword-only
+        How far (times R) a node may slide along the boundary.
+    types : (nominal lengths of rods, of boundary rods), keyword-only, optional
+        Rod types to aim at besides the targets: a rod off its target but within `tolerance` of a
+        type's nominal (of its kind: boundary rods have types of their own) is one more rod of that
+        type (:func:`warpgrid.quality.schedule.fit_rod_types`).
+    corner_angle : float, keyword-only
+        Degrees: the boundary corners (fixed nodes) as trimming found them.
+
+    Returns
+    -------
+    Grid
+        A copy of `grid` with the boundary nodes moved (topology, targets and flags unchanged).
+    dict
+        ``slid``: boundary nodes moved, ``undone``: moves undone because a face folded,
+        ``on_target``: boundary-node rods within tolerance before and after.
+    """
+    surface = getattr(surface, "core", surface)
+    R, x = float(grid.R), np.asarray(grid.nodes, dtype=np.float64)
+    rods, rests = np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2), np.asarray(grid.rod_rest, dtype=np.float64)
+    on_boundary = np.zeros(len(x), dtype=bool)
+    on_boundary[rods[np.asarray(grid.boundary_rods, dtype=bool)].ravel()] = True
+    if not surface.boundary_loops or not on_boundary.any():
+        return grid, {"slid": 0, "undone": 0, "on_target": [0, 0]}
+    loops = BoundaryLoops(surface, corner_angle, CORNER_WINDOW * R)
+    ids = np.flatnonzero(on_boundary)
+    fixed = np.zeros(len(x), dtype=bool)
+    fixed[ids] = _at_corner(loops, x[ids], R)
+    placed = x.copy()
+    touching = on_boundary[rods].any(axis=1)
+    if types is not None:
+        types = [np.sort(np.asarray(t, dtype=np.float64).reshape(-1)) for t in types]
+    pricing = _Pricing(x, rods[touching], rests[touching], np.asarray(grid.boundary_rods, dtype=np.int64)[touching],
+                       R, float(grid.meta.get("trim", {}).get("merge", MIN_GAP)) * R, types)
+    for run in _runs(loops, x, ids, fixed):
+        placed[run.nodes] = _space_run(run, pricing, tolerance, reach * R)
+    placed, undone = undo_folds(placed, x, grid, surface)
+    before = int(np.count_nonzero(np.abs(rod_lengths(x, rods) - rests)[touching] <= tolerance))
+    after = int(np.count_nonzero(np.abs(rod_lengths(placed, rods) - rests)[touching] <= tolerance))
+    slid = int(np.count_nonzero(np.any(placed != x, axis=1)))
+    return (dataclasses.replace(grid, nodes=placed, meta=dict(grid.meta)),
+            {"slid": slid, "undone": undone, "on_target": [before, after]})
+
+
+def _at_corner(loops: BoundaryLoops, points, R: float) -> np.ndarray:
+    """(K,) bool: boundary nodes on a corner vertex (trimming's corner nodes)."""
+    corners = loops.P[loops.corner]
+    if not len(corners):
+        return np.zeros(len(points), dtype=bool)
+    d = np.linalg.norm(points[:, None] - corners[None], axis=2).min(axis=1)
+    return d <= 1e-6 * R
+
+
+def _folded(x, faces, reference) -> np.ndarray:
+    """(F,) bool: faces of nodes ``x`` whose Newell normal is not along `reference` (F, 3)."""
+    p = x[faces]
+    normal = np.cross(p, np.roll(p, -1, axis=1)).sum(axis=1)
+    return np.einsum("ij,ij->i", normal, reference) <= 0.0
+
+
+def undo_folds(moved: np.ndarray, before: np.ndarray, grid, surface) -> tuple[np.ndarray, int]:
+    """`moved` (N, 3) with the moves undone of the nodes of every face (``faces`` and
+    ``boundary_faces``) it turned against the surface normal, or flattened, where `before` did
+    not; round after round, since undoing a node can fold a neighbour's face. Returns the positions
+    and how many nodes went back."""
+    from ..growth.fronts import surface_normals
+
+    moved = np.array(moved, dtype=np.float64)
+    faces = [np.asarray(f, dtype=np.int64) for f in (grid.faces, grid.boundary_faces) if f is not None and len(f)]
+    reference = [surface_normals(surface, before[f].mean(axis=1)) for f in faces]
+    was = [_folded(before, f, r) for f, r in zip(faces, reference, strict=True)]
+    undone = np.zeros(len(moved), dtype=bool)
+    for _ in range(UNDO_ROUNDS):
+        bad = [f[_folded(moved, f, r) & ~w] for f, r, w in zip(faces, reference, was, strict=True)]
+        ids = np.unique(np.concatenate([b.ravel() for b in bad])) if bad else np.zeros(0, np.int64)
+        ids = ids[np.any(moved[ids] != before[ids], axis=1)]
+        if not len(ids):
+            break
+        moved[ids] = before[ids]
+        undone[ids] = True
+    return moved, int(undone.sum())
