@@ -35,12 +35,14 @@ if str(HERE) not in sys.path:
 from cbpm_tables import PAPER as CBPM_PAPER  # noqa: E402
 from common import machine  # noqa: E402
 from roof_table import PAPER as ROOF_PAPER  # noqa: E402
+from table2 import squares_observation, table2_section  # noqa: E402
 from warpgrid.scenes import builders  # noqa: E402
 
 import warpgrid as wg  # noqa: E402
 from warpgrid.boundary import trim as trim_grid  # noqa: E402
 from warpgrid.methods.cbpm import _triangulate  # noqa: E402
 from warpgrid.methods.mapping import FOOTPRINT_MARGIN, mapping  # noqa: E402
+from warpgrid.methods.run import MERGE  # noqa: E402
 from warpgrid.quality import plot_grid, plot_rod_lengths  # noqa: E402
 
 OUT = HERE / "PAPER.md"
@@ -307,6 +309,8 @@ def run_roof():
     for alpha in (0, 90):
         execute(("roof", "pbpm-paper", 2.0, alpha), f"roof PBPM paper mode R=2 alpha={alpha}",
                 lambda a=alpha: wg.pbpm(surface, 2.0, alpha=a, mode="paper"), surface)
+        execute(("roof", "pbpm-squared", 2.0, alpha), f"roof PBPM squared R=2 alpha={alpha}",
+                lambda a=alpha: wg.pbpm(surface, 2.0, alpha=a, objective="squared", rod_tolerance=None), surface)
         execute(("roof", "mapping", 2.0, alpha), f"roof mapping tri R=2 alpha={alpha}",
                 lambda a=alpha: mapping(surface, 2.0, lattice="tri", alpha=a), surface)
 
@@ -345,6 +349,7 @@ def roof_section():
             lines.append(our_row(case, ("roof", "pbpm", R, alpha)))
             if R == 2.0:
                 lines.append(our_row(case, ("roof", "pbpm-paper", R, alpha), "ours, mode=\"paper\""))
+                lines.append(our_row(case, ("roof", "pbpm-squared", R, alpha), "ours, objective=\"squared\""))
     for alpha in (0, 90):
         case = f"mapping, R = 2, alpha = {alpha}"
         lines.append(paper_row(case, "paper model 1 (direction not given)", ROOF_MAPPING_PAPER))
@@ -525,8 +530,8 @@ def observations():
                          f"rods not touching the boundary {_num(a, 4)}, interior {run.report.interior.alpha_prime:.4f}")
     if parts:
         out.append("**Full-grid alpha' is set by the automatic trim.** Rods cut at the boundary and rods "
-                   "of inside nodes that the trim snaps onto the boundary (merge = 0.3 R: up to about "
-                   "+30-40 % long, the red rods along the edges in the pictures) dominate it; without "
+                   f"of inside nodes that the trim snaps onto the boundary (merge = {MERGE} R: up to about "
+                   "+45 % long, the red rods along the edges in the pictures) dominate it; without "
                    "them the figure drops to near the interior's: " + "; ".join(parts) + ". The paper's "
                    "full-grid figures come from a hand-cleaned boundary, so our full-grid columns (and "
                    "the full-grid reductions) are not like-for-like; the interior ones are.")
@@ -579,28 +584,11 @@ def observations():
                "the triangulated grids' alpha' is set by their diagonals (sqrt(2) R at 90 degrees, "
                "free at 60) and lands near the mapping's.")
 
-    # 5. the roof's 1 cm share
+    # 5. the roof's 1 cm share: the tolerance objective against the squares
     run = ok.get(("roof", "pbpm", 2.0, 0))
+    out += [text for text in [squares_observation(ok)] if text]
     if run:
-        g = run.grid
-        on_edge = np.asarray(SURFACES["roof"].distance_to_boundary(g.nodes)).reshape(-1) < 1e-4 * g.R
-        keep = ~on_edge[g.rods].any(axis=1) & ~np.asarray(g.boundary_rods, dtype=bool)
-        dev = g.rod_lengths[keep] - g.R
-        out.append(f"Roof, PBPM R = 2 m, alpha = 0: the rods off the boundary are {100 * np.median(dev):+.1f} cm "
-                   f"long in the median (spread {100 * dev.std():.1f} cm), so only "
-                   f"{100 * run.report.full.tolerance_shares[0.01]:.0f} % of all rods fall within 1 cm "
-                   "(paper 60.1 %) while "
-                   f"{100 * run.report.full.tolerance_shares[0.03]:.0f} % fall within 3 cm (paper 63.8 %): "
-                   "a systematic offset of the relaxed rods above R (its cause is not examined here).")
-        paper = ok.get(("roof", "pbpm-paper", 2.0, 0))
-        if paper:
-            out.append(f"Roof, mode=\"paper\" vs default at R = 2 m, alpha = 0: interior alpha' "
-                       f"{paper.report.interior.alpha_prime:.4f} vs {run.report.interior.alpha_prime:.4f}, "
-                       f"within 1 cm {100 * paper.report.full.tolerance_shares[0.01]:.1f} % vs "
-                       f"{100 * run.report.full.tolerance_shares[0.01]:.1f} %, "
-                       f"{paper.seconds:.1f} s vs {run.seconds:.1f} s.")
-        counts = ROOF_COUNTS_PAPER[0]
-        f = run.report.full
+        counts, f, g = ROOF_COUNTS_PAPER[0], run.report.full, run.grid
         out.append(f"Roof counts at R = 2 m, alpha = 0: ours {f.nodes} nodes / {f.rods} rods / "
                    f"{f.faces} + {len(g.boundary_faces)} faces / {f.total_rod_length:.0f} m against the "
                    f"paper's {counts[0]} / {counts[1]} / {counts[2]} / {counts[3]:.0f} m: our trim puts a "
@@ -676,6 +664,7 @@ def main():
     body = roof_section()
     for name, R in CBPM_SCENES:
         body += cbpm_section(name, R)
+    body += table2_section(RUNS)
     found = anomalies()
     total = time.perf_counter() - started
 
