@@ -22,7 +22,7 @@ from .grid import Grid
 from .growth import RelaxSettings
 from .io import export
 from .methods import cbpm, mapping, pbpm
-from .quality import QualityReport, RodSchedule, evaluate, rod_schedule
+from .quality import QualityReport, RodSchedule, evaluate, fit_rod_types, rod_schedule
 from .surface import Surface
 from .usd import UsdRecorder
 
@@ -40,6 +40,7 @@ __all__ = [
     "cbpm",
     "evaluate",
     "export",
+    "fit_rod_types",
     "mapping",
     "pbpm",
     "rod_schedule",
