@@ -85,21 +85,17 @@ def pbpm(
         Override the mode: how many older rings move with a new one, and whether all nodes are
         relaxed together at the end.
     settings : RelaxSettings, optional
-        Relaxation parameters (eta, k_s, k_l, ...); `objective` and `rod_tolerance` replace its
-        fields of that name.
+        Relaxation parameters (eta, k_s, k_l, ...); `objective` and `rod_tolerance` replace its own.
     objective : "tolerance" or "squared"
-        What a rod's length error costs in the relaxation (``RelaxSettings.objective``):
-        "tolerance" (default) brings most rods within `rod_tolerance` of R and leaves a few off
-        (the fabricator's measure, the paper's Table 2); "squared" is the paper's eq. 7, which
-        spreads the error over every rod (the lowest alpha', fewer rods within 1 cm).
+        What a rod's length error costs (``RelaxSettings.objective``): "tolerance" brings most rods
+        within `rod_tolerance` of R and a few off (the paper's Table 2 measure); "squared" is eq. 7,
+        every rod a little off (the lowest alpha').
     rod_tolerance : float or None
-        The fabrication tolerance mu [m] of the tolerance objective and of the boundary fit: with
-        ``trim``, the boundary nodes are then slid along the boundary to bring the boundary and cut
-        rods within it (``warpgrid.boundary.spacing``). None: no boundary fit (and the objective
-        must be "squared").
+        The fabrication tolerance mu [m]. With ``trim``, boundary nodes then slide along the
+        boundary to bring boundary and cut rods within it (``warpgrid.boundary.spacing``) and, with
+        `rod_types`, into fewer rod types (``warpgrid.fit_rod_types``). None: no such fit.
     rod_types : bool
-        With ``trim`` and a `rod_tolerance`: then move the boundary nodes for fewer rod types at
-        that tolerance (``warpgrid.quality.schedule.fit_rod_types``).
+        See `rod_tolerance`.
     max_rings : int, optional
         Stop after this many rings.
     on_fold : "stop", "raise" or "warn"
@@ -144,20 +140,10 @@ def pbpm(
     final = _final_relaxation(run, rings, settings, seed) if final_relax else None
 
     meta = {
-        "method": "pbpm",
-        "mode": mode,
-        "R": R,
-        "alpha": float(alpha),
-        "seed": int(seed),
-        "center": [float(v) for v in rings.origin],
-        "keep_moving": keep_moving,
-        "final_relax": final_relax,
-        "objective": settings.objective,
-        "rod_tolerance": rod_tolerance,
-        "sizing": schedule.kind,
-        "rings": rings.info,
-        "folds": rings.folds,
-        "stop": rings.stop_reason,
+        "method": "pbpm", "mode": mode, "R": R, "alpha": float(alpha), "seed": int(seed),
+        "center": [float(v) for v in rings.origin], "keep_moving": keep_moving, "final_relax": final_relax,
+        "objective": settings.objective, "rod_tolerance": rod_tolerance, "sizing": schedule.kind,
+        "rings": rings.info, "folds": rings.folds, "stop": rings.stop_reason,
         "iterations": int(sum(r["iterations"] for r in rings.info) + (final.iterations if final else 0)),
         "final_iterations": final.iterations if final else 0,
     }
