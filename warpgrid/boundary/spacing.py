@@ -191,38 +191,59 @@ class _Pricing:
     gap: float
     types: list | None
 
-    def pricer(self, e: int, tolerance: float):
-        """The cost of rod e at lengths (any shape): :func:`rod_cost`, infinite below the shortest
-        rod (or its own length, if shorter)."""
-        i, j = self.rods[e]
-        floor = min(self.gap, float(np.linalg.norm(self.x[i] - self.x[j])))
-        nominal = None if self.types is None else self.types[int(self.kinds[e])]
-        rest = float(self.rests[e])
-        return lambda length: np.where(length < floor, np.inf, rod_cost(length, rest, tolerance, self.R, nominal))
+    def __post_init__(self):
+        # the shortest length each rod may take [m]: the gap, or its own length if shorter
+        self.floor = np.minimum(self.gap, rod_lengths(self.x, self.rods))
+
+    def cost(self, length: np.ndarray, e: np.ndarray, tolerance: float) -> np.ndarray:
+        """The costs of rods `e` at `length` [m] (arrays of one shape): :func:`rod_cost`, infinite
+        below the rod's floor (the gap, or its own length if shorter)."""
+        cost = rod_cost(length, self.rests[e], tolerance, self.R)
+        if self.types is not None:
+            kind = self.kinds[e]
+            for k, nominal in enumerate(self.types):
+                off = (kind == k) & (nearest_gap(length, nominal) > tolerance)
+                cost = cost + off
+        return np.where(length < self.floor[e], np.inf, cost)
+
+    def add_held(self, unary: list, points: list, held: list, tolerance: float) -> None:
+        """Add to ``unary[k]`` the costs of the rods from node k to a held node, (rod, k, held
+        node) in `held`, all in one pass over their candidates ``points[k]``."""
+        if not held:
+            return
+        e, k, other = (np.array(v, dtype=np.int64) for v in zip(*held, strict=True))
+        sizes = np.array([len(points[n]) for n in k.tolist()])
+        at = np.concatenate([points[n] for n in k.tolist()])
+        length = np.linalg.norm(at - np.repeat(self.x[other], sizes, axis=0), axis=1)
+        costs = np.split(self.cost(length, np.repeat(e, sizes), tolerance), np.cumsum(sizes)[:-1])
+        for n, c in zip(k.tolist(), costs, strict=True):
+            unary[n] += c
 
 
 def _place_run(run: _Run, cands: list, pricing: _Pricing, tolerance: float) -> np.ndarray:
     """(K,) the best arc positions among the candidates of the run's nodes, the others held."""
-    x, R, gap = pricing.x, pricing.R, pricing.gap
+    R, gap = pricing.R, pricing.gap
     points = [run.loop.point(c) for c in cands]
     index = {int(v): k for k, v in enumerate(run.nodes)}
     unary = [MOVE_WEIGHT * np.abs(c - s) / R for c, s in zip(cands, run.arc, strict=True)]
     pair = [np.zeros((len(a), len(b))) for a, b in zip(cands[:-1], cands[1:], strict=True)]
     closing = np.zeros((len(cands[-1]), len(cands[0])))
+    held = []  # (rod, node of the run, held node)
     for e, (i, j) in enumerate(pricing.rods.tolist()):
         a, b = index.get(i), index.get(j)
         if a is None and b is None:
             continue
-        price = pricing.pricer(e, tolerance)
         if a is None or b is None:  # a rod to a held node
-            k, other = (a, j) if b is None else (b, i)
-            unary[k] += price(np.linalg.norm(points[k] - x[other], axis=1))
+            held.append((e, a, j) if b is None else (e, b, i))
         elif abs(a - b) == 1:
-            pair[min(a, b)] += price(_distances(points[min(a, b)], points[max(a, b)]))
+            length = _distances(points[min(a, b)], points[max(a, b)])
+            pair[min(a, b)] += pricing.cost(length, np.full(length.shape, e), tolerance)
         elif run.closed and {a, b} == {0, len(cands) - 1}:
-            closing += price(_distances(points[-1], points[0]))
+            length = _distances(points[-1], points[0])
+            closing += pricing.cost(length, np.full(length.shape, e), tolerance)
         else:  # rods across the run (rare): priced with its other end where it stands
-            unary[a] += price(np.linalg.norm(points[a] - x[j], axis=1))
+            held.append((e, a, j))
+    pricing.add_held(unary, points, held, tolerance)
     for k in range(len(pair)):  # order along the boundary, at least the gap apart
         pair[k][cands[k + 1][None] - cands[k][:, None] < gap] = np.inf
     if not run.closed or len(cands) < 3:
