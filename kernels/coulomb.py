@@ -103,12 +103,12 @@ def neighbour_terms(
 ):
     """The one neighbour walk of node i placed at p: E_s (eq. 7 or the tolerance objective over
     its links, :func:`link_cost`, plus (L - r_o)^2 for each unlinked neighbour inside the overlap
-    radius) and, if
-    `with_direction`, the search direction d_i = sum_j (R_ij / L_ij)^2 pull(L_ij - R_ij) u_ij: a
-    pair closer than its threshold repels, a farther one attracts, with a Coulomb weight. Under the
-    tolerance objective d_i is divided by the links' mean weight (at most ``PRECONDITION_MAX``):
-    the step a reweighted least-squares solve would take, where the links beyond the band pull
-    with a bounded force."""
+    radius) and, if `with_direction`, the search direction
+    d_i = sum_j (R_ij / L_ij)^2 pull(L_ij - R_ij) u_ij: a pair closer than its threshold repels, a
+    farther one attracts, with a Coulomb weight. Under the tolerance objective d_i is divided by
+    the links' mean weight (multiplied by at most ``PRECONDITION_MAX``): about the step a
+    reweighted least-squares solve would take, since links far beyond the band pull with a bounded
+    force."""
     e = float(0.0)
     d = wp.vec3(0.0)
     weights = float(0.0)
