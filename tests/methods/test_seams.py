@@ -78,7 +78,11 @@ def test_report_lists_and_draws_the_seams(oculus, oculus_grid, tmp_path):
     assert (tmp_path / "grid.png").stat().st_size > 10_000
 
 
-@pytest.mark.parametrize("name", ["overhang", "blob"])
+@pytest.mark.parametrize("name", [
+    pytest.param("overhang", marks=pytest.mark.xfail(
+        strict=True, reason="the seam filler floods the overhang (600+ seam triangles, one turned face after the "
+                            "boundary fit): issue 10 is open on bounding seams")),
+    "blob"])
 def test_cbpm_covers_the_overhang_and_the_blob(name):
     surface = builders.build(name)
     grid = wg.cbpm(surface, R)

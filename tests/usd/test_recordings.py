@@ -104,13 +104,19 @@ def test_ids_follow_the_nodes_through_renumbering(recording):
         rows_before = read_node_ids(path, start - 1)
         n = min(len(rows_before), len(ids))
         renumbered += int(np.any(rows_before[:n] != ids[:n]))
-    # the trim renumbers the rows; the nodes it keeps keep their ids and places (a node snapped
-    # onto the boundary moves less than the merge distance)
+    # the trim renumbers the rows; the nodes it keeps keep their ids and places, but for boundary
+    # nodes: an inside node snapped onto the boundary moves less than the merge distance, and the
+    # boundary fit (methods.run.MERGE, boundary.spacing) slides boundary nodes along the boundary
     t = meta["final_frame"]
     before, after = positions_by_id(path, t - 1), positions_by_id(path, t)
     common = sorted(set(before) & set(after))
     moved = np.array([np.linalg.norm(after[i] - before[i]) for i in common])
-    assert np.mean(moved == 0.0) > 0.8 and moved.max() <= 0.3 * grid.R + 1e-4
+    on_boundary = np.zeros(len(grid.nodes), dtype=bool)
+    on_boundary[grid.rods[grid.boundary_rods].ravel()] = True
+    index = {int(i): k for k, i in enumerate(grid.node_ids)}
+    inner = np.array([not on_boundary[index[i]] for i in common])
+    assert np.mean(moved == 0.0) > 0.8 and np.all(moved[inner] == 0.0)
+    assert moved.max() <= grid.R
     rows = read_node_ids(path, t - 1)
     assert np.any(rows[: len(grid.node_ids)] != grid.node_ids[: len(rows)])  # rows moved: a renumbering
     if grid.method == "pbpm":

@@ -24,10 +24,20 @@ from ..errors import GridError
 from ..kernels import buffers
 from ..kernels.buffers import COUNT_SLOTS, SLOT_ALL, SLOT_CONTEXT, SLOT_ROUND, Interactions
 from ..kernels.convergence import HISTORY, energy_sum_kernel, plateau_kernel, start_kernel
-from ..kernels.coulomb import NEVER_MOVED, MoveParameters, commit_kernel, coulomb_move_kernel, energy_kernel
+from ..kernels.coulomb import (
+    LOSS_SQUARED,
+    LOSS_TOLERANCE,
+    NEVER_MOVED,
+    MoveParameters,
+    commit_kernel,
+    coulomb_move_kernel,
+    energy_kernel,
+)
 from ..kernels.neighbours import gather_context_kernel, neighbour_list_kernel, overlap_kernel
 
-__all__ = ["RelaxSettings", "RelaxResult", "Relaxer"]
+__all__ = ["OBJECTIVES", "RelaxSettings", "RelaxResult", "Relaxer"]
+
+OBJECTIVES = ("squared", "tolerance")
 
 NEAR_SLOTS = 16
 """Unlinked neighbours listed per node. A regular grid has none within the overlap radius plus
@@ -58,6 +68,15 @@ class RelaxSettings:
     one_at_a_time : move the movers of a front one after the other, one launch each (the paper
         treats its points one by one): the serial reference the parallel fronts are measured
         against; the same relaxation, with as many launches per iteration as movers.
+    objective : what a rod's length error costs. "squared": (L - R)^2, eq. 7, the paper's (it
+        spreads the error over every rod: low alpha', few exact rods). "tolerance": free within
+        ``band * rod_tolerance`` of the rest, then a pseudo-Huber cost of scale
+        ``scale * rod_tolerance`` (about L1: most rods end within the tolerance, a few off), plus
+        the share ``spread`` of the squares (which keeps the few from straying far and alpha' low);
+        see ``kernels.coulomb.link_cost``.
+    rod_tolerance : the fabrication tolerance mu [m] the tolerance objective aims at.
+    band, scale : of the tolerance objective, as fractions of ``rod_tolerance``.
+    spread : of the tolerance objective, in [0, 1): the share of the squares kept.
     """
 
     eta: float = 0.5
@@ -72,8 +91,15 @@ class RelaxSettings:
     patience: int = 2
     skin: float = 0.2
     one_at_a_time: bool = False
+    objective: str = "squared"
+    rod_tolerance: float = 0.01
+    band: float = 0.5
+    scale: float = 0.1
+    spread: float = 0.001
 
     def __post_init__(self):
+        if self.objective not in OBJECTIVES:
+            raise GridError(f"RelaxSettings: objective must be one of {OBJECTIVES}, got {self.objective!r}")
         checks = {
             "eta": 0.0 < self.eta <= 0.5,
             "attraction": 0.0 < self.attraction <= 1.0,
@@ -86,12 +112,16 @@ class RelaxSettings:
             "still": self.still >= 0.0,
             "patience": self.patience >= 1,
             "skin": self.skin > 0.0,
+            "rod_tolerance": self.rod_tolerance > 0.0,
+            "band": self.band >= 0.0,
+            "scale": self.scale > 0.0,
+            "spread": 0.0 <= self.spread < 1.0,
         }
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
             raise GridError(f"RelaxSettings: out of range: {', '.join(f'{b}={getattr(self, b)}' for b in bad)} "
                             f"(eta in (0, 0.5], attraction in (0, 1], overlap in (0, 1), check_every in "
-                            f"[1, {int(HISTORY) - 1}], others positive)")
+                            f"[1, {int(HISTORY) - 1}], spread in [0, 1), others positive)")
 
 
 @dataclass(frozen=True)
@@ -111,6 +141,10 @@ def _move_parameters(settings: RelaxSettings, overlap_radius: float, max_dist: f
     step.eta, step.attraction, step.motion_limit = settings.eta, settings.attraction, settings.motion_limit
     step.overlap_radius, step.max_dist = overlap_radius, max_dist
     step.tries, step.patience, step.seed = settings.tries, settings.patience, seed
+    step.loss = int(LOSS_TOLERANCE) if settings.objective == "tolerance" else int(LOSS_SQUARED)
+    step.band = settings.band * settings.rod_tolerance
+    step.scale = settings.scale * settings.rod_tolerance
+    step.spread = settings.spread
     return step
 
 
@@ -156,6 +190,9 @@ class Relaxer:
     Parameters
     ----------
     growth : Growth
+        The node buffers (``node_x``, ``node_anchor``, ``node_link``, ``node_rest``,
+        ``node_state``, ``capacity``, ``device``) and ``colour_classes(movers)``, the movers split
+        into classes of which no two are linked.
     mesh : wp.Mesh
         The surface in its local frame.
     R : float
@@ -290,8 +327,7 @@ class Relaxer:
         if self.settings.one_at_a_time:
             classes = [movers[t:t + 1] for t in range(len(movers))]
         else:
-            colour = self.growth.lattice.colour(self.growth.coords[movers])
-            classes = [movers[colour == c] for c in range(self.growth.lattice.colours)]
+            classes = self.growth.colour_classes(movers)
         parts = classes + [movers, context]
         sizes = tuple(_bucket(len(p)) for p in parts)
         bufs = self._rounds.get(sizes)
@@ -323,8 +359,7 @@ class Relaxer:
                   inputs=[bufs.movers, self.counts, int(SLOT_ALL), 0], outputs=[self.node_moved_at])
         self._neighbour_lists(bufs)
         wp.launch(energy_kernel, dim=all_movers, device=d,
-                  inputs=[self.growth.node_x, self.nodes, bufs.movers, self.counts, int(SLOT_ALL),
-                          self.overlap_radius],
+                  inputs=[self.growth.node_x, self.nodes, bufs.movers, self.counts, int(SLOT_ALL), self.step],
                   outputs=[self.node_energy])
         self._energy_sum(bufs)
         wp.launch(start_kernel, dim=1, device=d, inputs=[self.total, self.floor, self.R * self.R],

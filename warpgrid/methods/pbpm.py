@@ -7,6 +7,7 @@ the older rings fixed. Growth ends when a ring has no node left on the surface.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Callable
@@ -15,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..boundary import inside
-from ..errors import FoldError, GrowthWarning
+from ..errors import FoldError, GridError, GrowthWarning
 from ..growth import (
     NODE_FIXED,
     NODE_FREE,
@@ -30,7 +31,7 @@ from ..growth import (
 from ..sizing import as_schedule
 from ..surface import Surface
 from .defaults import default_centre
-from .run import GrowthRun, check_surface_and_R, growth_surface
+from .run import MERGE, GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["pbpm", "MODES"]
 
@@ -59,10 +60,13 @@ def pbpm(
     keep_moving: int | None = None,
     final_relax: bool | None = None,
     settings: RelaxSettings | None = None,
+    objective: str = "squared",
+    rod_tolerance: float | None = 0.01,
+    rod_types: bool = True,
     max_rings: int | None = None,
     on_fold: str = "stop",
     trim: bool = True,
-    merge: float = 0.3,
+    merge: float = MERGE,
     extension: float = 3.0,
     holes: str = "auto",
     progress: Callable[[dict], None] | None = None,
@@ -97,7 +101,18 @@ def pbpm(
         Override the mode: how many older rings move with a new one, and whether all nodes are
         relaxed together at the end.
     settings : RelaxSettings, optional
-        Relaxation parameters (eta, k_s, k_l, ...).
+        Relaxation parameters (eta, k_s, k_l, ...); `objective` and `rod_tolerance` replace its own.
+    objective : "squared" or "tolerance"
+        What a rod's length error costs (``RelaxSettings.objective``): "squared" (default) is eq. 7,
+        every rod a little off (the lowest alpha'); "tolerance" brings most rods within
+        `rod_tolerance` of R and a few off (the paper's Table 2 measure: more rods within 1 cm, a
+        higher alpha').
+    rod_tolerance : float or None
+        The fabrication tolerance mu [m]. With ``trim``, boundary nodes then slide along the
+        boundary to bring boundary and cut rods within it (``warpgrid.boundary.spacing``) and, with
+        `rod_types`, into fewer rod types (``warpgrid.fit_rod_types``). None: no such fit.
+    rod_types : bool
+        See `rod_tolerance`.
     max_rings : int, optional
         Stop after this many rings.
     on_fold : "stop", "raise" or "warn"
@@ -132,7 +147,7 @@ def pbpm(
         raise ValueError(f"pbpm: alpha must be a finite angle in degrees, got {alpha}")
     keep_moving = (1 if mode == "default" else 0) if keep_moving is None else int(keep_moving)
     final_relax = (mode == "default") if final_relax is None else bool(final_relax)
-    settings = settings or RelaxSettings()
+    settings = _settings(settings, objective, rod_tolerance)
     schedule = as_schedule(sizing)
 
     center_world = _centre(surface, center, R)
@@ -145,17 +160,30 @@ def pbpm(
             break
     final = _final_relaxation(run, rings, settings, seed) if final_relax else None
 
-    meta = {"method": "pbpm", "mode": mode, "R": R, "alpha": float(alpha), "seed": int(seed),
-            "center": [float(v) for v in rings.origin], "keep_moving": keep_moving, "final_relax": final_relax,
-            "sizing": schedule.kind, "rings": rings.info, "folds": rings.folds, "stop": rings.stop_reason,
-            "iterations": int(sum(r["iterations"] for r in rings.info) + (final.iterations if final else 0)),
-            "final_iterations": final.iterations if final else 0}
+    meta = {
+        "method": "pbpm", "mode": mode, "R": R, "alpha": float(alpha), "seed": int(seed),
+        "center": [float(v) for v in rings.origin], "keep_moving": keep_moving, "final_relax": final_relax,
+        "objective": settings.objective, "rod_tolerance": rod_tolerance, "sizing": schedule.kind,
+        "rings": rings.info, "folds": rings.folds, "stop": rings.stop_reason,
+        "iterations": int(sum(r["iterations"] for r in rings.info) + (final.iterations if final else 0)),
+        "final_iterations": final.iterations if final else 0,
+    }
     meta.update(run.run_meta(trim))
     meta["extension"] = float(extension) if trim else 0.0
     grid = run.grid("pbpm", meta)
     if rings.sites:
         grid = close_seams(grid, run.surface, surface, np.concatenate(rings.sites))
-    return run.finish(grid, trim=trim, merge=merge)
+    return run.finish(grid, trim=trim, merge=merge, rod_tolerance=rod_tolerance,
+                      rod_types=rod_types)
+
+
+def _settings(settings: RelaxSettings | None, objective: str, rod_tolerance: float | None) -> RelaxSettings:
+    """The run's relaxation settings with its objective and tolerance."""
+    if objective == "tolerance" and rod_tolerance is None:
+        raise GridError("pbpm: objective='tolerance' needs a rod_tolerance [m] (or pass objective='squared')")
+    settings = settings or RelaxSettings()
+    return dataclasses.replace(settings, objective=objective,
+                               rod_tolerance=settings.rod_tolerance if rod_tolerance is None else rod_tolerance)
 
 
 @dataclass
