@@ -10,11 +10,15 @@ import numpy as np
 from .errors import GridError
 
 __all__ = [
+    "boolean",
+    "choice",
     "finite_array",
     "index_array",
     "index_range",
     "integer",
     "lengths",
+    "number",
+    "optional_integer",
     "point_array",
     "points",
     "positive",
@@ -32,6 +36,36 @@ def positive(value, name: str, where: str, *, allow_inf: bool = False) -> float:
     if not (value > 0 and (allow_inf or math.isfinite(value))):
         raise GridError(f"{where}: {name} must be > 0{'' if allow_inf else ' and finite'}, got {value}")
     return value
+
+
+def number(value, name: str, where: str, *, minimum: float | None = None) -> float:
+    """``value`` as a finite float (>= ``minimum`` when given; bools refused), else GridError."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise GridError(f"{where}: {name} must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value) or (minimum is not None and value < minimum):
+        bound = f" >= {minimum:g}" if minimum is not None else ""
+        raise GridError(f"{where}: {name} must be a finite number{bound}, got {value}")
+    return value
+
+
+def boolean(value, name: str, where: str) -> bool:
+    """``value`` if it is a bool (numpy's too), else GridError: ``trim = "no"`` must not mean True."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise GridError(f"{where}: {name} must be true or false, got {value!r}")
+    return bool(value)
+
+
+def choice(value, name: str, where: str, options: tuple) -> str:
+    """``value`` if it is one of ``options``, else GridError listing them."""
+    if not isinstance(value, str) or value not in options:
+        raise GridError(f"{where}: {name} must be one of {', '.join(map(repr, options))}, got {value!r}")
+    return value
+
+
+def optional_integer(value, name: str, where: str, *, minimum: int) -> int | None:
+    """None, or ``value`` as an int >= ``minimum`` (see :func:`integer`)."""
+    return None if value is None else integer(value, name, where, minimum=minimum)
 
 
 def integer(value, name: str, where: str, *, minimum: int) -> int:

@@ -204,7 +204,7 @@ def test_errors(plane):
         mapping(plane, R, direction=(0.0, 1.0))
     with pytest.raises(ValueError, match="alpha must be a finite"):
         mapping(plane, R, alpha=float("nan"))
-    with pytest.raises(TypeError, match="warpgrid.Surface"):
+    with pytest.raises(warpgrid.GridError, match="warpgrid.Surface"):
         mapping(plane.mesh, R)
 
 

@@ -111,7 +111,7 @@ def test_bad_input_gets_a_clear_error(plane):
         wg.pbpm(plane, 2.0, center=(0.0, 0.0, 5.0))
     with pytest.raises(ValueError, match="mode"):
         wg.pbpm(plane, 2.0, mode="fast")
-    with pytest.raises(TypeError, match="Surface"):
+    with pytest.raises(wg.GridError, match="Surface"):
         wg.pbpm(trimesh.creation.box(), 2.0)
     with pytest.raises(ValueError, match="eta"):
         wg.RelaxSettings(eta=0.9)

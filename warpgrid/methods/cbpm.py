@@ -15,13 +15,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..checks import positive
+from ..checks import boolean, choice, optional_integer, positive
 from ..curve import Curve, crossing
-from ..errors import GrowthWarning
+from ..errors import GridError, GrowthWarning
 from ..grid import Grid
 from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, QuadLattice, RelaxSettings, pinned_at_boundary, surface_normals
-from ..sizing import as_schedule
 from ..surface import Surface
+from .entry import (
+    MAX_NODES,
+    check_base_angle,
+    check_budget,
+    check_margin,
+    check_options,
+    check_schedule,
+    front_estimate,
+    round_cap,
+)
 from .run import GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["cbpm", "DIAGONALS"]
@@ -45,6 +54,7 @@ def cbpm(
     fold_angle: float = 15.0,
     crossing_tolerance: float | None = None,
     max_fronts: int | None = None,
+    max_nodes: int = MAX_NODES,
     trim: bool = True,
     merge: float = 0.3,
     extension: float = 3.0,
@@ -70,11 +80,14 @@ def cbpm(
         Size control of eq. 17: rods along B1 in column i get k_i R, rods along B2 in row j get
         k_j R, so cell (i, j) has the size k_i k_j R^2 and stays a parallelogram.
     fold_angle : float
-        A node whose quad gets an angle under this [degrees], or turns over, stops its branch.
+        A node whose quad gets an angle under this [degrees], or turns over, stops its branch. Base
+        curves crossing at under 15 degrees (``entry.MIN_BASE_ANGLE``) are refused.
     crossing_tolerance : float, optional
         How close the curves must come to count as crossing [m] (default 0.05 R).
     max_fronts : int, optional
         Stop after this many fronts.
+    max_nodes : int
+        Node budget, as for ``pbpm``.
     trim, merge, extension
         As for ``pbpm``: grow on the surface extended beyond its boundary (by ``extension * R``
         divided by the sine of the base curves' angle, so the quadrants' parallelograms reach the
@@ -86,18 +99,28 @@ def cbpm(
         Quads (or triangles), lattice coordinates (i, j), ``meta["stops"]`` listing where and why
         branches stopped.
     """
-    surface, R = check_surface_and_R(surface, R, "cbpm", device)
-    if diagonal not in DIAGONALS:
-        raise ValueError(f"cbpm: diagonal must be one of {DIAGONALS}, got {diagonal!r}")
-    fold_angle = positive(fold_angle, "fold_angle", "cbpm")
-    settings = settings or RelaxSettings(tolerance=1e-5, still=1e-6)
-    schedule_i, schedule_j = as_schedule(sizing_i), as_schedule(sizing_j)
+    where = "cbpm"
+    surface, R = check_surface_and_R(surface, R, where, device)
+    diagonal = choice(diagonal, "diagonal", where, DIAGONALS)
+    triangulate = boolean(triangulate, "triangulate", where)
+    fold_angle = positive(fold_angle, "fold_angle", where)
+    opts = check_options(where, seed=seed, settings=settings, default=RelaxSettings(tolerance=1e-5, still=1e-6),
+                         trim=trim, merge=merge, extension=extension, progress=progress, recorder=recorder)
+    seed, settings, trim, merge, extension = opts.seed, opts.settings, opts.trim, opts.merge, opts.extension
+    max_fronts = optional_integer(max_fronts, "max_fronts", where, minimum=1)
+    schedule_i, schedule_j = check_schedule(sizing_i, "sizing_i", where), check_schedule(sizing_j, "sizing_j", where)
     b1, b2 = _base_curves(curves, surface)
-    tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", "cbpm")
+    tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", where)
     origin, s1, s2 = crossing(b1, b2, tolerance=tolerance)
-    grow_on = surface
+    angle = check_base_angle(b1, b2, s1, s2, origin, where)
+    estimate = front_estimate(surface, b1, b2, s1, s2, origin, R)
+    margin = 0.0
     if trim:
         margin = _covering_margin(surface, b1, b2, s1, s2, origin, extension * R)
+        margin = check_margin(margin, surface, angle, where)
+    check_budget(surface, R, where, max_nodes=max_nodes, margin=margin, angle=angle)
+    grow_on = surface
+    if trim:
         grow_on = growth_surface(surface, margin)
         b1, b2 = _base_curves((b1.extended(2 * margin), b2.extended(2 * margin)), grow_on)
         origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
@@ -105,9 +128,15 @@ def cbpm(
     fronts = _Fronts(run, _Factors(schedule_i, grow_on, R), _Factors(schedule_j, grow_on, R), fold_angle, progress)
     fronts.place_base_curves(b1, b2, s1, s2, origin)
     fronts.sign0 = _orientation(b1, b2, s1, s2, grow_on, origin)
-    while max_fronts is None or fronts.k < max_fronts + 1:
+    fronts.estimate = estimate
+    cap = round_cap(estimate) if max_fronts is None else max_fronts
+    while fronts.k < cap + 1:
         if not fronts.grow():
             break
+    else:
+        if max_fronts is None:
+            warnings.warn(f"cbpm: stopped at the cap of {cap} fronts (about {estimate} expected) with nodes still on "
+                          "the surface; pass max_fronts to grow further", GrowthWarning, stacklevel=2)
 
     stops = fronts.stops
     meta = {
@@ -150,6 +179,7 @@ class _Fronts:
     progress: Callable[[dict], None] | None
     k: int = 1
     sign0: float = 1.0
+    estimate: int = 1  # fronts expected (entry.front_estimate), for progress
     stops: list = field(default_factory=list)
     info: list = field(default_factory=list)
     base_counts: dict = field(default_factory=dict)
@@ -202,7 +232,7 @@ class _Fronts:
         info = {"ring": k, "nodes": int(len(ids) - len(dropped)), "dropped": int((~on).sum() + len(dropped)),
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
                 "converged": result.converged,
-                "estimate": max(k, 2 * max(self.base_counts.values()))}
+                "estimate": max(k, self.estimate)}
         self.info.append(info)
         if self.progress is not None:
             self.progress(dict(info, total_nodes=growth.alive_count))
@@ -245,14 +275,17 @@ def _base_curves(curves, surface):
     try:
         c1, c2 = curves
     except (TypeError, ValueError):
-        raise ValueError("cbpm: curves must be a pair (B1, B2) of Curves or (K, 3) polylines") from None
+        raise GridError("cbpm: curves must be a pair (B1, B2) of Curves or (K, 3) polylines") from None
     out = []
     for name, c in (("B1", c1), ("B2", c2)):
-        c = c if isinstance(c, Curve) else Curve(np.asarray(c, dtype=np.float64))
+        try:
+            c = c if isinstance(c, Curve) else Curve(np.asarray(c, dtype=np.float64))
+        except (TypeError, ValueError) as err:
+            raise GridError(f"cbpm: base curve {name} must be a Curve or (K, 3) points ({err})") from None
         try:
             out.append(c.on_surface(surface))
         except ValueError as err:
-            raise ValueError(f"cbpm: base curve {name} does not lie on the surface ({err})") from None
+            raise GridError(f"cbpm: base curve {name} does not lie on the surface ({err})") from None
     return out
 
 

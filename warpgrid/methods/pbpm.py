@@ -15,10 +15,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..boundary import inside
-from ..errors import FoldError, GrowthWarning
+from ..checks import boolean, choice, integer, number, optional_integer
+from ..errors import FoldError, GridError, GrowthWarning
 from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, HexLattice, RelaxSettings, find_folds, pinned_at_boundary
-from ..sizing import as_schedule
 from ..surface import Surface
+from .entry import MAX_NODES, check_budget, check_options, check_schedule, near_hole, round_cap
 from .run import GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["pbpm", "MODES"]
@@ -47,6 +48,7 @@ def pbpm(
     settings: RelaxSettings | None = None,
     max_rings: int | None = None,
     on_fold: str = "stop",
+    max_nodes: int = MAX_NODES,
     trim: bool = True,
     merge: float = 0.3,
     extension: float = 3.0,
@@ -88,6 +90,9 @@ def pbpm(
         What to do when a ring folds over itself or overlaps older rings (surfaces whose section
         shrinks strongly, paper 4.2.2): stop growing and keep the rings before it, raise FoldError,
         or only warn and go on. The fold is always reported in ``grid.meta["folds"]``.
+    max_nodes : int
+        Node budget: a run whose estimate (surface and growth band over the cell area) passes it
+        is refused before it grows, with the estimate in the message.
     trim : bool
         Grow on the surface extended ``extension * R`` beyond its boundary, then cut the grid at the
         true boundary (``warpgrid.boundary.trim``): boundary nodes and rods, no notches, no slivers.
@@ -103,26 +108,34 @@ def pbpm(
     Grid
         Triangles, with ``grid.meta`` describing the run.
     """
-    surface, R = check_surface_and_R(surface, R, "pbpm", device)
-    if mode not in MODES:
-        raise ValueError(f"pbpm: mode must be one of {MODES}, got {mode!r}")
-    if on_fold not in ON_FOLD:
-        raise ValueError(f"pbpm: on_fold must be 'stop', 'raise' or 'warn', got {on_fold!r}")
-    if not math.isfinite(float(alpha)):
-        raise ValueError(f"pbpm: alpha must be a finite angle in degrees, got {alpha}")
-    keep_moving = (1 if mode == "default" else 0) if keep_moving is None else int(keep_moving)
-    final_relax = (mode == "default") if final_relax is None else bool(final_relax)
-    settings = settings or RelaxSettings()
-    schedule = as_schedule(sizing)
+    where = "pbpm"
+    surface, R = check_surface_and_R(surface, R, where, device)
+    mode = choice(mode, "mode", where, MODES)
+    on_fold = choice(on_fold, "on_fold", where, ON_FOLD)
+    alpha = number(alpha, "alpha", where)
+    opts = check_options(where, seed=seed, settings=settings, default=RelaxSettings(), trim=trim, merge=merge,
+                         extension=extension, progress=progress, recorder=recorder)
+    seed, settings, trim, merge, extension = opts.seed, opts.settings, opts.trim, opts.merge, opts.extension
+    keep_moving = (1 if mode == "default" else 0) if keep_moving is None else integer(keep_moving, "keep_moving",
+                                                                                        where, minimum=0)
+    final_relax = (mode == "default") if final_relax is None else boolean(final_relax, "final_relax", where)
+    max_rings = optional_integer(max_rings, "max_rings", where, minimum=1)
+    schedule = check_schedule(sizing, "sizing", where)
+    check_budget(surface, R, where, max_nodes=max_nodes, margin=extension * R if trim else 0.0)
 
     center_world = _centre(surface, center, R)
     run = GrowthRun(surface, growth_surface(surface, extension * R if trim else 0.0), R, HexLattice,
                     settings=settings, seed=seed, recorder=recorder)
     rings = _Rings(run, schedule, keep_moving, on_fold, progress)
     rings.start(center_world, alpha)
-    while max_rings is None or rings.k < max_rings:
+    cap = round_cap(rings.estimate) if max_rings is None else max_rings
+    while rings.k < cap:
         if not rings.grow():
             break
+    if max_rings is None and rings.stop_reason == "max_rings":
+        rings.stop_reason = "ring_cap"
+        warnings.warn(f"pbpm: stopped at the cap of {cap} rings (about {rings.estimate} expected) with nodes still "
+                      "on the surface; pass max_rings to grow further", GrowthWarning, stacklevel=2)
     final = _final_relaxation(run, rings, settings, seed) if final_relax else None
 
     meta = {
@@ -226,13 +239,23 @@ class _Rings:
         return coords[has], growth.predict(stencils[has])
 
     def _on_fold(self, fold: dict, ids: np.ndarray) -> bool:
-        """Report a fold of ring k; True to go on growing."""
-        k = self.k
+        """Report a fold of ring k; True to go on growing. The report names the overlapping nodes by
+        lattice coordinates and positions (their ids are the growth's, not the returned grid's)."""
+        k, run = self.k, self.run
+        overlapping = np.asarray(fold.pop("nodes"), dtype=np.int64)
         fold["ring"] = k
+        fold["coords"] = run.growth.coords[overlapping].tolist()
+        fold["points"] = run.surface.to_world(run.growth.positions(overlapping)).round(6).tolist()
         self.folds.append(fold)
+        hole = near_hole(run.truth, run.surface.to_world(run.growth.positions(ids)), 2.0 * run.R)
+        if hole is not None:
+            at = ", ".join(f"{v:.3g}" for v in hole.centre)
+            cause = (f"next to a hole of the surface ({hole.width:.3g} m across at ({at})): a ring cannot close "
+                     "round it; put the centre (center=...) over the hole's middle or far from it, or use cbpm")
+        else:
+            cause = "the surface's shape defeats PBPM here (try cbpm)"
         message = (f"pbpm: ring {k} folds or overlaps the grid ({fold['flipped']} flipped triangles, "
-                   f"{fold['overlaps']} overlapping nodes); the surface's shape defeats PBPM here "
-                   "(try cbpm)")
+                   f"{fold['overlaps']} overlapping nodes); {cause}")
         if self.on_fold == "raise":
             raise FoldError(message, ring=k)
         warnings.warn(message, GrowthWarning, stacklevel=4)
@@ -269,12 +292,18 @@ def _final_relaxation(run: GrowthRun, rings: _Rings, settings: RelaxSettings, se
 def _centre(surface: Surface, center, R: float) -> np.ndarray:
     if center is None:
         return surface.centroid_point()
-    center = np.asarray(center, dtype=np.float64)
+    given = center
+    try:
+        center = np.asarray(center, dtype=np.float64)
+    except (TypeError, ValueError):
+        center = np.zeros(0)
     if center.shape != (3,) or not np.all(np.isfinite(center)):
-        raise ValueError(f"pbpm: center must be a finite (3,) point, got {center!r}")
-    _, dist, _ = surface.closest_point(center[None])
+        raise GridError(f"pbpm: center must be a finite point (x, y, z) [m], got {given!r}")
+    reach = float(np.linalg.norm(center - surface.origin)) + surface.diagonal  # finite: always finds a point
+    _, dist, _ = surface.closest_point(center[None], max_dist=reach)
     if not dist[0] <= R:
-        raise ValueError(f"pbpm: center {center.tolist()} is {dist[0]:.3f} m from the surface, more than R = {R} m")
+        raise GridError(f"pbpm: center {center.tolist()} is {dist[0]:.3f} m from the surface, more than R = {R:g} m; "
+                        "pass a point on the surface (or none: the point nearest the centroid)")
     return center
 
 

@@ -12,10 +12,10 @@ import time
 import numpy as np
 
 from ..boundary import trim as trim_grid
-from ..checks import positive
 from ..grid import Grid
 from ..growth import Growth, GrowthRecording, Relaxer, RelaxResult, RelaxSettings, project_front
 from ..surface import Surface
+from .entry import check_surface_and_R
 
 __all__ = ["GrowthRun", "check_surface_and_R", "growth_surface"]
 
@@ -27,14 +27,6 @@ def growth_surface(surface: Surface, margin: float) -> Surface:
     if margin <= 0.0 or not surface.boundary_loops:
         return surface
     return surface.extended(margin)
-
-
-def check_surface_and_R(surface, R, where: str, device=None) -> tuple[Surface, float]:
-    """The two arguments every method takes, checked: a Surface, on `device` when one is given
-    (else on its own device: the device comes from the data), and a rod length R > 0 [m]."""
-    if not isinstance(surface, Surface):
-        raise TypeError(f"{where}: surface must be a warpgrid.Surface, got {type(surface).__name__}")
-    return (surface if device is None else surface.on(device)), positive(R, "R", where)
 
 
 class GrowthRun:
