@@ -15,6 +15,15 @@ _checkout = _os.path.dirname(_os.path.dirname(_os.path.abspath(__file__)))
 if _os.path.isfile(_os.path.join(_checkout, "kernels", "coulomb.py")):
     __path__.append(_checkout)
 
+import logging as _logging
+
+import warp as _wp
+
+# Warp's banner and its "Module ... load" lines are INFO: quiet unless the user set a level of
+# their own (or WARPGRID_VERBOSE=1); `warpgrid --verbose` turns them back on.
+if _wp.config.log_level == _logging.INFO and not _os.environ.get("WARPGRID_VERBOSE"):
+    _wp.config.log_level = _logging.WARNING
+
 from . import sizing
 from .curve import Curve
 from .errors import FoldError, GridError, GrowthWarning

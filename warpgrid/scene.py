@@ -5,7 +5,9 @@
 
     [surface]
     builder = "roof"            # a built-in builder (scenes/builders.py) ...
-    # file = "shell.obj"        # ... or a mesh file, relative to the scene file
+    # file = "shell.obj"        # ... or a mesh file, relative to the scene file,
+    # units = "mm"              # in these units (m, cm, mm, km, in, ft; default m)
+    # up = "y"                  # with this up axis (z or y; default z)
     [surface.params]
     rise = 4.0
 
@@ -18,7 +20,8 @@
     eta = 0.5
 
     [record]                    # optional: the USD recording
-    every = 1
+    every = 1                   # every n-th relaxation iteration
+    max_mb = 500                # its budget [MB]: past it the growth goes on unrecorded
 
     [variants.alpha90.pbpm]     # optional: named variants override any field
     alpha = 90.0
@@ -28,17 +31,21 @@ optional ``point``, ``angle``, ``direction``), ``"polylines"`` (``b1``, ``b2`` p
 ``"nurbs"`` (``b1``, ``b2`` tables of ``control_points``, ``degree``, optional ``knots``,
 ``weights``) or ``"usd"`` (``file``, optional prim paths ``b1``, ``b2``).
 
-A bad scene gets a ``SceneError`` that names the bad field.
+A bad scene gets a ``SceneError`` (a ``GridError``) that names the bad field. Variant names are
+folder names (``warpgrid run --all`` writes ``OUT/<variant>/``): letters, digits, ``-``, ``_``
+and ``.``, not starting with a dot, so no scene file writes outside OUT.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import inspect
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .errors import GridError
 from .growth import RelaxSettings
 from .methods import cbpm, pbpm
 
@@ -47,10 +54,10 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Scene", "SceneError", "METHOD_FIELDS"]
+__all__ = ["Scene", "SceneError", "METHOD_FIELDS", "RECORD_MB"]
 
 
-class SceneError(ValueError):
+class SceneError(GridError):
     """A scene file that cannot be run; the message names the file and the field."""
 
 
@@ -76,7 +83,11 @@ CURVE_FIELDS = {
 }
 TABLES = {"scene", "surface", "relax", "record", "variants", *METHOD_FIELDS}
 RELAX_FIELDS = {f.name for f in dataclasses.fields(RelaxSettings)}
-RECORD_FIELDS = {"every"}
+RECORD_FIELDS = {"every", "max_mb"}
+RECORD_MB = 500.0
+"""Default recording budget [MB]: a fine grid recorded every iteration runs to gigabytes."""
+SURFACE_FIELDS = {"builder", "file", "params", "prim", "units", "up"}
+VARIANT_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 
 @dataclass
@@ -90,6 +101,7 @@ class Scene:
     params: dict
     relax: RelaxSettings
     record_every: int = 1
+    record_mb: float = RECORD_MB
     description: str = ""
     raw: dict = field(default_factory=dict)
 
@@ -98,13 +110,9 @@ class Scene:
         """Read and check a scene file (or one of its named variants); raises SceneError naming
         any bad field."""
         path = Path(path)
-        if not path.is_file():
-            raise SceneError(f"{path}: no such scene file")
-        try:
-            data = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as err:
-            raise SceneError(f"{path}: not valid TOML ({err})") from None
+        data = _read(path)
         variants = data.get("variants", {})
+        _variant_names(path, variants)
         if variant is not None:
             if variant not in variants:
                 raise SceneError(f"{path}: no variant {variant!r} (variants: {', '.join(sorted(variants)) or 'none'})")
@@ -120,8 +128,8 @@ class Scene:
 
     @staticmethod
     def variants(path) -> list[str]:
-        """Names of the variants a scene file defines."""
-        return sorted(tomllib.loads(Path(path).read_text()).get("variants", {}))
+        """Names of the variants a scene file defines (each a plain folder name, else SceneError)."""
+        return _variant_names(path, _read(Path(path)).get("variants", {}))
 
     @classmethod
     def from_dict(cls, data: dict, *, path=Path("<scene>")) -> Scene:
@@ -140,9 +148,12 @@ class Scene:
         if method == "cbpm":
             _check_curves(where, params["curves"])
         surface = _table(where, data, "surface")
-        _unknown(where, "surface", surface, {"builder", "file", "params", "prim"})
+        _unknown(where, "surface", surface, SURFACE_FIELDS)
         if ("builder" in surface) == ("file" in surface):
             raise SceneError(f"{where}: [surface] needs exactly one of surface.builder or surface.file")
+        for key in ("units", "up", "prim"):
+            if key in surface and "file" not in surface:
+                raise SceneError(f"{where}: surface.{key} applies to a surface.file, not a builder")
         if "params" in surface and not isinstance(surface["params"], dict):
             raise SceneError(f"{where}: surface.params must be a table")
         relax = _table(where, data, "relax", required=False)
@@ -154,14 +165,17 @@ class Scene:
         record = _table(where, data, "record", required=False)
         _unknown(where, "record", record, RECORD_FIELDS)
         every = record.get("every", 1)
-        if not isinstance(every, int) or every < 1:
+        if not isinstance(every, int) or isinstance(every, bool) or every < 1:
             raise SceneError(f"{where}: record.every must be a whole number >= 1, got {every!r}")
+        budget = record.get("max_mb", RECORD_MB)
+        if isinstance(budget, bool) or not isinstance(budget, (int, float)) or not budget > 0:
+            raise SceneError(f"{where}: record.max_mb must be a number of megabytes > 0, got {budget!r}")
         if not isinstance(data.get("variants", {}), dict):
             raise SceneError(f"{where}: variants must be a table of named tables")
         meta = _table(where, data, "scene", required=False)
         _unknown(where, "scene", meta, {"name", "description"})
         return cls(path=Path(path), name=str(meta.get("name", Path(path).stem)), surface_spec=surface,
-                   method=method, params=params, relax=settings, record_every=every,
+                   method=method, params=params, relax=settings, record_every=every, record_mb=float(budget),
                    description=str(meta.get("description", "")), raw=data)
 
     def build_surface(self):
@@ -175,13 +189,19 @@ class Scene:
             if not file.is_absolute():
                 file = self.path.parent / file
             try:
-                return Surface.load(file, prim=spec.get("prim"))
+                return Surface.load(file, prim=spec.get("prim"), units=spec.get("units", "m"), up=spec.get("up", "z"))
             except (FileNotFoundError, ValueError) as err:
                 raise SceneError(f"{where}.file: {err}") from None
         from .scenes import builders
 
+        params = spec.get("params", {})
+        builder = builders.BUILDERS.get(spec["builder"])
+        for key, value in params.items() if builder is not None else ():
+            default = inspect.signature(builder).parameters.get(key, inspect.Parameter("x", 3)).default
+            if _is_number(default) and not _is_number(value):
+                raise SceneError(f"{where}.params.{key} must be a number, got {value!r}")
         try:
-            return builders.build(spec["builder"], **spec.get("params", {}))
+            return builders.build(spec["builder"], **params)
         except (TypeError, ValueError) as err:
             raise SceneError(f"{where}.builder: {err}") from None
 
@@ -224,6 +244,31 @@ class Scene:
             raise SceneError(f"{where}: {err}") from None
 
 
+def _read(path: Path) -> dict:
+    """The TOML table of a scene file, else SceneError (missing, a folder, not UTF-8, not TOML)."""
+    if not path.is_file():
+        raise SceneError(f"{path}: no such scene file" + (" (it is a folder)" if path.is_dir() else ""))
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as err:
+        raise SceneError(f"{path}: not a UTF-8 text file (byte {err.start}); save the scene file as UTF-8") from None
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"{path}: not valid TOML ({err})") from None
+    except OSError as err:
+        raise SceneError(f"{path}: cannot read the scene file ({err.strerror})") from None
+
+
+def _variant_names(path, variants) -> list[str]:
+    """The sorted variant names, each a plain folder name (``--all`` writes OUT/<name>/), else SceneError."""
+    if not isinstance(variants, dict):
+        raise SceneError(f"{path}: variants must be a table of named tables")
+    for name in variants:
+        if not VARIANT_NAME.fullmatch(name) or name in (".", ".."):
+            raise SceneError(f"{path}: variant name {name!r} is not a plain folder name (letters, digits, '-', '_', "
+                             "'.'; no '/', no leading dot): `warpgrid run --all` writes each variant to OUT/<name>/")
+    return sorted(variants)
+
+
 def _check_curves(where: str, curves):
     if not isinstance(curves, dict):
         raise SceneError(f"{where}: cbpm.curves must be a table")
@@ -234,6 +279,10 @@ def _check_curves(where: str, curves):
     needed = {"polylines": {"b1", "b2"}, "nurbs": {"b1", "b2"}, "usd": {"file"}}.get(kind, set())
     for name in sorted(needed - set(curves)):
         raise SceneError(f"{where}: missing field cbpm.curves.{name}")
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _merged(base: dict, override: dict) -> dict:

@@ -196,7 +196,8 @@ class Surface:
         return cls(np.asarray(mesh.vertices), np.asarray(mesh.faces), name=name, device=device)
 
     @classmethod
-    def load(cls, path, *, prim: str | None = None, name: str | None = None, device=None) -> Surface:
+    def load(cls, path, *, prim: str | None = None, name: str | None = None, device=None, units="m",
+             up: str = "z") -> Surface:
         """Read a mesh file.
 
         USD files (``.usd``, ``.usda``, ``.usdc``, ``.usdz``) are read with
@@ -218,15 +219,20 @@ class Surface:
             Label; the file stem by default.
         device : warp device-like, optional
             Where the queries run; Warp's default device by default.
+        units : {"m", "cm", "mm", "km", "in", "ft"} or float, optional
+            Length unit of a non-USD file (or metres per unit); its points are scaled to metres.
+        up : {"z", "y"}, optional
+            Up axis of a non-USD file; a Y-up file (glTF, many OBJ exporters) is turned Z-up.
 
         Raises
         ------
         FileNotFoundError
             If ``path`` does not exist.
         GridError
-            If the file holds no triangle mesh, or ``prim`` is not a mesh.
+            If the file cannot be read as a mesh (unknown format, corrupt, cut short), holds no
+            triangle mesh, ``prim`` is not a mesh, or ``units``/``up`` are unknown.
         """
-        vertices, faces = read_mesh(path, prim)
+        vertices, faces = read_mesh(path, prim, units=units, up=up)
         return cls(vertices, faces, name=Path(path).stem if name is None else name, device=device)
 
     @classmethod
