@@ -178,6 +178,36 @@ class Scene:
                    method=method, params=params, relax=settings, record_every=every, record_mb=float(budget),
                    description=str(meta.get("description", "")), raw=data)
 
+    def overridden(self, *, R=None, alpha=None, method=None, max_nodes=None, record_every=None) -> Scene:
+        """This scene with the command line's overrides (``warpgrid run -R 2 --alpha 30 --method
+        cbpm``), checked as a scene file is. A switch of method keeps the fields both methods take
+        (R, seed, trim, ...); CBPM then grows from plane sections at 90 degrees unless the scene
+        names curves, and ``alpha`` turns their direction."""
+        if all(v is None for v in (R, alpha, method, max_nodes, record_every)):
+            return self
+        data = {k: (dict(v) if isinstance(v, dict) else v) for k, v in self.raw.items()}
+        method = method or self.method
+        params = dict(data.pop(self.method))
+        if method != self.method:
+            spec = METHOD_FIELDS[method]
+            params = {k: v for k, v in params.items() if k in spec["required"] | spec["optional"]}
+        if method == "cbpm":
+            params["curves"] = dict(params.get("curves", {"kind": "plane_sections"}))
+        for key, value in (("R", R), ("max_nodes", max_nodes)):
+            if value is not None:
+                params[key] = value
+        if alpha is not None and method == "pbpm":
+            params["alpha"] = alpha
+        elif alpha is not None:
+            if params["curves"].get("kind") != "plane_sections":
+                raise SceneError(f"{self.path}: --alpha turns CBPM's plane sections; this scene's base curves are "
+                                 f"{params['curves'].get('kind')!r}")
+            params["curves"]["direction"] = alpha
+        data[method] = params
+        if record_every is not None:
+            data["record"] = dict(data.get("record", {}), every=record_every)
+        return Scene.from_dict(data, path=self.path)
+
     def build_surface(self):
         """The Surface this scene names."""
         from .surface import Surface
