@@ -17,6 +17,7 @@ import argparse
 import contextlib
 import logging
 import os
+import re
 import sys
 import traceback
 import warnings
@@ -48,9 +49,7 @@ def main(argv=None) -> int:
             return _fail(args, f"error: cannot write {err.filename or ''} ({err.strerror or err}); the earlier "
                          "files in the output folder are as they were", EXIT_FAILED, bar)
         except RuntimeError as err:  # pxr raises Tf.ErrorException (a RuntimeError) for a failed save
-            text = str(err).strip().splitlines()
-            why = next((line for line in text if "No space" in line or "rror" in line), text[0] if text else "")
-            return _fail(args, f"error: {why.strip()[:300]}; the earlier files in the output folder are as they "
+            return _fail(args, f"error: {_usd_reason(err)}; the earlier files in the output folder are as they "
                          "were (--debug for the traceback)", EXIT_FAILED, bar)
         except Exception as err:  # a bug of warpgrid's: still one line, the traceback on demand
             return _fail(args, f"internal error: {type(err).__name__}: {err} (--debug for the traceback)",
@@ -175,6 +174,14 @@ def _native_quiet(quiet: bool):
         os.dup2(saved, 2)
         os.close(saved)
         os.close(devnull)
+
+
+def _usd_reason(err: Exception) -> str:
+    """The reason a pxr error gives (the quoted text of its first line), without the C++ location."""
+    lines = [line.strip() for line in str(err).strip().splitlines() if line.strip()]
+    first = next((line for line in lines if "No space" in line), lines[0] if lines else type(err).__name__)
+    quoted = re.findall(r"'([^']*)'", first)
+    return (quoted[-1] if quoted else first)[:300]
 
 
 def _show_warning(message, bar: list):

@@ -160,11 +160,15 @@ def _lock(out: Path) -> int:
 def _staging_folder(out: Path) -> str:
     """A fresh staging folder on OUT's file system: in its parent, else (read-only parent) in OUT."""
     prefix = f".{out.name}{_STAGING}{os.getpid()}-"
+    umask = os.umask(0)
+    os.umask(umask)
     for where in (out.parent, out):
         try:
-            return tempfile.mkdtemp(prefix=prefix, dir=where)
+            folder = tempfile.mkdtemp(prefix=prefix, dir=where)
         except OSError:
             continue
+        os.chmod(folder, 0o777 & ~umask)  # mkdtemp's 0700 would carry into OUT/partial/
+        return folder
     raise GridError(f"cannot write in the output folder {out} or beside it; pass another -o")
 
 

@@ -113,11 +113,11 @@ def cbpm(
     tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", where)
     origin, s1, s2 = crossing(b1, b2, tolerance=tolerance)
     angle = check_base_angle(b1, b2, s1, s2, origin, where)
-    estimate = front_estimate(surface, b1, b2, s1, s2, origin, R)
     margin = 0.0
     if trim:
         margin = _covering_margin(surface, b1, b2, s1, s2, origin, extension * R)
         margin = check_margin(margin, surface, angle, where)
+    estimate = front_estimate(surface, b1, b2, s1, s2, origin, R, extension * R if trim else 0.0)
     check_budget(surface, R, where, max_nodes=max_nodes, margin=margin, angle=angle)
     grow_on = surface
     if trim:

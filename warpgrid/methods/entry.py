@@ -197,12 +197,13 @@ def check_margin(margin: float, surface: Surface, angle: float, where: str) -> f
     return margin
 
 
-def front_estimate(surface: Surface, b1, b2, s1: float, s2: float, origin, R: float) -> int:
-    """Fronts |i| + |j| = k a CBPM run needs to reach the farthest surface point, measured in the
-    tangent plane at O along the two base curves: a length for progress bars."""
+def front_estimate(surface: Surface, b1, b2, s1: float, s2: float, origin, R: float, margin: float) -> int:
+    """Fronts |i| + |j| = k a CBPM run needs to reach the farthest surface point and the growth
+    band ``margin`` [m] beyond it, measured in the tangent plane at O along the two base curves: a
+    length for progress bars."""
     axes = np.stack([b1.tangent_at(s1), b2.tangent_at(s2)], axis=1)  # (3, 2)
     ab = np.linalg.lstsq(axes, (surface.vertices - origin).T, rcond=None)[0].T
-    return max(2, int(math.ceil(np.abs(ab).sum(axis=1).max() / R)) + 1)
+    return max(2, int(math.ceil((np.abs(ab).sum(axis=1).max() + margin) / R)) + 1)
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ import numpy as np
 from .. import checks
 from ..grid import rod_lengths
 from .figures import within_tolerance
+from .metrics import INTERIOR_MARGIN
 from .schedule import rod_types
 
 __all__ = ["PLOT_EXTRA", "plot_grid", "plot_rod_lengths"]
@@ -29,6 +30,11 @@ PLOT_EXTRA = "pip install warpgrid[plot]"
 _LEVELS = 65  # colour levels of the rods (odd: one is exactly 0)
 _BACKDROP_FACES = 20_000  # surface triangles drawn at most (more are clustered down)
 _GREEN, _GREY, _DARK = "#2e9d4f", "#b9bec5", "#1d232b"
+_CUT = "#a06cc0"  # rods cut at the boundary: apart from the error scale, which the interior sets
+_CUT_GROUP, _FLAGGED_GROUP = _LEVELS, _LEVELS + 1  # draw groups past the colour levels
+_DEPTH_SLICES = 12  # the 3D view is drawn far to near in this many slices (hidden lines)
+_MIN_LIMIT = 0.001  # the colour scale spans at least +-0.1 %
+_BIN_WIDTH = 0.001  # rod length histogram bins [m]
 _TYPE_COLOUR = "#2f6db5"  # the rod types' marks: blue, apart from the green and grey of the bars
 # Diverging colours of (l - R) / R, centred on 0: short rods blue, long rods red, rods on target a
 # dark neutral grey (not white: they must stand out against the light grey surface).
@@ -56,16 +62,30 @@ class _RodView:
 
     segments: np.ndarray  # (E, 2, 3) rod end points [m]
     flagged: np.ndarray  # (E,) bool boundary rods
-    lines: list  # [(level, (3 k, 3) NaN-broken polyline)] of the non-boundary rods
+    cut: np.ndarray  # (E,) bool rods cut at the boundary (touching a node the trimming made), not flagged
+    level: np.ndarray  # (E,) colour level of every rod; -1 for flagged and cut rods
     cmap: object
     width: float  # rod line width [pt]
     backdrop: tuple | None  # (vertices, faces) of the surface drawn, or None
     points: np.ndarray  # the nodes and the backdrop's vertices: what the box holds
     lo: np.ndarray
     hi: np.ndarray
+    cut_range: tuple | None = None  # (min, max) (l - R) / R of the cut rods
 
     def colour(self, level: int):
         return self.cmap(level / (_LEVELS - 1))
+
+    def groups(self) -> np.ndarray:
+        """(E,) what each rod is drawn as: its colour level, or _CUT_GROUP, or _FLAGGED_GROUP."""
+        return np.where(self.flagged, _FLAGGED_GROUP, np.where(self.cut, _CUT_GROUP, self.level))
+
+    def style(self, group: int) -> tuple[str, float]:
+        """(colour, line width) of a group of rods."""
+        if group == _FLAGGED_GROUP:
+            return _DARK, 2.0 * self.width
+        if group == _CUT_GROUP:
+            return _CUT, self.width
+        return self.colour(group), self.width
 
 
 def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Path:
@@ -76,9 +96,13 @@ def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Pat
     segments coloured by their relative length error (l - target) / target on a diverging
     colour map centred on 0: short rods blue, long rods red, rods on target dark grey, so every
     rod stands out on the light surface (the scale is symmetric, set by the 99th percentile of
-    the non-boundary rods' |error|, at least 1 %). Rods flagged in ``grid.boundary_rods`` are
-    drawn thicker in near-black. Rods are drawn as one NaN-broken line per colour level (65
-    levels), so 100k rods render in about two seconds.
+    the interior rods' |error|, at least 0.1 %: rods with both nodes at least R from the surface's
+    boundary, as :func:`warpgrid.evaluate`'s interior; rods nearer the boundary beyond the scale
+    take its end colours). Rods flagged in ``grid.boundary_rods`` are drawn thicker in near-black,
+    rods cut at the boundary (touching a node the trimming made) purple, each with its count in
+    the legend. The 3D view is drawn far to near in depth slices, so the near surface hides the
+    rods behind it. Rods are drawn as one NaN-broken line per colour level (65 levels) and slice,
+    so 100k rods render in a few seconds.
 
     Parameters
     ----------
@@ -111,7 +135,10 @@ def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Pat
     path = Path(path)
     nodes, rods, target, flagged = _rod_data(grid, R, "plot_grid")
     error = (rod_lengths(nodes, rods) - target) / target
-    limit = _colour_limit(error[~flagged])
+    cut = _cut_rods(grid, rods, flagged) & ~flagged
+    typical = float(np.median(target)) if len(target) else 0.0
+    interior = ~flagged & ~cut & _far_from_boundary(surface, nodes, rods, typical)
+    limit = _colour_limit(error[interior])
     norm = Normalize(-limit, limit)
     level = np.clip(np.rint(norm(error) * (_LEVELS - 1)), 0, _LEVELS - 1).astype(np.int64)
     segments = nodes[rods]
@@ -122,11 +149,12 @@ def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Pat
     sliver = 0.02 * max(float(np.max(hi - lo)), 1e-6)
     lo, hi = np.minimum(lo, 0.5 * (lo + hi) - sliver), np.maximum(hi, 0.5 * (lo + hi) + sliver)
     view = _RodView(
-        segments=segments, flagged=flagged, lines=list(_rod_polylines(segments, np.where(~flagged, level, -1))),
+        segments=segments, flagged=flagged, cut=cut, level=np.where(~flagged & ~cut, level, -1),
         cmap=LinearSegmentedColormap.from_list("warpgrid_rod_error", _ERROR_COLOURS),
         width=float(np.clip(1.6 * math.sqrt(2000.0 / max(len(rods), 1)), 0.15, 1.6)),
         backdrop=backdrop, points=points, lo=lo, hi=hi,
     )
+    view.cut_range = (float(error[cut].min()), float(error[cut].max())) if cut.any() else None
 
     fig = plt.figure(figsize=(14.0, 6.4))
     ax3 = fig.add_axes((0.0, 0.02, 0.49, 0.84), projection="3d", computed_zorder=False)
@@ -138,9 +166,9 @@ def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Pat
     fig.text(0.7275, 0.885, "top view", ha="center", fontsize=11)
 
     mappable = plt.cm.ScalarMappable(norm=norm, cmap=view.cmap)
-    extend = "both" if len(error) and np.abs(error[~flagged]).max(initial=0.0) > limit else "neither"
+    extend = "both" if len(error) and np.abs(error[interior]).max(initial=0.0) > limit else "neither"
     bar = fig.colorbar(mappable, cax=cax, extend=extend)
-    bar.set_label("(l - R) / R", fontsize=10)
+    bar.set_label("(l - R) / R, interior rods", fontsize=10)
     bar.ax.yaxis.set_major_formatter(_percent_formatter())
     bar.ax.tick_params(labelsize=8)
 
@@ -152,26 +180,37 @@ def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Pat
 
 
 def _draw_3d(ax3, view: _RodView) -> None:
-    """The 3D panel: the shaded surface, then the rods on top, boundary rods last and thicker."""
+    """The 3D panel, drawn far to near in depth slices (a painter's algorithm: matplotlib draws
+    each artist at one depth), so the near surface hides the rods behind it and near rods lie
+    over far ones; in each slice the shaded surface, then its rods, boundary rods thicker."""
     from matplotlib.ticker import FormatStrFormatter, MaxNLocator
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
+    elev, azim = 28.0, -60.0
+    eye = np.array([math.cos(math.radians(elev)) * math.cos(math.radians(azim)),
+                    math.cos(math.radians(elev)) * math.sin(math.radians(azim)), math.sin(math.radians(elev))])
     light = np.array([-0.4, -0.5, 1.0]) / np.linalg.norm([-0.4, -0.5, 1.0])
-    if view.backdrop is not None:
-        v, f = view.backdrop
-        tri = v[f]
-        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
-        shade = 0.80 + 0.16 * np.abs(n @ light)
-        colours = np.repeat(shade[:, None], 3, axis=1)
-        ax3.add_collection3d(Poly3DCollection(tri, facecolors=colours, edgecolors="none",
-                                              linewidths=0.0, zorder=1))
-    for k, xyz in view.lines:
-        ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color=view.colour(k), lw=view.width,
-                 solid_capstyle="round", zorder=2)
-    for _, xyz in _rod_polylines(view.segments, np.where(view.flagged, 0, -1)):
-        ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color=_DARK, lw=2.0 * view.width, solid_capstyle="round",
-                 zorder=3)
+    rod_depth = view.segments.mean(axis=1) @ eye if len(view.segments) else np.zeros(0)
+    tri = view.backdrop[0][view.backdrop[1]] if view.backdrop is not None else np.zeros((0, 3, 3))
+    tri_depth = tri.mean(axis=1) @ eye
+    depth = np.concatenate([rod_depth, tri_depth])
+    edges = np.linspace(depth.min(), depth.max(), _DEPTH_SLICES + 1) if len(depth) else np.zeros(2)
+    rod_slice = np.clip(np.searchsorted(edges, rod_depth, side="right") - 1, 0, _DEPTH_SLICES - 1)
+    tri_slice = np.clip(np.searchsorted(edges, tri_depth, side="right") - 1, 0, _DEPTH_SLICES - 1)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    shade = np.repeat((0.80 + 0.16 * np.abs(n @ light))[:, None], 3, axis=1)
+    groups = view.groups()
+    for k in range(_DEPTH_SLICES):  # far (small depth) first
+        faces = tri_slice == k
+        if faces.any():
+            ax3.add_collection3d(Poly3DCollection(tri[faces], facecolors=shade[faces], edgecolors="none",
+                                                  linewidths=0.0, zorder=2 * k))
+        here = rod_slice == k
+        for group, xyz in _rod_polylines(view.segments[here], groups[here]):
+            colour, width = view.style(group)
+            ax3.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color=colour, lw=width, solid_capstyle="round",
+                     zorder=2 * k + 1)
     lo, hi, points = view.lo, view.hi, view.points
     ax3.set_xlim(lo[0], hi[0])
     ax3.set_ylim(lo[1], hi[1])
@@ -187,7 +226,7 @@ def _draw_3d(ax3, view: _RodView) -> None:
         ax3.zaxis.set_major_formatter(FormatStrFormatter("%.3g"))
     else:
         ax3.zaxis.set_major_locator(MaxNLocator(nbins=4))
-    ax3.view_init(elev=28, azim=-60)
+    ax3.view_init(elev=elev, azim=azim)
     ax3.set_xlabel("x (m)")
     ax3.set_ylabel("y (m)")
     ax3.set_zlabel("z (m)")
@@ -207,13 +246,20 @@ def _draw_top(ax2, view: _RodView) -> None:
         v, f = view.backdrop
         ax2.add_collection(PolyCollection(v[f][:, :, :2], facecolors="#e4e6e9", edgecolors="#e4e6e9",
                                           linewidths=0.3, zorder=1))
-    for k, xyz in view.lines:
-        ax2.plot(xyz[:, 0], xyz[:, 1], color=view.colour(k), lw=view.width, solid_capstyle="round", zorder=2)
+    groups = view.groups()
+    for group, xyz in _rod_polylines(view.segments, groups):  # levels, then cut rods, boundary rods last
+        colour, width = view.style(group)
+        ax2.plot(xyz[:, 0], xyz[:, 1], color=colour, lw=0.9 * width if group == _FLAGGED_GROUP else width,
+                 solid_capstyle="round", zorder=3 if group == _FLAGGED_GROUP else 2)
+    handles = []
     if view.flagged.any():
-        for _, xyz in _rod_polylines(view.segments, np.where(view.flagged, 0, -1)):
-            ax2.plot(xyz[:, 0], xyz[:, 1], color=_DARK, lw=1.8 * view.width, solid_capstyle="round", zorder=3)
-        handle = Line2D([], [], color=_DARK, lw=2.0, label=f"boundary rods ({int(view.flagged.sum())})")
-        ax2.legend(handles=[handle], loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8,
+        handles.append(Line2D([], [], color=_DARK, lw=2.0, label=f"boundary rods ({int(view.flagged.sum())})"))
+    if view.cut.any():
+        lo_cut, hi_cut = view.cut_range
+        handles.append(Line2D([], [], color=_CUT, lw=1.5, label=f"rods cut at the boundary ({int(view.cut.sum())}): "
+                              f"{100 * lo_cut:+.0f} % to {100 * hi_cut:+.0f} %"))
+    if handles:
+        ax2.legend(handles=handles, loc="lower right", bbox_to_anchor=(1.0, 1.0), fontsize=8,
                    frameon=False, borderaxespad=0.2)
     lo, hi = view.lo, view.hi
     pad = 0.03 * max(float(hi[0] - lo[0]), float(hi[1] - lo[1]), 1e-9)
@@ -309,16 +355,17 @@ def plot_rod_lengths(grid, path, *, tolerances=(0.01, 0.03, 0.05, 0.08), title=N
 
     handles = [Patch(color=_GREEN, label="within mu"), Patch(color=_GREY, label="outside mu")]
     if flagged.any():
-        handles.append(Patch(color=_DARK, label="boundary rods outside mu"))
+        handles.append(Patch(color=_DARK, label=f"boundary rods outside mu (of {int(flagged.sum())} boundary rods)"))
     if hist.uniform:
         handles.append(Line2D([], [], ls="none", marker="v", ms=5, color=_TYPE_COLOUR,
                               label="rod types (nominal lengths)"))
     target_text = f"target R = {hist.centre:g} m" if hist.uniform else "targets from size control"
     note = f"{target_text} (dashed)"
-    hidden = int((~hist.shown).sum())
-    if hidden:
-        note += (f"; {hidden} boundary rod(s) beyond the axis (from {lengths[~hist.shown].min():.3g} to "
-                 f"{lengths[~hist.shown].max():.3g} m)")
+    hidden = ~hist.shown
+    if hidden.any():
+        beyond = int((hidden & flagged).sum()), int((hidden & ~flagged).sum())
+        note += (f"; beyond the axis: {beyond[0]} boundary rods and {beyond[1]} rods cut at the boundary"
+                 f" (from {lengths[hidden].min():.3g} to {lengths[hidden].max():.3g} m)")
     fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9, frameon=False,
                bbox_to_anchor=(0.5, 0.0))
     fig.text(0.5, 0.045, note, ha="center", fontsize=8.5, color="#444444")
@@ -338,9 +385,7 @@ def _histogram_axis(grid, rods, lengths, target, flagged, tolerances) -> _Histog
     mu_max = max(tolerances)
     # rods at the boundary (flagged, or touching a node the trimming added) are counted but do not
     # stretch the axis: their length is the boundary's, not the method's
-    rounds = getattr(grid, "rounds", None)
-    cut = (np.asarray(rounds)[rods] < 0).any(axis=1) if rounds is not None and len(rods) else flagged
-    regular = ~flagged & ~cut
+    regular = ~flagged & ~_cut_rods(grid, rods, flagged)
     core = x[regular] if regular.any() else x
     if len(core):
         lo, hi = float(core.min()), float(core.max())
@@ -401,11 +446,29 @@ def _rod_data(grid, R, where: str):
     return nodes, rods, target, flagged
 
 
+def _cut_rods(grid, rods: np.ndarray, flagged: np.ndarray) -> np.ndarray:
+    """(E,) rods touching a node the trimming made or moved (``rounds`` -1): pieces cut at the
+    boundary, whose length is the boundary's, not the method's (``flagged`` without rounds)."""
+    rounds = getattr(grid, "rounds", None)
+    if rounds is None or not len(rods):
+        return flagged.copy()
+    return (np.asarray(rounds)[rods] < 0).any(axis=1)
+
+
+def _far_from_boundary(surface, nodes: np.ndarray, rods: np.ndarray, R: float) -> np.ndarray:
+    """(E,) rods with both nodes at least INTERIOR_MARGIN R from the surface's boundary: the
+    interior of :func:`warpgrid.evaluate`, which sets the colour scale. All rods without a surface."""
+    if surface is None or not hasattr(surface, "distance_to_boundary") or not len(rods):
+        return np.ones(len(rods), dtype=bool)
+    far = np.asarray(surface.distance_to_boundary(nodes), dtype=np.float64).reshape(-1) >= INTERIOR_MARGIN * R
+    return far[rods].all(axis=1)
+
+
 def _colour_limit(error: np.ndarray) -> float:
-    """Symmetric colour scale: the 99th percentile of |error|, at least 1 %."""
+    """Symmetric colour scale: the 99th percentile of |error| (of the interior rods), at least 0.1 %."""
     if not len(error):
         return 0.01
-    return max(float(np.percentile(np.abs(error), 99.0)), 0.01)
+    return max(float(np.percentile(np.abs(error), 99.0)), _MIN_LIMIT)
 
 
 def _rod_polylines(segments: np.ndarray, group: np.ndarray):
@@ -420,16 +483,18 @@ def _rod_polylines(segments: np.ndarray, group: np.ndarray):
 
 
 def _bins(lo: float, hi: float, centre: float, tolerances) -> np.ndarray:
-    """About 70 histogram bins over [lo, hi], with centre +- the smallest positive mu on bin edges,
-    so the tightest band's rods fill whole bins."""
+    """Histogram bins over [lo, hi] of 1 mm (finer for a narrow axis, about 70 bins; 70 bins where
+    1 mm would make over 600), with centre +- the smallest positive mu on bin edges, so the
+    tightest band's rods fill whole bins."""
     positive_mu = [mu for mu in tolerances if mu > 0.0]
     if not positive_mu:
         return np.linspace(lo, hi, 71)
     mu = min(positive_mu)
-    width = 2.0 * mu / max(1, round(2.0 * mu / ((hi - lo) / 70.0)))
+    wanted = min(_BIN_WIDTH, (hi - lo) / 70.0)  # millimetre bins: the detail a fabricator reads
+    width = 2.0 * mu / max(1, round(2.0 * mu / wanted))
     first = centre - mu - math.ceil((centre - mu - lo) / width) * width
     count = math.ceil((hi - first) / width)
-    if count > 400:
+    if count > 600:
         return np.linspace(lo, hi, 71)
     return first + width * np.arange(count + 1)
 

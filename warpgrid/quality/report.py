@@ -66,7 +66,9 @@ def write_report(grid, surface, out_dir, *, name: str = "grid", title=None, extr
                   f"The pictures (grid.png, rods.png) need matplotlib: `{PLOT_EXTRA}`.", ""]
     else:
         lines += ["## Grid", "",
-                  "Rods coloured by their length error (l - R) / R; boundary rods dark.", "",
+                  "Rods coloured by their length error (l - R) / R on a scale set by the interior rods; boundary "
+                  "rods dark, rods cut at the boundary (their length is the boundary's) purple, each counted in "
+                  "the legend.", "",
                   "![grid over the surface](grid.png)", "",
                   "## Rod lengths", "",
                   "Rods within each tolerance mu in green (the paper's Figs. 8-10); the marks along the top are "
