@@ -146,7 +146,7 @@ class BudgetRecorder(UsdRecorder):
         done = max(1, len(self.rounds))
         ratio = max(1.0, self.rounds_expected / done) ** 2  # fronts grow: frames get larger as it goes
         every = max(self.every + 1, math.ceil(self.every * ratio))
-        return (f"the recording reached its budget of {self.max_bytes / 1e6:.0f} MB after {self.frames} frames "
+        return (f"the recording reached its budget of {self.max_bytes / 1e6:.3g} MB after {self.frames} frames "
                 f"({done} of about {self.rounds_expected} rounds); the rest of the growth is not recorded, the final "
                 f"grid is: record every {every}th iteration (--record-every {every}, record.every in the scene) or "
                 "raise record.max_mb")
@@ -270,7 +270,7 @@ def _run_notes(scene, seconds: float, recorder) -> str:
     if recorder is None:
         recording = "- no `grid.usdc`: the run was not recorded (--no-record)"
     elif recorder.full:
-        recording += (f"; it reached its budget of {recorder.max_bytes / 1e6:.0f} MB and holds the start of the "
+        recording += (f"; it reached its budget of {recorder.max_bytes / 1e6:.3g} MB and holds the start of the "
                       "growth and the final grid")
     lines = ["## Scene", "", scene.description or scene.name, "",
              f"Scene file `{scene.path}`; grown in {seconds:.1f} s.", "",

@@ -176,8 +176,8 @@ def test_cbpm_arguments_get_a_GridError_naming_them(plane, kwargs, message):
 
 def test_a_fold_next_to_a_hole_names_the_hole():
     surface = holed_plane()
-    with pytest.warns(wg.GrowthWarning, match=r"ring \d+ folds .* next to a hole of the surface \(4(\.\d+)? m across at "
-                                              r"\(3, 2,"):
+    hole = r"ring \d+ folds .* next to a hole of the surface \(4(\.\d+)? m across at \(3, 2,"
+    with pytest.warns(wg.GrowthWarning, match=hole):
         grid = wg.pbpm(surface, 1.0)
     assert grid.meta["stop"] == "fold"
 

@@ -104,7 +104,7 @@ def _check_complete(path: Path):
                             f"({84 + 50 * count} bytes), the file has {size} bytes; copy or export it again")
         return
     text = suffix in {".obj", ".off", ".stl"} or (suffix == ".ply" and b"format ascii" in head)
-    if text and tail and not tail.rstrip(b" \t").endswith((b"\n", b"\r")):
+    if text and tail.isascii() and tail and not tail.rstrip(b" \t").endswith((b"\n", b"\r")):
         last = tail.splitlines()[-1].decode("utf-8", "replace").strip()
         said = f"{path} ends mid-line ({last[-40:]!r}): the file looks cut short"
         if _malformed(last):
