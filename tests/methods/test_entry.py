@@ -215,3 +215,20 @@ def test_the_ring_cap_is_reported(plane, monkeypatch):
     with pytest.warns(wg.GrowthWarning, match="stopped at the cap of 2 rings"):
         grid = wg.pbpm(plane, 1.0)
     assert grid.meta["stop"] == "ring_cap" and len(grid.meta["rings"]) == 2
+
+
+def test_an_empty_quadrant_is_reported_with_where_and_why(plane):
+    b1 = wg.Curve(np.array([[0.0, 0.0, 0.0], [12.0, 0.0, 0.0]]))  # starts at the crossing: no -i half
+    b2 = wg.Curve(np.array([[0.0, -12.0, 0.0], [0.0, 12.0, 0.0]]))
+    said = r"2 quadrant\(s\) nearly empty .*quadrant \(-i, \+j\) holds 0 nodes: the base curve B1 ends at O on its -i side"
+    with pytest.warns(wg.GrowthWarning, match=said):
+        grid = wg.cbpm(plane, 1.0, curves=(b1, b2), trim=False)
+    assert grid.meta["quadrants"]["-i+j"] == grid.meta["quadrants"]["-i-j"] == 0
+    assert grid.meta["quadrants"]["+i+j"] > 10
+
+
+def test_full_quadrants_say_nothing(plane):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", wg.GrowthWarning)
+        grid = wg.cbpm(plane, 1.0, curves=(line(0), line(90)))
+    assert min(grid.meta["quadrants"].values()) > 10

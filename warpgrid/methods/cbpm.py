@@ -29,6 +29,7 @@ from .entry import (
     check_options,
     check_schedule,
     front_estimate,
+    report_quadrants,
     round_cap,
 )
 from .run import GrowthRun, check_surface_and_R, growth_surface
@@ -161,6 +162,7 @@ def cbpm(
                       f"{first['front']}, angle {first['angle']:.1f} deg); their branches stop there "
                       "(grid.meta['stops'])", GrowthWarning, stacklevel=2)
     grid = run.grid("cbpm", meta)
+    grid.meta["quadrants"] = report_quadrants(grid.lattice, stops, meta["base_points"], where)
     if fronts.sign0 < 0:  # lattice (i, j) turns clockwise about the surface normal: flip the quads
         grid.faces = grid.faces[:, ::-1].copy()
     if triangulate:

@@ -40,6 +40,7 @@ __all__ = [
     "front_estimate",
     "holes",
     "near_hole",
+    "report_quadrants",
     "round_cap",
 ]
 
@@ -204,6 +205,39 @@ def front_estimate(surface: Surface, b1, b2, s1: float, s2: float, origin, R: fl
     axes = np.stack([b1.tangent_at(s1), b2.tangent_at(s2)], axis=1)  # (3, 2)
     ab = np.linalg.lstsq(axes, (surface.vertices - origin).T, rcond=None)[0].T
     return max(2, int(math.ceil((np.abs(ab).sum(axis=1).max() + margin) / R)) + 1)
+
+
+EMPTY_QUADRANT = 0.1
+"""A CBPM quadrant with fewer nodes than this share of the fullest one's is reported."""
+
+
+def report_quadrants(coords: np.ndarray, stops: list, base_points: dict, where: str) -> dict:
+    """Nodes per CBPM quadrant (lattice ``coords`` (N, 2) of the grown nodes); a GrowthWarning for
+    each quadrant left empty or nearly so, saying where its branches stopped and why (the stops'
+    reasons, a base curve ending at O). Returns {"+i+j": count, ...}."""
+    counts = {}
+    for si in (1, -1):
+        for sj in (1, -1):
+            counts[(si, sj)] = int(np.sum((np.sign(coords[:, 0]) == si) & (np.sign(coords[:, 1]) == sj)))
+    most = max(counts.values())
+    name = {1: "+", -1: "-"}
+    said = []
+    for (si, sj), count in counts.items():
+        if count >= EMPTY_QUADRANT * most or most == 0:
+            continue
+        halves = (("B1", "i", si), ("B2", "j", sj))
+        why = [f"the base curve {curve} ends at O on its {name[sign]}{axis} side"
+               for curve, axis, sign in halves if not base_points.get(f"{axis}{name[sign]}")]
+        mine = [st for st in stops if np.sign(st["node"][0]) in (0, si) and np.sign(st["node"][1]) in (0, sj)]
+        if mine:
+            first = min(mine, key=lambda st: st["front"])
+            why.append(f"its branches stopped ({', '.join(sorted({st['reason'] for st in mine}))}), first at node "
+                       f"{tuple(first['node'])} in front {first['front']}")
+        said.append(f"quadrant ({name[si]}i, {name[sj]}j) holds {count} nodes: {'; '.join(why) or 'no room'}")
+    if said:
+        warnings.warn(f"{where}: {len(said)} quadrant(s) nearly empty against {most} nodes in the fullest: "
+                      f"{' | '.join(said)} (grid.meta['stops'])", GrowthWarning, stacklevel=3)
+    return {f"{name[si]}i{name[sj]}j": count for (si, sj), count in counts.items()}
 
 
 @dataclass(frozen=True)
