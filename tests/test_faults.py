@@ -219,6 +219,10 @@ def _cases(tmp):
         (["run", scene("[variants.fine.pbpm]", '[variants."/abs/dir".pbpm]', "s9.toml"), "-o", out, "--all"],
          r"variant name '/abs/dir' is not a plain folder name"),
         (["run", str(cap), "-o", out, "--variant", "nope"], "no variant 'nope'"),
+        (["run", scene("[surface.params]", 'units = "mm"\n[surface.params]', "s10.toml"), "-o", out],
+         "surface.units applies to a surface.file, not a builder"),
+        (["run", str(cap), "-o", out, "--record-every", "0"],
+         "record.every must be a whole number >= 1"),
         (["report", str(tmp / "nonexist.json")], "report: no such file: .*nonexist.json$"),
         (["report", str(tmp)], "is a folder; pass the grid file"),
         (["report", str(nan)], "Grid.load: .*nan.json"),
@@ -422,6 +426,18 @@ def test_sigkill_leaves_the_earlier_run_and_no_cut_file(tmp_path):
     assert staging_left(out)  # the dead run's staging folder, swept by the next run:
     assert main(["run", str(ROOF), "-o", str(out), "--quiet", "-R", "3", "--no-record"]) == 0
     assert not staging_left(out)
+
+
+def test_a_scene_reads_a_millimetre_mesh_with_its_units(tmp_path, capsys):
+    import trimesh
+
+    cap = wg.scenes.builders.sphere_cap(radius=30.0, footprint_radius=6.0)
+    trimesh.Trimesh(cap.vertices * 1000.0, cap.faces).export(tmp_path / "cap_mm.stl")
+    text = CAP.replace('builder = "sphere_cap"', 'file = "cap_mm.stl"\nunits = "mm"')
+    scene = write(tmp_path, text.replace("[surface.params]\nradius = 30.0\nfootprint_radius = 6.0\n", ""))
+    assert main(["run", str(scene), "-o", str(tmp_path / "out"), "--quiet", "--no-record"]) == 0
+    surface = wg.Surface.load(tmp_path / "out" / "surface.obj")
+    assert surface.area == pytest.approx(cap.area, rel=1e-4)
 
 
 # ---- budgets -------------------------------------------------------------------------------------

@@ -220,7 +220,7 @@ def test_the_ring_cap_is_reported(plane, monkeypatch):
 def test_an_empty_quadrant_is_reported_with_where_and_why(plane):
     b1 = wg.Curve(np.array([[0.0, 0.0, 0.0], [12.0, 0.0, 0.0]]))  # starts at the crossing: no -i half
     b2 = wg.Curve(np.array([[0.0, -12.0, 0.0], [0.0, 12.0, 0.0]]))
-    said = r"2 quadrant\(s\) nearly empty .*quadrant \(-i, \+j\) holds 0 nodes: the base curve B1 ends at O on its -i side"
+    said = r"2 quadrant\(s\) nearly empty .*quadrant \(-i, \+j\) holds 0 nodes: the base curve B1 ends at O on its -i"
     with pytest.warns(wg.GrowthWarning, match=said):
         grid = wg.cbpm(plane, 1.0, curves=(b1, b2), trim=False)
     assert grid.meta["quadrants"]["-i+j"] == grid.meta["quadrants"]["-i-j"] == 0
