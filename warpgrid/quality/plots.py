@@ -135,9 +135,7 @@ def plot_grid(grid, surface, path, *, R=None, title=None, dpi: int = 130) -> Pat
     path = Path(path)
     nodes, rods, target, flagged = _rod_data(grid, R, "plot_grid")
     error = (rod_lengths(nodes, rods) - target) / target
-    cut = _cut_rods(grid, rods, flagged) & ~flagged
-    typical = float(np.median(target)) if len(target) else 0.0
-    interior = ~flagged & ~cut & _far_from_boundary(surface, nodes, rods, typical)
+    cut, interior = _rod_classes(grid, surface, nodes, rods, target, flagged)
     limit = _colour_limit(error[interior])
     norm = Normalize(-limit, limit)
     level = np.clip(np.rint(norm(error) * (_LEVELS - 1)), 0, _LEVELS - 1).astype(np.int64)
@@ -453,6 +451,14 @@ def _cut_rods(grid, rods: np.ndarray, flagged: np.ndarray) -> np.ndarray:
     if rounds is None or not len(rods):
         return flagged.copy()
     return (np.asarray(rounds)[rods] < 0).any(axis=1)
+
+
+def _rod_classes(grid, surface, nodes, rods, target, flagged) -> tuple[np.ndarray, np.ndarray]:
+    """(E,) rods cut at the boundary (not flagged) and (E,) interior rods, which set the colour
+    scale of :func:`plot_grid`."""
+    cut = _cut_rods(grid, rods, flagged) & ~flagged
+    typical = float(np.median(target)) if len(target) else 0.0
+    return cut, ~flagged & ~cut & _far_from_boundary(surface, nodes, rods, typical)
 
 
 def _far_from_boundary(surface, nodes: np.ndarray, rods: np.ndarray, R: float) -> np.ndarray:
