@@ -19,3 +19,9 @@ def circle(n=1000, radius=1.0):
     """A closed circle of n segments in the plane z = 0, as a Curve."""
     t = np.linspace(0.0, 2 * math.pi, n + 1)
     return Curve(np.c_[radius * np.cos(t), radius * np.sin(t), np.zeros_like(t)])
+
+
+def line(angle_deg, half=30.0):
+    """A straight Curve through the origin in the plane z = 0, at ``angle_deg`` from x, ``half`` m each way."""
+    d = np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg)), 0.0])
+    return Curve(np.stack([-half * d, half * d]))

@@ -1,36 +1,15 @@
 """The `warpgrid` command and scene files: the demo's four files, and clear errors for bad scenes."""
 
 import json
-import textwrap
 
 import numpy as np
 import pytest
+from scene_files import SMALL_CAP, write
 
 import warpgrid as wg
 from warpgrid.cli import main
 from warpgrid.scene import Scene, SceneError
 from warpgrid.usd import read_frame, read_time_codes
-
-SMALL_CAP = """
-[scene]
-name = "cap"
-
-[surface]
-builder = "sphere_cap"
-[surface.params]
-radius = 30.0
-footprint_radius = 8.0
-
-[pbpm]
-R = 2.5
-alpha = 90.0
-"""
-
-
-def write(tmp_path, text, name="scene.toml"):
-    path = tmp_path / name
-    path.write_text(textwrap.dedent(text))
-    return path
 
 
 def test_demo_writes_its_four_files(tmp_path):
@@ -89,17 +68,7 @@ def test_missing_scene_file(tmp_path):
         Scene.load(tmp_path / "nope.toml")
 
 
-CBPM_CAP = """
-[scene]
-name = "cap"
-
-[surface]
-builder = "sphere_cap"
-[surface.params]
-radius = 30.0
-footprint_radius = 8.0
-
-[cbpm]
+CBPM_CAP = SMALL_CAP.replace("[pbpm]\nR = 2.5\nalpha = 90.0\n", """[cbpm]
 R = 2.5
 
 [cbpm.curves]
@@ -110,7 +79,7 @@ angle = 90.0
 triangulate = true
 [variants.tri60.cbpm.curves]
 angle = 60.0
-"""
+""")
 
 
 def test_cbpm_scene_and_its_variants(tmp_path):

@@ -11,12 +11,12 @@ import re
 import signal
 import subprocess
 import sys
-import textwrap
 import time
 
 import numpy as np
 import pytest
 from pxr import Usd
+from scene_files import SMALL_CAP, write
 
 import warpgrid as wg
 from warpgrid.cli import main
@@ -26,29 +26,10 @@ from warpgrid.usd import read_frame, read_time_codes
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 ROOF = ROOT / "scenes" / "roof.toml"
 
-CAP = """
-[scene]
-name = "cap"
-
-[surface]
-builder = "sphere_cap"
-[surface.params]
-radius = 30.0
-footprint_radius = 6.0
-
-[pbpm]
-R = 2.5
-alpha = 90.0
-
+CAP = SMALL_CAP.replace("footprint_radius = 8.0", "footprint_radius = 6.0") + """
 [variants.fine.pbpm]
 R = 2.0
 """
-
-
-def write(folder, text, name="scene.toml"):
-    path = folder / name
-    path.write_text(textwrap.dedent(text))
-    return path
 
 
 def digest(folder):

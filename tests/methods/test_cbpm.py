@@ -5,15 +5,11 @@ import math
 
 import numpy as np
 import pytest
+from polylines import line
 from warpgrid.scenes import builders
 
 import warpgrid as wg
 from warpgrid.usd import read_frame, read_rounds, read_time_codes
-
-
-def line(angle_deg, half=30.0):
-    d = np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg)), 0.0])
-    return wg.Curve(np.stack([-half * d, half * d]))
 
 
 @pytest.fixture(scope="module")

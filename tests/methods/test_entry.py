@@ -11,15 +11,11 @@ import warnings
 import numpy as np
 import pytest
 import trimesh
+from polylines import line
 from warpgrid.scenes import builders
 
 import warpgrid as wg
 from warpgrid.methods import entry
-
-
-def line(angle_deg, half=30.0):
-    d = np.array([math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg)), 0.0])
-    return wg.Curve(np.stack([-half * d, half * d]))
 
 
 @pytest.fixture(scope="module")
