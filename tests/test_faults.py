@@ -21,6 +21,7 @@ from scene_files import SMALL_CAP, write
 import warpgrid as wg
 from warpgrid.cli import main
 from warpgrid.outputs import OutputFolder
+from warpgrid.scene import Scene
 from warpgrid.usd import read_frame, read_time_codes
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -443,3 +444,25 @@ def test_record_every_flag(tmp_path):
     assert main(["run", str(scene), "-o", str(tmp_path / "b"), "--quiet", "--record-every", "5"]) == 0
     a, b = (len(read_time_codes(tmp_path / x / "grid.usdc")) for x in "ab")
     assert b < a / 2
+
+
+# ---- the README ----------------------------------------------------------------------------------
+
+
+def test_the_readme_scene_example_is_a_valid_scene(tmp_path):
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## Scene files", 1)[1].split("```toml", 1)[1].split("```", 1)[0]
+    path = write(tmp_path, block, "shell.toml")
+    scene = Scene.load(path)  # checks every variant too
+    assert scene.method == "cbpm" and scene.record_mb == 500 and scene.surface_spec["units"] == "mm"
+    assert Scene.load(path, variant="quads90").params["curves"]["angle"] == 90.0
+
+
+def test_the_readme_two_commands_are_two():
+    text = (ROOT / "README.md").read_text()
+    block = text.split("## Two commands", 1)[1].split("```bash", 1)[1].split("```", 1)[0]
+    commands = [line for line in block.strip().splitlines() if line.strip()]
+    assert len(commands) == 2
+    assert "pip install" in commands[0] and "warpgrid demo" in commands[0]
+    assert "pip install" in commands[1] and "pytest" in commands[1]
+    assert "A novel progressive grid generation method for free-form grid" in text

@@ -59,7 +59,7 @@ def ends_well(run):
     """Run ``run()``: a Grid, or a GridError (None), within BOUND seconds; any other exception fails."""
     start = time.perf_counter()
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", wg.GrowthWarning)
+        warnings.simplefilter("ignore", UserWarning)  # growth and trimming notes: a grid all the same
         try:
             grid = run()
         except wg.GridError:
