@@ -113,13 +113,7 @@ def cbpm(
     b1, b2 = _base_curves(curves, surface)
     tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", where)
     origin, s1, s2 = crossing(b1, b2, tolerance=tolerance)
-    angle = check_base_angle(b1, b2, s1, s2, origin, where)
-    margin = 0.0
-    if trim:
-        margin = _covering_margin(surface, b1, b2, s1, s2, origin, extension * R)
-        margin = check_margin(margin, surface, angle, where)
-    estimate = front_estimate(surface, b1, b2, s1, s2, origin, R, extension * R if trim else 0.0)
-    check_budget(surface, R, where, max_nodes=max_nodes, margin=margin, angle=angle)
+    margin, estimate = _entry_budget(surface, (b1, b2, s1, s2, origin), R, extension * R if trim else 0.0, max_nodes)
     grow_on = surface
     if trim:
         grow_on = growth_surface(surface, margin)
@@ -130,14 +124,7 @@ def cbpm(
     fronts.place_base_curves(b1, b2, s1, s2, origin)
     fronts.sign0 = _orientation(b1, b2, s1, s2, grow_on, origin)
     fronts.estimate = estimate
-    cap = round_cap(estimate) if max_fronts is None else max_fronts
-    while fronts.k < cap + 1:
-        if not fronts.grow():
-            break
-    else:
-        if max_fronts is None:
-            warnings.warn(f"cbpm: stopped at the cap of {cap} fronts (about {estimate} expected) with nodes still on "
-                          "the surface; pass max_fronts to grow further", GrowthWarning, stacklevel=2)
+    fronts.grow_all(max_fronts)
 
     stops = fronts.stops
     meta = {
@@ -208,6 +195,17 @@ class _Fronts:
         run.track.begin("base curves")
         run.track.iteration(0)
 
+    def grow_all(self, max_fronts: int | None):
+        """Grow fronts until none can be placed, or ``max_fronts``; without it, at a cap well past
+        the estimate (:func:`~warpgrid.methods.entry.round_cap`), which is reported if met."""
+        cap = round_cap(self.estimate) if max_fronts is None else max_fronts
+        while self.k < cap + 1:
+            if not self.grow():
+                return
+        if max_fronts is None:
+            warnings.warn(f"cbpm: stopped at the cap of {cap} fronts (about {self.estimate} expected) with nodes still "
+                          "on the surface; pass max_fronts to grow further", GrowthWarning, stacklevel=3)
+
     def grow(self) -> bool:
         """Predict, relax and check front k + 1; False when no node of it can be placed."""
         run, growth = self.run, self.run.growth
@@ -270,6 +268,19 @@ class _Factors:
             points = np.array([h.point_at(min(arc, h.length)) for h in self.halves]) if self.halves else None
             self.values[n] = self.schedule.factor(n, points=points, surface=self.surface)
         return self.values[n]
+
+
+def _entry_budget(surface, crossing_at, R: float, band: float, max_nodes) -> tuple[float, int]:
+    """The entry checks that need the crossing ``(b1, b2, s1, s2, origin)``: the curves' angle,
+    the covering margin (0 without a band, i.e. without trimming) and the node budget. Returns the
+    margin [m] and the fronts expected."""
+    b1, b2, s1, s2, origin = crossing_at
+    angle = check_base_angle(b1, b2, s1, s2, origin, "cbpm")
+    margin = 0.0
+    if band:
+        margin = check_margin(_covering_margin(surface, b1, b2, s1, s2, origin, band), surface, angle, "cbpm")
+    check_budget(surface, R, "cbpm", max_nodes=max_nodes, margin=margin, angle=angle)
+    return margin, front_estimate(surface, b1, b2, s1, s2, origin, R, band)
 
 
 def _base_curves(curves, surface):

@@ -128,14 +128,7 @@ def pbpm(
                     settings=settings, seed=seed, recorder=recorder)
     rings = _Rings(run, schedule, keep_moving, on_fold, progress)
     rings.start(center_world, alpha)
-    cap = round_cap(rings.estimate) if max_rings is None else max_rings
-    while rings.k < cap:
-        if not rings.grow():
-            break
-    if max_rings is None and rings.stop_reason == "max_rings":
-        rings.stop_reason = "ring_cap"
-        warnings.warn(f"pbpm: stopped at the cap of {cap} rings (about {rings.estimate} expected) with nodes still "
-                      "on the surface; pass max_rings to grow further", GrowthWarning, stacklevel=2)
+    rings.grow_all(max_rings)
     final = _final_relaxation(run, rings, settings, seed) if final_relax else None
 
     meta = {
@@ -186,6 +179,17 @@ class _Rings:
         centre_id = growth.add(np.zeros((1, 2)), 0, self.run.R)
         growth.place(centre_id, surface.to_local(self.origin[None]), NODE_FIXED)
         self.ids.append(centre_id)
+
+    def grow_all(self, max_rings: int | None):
+        """Grow rings until growth ends, or ``max_rings``; without it, at a cap well past the
+        estimate (:func:`~warpgrid.methods.entry.round_cap`), which is reported if met."""
+        cap = round_cap(self.estimate) if max_rings is None else max_rings
+        while self.k < cap and self.grow():
+            pass
+        if max_rings is None and self.stop_reason == "max_rings":
+            self.stop_reason = "ring_cap"
+            warnings.warn(f"pbpm: stopped at the cap of {cap} rings (about {self.estimate} expected) with nodes still "
+                          "on the surface; pass max_rings to grow further", GrowthWarning, stacklevel=3)
 
     def grow(self) -> bool:
         """Add, relax and check ring k + 1; False when growth ends (off the surface, or a fold)."""
