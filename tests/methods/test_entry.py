@@ -178,17 +178,21 @@ def test_a_fold_next_to_a_hole_names_the_hole():
     assert grid.meta["stop"] == "fold"
 
 
-def test_fold_reports_name_lattice_coordinates_and_points_not_growth_ids():
-    surface = holed_plane()
+def test_fold_reports_name_nodes_of_the_returned_grid():
+    """The Admirant shell's section shrinks: PBPM's rings overlap from ring 9 on (paper 4.2.2)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wg.GrowthWarning)
-        grid = wg.pbpm(surface, 1.0, on_fold="warn", max_rings=8)
+        grid = wg.pbpm(builders.admirant(), 2.0, on_fold="warn", max_rings=10)
     folds = grid.meta["folds"]
     assert folds and "nodes" not in folds[0]
+    assert any(node >= 0 for fold in folds for node in fold["grid_nodes"])
     for fold in folds:
-        assert len(fold["coords"]) == len(fold["points"]) == min(fold["overlaps"], 20)
-        for point in fold["points"]:
+        assert len(fold["coords"]) == len(fold["points"]) == len(fold["grid_nodes"]) == min(fold["overlaps"], 20)
+        for coords, point, node in zip(fold["coords"], fold["points"], fold["grid_nodes"]):
             assert np.isfinite(point).all() and len(point) == 3
+            assert -1 <= node < len(grid.nodes)  # a node of the returned grid, or -1 (merged away)
+            if node >= 0:
+                assert grid.lattice[node].tolist() == coords
 
 
 def test_cbpm_estimates_its_fronts(plane):

@@ -39,6 +39,7 @@ __all__ = [
     "estimate_nodes",
     "front_estimate",
     "holes",
+    "name_fold_nodes",
     "near_hole",
     "report_quadrants",
     "round_cap",
@@ -238,6 +239,16 @@ def report_quadrants(coords: np.ndarray, stops: list, base_points: dict, where: 
         warnings.warn(f"{where}: {len(said)} quadrant(s) nearly empty against {most} nodes in the fullest: "
                       f"{' | '.join(said)} (grid.meta['stops'])", GrowthWarning, stacklevel=3)
     return {f"{name[si]}i{name[sj]}j": count for (si, sj), count in counts.items()}
+
+
+def name_fold_nodes(grid, folds: list) -> None:
+    """Give each fold report the indices of its nodes in the returned ``grid`` (``"grid_nodes"``,
+    -1 for a node the grid no longer has: a ring dropped on a fold, a node merged by trimming),
+    found by lattice coordinates among the grown nodes (``rounds`` >= 0)."""
+    grown = np.flatnonzero(grid.rounds >= 0)
+    where = {tuple(c): int(i) for c, i in zip(grid.lattice[grown].tolist(), grown)}
+    for fold in folds:
+        fold["grid_nodes"] = [where.get(tuple(c), -1) for c in fold.get("coords", [])]
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from ..checks import boolean, choice, integer, number, optional_integer
 from ..errors import FoldError, GridError, GrowthWarning
 from ..growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, HexLattice, RelaxSettings, find_folds, pinned_at_boundary
 from ..surface import Surface
-from .entry import MAX_NODES, check_budget, check_options, check_schedule, near_hole, round_cap
+from .entry import MAX_NODES, check_budget, check_options, check_schedule, name_fold_nodes, near_hole, round_cap
 from .run import GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["pbpm", "MODES"]
@@ -149,7 +149,9 @@ def pbpm(
     }
     meta.update(run.run_meta(trim))
     meta["extension"] = float(extension) if trim else 0.0
-    return run.finish(run.grid("pbpm", meta), trim=trim, merge=merge)
+    grid = run.finish(run.grid("pbpm", meta), trim=trim, merge=merge)
+    name_fold_nodes(grid, grid.meta["folds"])
+    return grid
 
 
 @dataclass
