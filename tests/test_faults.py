@@ -466,3 +466,12 @@ def test_the_readme_two_commands_are_two():
     assert "pip install" in commands[0] and "warpgrid demo" in commands[0]
     assert "pip install" in commands[1] and "pytest" in commands[1]
     assert "A novel progressive grid generation method for free-form grid" in text
+
+
+def test_report_and_export_leave_a_partial_result_alone(earlier, tmp_path):
+    _, out = copy_of(earlier, tmp_path)
+    (out / "partial").mkdir()
+    (out / "partial" / "PARTIAL.txt").write_text("interrupted")
+    assert main(["report", str(out / "grid.json")]) == 0
+    assert main(["export", str(out / "grid.json"), "--to", "obj", "-o", str(out / "copy.obj")]) == 0
+    assert (out / "partial" / "PARTIAL.txt").read_text() == "interrupted"

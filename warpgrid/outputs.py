@@ -51,6 +51,9 @@ class OutputFolder:
     outputs : tuple of str
         The names a run writes (:data:`OUTPUTS`): those of an earlier run that this one did not
         write are removed on :meth:`commit`.
+    replaces_run : bool
+        Whether a commit replaces a whole run, so an interrupted run's OUT/partial/ goes too
+        (not for `warpgrid report`, which redraws the pictures of a run it leaves as it is).
 
     Raises
     ------
@@ -58,9 +61,9 @@ class OutputFolder:
         ``out`` is a file, cannot be made or written, or another run is writing it.
     """
 
-    def __init__(self, out, *, outputs: tuple[str, ...] = OUTPUTS):
+    def __init__(self, out, *, outputs: tuple[str, ...] = OUTPUTS, replaces_run: bool = True):
         self.out = Path(os.path.abspath(os.fspath(out)))
-        self.outputs = outputs
+        self.outputs, self.replaces_run = outputs, replaces_run
         self.created = _make_folder(self.out)
         self._lock = _lock(self.out)
         _sweep(self.out)
@@ -74,8 +77,8 @@ class OutputFolder:
 
     def commit(self) -> list[Path]:
         """Move every file of the staging folder into OUT (one atomic rename each), drop the earlier
-        run's other outputs and an old partial result, remove the staging folder; returns the files
-        in OUT."""
+        run's other outputs (and, replacing a run, an old partial result), remove the staging
+        folder; returns the files in OUT."""
         moved = []
         written = sorted(p.name for p in self.staging.iterdir() if p.is_file() and not p.is_symlink())
         for name in written:
@@ -89,7 +92,8 @@ class OutputFolder:
             stale = self.out / name
             if name not in written and (stale.is_file() or stale.is_symlink()):
                 stale.unlink()
-        _remove(self.out / PARTIAL)
+        if self.replaces_run:
+            _remove(self.out / PARTIAL)
         self.abandon()
         return moved
 

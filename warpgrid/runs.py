@@ -209,7 +209,8 @@ def report_grid(grid_path, *, surface=None, out=None) -> Path:
     except FileNotFoundError:
         raise GridError(f"report: no surface mesh {surface_path} (the run writes surface.obj beside grid.json); "
                         "pass the surface mesh with --surface") from None
-    with OutputFolder(out or grid_path.parent, outputs=("report.md", "grid.png", "rods.png")) as folder:
+    with OutputFolder(out or grid_path.parent, outputs=("report.md", "grid.png", "rods.png"),
+                      replaces_run=False) as folder:
         write_report(grid, truth, folder.staging, name=grid_path.stem)
         folder.commit()
     return Path(folder.out) / "report.md"
@@ -235,7 +236,7 @@ def export_grid(grid_path, *, to: str, out=None, surface=None) -> Path:
         from .surface import Surface
 
         mesh = Surface.load(_input_file(Path(surface) if surface else grid_path.with_name("surface.obj"), "surface"))
-    with OutputFolder(target.parent, outputs=()) as folder:
+    with OutputFolder(target.parent, outputs=(), replaces_run=False) as folder:
         temporary = folder.path(target.name)
         export(grid, temporary, to=to, surface=mesh)
         if target.is_symlink() or target.is_file():
