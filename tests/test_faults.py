@@ -475,3 +475,16 @@ def test_report_and_export_leave_a_partial_result_alone(earlier, tmp_path):
     assert main(["report", str(out / "grid.json")]) == 0
     assert main(["export", str(out / "grid.json"), "--to", "obj", "-o", str(out / "copy.obj")]) == 0
     assert (out / "partial" / "PARTIAL.txt").read_text() == "interrupted"
+
+
+def test_out_as_a_mount_point_stages_inside_it(tmp_path):
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    if not _can_mount_tmpfs(disk):
+        pytest.skip("mounting a tmpfs needs root")
+    try:
+        scene = write(tmp_path, CAP)
+        assert main(["run", str(scene), "-o", str(disk), "--quiet", "--no-record"]) == 0  # no cross-device rename
+        assert (disk / "grid.json").is_file() and not staging_left(disk)
+    finally:
+        subprocess.run(["umount", str(disk)])

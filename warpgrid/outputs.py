@@ -162,11 +162,13 @@ def _lock(out: Path) -> int:
 
 
 def _staging_folder(out: Path) -> str:
-    """A fresh staging folder on OUT's file system: in its parent, else (read-only parent) in OUT."""
+    """A fresh staging folder on OUT's file system: in its parent, else (a read-only parent, or OUT a
+    mount point) in OUT."""
     prefix = f".{out.name}{_STAGING}{os.getpid()}-"
     umask = os.umask(0)
     os.umask(umask)
-    for where in (out.parent, out):
+    same_disk = out.parent.stat().st_dev == out.stat().st_dev  # OUT may be a mount point: rename within it
+    for where in (out.parent, out) if same_disk else (out,):
         try:
             folder = tempfile.mkdtemp(prefix=prefix, dir=where)
         except OSError:
