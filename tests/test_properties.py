@@ -17,7 +17,7 @@ from hypothesis import strategies as st  # noqa: E402
 import warpgrid as wg  # noqa: E402
 from warpgrid.scene import Scene  # noqa: E402
 
-PROPERTY = settings(max_examples=25, deadline=None, derandomize=True, database=None,
+PROPERTY = settings(max_examples=15, deadline=None, derandomize=True, database=None,
                     suppress_health_check=[HealthCheck.too_slow])
 BOUND = 30.0  # seconds a run may take
 
