@@ -15,11 +15,11 @@ import warp as wp
 
 from ..boundary import trim as trim_grid
 from ..boundary.spacing import space_boundary
-from ..checks import positive
 from ..grid import Grid
 from ..growth import Growth, GrowthRecording, Relaxer, RelaxResult, RelaxSettings, project_front, seam_report
 from ..surface import Surface
 from ..surface.mesh import boundary_sides
+from .entry import check_surface_and_R
 
 __all__ = ["MERGE", "GrowthRun", "check_surface_and_R", "growth_surface"]
 
@@ -52,14 +52,6 @@ def _face_sides(surface: Surface) -> wp.array:
         _FACE_SIDES[key] = wp.array(boundary_sides(surface.faces), dtype=wp.int32, device=surface.device)
         weakref.finalize(surface.faces, _FACE_SIDES.pop, key, None)
     return _FACE_SIDES[key]
-
-
-def check_surface_and_R(surface, R, where: str, device=None) -> tuple[Surface, float]:
-    """The two arguments every method takes, checked: a Surface, on `device` when one is given
-    (else on its own device: the device comes from the data), and a rod length R > 0 [m]."""
-    if not isinstance(surface, Surface):
-        raise TypeError(f"{where}: surface must be a warpgrid.Surface, got {type(surface).__name__}")
-    return (surface if device is None else surface.on(device)), positive(R, "R", where)
 
 
 class GrowthRun:
