@@ -1,4 +1,4 @@
-"""Vertical plane sections of a surface as base curves (warpgrid.curve.sections)."""
+"""Plane sections of a surface as base curves, vertical and normal (warpgrid.curve.sections)."""
 
 import math
 
@@ -66,3 +66,30 @@ def test_plane_sections_errors():
             Curve.plane_sections(surface, (0, 0, 0), angle=angle)
     with pytest.raises(ValueError, match="misses the surface"):
         Curve.plane_sections(surface, (0, 50, 0))
+
+
+def test_normal_sections_of_an_overhang_follow_its_arc_and_its_length():
+    """On a cylinder-like shell curling past the vertical, the normal sections through a point on
+    its overhanging side are its circular section and its straight generator (a vertical plane
+    would cut the curl obliquely)."""
+    shell = builders.overhang(taper=0.0, chord_tol=0.002)
+    point = shell.closest_point(np.array([1.0, 7.0, 14.0]))[0]
+    along, around = Curve.plane_sections(shell, point, planes="normal")
+    centre = np.array([0.0, 9.0 * math.cos(math.radians(30.0))])  # (y, z) of the sections' circle
+    radius = np.linalg.norm(around.points[:, 1:] - centre, axis=1)
+    np.testing.assert_allclose(radius, 9.0, atol=2e-3)
+    assert np.ptp(around.points[:, 0]) < 1e-6  # in the plane x = const
+    assert around.length == pytest.approx(9.0 * math.radians(225.0 - 30.0), rel=1e-3)
+    assert np.ptp(along.points[:, 1:], axis=0).max() < 1e-6 and along.length == pytest.approx(36.0, rel=1e-9)
+    _, normal, x_axis, y_axis = shell.frame_at(point)
+    heading = math.cos(math.radians(30.0)) * x_axis + math.sin(math.radians(30.0)) * y_axis
+    oblique, _ = Curve.plane_sections(shell, point, direction=30.0, planes="normal")
+    off_plane = np.cross(heading, normal)
+    assert np.abs((oblique.points - point) @ off_plane).max() < 1e-5  # the plane holds the normal
+    vertical, _ = Curve.plane_sections(shell, point, direction=30.0)
+    assert np.abs((vertical.points - point) @ off_plane).max() > 1.0  # a vertical plane does not
+
+
+def test_plane_sections_unknown_planes():
+    with pytest.raises(ValueError, match="planes must be one of"):
+        Curve.plane_sections(builders.plane(size=(10.0, 10.0)), (0, 0, 0), planes="tilted")

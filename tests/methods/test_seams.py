@@ -85,7 +85,12 @@ def test_cbpm_covers_the_overhang_and_the_blob(name):
     assert wg.evaluate(grid, surface).coverage >= 0.99
     assert grid.rod_lengths.min() >= 0.3 * R - 1e-9
     assert turned_faces(grid, surface) == 0
-    assert grid.meta["seams"] and all(s["faces"] > 0 for s in grid.meta["seams"])
+    assert grid.meta["folds"] == []
+    # the blob's quadrants meet below its widest section; the overhang's, along its lines of
+    # curvature, never meet
+    assert bool(grid.meta["seams"]) == (name == "blob")
+    assert all(s["faces"] > 0 and 0.5 <= s["rod_range_R"][0] <= s["rod_range_R"][1] <= 1.5
+               for s in grid.meta["seams"])
 
 
 def test_pbpm_on_the_blob_names_its_fold():

@@ -2,8 +2,8 @@
 
 CBPM starts from two crossing base curves on the surface. :class:`Curve` holds one as an
 ordered polyline in world coordinates (metres, float64) and does what the method asks of it:
-build it from a NURBS (:mod:`.nurbs`), a USD curve prim (:mod:`.read`) or a vertical plane
-section of the surface (:mod:`.sections`); pull it onto the surface; extend it past the surface
+build it from a NURBS (:mod:`.nurbs`), a USD curve prim (:mod:`.read`) or a plane section of the
+surface (vertical or normal, :mod:`.sections`); pull it onto the surface; extend it past the surface
 boundary; split it at the crossing of the two base curves (:func:`~warpgrid.curve.crossing`)
 into half base curves running away from the crossing; and divide a half base curve into equal
 (or scheduled) chord lengths, the initial point sets q1 and q2.
@@ -20,9 +20,12 @@ from ..errors import GridError
 from ..surface.mesh import frozen
 from .nurbs import sample_nurbs
 from .read import read_usd_curve
-from .sections import vertical_section
+from .sections import section, vertical_section
 
-__all__ = ["Curve"]
+__all__ = ["Curve", "PLANES"]
+
+PLANES = ("vertical", "normal")
+"""The ``planes`` of :meth:`Curve.plane_sections`."""
 
 _DUP_REL = 1e-12  # points closer than this fraction of the bbox diagonal to their predecessor are dropped
 _ARC_REL = 1e-9  # arc-length slack of point_at / split_at, as a fraction of the length
@@ -152,21 +155,26 @@ class Curve:
 
     @classmethod
     def plane_sections(
-        cls, surface, point, *, angle: float = 90.0, direction: float = 0.0
+        cls, surface, point, *, angle: float = 90.0, direction: float = 0.0, planes: str = "vertical"
     ) -> tuple[Curve, Curve]:
-        """The two base curves of the paper's case studies: vertical plane sections.
+        """The two base curves of the paper's case studies: plane sections.
 
-        Each section is the intersection of the surface with a vertical plane
-        (one containing the global z axis direction) through ``point``; the
-        first plane contains the horizontal direction at ``direction``
-        degrees from global +x (counter-clockwise seen from +z), the second
-        the one at ``direction + angle``. The plane's segments are chained
-        into polylines, the polyline passing nearest ``point`` is kept and
-        oriented so that its tangent there runs along the plane's horizontal
-        direction. An open section runs from boundary to boundary; a closed
-        one is cut open at its vertex farthest from ``point``. Where three or
-        more section pieces meet (a non-manifold or folded mesh), the pieces
-        are kept apart.
+        Each section is the intersection of the surface with a plane through
+        ``point``: with ``planes="vertical"`` (the paper's) a vertical plane
+        (one containing the global z axis direction), the first containing the
+        horizontal direction at ``direction`` degrees from global +x
+        (counter-clockwise seen from +z), the second the one at ``direction +
+        angle``; with ``planes="normal"`` a plane containing the surface normal
+        at the surface point closest to ``point`` (a normal section: it stays
+        on an overhanging or steep surface where a vertical plane cuts it
+        obliquely), the directions measured in the tangent plane there from
+        global +x projected on it, counter-clockwise about the normal
+        (``Surface.frame_at``). The plane's segments are chained into
+        polylines, the polyline passing nearest ``point`` is kept and oriented
+        so that its tangent there runs along the plane's direction. An open
+        section runs from boundary to boundary; a closed one is cut open at its
+        vertex farthest from ``point``. Where three or more section pieces meet
+        (a non-manifold or folded mesh), the pieces are kept apart.
 
         Parameters
         ----------
@@ -178,7 +186,9 @@ class Curve:
         angle : float, optional
             Angle between the two planes [deg], in (0, 180).
         direction : float, optional
-            Heading of the first plane from global +x [deg].
+            Heading of the first plane [deg].
+        planes : "vertical" or "normal", optional
+            Vertical planes, or planes through the surface normal.
 
         Returns
         -------
@@ -189,7 +199,7 @@ class Curve:
         ------
         GridError
             If ``angle`` is not in (0, 180), ``point`` is not a finite
-            point, or a plane misses the surface.
+            point, ``planes`` is unknown, or a plane misses the surface.
         """
         who = "Curve.plane_sections"
         p = finite_array(point, "point", who)
@@ -200,10 +210,21 @@ class Curve:
             raise GridError(f"{who}: angle must lie in (0, 180) degrees, got {angle}")
         if not math.isfinite(direction):
             raise GridError(f"{who}: direction must be finite, got {direction}")
-        first, second = (
-            cls(vertical_section(surface, p, heading, who)) for heading in (direction, direction + angle)
-        )
-        return first, second
+        if planes not in PLANES:
+            raise GridError(f"{who}: planes must be one of {PLANES}, got {planes!r}")
+        headings = (direction, direction + angle)
+        if planes == "vertical":
+            return tuple(cls(vertical_section(surface, p, heading, who)) for heading in headings)
+        origin, normal, x_axis, y_axis = surface.frame_at(p)
+        out = []
+        for heading in headings:
+            rad = math.radians(heading)
+            try:
+                out.append(cls(section(surface, origin, math.cos(rad) * x_axis + math.sin(rad) * y_axis, normal)))
+            except ValueError:
+                raise GridError(f"{who}: the normal plane at {heading:g} deg through {origin.tolist()} misses "
+                                "the surface") from None
+        return tuple(out)
 
     # ------------------------------------------------------------------ queries
 

@@ -1,4 +1,5 @@
-"""Plane sections of a surface as base curves: the mesh cut by a vertical plane, chained."""
+"""Plane sections of a surface as base curves: the mesh cut by a plane (vertical, or through the
+surface normal at a point), chained."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from ..errors import GridError
 from ..geometry.distance import point_segment_distance
 from ..geometry.merging import merge_close
 
-__all__ = ["vertical_section"]
+__all__ = ["section", "vertical_section"]
 
 _WELD_REL = 1e-9  # plane-section endpoints closer than this fraction of the surface diagonal are one node
 
@@ -20,11 +21,24 @@ def vertical_section(surface, point: np.ndarray, heading: float, who: str) -> np
     """The section polyline (K, 3) of the vertical plane at `heading` degrees through point."""
     rad = math.radians(heading)
     along = np.array([math.cos(rad), math.sin(rad), 0.0])
-    segments = trimesh.intersections.mesh_plane(surface.mesh, np.array([-along[1], along[0], 0.0]), point)
-    if len(segments) == 0:
+    try:
+        return section(surface, point, along, np.array([0.0, 0.0, 1.0]))
+    except ValueError:
         raise GridError(
             f"{who}: the vertical plane at {heading:g} deg through {point.tolist()} misses the surface"
-        )
+        ) from None
+
+
+def section(surface, point: np.ndarray, along: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """The section polyline (K, 3) of the plane through `point` spanned by the directions `along`
+    and `up` (unit (3,) vectors, not parallel): the piece passing nearest `point`, oriented so that
+    it runs along `along` there; a closed one cut open at its vertex farthest from `point`.
+    Raises ValueError where the plane misses the surface."""
+    plane_normal = np.cross(along, up)
+    plane_normal /= np.linalg.norm(plane_normal)
+    segments = trimesh.intersections.mesh_plane(surface.mesh, plane_normal, point)
+    if len(segments) == 0:
+        raise ValueError("the plane misses the surface")
     chains = _chains(np.asarray(segments, dtype=np.float64) - surface.origin, _WELD_REL * surface.diagonal)
     chains = [c + surface.origin for c in chains]
     gaps = [point_segment_distance(point, c[:-1], c[1:]) for c in chains]

@@ -71,8 +71,8 @@ def cbpm(
         Specified rod length [m].
     curves : (Curve, Curve) or ((K, 3), (K, 3)), optional
         Base curves B1 (lattice direction i) and B2 (direction j); pulled onto the surface. Default:
-        two perpendicular plane sections through the point farthest from the boundary, at the
-        heading where the shorter of them is longest (``warpgrid.methods.defaults.default_curves``).
+        two perpendicular normal plane sections through the point farthest from the boundary, along
+        its principal directions of curvature (``warpgrid.methods.defaults.default_curves``).
     triangulate : bool
         Split every quad into two triangles.
     diagonal : "consistent" or "shorter"

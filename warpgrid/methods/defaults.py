@@ -1,8 +1,9 @@
 """The defaults a method takes when the user names no start: PBPM's centre point, CBPM's base curves.
 
 Both look for where a lattice can grow farthest before it meets the boundary (or itself): the
-centre is the surface point farthest from the boundary, and the base curves are the two plane
-sections through it that stay longest on the surface.
+centre is the surface point farthest from the boundary, and the base curves are the two normal
+plane sections through it along its principal directions of curvature (or, where none stands out,
+those that stay longest on the surface).
 """
 
 from __future__ import annotations
@@ -12,10 +13,20 @@ import numpy as np
 from ..curve import Curve
 from ..errors import GridError
 
-__all__ = ["default_centre", "default_curves", "SECTION_HEADINGS"]
+__all__ = ["ANISOTROPY", "default_centre", "default_curves", "principal_heading", "SECTION_HEADINGS"]
 
 SECTION_HEADINGS = 12
-"""Headings tried for the default plane sections, evenly over 180 degrees."""
+"""Headings tried for the default plane sections where no principal direction stands out, evenly
+over 180 degrees."""
+
+ANISOTROPY = 0.2
+"""The principal curvatures must differ by this share of the larger for their directions to set the
+default base curves."""
+
+FIT_RADIUS = 0.1
+"""Share of the surface's diagonal: the vertices this near the centre fit its curvature."""
+
+FIT_MIN_VERTICES = 12
 
 _TIE = 1e-3
 """Vertices within this fraction of the largest distance to the boundary tie; the one nearest the
@@ -43,16 +54,25 @@ def default_centre(surface) -> np.ndarray:
     return x[best].copy()
 
 
-def default_curves(surface, *, angle: float = 90.0) -> tuple[Curve, Curve]:
-    """The default base curves of CBPM: two vertical plane sections ``angle`` degrees apart through
-    :func:`default_centre`, at the heading (of :data:`SECTION_HEADINGS` tried) whose shorter
-    section is longest: both curves then cross the surface where it is widest, and their four
-    quadrants reach far before they meet the boundary."""
-    point = default_centre(surface)
+def default_curves(surface, point=None, *, angle: float = 90.0) -> tuple[Curve, Curve]:
+    """The default base curves of CBPM: two normal plane sections (planes through the surface
+    normal, ``Curve.plane_sections(planes="normal")``) ``angle`` degrees apart through ``point``
+    (default :func:`default_centre`).
+
+    The first runs along a principal direction of curvature there (:func:`principal_heading`):
+    lines of curvature are where a quad net stays nearest to square, and the sections are then
+    the surface's symmetry planes on a symmetric shape. Where the curvature is nearly the same in
+    every direction (a sphere's cap, a plane), the heading (of :data:`SECTION_HEADINGS` tried)
+    whose shorter section is longest: both curves then cross the surface where it is widest.
+    Normal sections stay on a steep or overhanging surface, where a vertical plane cuts it
+    obliquely (on a height field's top the two are the same)."""
+    point = default_centre(surface) if point is None else np.asarray(point, dtype=np.float64)
+    heading = principal_heading(surface, point)
+    headings = [heading] if heading is not None else np.arange(SECTION_HEADINGS) * (180.0 / SECTION_HEADINGS)
     best, best_length = None, -1.0
-    for heading in np.arange(SECTION_HEADINGS) * (180.0 / SECTION_HEADINGS):
+    for h in headings:
         try:
-            pair = Curve.plane_sections(surface, point, angle=angle, direction=float(heading))
+            pair = Curve.plane_sections(surface, point, angle=angle, direction=float(h), planes="normal")
         except GridError:
             continue
         length = min(c.length for c in pair)
@@ -62,3 +82,28 @@ def default_curves(surface, *, angle: float = 90.0) -> tuple[Curve, Curve]:
         raise GridError(f"cbpm: no plane section through the default centre {point.tolist()} meets the surface; "
                         "give curves=(B1, B2)")
     return best
+
+
+def principal_heading(surface, point) -> float | None:
+    """The heading [degrees, in [0, 90)] of a principal direction of curvature at the surface
+    point closest to ``point``, measured in its tangent frame (``Surface.frame_at``: from global +x
+    projected on the tangent plane, counter-clockwise about the normal); None where the two
+    principal curvatures differ by less than :data:`ANISOTROPY` of the larger (no direction
+    stands out).
+
+    The surface near the point, the mesh vertices within :data:`FIT_RADIUS` of the surface's
+    diagonal, is fitted by a quadric height w = a u^2 + 2 b u v + c v^2 + d u + e v + f over its
+    tangent plane; the principal directions are the eigenvectors of [[a, b], [b, c]]."""
+    origin, normal, x_axis, y_axis = surface.frame_at(point)
+    d = surface.vertices - origin
+    near = np.linalg.norm(d, axis=1) < FIT_RADIUS * surface.diagonal
+    if np.count_nonzero(near) < FIT_MIN_VERTICES:
+        near = np.argsort(np.linalg.norm(d, axis=1))[:FIT_MIN_VERTICES]
+    u, v, w = d[near] @ x_axis, d[near] @ y_axis, d[near] @ normal
+    terms = np.stack([u * u, 2.0 * u * v, v * v, u, v, np.ones_like(u)], axis=1)
+    a, b, c = np.linalg.lstsq(terms, w, rcond=None)[0][:3]
+    k, vectors = np.linalg.eigh(np.array([[a, b], [b, c]]))
+    if abs(k[1] - k[0]) <= ANISOTROPY * max(abs(k[0]), abs(k[1])) or not np.any(k):
+        return None
+    first = vectors[:, 0]
+    return float(round(float(np.degrees(np.arctan2(first[1], first[0]))), 6) % 90.0)  # 89.9999999 is 0
