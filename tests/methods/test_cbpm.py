@@ -139,7 +139,7 @@ def test_bad_input_gets_a_clear_error(plane):
 def test_a_quad_that_would_fold_stops_its_branch_and_says_so(plane):
     # a 60-degree rhombus has 60-degree corners: with a fold angle of 70 every quad "folds"
     with pytest.warns(wg.GrowthWarning, match="would fold"):
-        grid = wg.cbpm(plane, 2.0, curves=(line(0), line(60)), fold_angle=70.0, trim=False)
+        grid = wg.cbpm(plane, 2.0, curves=(line(0), line(60)), fold_angle=70.0, trim=False, patches=1)
     folds = [s for s in grid.meta["stops"] if s["reason"] == "fold"]
     assert folds and all(s["angle"] < 70.0 for s in folds)
     assert len(grid.faces) == 0  # no quad survives: only the base curves remain

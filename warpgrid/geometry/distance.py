@@ -16,6 +16,7 @@ import numpy as np
 __all__ = [
     "SegmentIndex",
     "loop_segments",
+    "near_any",
     "near_segment_distance",
     "nearest_on_segments",
     "point_segment_distance",
@@ -36,6 +37,18 @@ def loop_segments(loop) -> np.ndarray:
     last back to the first."""
     x = np.asarray(loop, dtype=np.float64)
     return np.stack([x, np.roll(x, -1, axis=0)], axis=1)
+
+
+def near_any(points, targets, radius: float) -> np.ndarray:
+    """(N,) bool: which ``points`` (N, 3) lie closer than ``radius`` [m] to some of ``targets``
+    (T, 3), all pairs measured in blocks of 256 targets (memory N x 256)."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    targets = np.asarray(targets, dtype=np.float64).reshape(-1, 3)
+    out = np.zeros(len(points), dtype=bool)
+    for start in range(0, len(targets), 256):
+        block = targets[start:start + 256]
+        out |= (np.linalg.norm(points[:, None] - block[None], axis=2) < radius).any(axis=1)
+    return out
 
 
 def point_segment_distance(points, a, b) -> np.ndarray:

@@ -20,16 +20,23 @@ import math
 import numpy as np
 
 from ..boundary import inside
+from ..geometry.distance import near_any
+from ..geometry.merging import connected_components
 from ..grid import Grid
 from .fronts import surface_normals
 
-__all__ = ["SEAM_ROUND", "close_seams", "seam_report"]
+__all__ = ["SEAM_ROUND", "SEAM_WIDTH", "close_seams", "gap_report", "seam_report"]
 
 SEAM_ROUND = -2
 """``Grid.rounds`` of the nodes a seam adds (trimming's nodes have -1)."""
 
 SITE_REACH = 3.0
 """Times R: the grid's free edges this near a meeting site belong to its seam's front."""
+
+SEAM_WIDTH = 1.75
+"""Times R: a seam's new node lies at most this far from the grid grown before it, so a seam is a
+band: a gap up to 3.5 R wide closes (three or four rows of triangles); the middle of a wider one
+stays open and is reported (``meta["seam_gaps"]``) rather than filled with poor triangles."""
 
 CLOSE_ANGLE = 80.0
 """Degrees: a front corner sharper than this is closed by one triangle across it."""
@@ -79,17 +86,38 @@ def close_seams(grid: Grid, surface, truth, sites: np.ndarray) -> Grid:
     Grid
         The grid with the seams' nodes (``rounds`` ``SEAM_ROUND``, lattice coordinates of the
         nearest old node), rods (rest R) and ``seam_faces``; ``meta["seams"]`` from
-        :func:`seam_report`. ``grid`` itself when there is nothing to close.
+        :func:`seam_report`, ``meta["seam_gaps"]`` the places a seam would have reached farther
+        than ``SEAM_WIDTH R`` from the grid (:func:`gap_report`; empty when every gap closed).
+        ``grid`` itself when there is nothing to close.
     """
     sites = np.asarray(sites, dtype=np.float64).reshape(-1, 3)
     if not len(sites) or not len(grid.faces):
         return grid
     front = _Front(grid, surface, truth, sites)
     front.advance()
-    if not front.faces:
-        return grid
-    front.relax()
-    return front.grid()
+    gaps = gap_report(np.array(front.refused).reshape(-1, 3), grid.R)
+    out = grid
+    if front.faces:
+        front.relax()
+        out = front.grid()
+    out.meta["seam_gaps"] = gaps
+    return out
+
+
+def gap_report(points: np.ndarray, R: float) -> list[dict]:
+    """The gaps a seam left open: ``points`` (P, 3) [m], where it would have put nodes farther than
+    ``SEAM_WIDTH R`` from the grid, grouped (points within 2 R are one gap); per gap its ``centre``
+    and ``extent`` [m] and how many ``places`` it holds."""
+    if not len(points):
+        return []
+    close = np.linalg.norm(points[:, None] - points[None], axis=2) < 2.0 * R
+    label = connected_components(len(points), np.argwhere(np.triu(close, 1)))
+    out = []
+    for c in np.unique(label):
+        x = points[label == c]
+        out.append({"centre": [float(v) for v in x.mean(axis=0)], "extent": [float(v) for v in np.ptp(x, axis=0)],
+                    "places": int(len(x))})
+    return out
 
 
 def seam_report(grid: Grid) -> list[dict]:
@@ -131,19 +159,7 @@ def seam_report(grid: Grid) -> list[dict]:
 
 def _components(tris: np.ndarray, count: int) -> np.ndarray:
     """(T,) a label per triangle, the same for triangles connected through shared nodes."""
-    parent = np.arange(count)
-
-    def root(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for a, b, c in tris.tolist():
-        ra, rb, rc = root(a), root(b), root(c)
-        parent[rb] = ra
-        parent[rc] = ra
-    return np.array([root(a) for a in tris[:, 0].tolist()])
+    return connected_components(count, np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]]]))[tris[:, 0]]
 
 
 def _rows_in(rows: np.ndarray, wanted: np.ndarray) -> np.ndarray:
@@ -167,7 +183,7 @@ class _Front:
             self.out.setdefault(a, set()).add(b)
             self.into.setdefault(b, set()).add(a)
         vertices = np.array(sorted(self.out), dtype=np.int64)
-        near = _near_any(grid.nodes[vertices], sites, SITE_REACH * self.R) if len(vertices) else vertices
+        near = near_any(grid.nodes[vertices], sites, SITE_REACH * self.R) if len(vertices) else vertices
         self.active = set(vertices[near].tolist())
         self.normal = dict(zip(vertices.tolist(), surface_normals(surface, grid.nodes[vertices]))) if len(
             vertices) else {}
@@ -175,6 +191,12 @@ class _Front:
         self.cells: dict[tuple, set] = {}
         for v in self.out:
             self._index(v)
+        # the grid's nodes a seam node may lean on (its width is measured from them)
+        self.old_cells: dict[tuple, list] = {}
+        reach = (SITE_REACH + SEAM_WIDTH) * self.R
+        for v in np.flatnonzero(near_any(grid.nodes, sites, reach)).tolist():
+            self.old_cells.setdefault(self._key(grid.nodes[v]), []).append(v)
+        self.refused: list[np.ndarray] = []  # where a node would lie farther than SEAM_WIDTH R from the grid
         self.faces: list[tuple[int, int, int]] = []
         self.version: dict[int, int] = {}
         self.heap: list = []
@@ -189,15 +211,12 @@ class _Front:
 
     def _nearby(self, p, radius: float) -> list[int]:
         """Front nodes within ``radius`` (<= cell) of p."""
-        k = self._key(p)
-        out = []
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for dz in (-1, 0, 1):
-                    for v in self.cells.get((k[0] + dx, k[1] + dy, k[2] + dz), ()):
-                        if (self.out.get(v) or self.into.get(v)) and np.linalg.norm(self.x[v] - p) < radius:
-                            out.append(v)
-        return out
+        return [v for v in _around(self.cells, self._key(p))
+                if (self.out.get(v) or self.into.get(v)) and np.linalg.norm(self.x[v] - p) < radius]
+
+    def _near_old(self, p, radius: float) -> bool:
+        """Whether a node of the grid grown before the seam lies within ``radius`` (<= cell) of p."""
+        return any(np.linalg.norm(self.grid0.nodes[v] - p) < radius for v in _around(self.old_cells, self._key(p)))
 
     def _corner(self, v: int):
         """(u, w) of a front node with one edge in and one out, else None."""
@@ -288,6 +307,10 @@ class _Front:
         if beyond and self.truth.distance_to_boundary(p[None])[0] > OUTSIDE * self.R:
             return None
         if self._nearby(p, MIN_SPACING * self.R):
+            return None
+        if not self._near_old(p, SEAM_WIDTH * self.R):
+            if not beyond:  # beyond the boundary the trimming cuts the grid anyway
+                self.refused.append(p)
             return None
         i = len(self.x)
         self.x.append(p)
@@ -426,6 +449,14 @@ class _Front:
         return out
 
 
+def _around(cells: dict, key: tuple):
+    """The ids in the 27 cells of ``cells`` (cell key -> ids) around cell ``key``."""
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                yield from cells.get((key[0] + dx, key[1] + dy, key[2] + dz), ())
+
+
 def _free_edges(faces: np.ndarray, count: int) -> np.ndarray:
     """(E, 2) the half-edges a -> b of ``faces`` whose twin b -> a is in no face: the grid's free
     edges, the face on their left."""
@@ -440,15 +471,6 @@ def _face_sides(tris: np.ndarray) -> np.ndarray:
     """(E, 2) the distinct sides of triangles ``tris``, as sorted pairs."""
     sides = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
     return np.unique(np.sort(sides, axis=1), axis=0)
-
-
-def _near_any(points: np.ndarray, sites: np.ndarray, radius: float) -> np.ndarray:
-    """(P,) bool: which points lie within ``radius`` of some site (in blocks, to bound memory)."""
-    out = np.zeros(len(points), dtype=bool)
-    for start in range(0, len(sites), 256):
-        block = sites[start:start + 256]
-        out |= (np.linalg.norm(points[:, None] - block[None], axis=2) < radius).any(axis=1)
-    return out
 
 
 def _turned(x: np.ndarray, tris: np.ndarray, normals: np.ndarray) -> np.ndarray:

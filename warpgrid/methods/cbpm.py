@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..checks import positive
+from ..checks import integer, positive
 from ..curve import Curve, crossing
 from ..errors import GrowthWarning
+from ..geometry.distance import near_any
 from ..grid import Grid
 from ..growth import (
     NODE_FIXED,
@@ -33,6 +34,7 @@ from ..growth import (
 from ..sizing import as_schedule
 from ..surface import Surface
 from .defaults import default_curves
+from .patches import MAX_PATCHES, PATCH_MEET, gap_sites, next_crossing, patch_frontier
 from .run import GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["cbpm", "DIAGONALS"]
@@ -60,6 +62,7 @@ def cbpm(
     merge: float = 0.3,
     extension: float = 3.0,
     holes: str = "auto",
+    patches: int = MAX_PATCHES,
     progress: Callable[[dict], None] | None = None,
 ):
     """Grow a quad (or triangulated) grid on `surface` from two crossing base curves.
@@ -93,12 +96,18 @@ def cbpm(
         As for ``pbpm``: grow on the surface extended beyond its boundary (by ``extension * R``
         divided by the sine of the base curves' angle, so the quadrants' parallelograms reach the
         far corners), with the base curves continued onto it, then cut at the true boundary.
+    patches : int
+        The most patches grown (1: the paper's single crossing). Where the first patch leaves a
+        place of the true surface uncovered with room for a patch of its own (behind an oculus),
+        another grows from a crossing there, from the default base curves through it
+        (``warpgrid.methods.patches``); ``meta["patches"]`` lists their crossings.
 
     Notes
     -----
     Where the growth meets another part of the grid (quadrants growing round a hole from both
-    sides), the meeting nodes stop and a seam closes the gap (``meta["seams"]``, ``seam_faces``;
-    stops with reason "seam").
+    sides, a shrinking section, a second patch meeting the first), the meeting nodes stop and a
+    seam closes the gap (``meta["seams"]``, ``seam_faces``; stops with reason "seam"); a gap too
+    wide for a seam is listed in ``meta["seam_gaps"]``.
 
     Returns
     -------
@@ -110,37 +119,52 @@ def cbpm(
     if diagonal not in DIAGONALS:
         raise ValueError(f"cbpm: diagonal must be one of {DIAGONALS}, got {diagonal!r}")
     fold_angle = positive(fold_angle, "fold_angle", "cbpm")
+    patches = integer(patches, "patches", "cbpm", minimum=1)
     settings = settings or RelaxSettings(tolerance=1e-5, still=1e-6)
     schedule_i, schedule_j = as_schedule(sizing_i), as_schedule(sizing_j)
     b1, b2 = _base_curves(default_curves(surface) if curves is None else curves, surface)
     tolerance = 0.05 * R if crossing_tolerance is None else positive(crossing_tolerance, "crossing_tolerance", "cbpm")
     origin, s1, s2 = crossing(b1, b2, tolerance=tolerance)
-    grow_on = surface
+    grow_on, margin = surface, 0.0
     if trim:
         margin = _covering_margin(surface, b1, b2, s1, s2, origin, extension * R)
         grow_on = growth_surface(surface, margin, holes)
-        b1, b2 = _base_curves((b1.extended(2 * margin), b2.extended(2 * margin)), grow_on)
-        origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
     run = GrowthRun(surface, grow_on, R, QuadLattice, settings=settings, seed=seed, recorder=recorder)
-    fronts = _Fronts(run, _Factors(schedule_i, grow_on, R), _Factors(schedule_j, grow_on, R), fold_angle, progress)
-    fronts.place_base_curves(b1, b2, s1, s2, origin)
-    fronts.sign0 = _orientation(b1, b2, s1, s2, grow_on, origin)
-    while max_fronts is None or fronts.k < max_fronts + 1:
-        if not fronts.grow():
+    fronts = _Fronts(run, schedule_i, schedule_j, fold_angle, progress)
+    crossings = []
+    while True:
+        if trim:
+            b1, b2 = _base_curves((b1.extended(2 * margin), b2.extended(2 * margin)), grow_on)
+            origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
+        fronts.start_patch(b1, b2, s1, s2, origin)
+        crossings.append(origin)
+        while max_fronts is None or fronts.k < max_fronts + 1:
+            if not fronts.grow():
+                break
+        if len(crossings) == patches:
             break
+        nodes, faces = fronts.quads()
+        point = next_crossing(surface, nodes, faces, R, crossings)
+        if point is None:
+            break
+        b1, b2 = _base_curves(default_curves(surface, point), surface)
+        origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=point)
+    if len(crossings) > 1:
+        fronts.sites.append(gap_sites(surface, fronts.patch_quads(), R))
 
     stops = fronts.stops
     meta = {
         "method": "cbpm",
         "R": R,
         "seed": int(seed),
-        "origin": [float(v) for v in origin],
+        "origin": [float(v) for v in crossings[0]],
         "triangulate": bool(triangulate),
         "diagonal": diagonal,
         "sizing_i": schedule_i.kind,
         "sizing_j": schedule_j.kind,
-        "base_points": {f"{'ij'[a]}{'-' if s < 0 else '+'}": n for (a, s), n in fronts.base_counts.items()},
+        "base_points": fronts.base_points,
         "fronts": fronts.info,
+        "patches": [{"origin": [float(v) for v in c]} for c in crossings],
         "stops": stops,
         "folds": [s for s in stops if s["reason"] == "fold"],
         "iterations": int(sum(r["iterations"] for r in fronts.info)),
@@ -162,87 +186,192 @@ def cbpm(
 
 
 @dataclass
-class _Fronts:
-    """The anti-diagonal fronts |i| + |j| = k of one CBPM run, over all four quadrants."""
+class _Patch:
+    """One crossing's quad net: its lattice coordinates are (i, j) + ``offset``, apart from every
+    other patch's, so no rod or face joins two patches; ``others`` are the earlier patches' nodes
+    its fronts can meet (``patches.patch_frontier``), at ``others_x`` (local frame)."""
 
-    run: GrowthRun
+    index: int
+    offset: np.ndarray
     factor_i: _Factors
     factor_j: _Factors
+    others: np.ndarray
+    others_x: np.ndarray
+
+
+@dataclass
+class _Fronts:
+    """The anti-diagonal fronts |i| + |j| = k of one CBPM run, over all four quadrants of each
+    patch in turn."""
+
+    run: GrowthRun
+    schedule_i: object
+    schedule_j: object
     fold_angle: float
     progress: Callable[[dict], None] | None
+    patch: _Patch | None = None
     k: int = 1
     sign0: float = 1.0
     stops: list = field(default_factory=list)
     info: list = field(default_factory=list)
-    base_counts: dict = field(default_factory=dict)
+    base_points: dict = field(default_factory=dict)
     sites: list = field(default_factory=list)  # (M, 3) world positions of nodes stopped where fronts met
+    patch_starts: list = field(default_factory=list)  # the first node id of each patch
 
     def rod_rest(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Rest lengths of the rods between lattice nodes a and b, both (P, 2) (eq. 17): a rod
-        along B1 (i changes) takes k_i of its column max(|i|), a rod along B2 k_j of its row."""
+        """Rest lengths of the rods between lattice nodes a and b of the patch, both (P, 2) (eq. 17):
+        a rod along B1 (i changes) takes k_i of its column max(|i|), a rod along B2 k_j of its row."""
+        a, b = a - self.patch.offset, b - self.patch.offset
         along_i = a[:, 0] != b[:, 0]
         column = np.maximum(np.abs(a[:, 0]), np.abs(b[:, 0]))
         row = np.maximum(np.abs(a[:, 1]), np.abs(b[:, 1]))
-        k_i = self.factor_i.table(int(column.max(initial=0)))
-        k_j = self.factor_j.table(int(row.max(initial=0)))
+        k_i = self.patch.factor_i.table(int(column.max(initial=0)))
+        k_j = self.patch.factor_j.table(int(row.max(initial=0)))
         return self.run.R * np.where(along_i, k_i[column], k_j[row])
 
-    def place_base_curves(self, b1, b2, s1, s2, origin):
-        """Fix the crossing O and the nodes along both base curves, divided at chords k_n R."""
-        run = self.run
-        centre = run.growth.add(np.zeros((1, 2)), 0, self.rod_rest)
-        run.growth.place(centre, run.surface.to_local(origin[None]), NODE_FIXED)
-        for axis, curve, s, factor in ((0, b1, s1, self.factor_i), (1, b2, s2, self.factor_j)):
+    def start_patch(self, b1, b2, s1, s2, origin):
+        """Begin a patch at the crossing O of b1 and b2 (on the growth surface): fix O and the nodes
+        along both base curves, divided at chords k_n R. A later patch is turned like the first
+        (B2 reversed if need be, so one face orientation holds for all) and its base curves end
+        where they meet the grid grown before."""
+        run, growth = self.run, self.run.growth
+        sign = _orientation(b1, b2, s1, s2, run.surface, origin)
+        if self.patch is not None:
+            self._drop_faceless()
+        alive = growth.alive()
+        if self.patch is None:
+            self.sign0, offset = sign, np.zeros(2, dtype=np.int64)
+        else:
+            if sign != self.sign0:
+                b2, s2 = Curve(b2.points[::-1]), b2.length - s2
+            offset = np.array([int(growth.coords[alive, 0].max()) + _reach(b1, s1, run.R) + 2, 0])
+        others = patch_frontier(growth, alive) if len(alive) else alive
+        index = 0 if self.patch is None else self.patch.index + 1
+        self.patch = _Patch(index, offset, _Factors(self.schedule_i, run.surface, run.R),
+                            _Factors(self.schedule_j, run.surface, run.R), others, growth.positions(others))
+        self.k = 1
+        self.patch_starts.append(growth.count)
+        centre = growth.add(offset[None], 0, self.rod_rest)
+        growth.place(centre, run.surface.to_local(origin[None]), NODE_FIXED)
+        for axis, curve, s, factor in ((0, b1, s1, self.patch.factor_i), (1, b2, s2, self.patch.factor_j)):
             halves = curve.split_at(s)  # each starts at O: (towards the curve's start, towards its end)
             factor.halves = [h for h in halves if h is not None]
-            for sign, half in zip((-1, 1), halves):
-                self.base_counts[(axis, sign)] = _place_base(run, half, axis, sign, factor, self.rod_rest, self.stops)
-        run.track.begin("base curves")
+            for sign_n, half in zip((-1, 1), halves):
+                name = f"{'p' + str(index + 1) + ' ' if index else ''}{'ij'[axis]}{'-' if sign_n < 0 else '+'}"
+                self.base_points[name] = self._place_base(half, axis, sign_n, factor)
+        run.track.begin("base curves" if not index else f"patch {index + 1}: base curves")
         run.track.iteration(0)
 
+    def _place_base(self, half, axis, sign, factor) -> int:
+        """Divide a half base curve from O at chords k_n R and fix its nodes, up to where it leaves
+        the surface or meets an earlier patch (a seam's site). Returns how many it placed."""
+        run, patch = self.run, self.patch
+        if half is None:
+            return 0
+        points = half.divide(lambda n: run.R * factor(n))[1:]
+        if not len(points):
+            return 0
+        placed, on = run.project(run.surface.to_local(points))
+        on = np.cumsum(~on) == 0  # up to where it leaves the surface
+        if len(patch.others):
+            met = near_any(placed, patch.others_x, PATCH_MEET * run.R) & on
+            if met.any():
+                self.sites.append(run.surface.to_world(placed[np.argmax(met)][None]))
+            on &= np.cumsum(met) == 0
+        count = int(np.argmin(on)) if not on.all() else len(on)
+        if count < len(on):
+            self.stops.append({"node": _axis_coord(axis, sign, count + 1), "front": count + 1, "reason": "off_surface",
+                               **self._patch_key()})
+        coords = np.array([_axis_coord(axis, sign, n) for n in range(1, count + 1)], dtype=np.int64).reshape(-1, 2)
+        ids = run.growth.add(coords + patch.offset, np.abs(coords).sum(axis=1), self.rod_rest)
+        run.growth.place(ids, placed[:count], NODE_FIXED)
+        return count
+
+    def _drop_faceless(self):
+        """Drop the nodes in no quad (base curve nodes past the last quadrant node): a rod line
+        the next patch would meet and the seams would fill along."""
+        growth = self.run.growth
+        alive, _, _, faces = growth.topology()
+        lone = np.ones(len(alive), dtype=bool)
+        lone[faces.ravel()] = False
+        growth.set_state(alive[lone], NODE_UNBORN)
+
+    def quads(self) -> tuple[np.ndarray, np.ndarray]:
+        """The grid grown so far: its placed nodes (world, (N, 3)) and quads ((F, 4) into them)."""
+        alive, _, _, faces = self.run.growth.topology()
+        return self.run.surface.to_world(self.run.growth.positions(alive)), faces
+
+    def patch_quads(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per patch, as :meth:`quads` (a patch's nodes are the ids made from its start on)."""
+        nodes, faces = self.quads()
+        alive = self.run.growth.alive()
+        patch = np.searchsorted(np.asarray(self.patch_starts), alive, side="right") - 1
+        return [(nodes, faces[(patch[faces] == p).all(axis=1)]) for p in range(len(self.patch_starts))]
+
+    def _patch_key(self) -> dict:
+        return {"patch": self.patch.index + 1} if self.patch.index else {}
+
+    def _stop(self, ids: np.ndarray, k: int, reason: str, **extra):
+        for c in self.run.growth.coords[ids] - self.patch.offset:
+            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": reason, **extra,
+                               **self._patch_key()})
+
     def grow(self) -> bool:
-        """Predict, relax and check front k + 1; False when no node of it can be placed."""
-        run, growth = self.run, self.run.growth
+        """Predict, relax and check front k + 1 of the patch; False when no node of it can be placed."""
+        run, growth, offset = self.run, self.run.growth, self.patch.offset
         self.k += 1
         k = self.k
-        coords = _front_coords(k)
+        coords = _front_coords(k) + offset
         stencils = growth.stencils(coords)
         complete = (stencils[:, 0, 0] >= 0) & (stencils[:, 0, 2] >= 0)
         coords, stencils = coords[complete], stencils[complete]
         if not len(coords):
             return False
         placed, on = run.project(growth.predict(stencils))
-        for c in coords[~on]:
-            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
+        for c in coords[~on] - offset:
+            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface",
+                               **self._patch_key()})
         if not on.any():
             return False
         ids = growth.add(coords[on], k, self.rod_rest)
         growth.place(ids, placed[on], NODE_FREE)
-        nearby = growth.index.get(_band_coords(k))
-        result = run.relax(ids, nearby[nearby >= 0], round_index=k, label=f"front {k}")
+        nearby = growth.index.get(_band_coords(k) + offset)
+        context = np.concatenate([nearby[nearby >= 0], self._others_near(placed[on])])
+        label = f"front {k}" if not self.patch.index else f"patch {self.patch.index + 1}: front {k}"
+        result = run.relax(ids, context, round_index=k, label=label)
         growth.set_state(ids, NODE_FIXED)
-        ids = self._stop_meeting(ids, nearby[nearby >= 0], k)
+        ids = self._stop_meeting(ids, context, k)
         dropped = self._stop_branches(ids, k)
         growth.set_state(np.array(dropped, dtype=np.int64), NODE_UNBORN)
         info = {"ring": k, "nodes": int(len(ids) - len(dropped)), "dropped": int((~on).sum() + len(dropped)),
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
                 "converged": result.converged,
-                "estimate": max(k, 2 * max(self.base_counts.values()))}
+                "estimate": max(k, 2 * max(self.base_points.values())), **self._patch_key()}
         self.info.append(info)
         if self.progress is not None:
             self.progress(dict(info, total_nodes=growth.alive_count))
         return True
 
+    def _others_near(self, x: np.ndarray) -> np.ndarray:
+        """The earlier patches' nodes within 2 R of positions x (local, (M, 3)): the new front's
+        context, so that it meets them."""
+        patch = self.patch
+        if not len(patch.others):
+            return patch.others
+        return patch.others[near_any(patch.others_x, x, 2.0 * self.run.R)]
+
     def _stop_meeting(self, ids: np.ndarray, context: np.ndarray, k: int) -> np.ndarray:
         """Stop the nodes of front k that met another part of the grid (listed in ``stops`` with
         reason "seam", their places the seam's sites); the rest of the front's ids."""
-        run, growth = self.run, self.run.growth
+        run, growth, patch = self.run, self.run.growth, self.patch
         met = meeting(growth, ids, context, run.R, run.relaxer)
+        if len(patch.others):
+            near = near_any(growth.positions(ids), patch.others_x, PATCH_MEET * run.R)
+            met = np.union1d(met, ids[near])
         if not len(met):
             return ids
         self.sites.append(run.surface.to_world(growth.positions(met)))
-        for c in growth.coords[met]:
-            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "seam"})
+        self._stop(met, k, "seam")
         growth.set_state(met, NODE_UNBORN)
         return np.setdiff1d(ids, met)
 
@@ -250,14 +379,11 @@ class _Fronts:
         """Nodes of front k whose quad folds, or that are held on the growth surface's edge: their
         branches stop there (listed in ``stops``)."""
         run = self.run
-        folded = _folded(run.growth, run.surface, ids, self.sign0, self.fold_angle)
+        folded = _folded(run.growth, run.surface, ids, self.sign0, self.fold_angle, self.patch.offset)
         for i, angle in folded:
-            c = run.growth.coords[i]
-            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "fold", "angle": angle})
+            self._stop(np.array([i]), k, "fold", angle=angle)
         pinned = pinned_at_boundary(run, ids, error=1e-3 * run.R)
-        for i in pinned:
-            c = run.growth.coords[i]
-            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
+        self._stop(pinned, k, "off_surface")
         folded = folded + [(int(i), 0.0) for i in pinned if int(i) not in {j for j, _ in folded}]
         return [i for i, _ in folded]
 
@@ -316,22 +442,9 @@ def _covering_margin(surface, b1, b2, s1, s2, origin, band: float) -> float:
     return float(max(band, max(reach) + band / 3.0))
 
 
-def _place_base(run: GrowthRun, half, axis, sign, factor, rod_rest, stops) -> int:
-    """Divide a half base curve from O at chords k_n R and fix its nodes, up to where it leaves the
-    surface. Returns how many it placed."""
-    if half is None:
-        return 0
-    points = half.divide(lambda n: run.R * factor(n))[1:]
-    if not len(points):
-        return 0
-    placed, on = run.project(run.surface.to_local(points))
-    count = int(np.argmin(on)) if not on.all() else len(on)
-    if count < len(on):
-        stops.append({"node": _axis_coord(axis, sign, count + 1), "front": count + 1, "reason": "off_surface"})
-    coords = np.array([_axis_coord(axis, sign, n) for n in range(1, count + 1)], dtype=np.int64).reshape(-1, 2)
-    ids = run.growth.add(coords, np.abs(coords).sum(axis=1), rod_rest)
-    run.growth.place(ids, placed[:count], NODE_FIXED)
-    return count
+def _reach(curve, s: float, R: float) -> int:
+    """An upper bound of the nodes a half of ``curve`` split at ``s`` holds (chords of at least R / 4)."""
+    return int(4.0 * max(s, curve.length - s) / R) + 1
 
 
 def _axis_coord(axis: int, sign: int, n: int) -> list[int]:
@@ -364,10 +477,11 @@ def _orientation(b1, b2, s1, s2, surface, origin) -> float:
     return 1.0 if turn >= 0 else -1.0
 
 
-def _folded(growth, surface, ids, sign0, fold_angle) -> list[tuple[int, float]]:
-    """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over."""
+def _folded(growth, surface, ids, sign0, fold_angle, offset) -> list[tuple[int, float]]:
+    """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over (their patch's
+    lattice coordinates start at ``offset``)."""
     c = growth.coords[ids]
-    s = np.sign(c)
+    s = np.sign(c - offset)
     step_i, step_j = s * [1, 0], s * [0, 1]
     index = growth.index
     quads = np.stack([index.get(c - s), index.get(c - step_i), ids, index.get(c - step_j)], axis=1)

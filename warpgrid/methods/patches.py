@@ -1,0 +1,109 @@
+"""Where CBPM's first crossing cannot reach: more patches, each from a crossing of its own.
+
+A quad net from one crossing covers what its four quadrants' parallelograms reach: its lattice
+lines run nearly straight (a Chebyshev net), so they cannot wrap round an oculus, and the part of
+the roof behind it stays empty. After the first patch has grown, :func:`next_crossing` finds the
+uncovered place of the true surface farthest from both the grid and the boundary; where it has
+room for a patch of its own (``PATCH_CLEARANCE R``), a second patch grows from there, from the
+default base curves through it, until its fronts meet the grid already grown; the seams then
+close the narrow gaps between the patches (``growth.seams``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..growth.seams import SEAM_WIDTH
+from ..quality.coverage import grid_offsets
+
+__all__ = ["MAX_PATCHES", "PATCH_CLEARANCE", "PATCH_MEET", "gap_sites", "next_crossing", "patch_frontier"]
+
+MAX_PATCHES = 4
+"""The most patches a CBPM run grows by default."""
+
+PATCH_CLEARANCE = 2.5
+"""Times R: an uncovered place this far from the grid and from the boundary gets a patch of its
+own; a narrower gap is left to the seams."""
+
+PATCH_MEET = 0.8
+"""Times R: a node of a new patch this close to a node of an earlier one has met it (a node inside
+a quad of side R is at most R / sqrt(2) from its nearest corner)."""
+
+COVERED = 0.5
+"""Times R: a place of the surface this near a patch's quads is under them."""
+
+SEARCH = 20.0
+"""Times R: how far the distance to the grid is measured (farther counts as this far)."""
+
+
+def next_crossing(truth, nodes: np.ndarray, faces: np.ndarray, R: float, tried: list) -> np.ndarray | None:
+    """(3,) world [m]: the vertex of the true surface farthest from the grid and from the boundary,
+    if it is at least ``PATCH_CLEARANCE R`` from both (and from every crossing in ``tried``), else
+    None.
+
+    Parameters
+    ----------
+    truth : Surface
+        The true surface.
+    nodes : (N, 3) float
+        The grid's nodes, world [m].
+    faces : (F, 4) int
+        Its quads.
+    R : float
+        The rod length [m].
+    tried : list of (3,) arrays
+        Crossings already grown from.
+    """
+    x = truth.vertices
+    room = truth.distance_to_boundary(x) if truth.boundary_loops else np.full(len(x), np.inf)
+    if len(faces):
+        tris = np.concatenate([faces[:, [0, 1, 2]], faces[:, [0, 2, 3]]])
+        normal, plane, _ = grid_offsets(x, nodes, tris, SEARCH * R, truth.device)
+        room = np.minimum(room, np.hypot(normal, plane))
+    for point in tried:
+        room = np.minimum(room, np.linalg.norm(x - point, axis=1))
+    best = int(np.argmax(room))
+    return x[best].copy() if room[best] >= PATCH_CLEARANCE * R else None
+
+
+def gap_sites(truth, patches: list, R: float) -> np.ndarray:
+    """(S, 3) world [m]: the places of the true surface between patches that a seam should close:
+    uncovered (farther than ``COVERED R`` from every patch's quads) and within ``SEAM_WIDTH R`` of
+    two or more patches. Two patches whose quadrants end short of each other (a lattice line runs
+    out of base curve nodes) leave such a gap without their fronts ever meeting. At most one site
+    per cube of side R.
+
+    Parameters
+    ----------
+    truth : Surface
+    patches : list of ((N, 3) float, (F, 4) int)
+        Each patch's nodes (world [m]) and quads.
+    R : float
+    """
+    x = truth.vertices
+    near = np.zeros(len(x), dtype=np.int64)
+    uncovered = np.ones(len(x), dtype=bool)
+    for nodes, faces in patches:
+        if not len(faces):
+            continue
+        tris = np.concatenate([faces[:, [0, 1, 2]], faces[:, [0, 2, 3]]])
+        normal, plane, _ = grid_offsets(x, nodes, tris, 2.0 * SEAM_WIDTH * R, truth.device)
+        gap = np.hypot(normal, plane)
+        uncovered &= gap > COVERED * R
+        near += gap < SEAM_WIDTH * R
+    sites = x[uncovered & (near >= 2)]
+    _, first = np.unique(np.floor(sites / R).astype(np.int64), axis=0, return_index=True)
+    return sites[np.sort(first)]
+
+
+def patch_frontier(growth, ids: np.ndarray) -> np.ndarray:
+    """The nodes of ``ids`` (placed) on the edge of their patch, with their lattice neighbours: a
+    node with fewer than four placed neighbours, and the nodes linked to one. A later patch's
+    front can meet only these (a node deeper inside lies farther than ``PATCH_MEET R`` from any
+    place outside)."""
+    ids = np.asarray(ids, dtype=np.int64)
+    link = growth.link[ids]
+    placed = (link >= 0) & (growth.state[np.maximum(link, 0)] != 0)
+    edge = ids[placed.sum(axis=1) < link.shape[1]]
+    neighbours = growth.link[edge].ravel()
+    return np.union1d(edge, neighbours[neighbours >= 0])
