@@ -53,3 +53,12 @@ def euler(surface):
 def perimeter(loop):
     """Length of the closed polyline `loop` (K, 3)."""
     return float(np.linalg.norm(np.roll(loop, -1, axis=0) - loop, axis=1).sum())
+
+
+def plane_mesh(device, size=20.0):
+    """The square z = 0 of side 2 size as a wp.Mesh (two triangles)."""
+    import warp as wp
+
+    v = np.array([[-size, -size, 0], [size, -size, 0], [size, size, 0], [-size, size, 0]], dtype=np.float32)
+    f = np.array([0, 1, 2, 0, 2, 3], dtype=np.int32)
+    return wp.Mesh(points=wp.array(v, dtype=wp.vec3, device=device), indices=wp.array(f, dtype=wp.int32, device=device))

@@ -35,8 +35,15 @@ SITE_REACH = 3.0
 
 SEAM_WIDTH = 1.75
 """Times R: a seam's new node lies at most this far from the grid grown before it, so a seam is a
-band: a gap up to 3.5 R wide closes (three or four rows of triangles); the middle of a wider one
-stays open and is reported (``meta["seam_gaps"]``) rather than filled with poor triangles."""
+band: a gap up to about 4 R wide closes (up to four rows of triangles); a wider one stays open and
+is reported (``meta["seam_gaps"]``) rather than filled with poor triangles."""
+
+GAP_ANGLE = 160.0
+"""Degrees: a seam's new node needs grid nodes on opposite sides of it, one within
+``SEAM_WIDTH R`` and one within twice that, seen from it more than this apart (along a straight
+edge of the grid they are at most 151 degrees apart), so a seam fills gaps, never a fringe along
+the grid's edge."""
+
 
 CLOSE_ANGLE = 80.0
 """Degrees: a front corner sharper than this is closed by one triangle across it."""
@@ -56,6 +63,9 @@ MIN_SPACING = 0.55
 
 MIN_ANGLE = 15.0
 """Degrees: no seam triangle has a smaller angle."""
+
+SECTOR_SLACK = 0.5
+"""Degrees: a triangle's side may lie this far outside the uncovered angle at its front corner."""
 
 LONGEST = 1.5
 """Times R: no seam rod is longer."""
@@ -86,8 +96,9 @@ def close_seams(grid: Grid, surface, truth, sites: np.ndarray) -> Grid:
     Grid
         The grid with the seams' nodes (``rounds`` ``SEAM_ROUND``, lattice coordinates of the
         nearest old node), rods (rest R) and ``seam_faces``; ``meta["seams"]`` from
-        :func:`seam_report`, ``meta["seam_gaps"]`` the places a seam would have reached farther
-        than ``SEAM_WIDTH R`` from the grid (:func:`gap_report`; empty when every gap closed).
+        :func:`seam_report`, ``meta["seam_gaps"]`` the places on the true surface where a seam
+        would have put a node outside every gap narrow enough to close (:func:`gap_report`; empty
+        when every gap closed).
         ``grid`` itself when there is nothing to close.
     """
     sites = np.asarray(sites, dtype=np.float64).reshape(-1, 3)
@@ -105,8 +116,8 @@ def close_seams(grid: Grid, surface, truth, sites: np.ndarray) -> Grid:
 
 
 def gap_report(points: np.ndarray, R: float) -> list[dict]:
-    """The gaps a seam left open: ``points`` (P, 3) [m], where it would have put nodes farther than
-    ``SEAM_WIDTH R`` from the grid, grouped (points within 2 R are one gap); per gap its ``centre``
+    """The gaps a seam left open: ``points`` (P, 3) [m], where it would have put nodes outside every
+    gap narrow enough to close, grouped (points within 2 R are one gap); per gap its ``centre``
     and ``extent`` [m] and how many ``places`` it holds."""
     if not len(points):
         return []
@@ -191,12 +202,15 @@ class _Front:
         self.cells: dict[tuple, set] = {}
         for v in self.out:
             self._index(v)
-        # the grid's nodes a seam node may lean on (its width is measured from them)
+        # the grid's nodes a seam node may lean on (those of its faces), in cells of the reach of
+        # the gap test
+        self.old_cell = 2.0 * SEAM_WIDTH * self.R
         self.old_cells: dict[tuple, list] = {}
-        reach = (SITE_REACH + SEAM_WIDTH) * self.R
-        for v in np.flatnonzero(near_any(grid.nodes, sites, reach)).tolist():
-            self.old_cells.setdefault(self._key(grid.nodes[v]), []).append(v)
-        self.refused: list[np.ndarray] = []  # where a node would lie farther than SEAM_WIDTH R from the grid
+        on_faces = np.unique(grid.faces)
+        reach = (SITE_REACH + 2.0 * SEAM_WIDTH) * self.R
+        for v in on_faces[near_any(grid.nodes[on_faces], sites, reach)].tolist():
+            self.old_cells.setdefault(_cell(grid.nodes[v], self.old_cell), []).append(v)
+        self.refused: list[np.ndarray] = []  # where a node would lie outside every gap (on the true surface)
         self.faces: list[tuple[int, int, int]] = []
         self.version: dict[int, int] = {}
         self.heap: list = []
@@ -204,7 +218,7 @@ class _Front:
     # ---- bookkeeping ---------------------------------------------------------------------------
 
     def _key(self, p) -> tuple:
-        return tuple(np.floor(np.asarray(p) / self.cell).astype(int).tolist())
+        return _cell(p, self.cell)
 
     def _index(self, v: int):
         self.cells.setdefault(self._key(self.x[v]), set()).add(v)
@@ -214,9 +228,20 @@ class _Front:
         return [v for v in _around(self.cells, self._key(p))
                 if (self.out.get(v) or self.into.get(v)) and np.linalg.norm(self.x[v] - p) < radius]
 
-    def _near_old(self, p, radius: float) -> bool:
-        """Whether a node of the grid grown before the seam lies within ``radius`` (<= cell) of p."""
-        return any(np.linalg.norm(self.grid0.nodes[v] - p) < radius for v in _around(self.old_cells, self._key(p)))
+    def _in_gap(self, p, normal) -> bool:
+        """Whether p lies in a gap of the grid: grid nodes on opposite sides of it (``GAP_ANGLE``
+        in the tangent plane of ``normal``), one within ``SEAM_WIDTH R``, the other within twice
+        that."""
+        ids = np.array(list(_around(self.old_cells, _cell(p, self.old_cell))), dtype=np.int64)
+        d = self.grid0.nodes[ids] - p
+        d -= np.outer(d @ normal, normal)
+        length = np.linalg.norm(d, axis=1)
+        near, reach = length < SEAM_WIDTH * self.R, (length < 2.0 * SEAM_WIDTH * self.R) & (length > 0.0)
+        if not near.any():
+            return False
+        u = d[reach] / length[reach, None]
+        cos = (d[near] / np.maximum(length[near, None], 1e-300)) @ u.T
+        return bool((cos < np.cos(np.radians(GAP_ANGLE))).any())
 
     def _corner(self, v: int):
         """(u, w) of a front node with one edge in and one out, else None."""
@@ -308,13 +333,14 @@ class _Front:
             return None
         if self._nearby(p, MIN_SPACING * self.R):
             return None
-        if not self._near_old(p, SEAM_WIDTH * self.R):
+        normal = surface_normals(self.surface, p[None])[0]
+        if not self._in_gap(p, normal):
             if not beyond:  # beyond the boundary the trimming cuts the grid anyway
                 self.refused.append(p)
             return None
         i = len(self.x)
         self.x.append(p)
-        self.normal[i] = surface_normals(self.surface, p[None])[0]
+        self.normal[i] = normal
         self.active.add(i)
         return i
 
@@ -350,8 +376,8 @@ class _Front:
 
     def _valid(self, tri) -> bool:
         """A triangle is valid if it turns with the surface normal, has no angle under
-        ``MIN_ANGLE``, no side over ``LONGEST R``, and neither crosses a front edge nor covers a
-        front node."""
+        ``MIN_ANGLE``, no side over ``LONGEST R``, lies in the uncovered angle at each of its
+        corners on the front, and neither crosses a front edge nor covers a front node."""
         p = np.array([self.x[i] for i in tri])
         n = sum(self.normal[i] for i in tri if i in self.normal)
         sides = np.roll(p, -1, axis=0) - p
@@ -363,7 +389,25 @@ class _Front:
             cos = a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-300)
             if math.degrees(math.acos(min(1.0, max(-1.0, cos)))) < MIN_ANGLE:
                 return False
+        if not all(self._in_sector(tri[k], tri[k - 1], tri[(k + 1) % 3]) for k in range(3)):
+            return False
         return not self._blocked(tri, p, n / max(np.linalg.norm(n), 1e-300))
+
+    def _in_sector(self, v: int, a: int, b: int) -> bool:
+        """Whether the sides v-a and v-b of a triangle at front corner v lie in its uncovered
+        angle (from the outgoing front edge, clockwise to the incoming one): a triangle reaching
+        past a front edge at one of its own corners crosses no front edge, but covers what is
+        covered already."""
+        corner = self._corner(v)
+        if corner is None:
+            return True
+        u, w = corner
+        opening = self._angle(u, v, w)
+        for q in (a, b):
+            turn = 0.0 if q == w else self._angle(q, v, w)
+            if SECTOR_SLACK < turn < 360.0 - SECTOR_SLACK and turn > opening + SECTOR_SLACK:
+                return False
+        return True
 
     def _blocked(self, tri, p: np.ndarray, n: np.ndarray) -> bool:
         """A front edge crosses a side of the triangle, or a front node lies inside it (in the
@@ -447,6 +491,11 @@ class _Front:
                    method=g.method, meta=dict(g.meta), seam_faces=np.concatenate([g.seam_faces, tris]))
         out.meta["seams"] = seam_report(out)
         return out
+
+
+def _cell(p, size: float) -> tuple:
+    """The key of the cube of side ``size`` holding point p."""
+    return tuple(np.floor(np.asarray(p) / size).astype(int).tolist())
 
 
 def _around(cells: dict, key: tuple):

@@ -118,11 +118,13 @@ class GrowthRun:
 
     def finish(self, grid: Grid, *, trim: bool, merge: float) -> Grid:
         """Trim `grid` at the true boundary (if asked), describe its seams in ``meta["seams"]``
-        (``growth.seam_report``) and record it as the last time code."""
+        (``growth.seam_report``; ``meta["seam_gaps"]`` the gaps left open, empty where none) and
+        record it as the last time code."""
         if trim:
             start = time.perf_counter()
             grid = trim_grid(grid, self.truth, merge=merge)
             grid.meta["trim_seconds"] = time.perf_counter() - start
         grid.meta["seams"] = seam_report(grid)
+        grid.meta.setdefault("seam_gaps", [])
         self.track.finish(grid)
         return grid

@@ -1,0 +1,73 @@
+"""Where a front meets another part of the grid (growth.fronts.meeting): two rows of a quad lattice
+far apart in the lattice but close on the surface, relaxed by the real kernels."""
+
+import numpy as np
+import pytest
+from meshes import plane_mesh
+
+from warpgrid.growth import NODE_FIXED, NODE_FREE, Growth, QuadLattice, Relaxer, RelaxSettings, meeting
+
+R = 1.0
+
+
+def two_rows(device, gap: float, far: int = 10, movers_in_both: bool = False):
+    """Row A, lattice (0..5, 0), fixed at y = 0; row B, lattice (0..5, far), new and free at
+    y = gap (times R), both along x at spacing R; B (and A too with ``movers_in_both``) relaxed."""
+    growth = Growth(QuadLattice, device=device, capacity=16)
+    x = np.zeros((6, 3))
+    x[:, 0] = np.arange(6) * R
+    a = growth.add(np.stack([np.arange(6), np.zeros(6, int)], axis=1), 0, R)
+    growth.place(a, x, NODE_FREE if movers_in_both else NODE_FIXED)
+    b = growth.add(np.stack([np.arange(6), np.full(6, far)], axis=1), 1, R)
+    growth.place(b, x + [0.0, gap * R, 0.0], NODE_FREE)
+    relaxer = Relaxer(growth, plane_mesh(device), R, np.array([[-20, -20, -1], [20, 20, 1.0]]), RelaxSettings(),
+                      seed=0)
+    movers = np.concatenate([a, b]) if movers_in_both else b
+    relaxer.relax(movers, np.concatenate([a, b]), round_index=1)
+    return growth, relaxer, a, b
+
+
+def test_rows_far_apart_in_the_lattice_but_close_on_the_surface_meet(device):
+    growth, relaxer, a, b = two_rows(device, 0.5)
+    met = meeting(growth, b, np.concatenate([a, b]), R, relaxer)
+    np.testing.assert_array_equal(met, b)  # every new node met the old row
+    gaps = np.abs(growth.positions(b)[:, 1] - growth.positions(a)[:, 1])
+    assert gaps.max() < 0.7 * R  # the relaxation pushed them apart, but not out of reach
+
+
+def test_both_new_nodes_of_a_meeting_stop(device):
+    growth, relaxer, a, b = two_rows(device, 0.5, movers_in_both=True)
+    met = meeting(growth, np.concatenate([a, b]), np.concatenate([a, b]), R, relaxer)
+    np.testing.assert_array_equal(met, np.concatenate([a, b]))
+
+
+@pytest.mark.parametrize("gap", [0.9, 1.2])
+def test_rows_a_rod_apart_do_not_meet(device, gap):
+    growth, relaxer, a, b = two_rows(device, gap)
+    assert len(meeting(growth, b, np.concatenate([a, b]), R, relaxer)) == 0
+
+
+def test_nodes_near_in_the_lattice_crowd_but_do_not_meet(device):
+    """Two lattice steps apart and close on the surface is a fold (a shrinking ring), not a
+    meeting: ``find_folds`` names it, ``meeting`` leaves it."""
+    growth, relaxer, a, b = two_rows(device, 0.5, far=2)
+    assert len(meeting(growth, b, np.concatenate([a, b]), R, relaxer)) == 0
+
+
+def test_only_the_nodes_that_came_close_meet(device):
+    """Row B bent towards row A at one end: only the near end meets."""
+    growth = Growth(QuadLattice, device=device, capacity=16)
+    x = np.zeros((6, 3))
+    x[:, 0] = np.arange(6) * R
+    a = growth.add(np.stack([np.arange(6), np.zeros(6, int)], axis=1), 0, R)
+    growth.place(a, x, NODE_FIXED)
+    b = growth.add(np.stack([np.arange(6), np.full(6, 10)], axis=1), 1, R)
+    bent = x + np.stack([np.zeros(6), np.array([0.45, 0.6, 1.0, 1.5, 2.0, 2.5]) * R, np.zeros(6)], axis=1)
+    bent[:, 0] = np.cumsum(np.r_[0.0, np.sqrt(R ** 2 - np.diff(bent[:, 1]) ** 2)])  # rods of length R
+    growth.place(b, bent, NODE_FREE)
+    relaxer = Relaxer(growth, plane_mesh(device), R, np.array([[-20, -20, -1], [20, 20, 1.0]]), RelaxSettings(),
+                      seed=0)
+    relaxer.relax(b, np.concatenate([a, b]), round_index=1)
+    met = meeting(growth, b, np.concatenate([a, b]), R, relaxer)
+    assert 1 <= len(met) <= 3 and set(met.tolist()) <= set(b[:3].tolist())
+    assert b[0] in met
