@@ -394,20 +394,20 @@ class _Front:
         return not self._blocked(tri, p, n / max(np.linalg.norm(n), 1e-300))
 
     def _in_sector(self, v: int, a: int, b: int) -> bool:
-        """Whether the sides v-a and v-b of a triangle at front corner v lie in its uncovered
-        angle (from the outgoing front edge, clockwise to the incoming one): a triangle reaching
-        past a front edge at one of its own corners crosses no front edge, but covers what is
-        covered already."""
-        corner = self._corner(v)
-        if corner is None:
+        """Whether the sides v-a and v-b of a triangle at front node v lie in one uncovered angle
+        at v (from an outgoing front edge clockwise to the nearest incoming one; a node where the
+        front touches itself has several): a triangle reaching past a front edge at one of its
+        own corners crosses no front edge, but covers what is covered already."""
+        ins, outs = self.into.get(v, ()), self.out.get(v, ())
+        if not ins or not outs:
             return True
-        u, w = corner
-        opening = self._angle(u, v, w)
-        for q in (a, b):
-            turn = 0.0 if q == w else self._angle(q, v, w)
-            if SECTOR_SLACK < turn < 360.0 - SECTOR_SLACK and turn > opening + SECTOR_SLACK:
-                return False
-        return True
+        for w in outs:
+            openings = [self._angle(u, v, w) for u in ins]
+            opening = min(o if o > SECTOR_SLACK else 360.0 for o in openings)
+            turns = [0.0 if q == w else self._angle(q, v, w) for q in (a, b)]
+            if all(t <= opening + SECTOR_SLACK or t >= 360.0 - SECTOR_SLACK for t in turns):
+                return True
+        return False
 
     def _blocked(self, tri, p: np.ndarray, n: np.ndarray) -> bool:
         """A front edge crosses a side of the triangle, or a front node lies inside it (in the
