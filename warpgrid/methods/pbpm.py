@@ -184,6 +184,8 @@ class _Rings:
     folds: list = field(default_factory=list)
     sites: list = field(default_factory=list)  # (M, 3) world positions of nodes stopped where fronts met
     stop_reason: str = "max_rings"
+    older: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # the older rings moving with ring k
+    older_x: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # their places before (local frame)
 
     def start(self, center_world: np.ndarray, alpha: float):
         """Place the fixed centre node and the tangent frame ring 1 is laid out in."""
@@ -216,6 +218,7 @@ class _Rings:
         older = np.concatenate(self.ids[-keep:]) if keep and k > 1 else np.zeros(0, np.int64)
         older = older[older != self.ids[0][0]]
         movers = np.concatenate([older, ids])
+        self.older, self.older_x = older, growth.positions(older)  # where they were, should ring k fold
         growth.set_state(older, NODE_FREE)
         context = np.concatenate(self.ids[-(keep + 2):] + [ids])
         result = run.relax(movers, context, round_index=k, label=f"ring {k}")
@@ -279,6 +282,8 @@ class _Rings:
             raise FoldError(message, ring=k)
         warnings.warn(message, GrowthWarning, stacklevel=4)
         if self.on_fold == "stop":
+            # the older rings moved with ring k: put them back where they were, unfolded
+            self.run.growth.place(self.older, self.older_x, NODE_FIXED)
             self.run.growth.set_state(ids, NODE_UNBORN)
             self.ids.pop()
             self.stop_reason = "fold"

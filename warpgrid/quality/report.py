@@ -97,7 +97,7 @@ def _schedule_section(grid) -> list[str]:
     return lines
 
 _SHOWN = ("method", "R", "rings", "fronts", "iterations", "final_iterations", "stop", "folds", "stops",
-          "trim", "device", "relax_seconds", "launches", "seams")
+          "trim", "device", "relax_seconds", "launches", "seams", "seam_gaps", "patches")
 _HIDDEN = ("rings", "fronts", "base_points")
 
 
@@ -137,7 +137,11 @@ def _summary(grid) -> list[str]:
     if isinstance(meta.get("stops"), list) and meta["stops"]:
         reasons = Counter(s.get("reason", "?") for s in meta["stops"] if isinstance(s, dict))
         items.append("stops: " + ", ".join(f"{n} {reason}" for reason, n in sorted(reasons.items())))
-    items += _seam_items(meta.get("seams"))
+    if isinstance(meta.get("patches"), list) and len(meta["patches"]) > 1:
+        crossings = "; ".join("(" + ", ".join(f"{v:.1f}" for v in p.get("origin", [])) + ")"
+                              for p in meta["patches"] if isinstance(p, dict))
+        items.append(f"patches (quad nets from crossings of their own): {len(meta['patches'])}, at {crossings} m")
+    items += _seam_items(meta.get("seams"), meta.get("seam_gaps"))
     if isinstance(meta.get("trim"), dict):
         t = meta["trim"]
         keys = ("boundary_nodes", "merged", "dropped_nodes", "corner_nodes", "boundary_faces", "short_rods")
@@ -148,18 +152,25 @@ def _summary(grid) -> list[str]:
     return items
 
 
-def _seam_items(seams) -> list[str]:
+def _seam_items(seams, gaps=None) -> list[str]:
     """Bullet items of the seams (``meta["seams"]``): how many, and per seam where it is, its
-    irregular nodes and its rod-length range."""
-    if not isinstance(seams, list) or not seams:
-        return []
-    items = [f"seams (where the growth met itself, closed by triangles; amber in the picture): {len(seams)}"]
-    for k, seam in enumerate(s for s in seams if isinstance(s, dict)):
-        lo, hi = seam.get("rod_range_R", [0.0, 0.0])
-        centre = ", ".join(f"{v:.1f}" for v in seam.get("centre", []))
-        items.append(f"seam {k + 1}: at ({centre}) m, {seam.get('faces', 0)} triangles, "
-                     f"{seam.get('new_nodes', 0)} new nodes, {seam.get('irregular_nodes', 0)} irregular nodes, "
-                     f"rods {lo:.2f}-{hi:.2f} R")
+    irregular nodes and its rod-length range; then the gaps too wide for a seam
+    (``meta["seam_gaps"]``), left uncovered."""
+    items = []
+    if isinstance(seams, list) and seams:
+        items.append(f"seams (where the growth met itself, closed by triangles; amber in the picture): {len(seams)}")
+        for k, seam in enumerate(s for s in seams if isinstance(s, dict)):
+            lo, hi = seam.get("rod_range_R", [0.0, 0.0])
+            centre = ", ".join(f"{v:.1f}" for v in seam.get("centre", []))
+            items.append(f"seam {k + 1}: at ({centre}) m, {seam.get('faces', 0)} triangles, "
+                         f"{seam.get('new_nodes', 0)} new nodes, {seam.get('irregular_nodes', 0)} irregular nodes, "
+                         f"rods {lo:.2f}-{hi:.2f} R")
+    if isinstance(gaps, list) and gaps:
+        items.append(f"gaps left open (too wide for a seam band; uncovered): {len(gaps)}")
+        for k, gap in enumerate(g for g in gaps if isinstance(g, dict)):
+            centre = ", ".join(f"{v:.1f}" for v in gap.get("centre", []))
+            extent = " x ".join(f"{v:.1f}" for v in gap.get("extent", []))
+            items.append(f"gap {k + 1}: at ({centre}) m, extent {extent} m")
     return items
 
 
