@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..growth.seams import SEAM_WIDTH
-from ..quality.coverage import grid_offsets
+from ..quality.coverage import area_samples, grid_offsets
 
 __all__ = ["MAX_PATCHES", "PATCH_CLEARANCE", "PATCH_MEET", "gap_sites", "next_crossing", "patch_frontier"]
 
@@ -32,12 +32,17 @@ a quad of side R is at most R / sqrt(2) from its nearest corner)."""
 COVERED = 0.5
 """Times R: a place of the surface this near a patch's quads is under them."""
 
+SAMPLES_PER_R2 = 4.0
+"""Places of the true surface looked at, per R^2 of its area (drawn uniformly by area)."""
+
+MAX_SAMPLES = 200_000
+
 SEARCH = 20.0
 """Times R: how far the distance to the grid is measured (farther counts as this far)."""
 
 
 def next_crossing(truth, nodes: np.ndarray, faces: np.ndarray, R: float, tried: list) -> np.ndarray | None:
-    """(3,) world [m]: the vertex of the true surface farthest from the grid and from the boundary,
+    """(3,) world [m]: the place of the true surface farthest from the grid and from the boundary,
     if it is at least ``PATCH_CLEARANCE R`` from both (and from every crossing in ``tried``), else
     None.
 
@@ -54,7 +59,7 @@ def next_crossing(truth, nodes: np.ndarray, faces: np.ndarray, R: float, tried: 
     tried : list of (3,) arrays
         Crossings already grown from.
     """
-    x = truth.vertices
+    x = _places(truth, R)
     room = truth.distance_to_boundary(x) if truth.boundary_loops else np.full(len(x), np.inf)
     if len(faces):
         tris = np.concatenate([faces[:, [0, 1, 2]], faces[:, [0, 2, 3]]])
@@ -80,7 +85,7 @@ def gap_sites(truth, patches: list, R: float) -> np.ndarray:
         Each patch's nodes (world [m]) and quads.
     R : float
     """
-    x = truth.vertices
+    x = _places(truth, R)
     near = np.zeros(len(x), dtype=np.int64)
     uncovered = np.ones(len(x), dtype=bool)
     for nodes, faces in patches:
@@ -107,3 +112,11 @@ def patch_frontier(growth, ids: np.ndarray) -> np.ndarray:
     edge = ids[placed.sum(axis=1) < link.shape[1]]
     neighbours = growth.link[edge].ravel()
     return np.union1d(edge, neighbours[neighbours >= 0])
+
+
+def _places(truth, R: float) -> np.ndarray:
+    """(P, 3) world [m]: the places of the true surface the patch search looks at, its vertices
+    and ``SAMPLES_PER_R2`` per R^2 drawn uniformly by area (a coarse mesh of a flat part has few
+    vertices)."""
+    count = int(min(MAX_SAMPLES, max(1.0, SAMPLES_PER_R2 * truth.area / R ** 2)))
+    return np.concatenate([truth.vertices, area_samples(truth, count)])

@@ -10,7 +10,7 @@ import warp as wp
 from .. import checks
 from ..kernels import coverage as _coverage_kernels
 
-__all__ = ["coverage", "grid_offsets", "grid_triangles"]
+__all__ = ["area_samples", "coverage", "grid_offsets", "grid_triangles"]
 
 # Multiples of R in the coverage test (see :func:`coverage`, Notes).
 # Faces farther than this from the surface lie beyond its boundary (an untrimmed grid) and say
@@ -82,6 +82,21 @@ def grid_offsets(points, nodes, triangles, max_dist: float, device=None):
             face.numpy().astype(np.int64))
 
 
+def area_samples(surface, count: int, *, seed: int = 0) -> np.ndarray:
+    """(count, 3) points [m] drawn uniformly by area on a surface mesh (``vertices`` (V, 3),
+    ``faces`` (F, 3)), reproducibly (``numpy.random.default_rng(seed)``)."""
+    v = np.asarray(surface.vertices, dtype=np.float64)
+    f = np.asarray(surface.faces, dtype=np.int64)
+    corners = v[f]
+    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    rng = np.random.default_rng(seed)
+    cdf = np.cumsum(area)
+    pick = np.minimum(np.searchsorted(cdf, rng.random(count) * cdf[-1], side="right"), len(f) - 1)
+    r1, r2 = np.sqrt(rng.random(count)), rng.random(count)
+    return ((1.0 - r1)[:, None] * corners[pick, 0] + (r1 * (1.0 - r2))[:, None] * corners[pick, 1]
+            + (r1 * r2)[:, None] * corners[pick, 2])
+
+
 def coverage(grid, surface, *, samples: int = 20000, seed: int = 0, device=None) -> float:
     """Share of a surface's area that a grid's faces cover.
 
@@ -124,16 +139,7 @@ def coverage(grid, surface, *, samples: int = 20000, seed: int = 0, device=None)
         return 0.0
     checks.index_range(tris, "faces", "coverage", count=len(nodes))
     surface = getattr(surface, "core", surface)  # an extended surface: the true one's area
-    v = np.asarray(surface.vertices, dtype=np.float64)
-    f = np.asarray(surface.faces, dtype=np.int64)
-    corners = v[f]
-    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
-    rng = np.random.default_rng(seed)
-    cdf = np.cumsum(area)
-    pick = np.minimum(np.searchsorted(cdf, rng.random(samples) * cdf[-1], side="right"), len(f) - 1)
-    r1, r2 = np.sqrt(rng.random(samples)), rng.random(samples)
-    points = ((1.0 - r1)[:, None] * corners[pick, 0] + (r1 * (1.0 - r2))[:, None] * corners[pick, 1]
-              + (r1 * r2)[:, None] * corners[pick, 2])
+    points = area_samples(surface, samples, seed=seed)
 
     # the grid's own deviation from the surface: its face centroids' distances, of the faces over
     # the surface (an untrimmed grid's faces beyond the boundary are far off it and say nothing)
