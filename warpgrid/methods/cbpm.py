@@ -131,44 +131,11 @@ def cbpm(
         grow_on = growth_surface(surface, margin, holes)
     run = GrowthRun(surface, grow_on, R, QuadLattice, settings=settings, seed=seed, recorder=recorder)
     fronts = _Fronts(run, schedule_i, schedule_j, fold_angle, progress)
-    crossings = []
-    while True:
-        if trim:
-            b1, b2 = _base_curves((b1.extended(2 * margin), b2.extended(2 * margin)), grow_on)
-            origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
-        fronts.start_patch(b1, b2, s1, s2, origin)
-        crossings.append(origin)
-        while max_fronts is None or fronts.k < max_fronts + 1:
-            if not fronts.grow():
-                break
-        if len(crossings) == patches:
-            break
-        nodes, faces = fronts.quads()
-        point = next_crossing(surface, nodes, faces, R, crossings)
-        if point is None:
-            break
-        b1, b2 = _base_curves(default_curves(surface, point), surface)
-        origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=point)
-    if len(crossings) > 1:
-        fronts.sites.append(gap_sites(surface, fronts.patch_quads(), R))
-
-    stops = fronts.stops
-    meta = {
-        "method": "cbpm",
-        "R": R,
-        "seed": int(seed),
-        "origin": [float(v) for v in crossings[0]],
-        "triangulate": bool(triangulate),
-        "diagonal": diagonal,
-        "sizing_i": schedule_i.kind,
-        "sizing_j": schedule_j.kind,
-        "base_points": fronts.base_points,
-        "fronts": fronts.info,
-        "patches": [{"origin": [float(v) for v in c]} for c in crossings],
-        "stops": stops,
-        "folds": [s for s in stops if s["reason"] == "fold"],
-        "iterations": int(sum(r["iterations"] for r in fronts.info)),
-    }
+    crossings = _grow_patches(fronts, b1, b2, origin, patches=patches, max_fronts=max_fronts,
+                              extend=2 * margin if trim else None, tolerance=tolerance)
+    meta = {"method": "cbpm", "R": R, "seed": int(seed), "origin": [float(v) for v in crossings[0]],
+            "triangulate": bool(triangulate), "diagonal": diagonal, "sizing_i": schedule_i.kind,
+            "sizing_j": schedule_j.kind, **fronts.meta(crossings)}
     meta.update(run.run_meta(trim))
     if meta["folds"]:
         first = meta["folds"][0]
@@ -183,6 +150,37 @@ def cbpm(
     if triangulate:
         grid = _triangulate(grid, diagonal, R)
     return run.finish(grid, trim=trim, merge=merge)
+
+
+def _grow_patches(fronts, b1, b2, origin, *, patches: int, max_fronts, extend, tolerance) -> list[np.ndarray]:
+    """Grow the patch of base curves b1, b2 (on the true surface, crossing near ``origin``), then,
+    while a place of the true surface is left uncovered with room for a patch (``next_crossing``),
+    one from the default base curves there, up to ``patches`` in all; each runs ``max_fronts``
+    fronts at most, its curves continued by ``extend`` metres (None: as they are) onto the growth
+    surface. Where patches end short of each other, the places between them become seam sites
+    (``gap_sites``). Returns the crossings, world (3,) [m]."""
+    run = fronts.run
+    truth, R = run.truth, run.R
+    crossings = []
+    while True:
+        if extend is not None:
+            b1, b2 = _base_curves((b1.extended(extend), b2.extended(extend)), run.surface)
+        origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
+        fronts.start_patch(b1, b2, s1, s2, origin)
+        crossings.append(origin)
+        while max_fronts is None or fronts.k < max_fronts + 1:
+            if not fronts.grow():
+                break
+        if len(crossings) == patches:
+            break
+        nodes, faces = fronts.quads()
+        origin = next_crossing(truth, nodes, faces, R, crossings)
+        if origin is None:
+            break
+        b1, b2 = _base_curves(default_curves(truth, origin), truth)
+    if len(crossings) > 1:
+        fronts.sites.append(gap_sites(truth, fronts.patch_quads(), R))
+    return crossings
 
 
 @dataclass
@@ -286,6 +284,13 @@ class _Fronts:
         ids = run.growth.add(coords + patch.offset, np.abs(coords).sum(axis=1), self.rod_rest)
         run.growth.place(ids, placed[:count], NODE_FIXED)
         return count
+
+    def meta(self, crossings: list) -> dict:
+        """The run's facts this growth knows: base points, fronts, patches, stops and folds."""
+        return {"base_points": self.base_points, "fronts": self.info,
+                "patches": [{"origin": [float(v) for v in c]} for c in crossings], "stops": self.stops,
+                "folds": [s for s in self.stops if s["reason"] == "fold"],
+                "iterations": int(sum(r["iterations"] for r in self.info))}
 
     def _drop_faceless(self):
         """Drop the nodes in no quad (base curve nodes past the last quadrant node): a rod line
