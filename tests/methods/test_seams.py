@@ -178,11 +178,9 @@ def test_report_lists_and_draws_the_seams_and_patches(oculus, oculus_quads, tmp_
     assert (tmp_path / "grid.png").stat().st_size > 10_000
 
 
-def test_report_lists_the_gaps_left_open(oculus, oculus_quads, tmp_path):
-    from warpgrid.quality import report
+def test_report_lists_the_gaps_left_open():
+    from warpgrid.quality.report import _seam_items
 
-    grid = wg.Grid.load(oculus_quads.save(tmp_path / "grid.json"))
-    grid.meta["seam_gaps"] = [{"centre": [1.0, 2.0, 3.0], "extent": [4.0, 5.0, 0.5], "places": 7}]
-    text = report.write_report(grid, oculus, tmp_path / "out").read_text()
-    assert "gaps left open (too wide for a seam band; uncovered): 1" in text
-    assert "gap 1: at (1.0, 2.0, 3.0) m, extent 4.0 x 5.0 x 0.5 m" in text
+    items = _seam_items([], [{"centre": [1.0, 2.0, 3.0], "extent": [4.0, 5.0, 0.5], "places": 7}])
+    assert items == ["gaps left open (too wide for a seam band; uncovered): 1",
+                     "gap 1: at (1.0, 2.0, 3.0) m, extent 4.0 x 5.0 x 0.5 m"]

@@ -1,15 +1,21 @@
 """Seams: where parts of a front met, the gap between them closed by a band of triangles.
 
-A front that wraps round a hole, or CBPM quadrants that grow round it from both sides, meet
-themselves. The growth stops the nodes that would collide (``fronts.meeting``) and remembers where
-(the meeting *sites*); :func:`close_seams` then closes the gap left between the two stopped fronts,
-locally, the way advancing-front meshers do (Netgen, gmsh's frontal algorithms): the grid's free
-edges near the sites are a front, and the corner of smallest angle is closed first, by a triangle
-across it (angle under ``CLOSE_ANGLE``), by two triangles to a new node on its bisector (under
-``BISECT_ANGLE``) or by one triangle on its next edge to a node across the gap (an existing front
-node within reach, else a new one). A gap zips up from its narrow end, and a new row of nodes
-appears only where it is too wide for one rod. New nodes are then relaxed towards rods of length
-R with the lattice held fixed: the regular grid stays regular up to the seam.
+A front that wraps round a hole, CBPM quadrants that meet where a section shrinks, or two CBPM
+patches meet each other. The growth stops the nodes that would collide (``fronts.meeting``) and
+remembers where (the meeting *sites*); :func:`close_seams` then closes the gap left between the
+two stopped fronts, locally, the way advancing-front meshers do (Netgen, gmsh's frontal
+algorithms): the grid's free edges near the sites are a front, and the corner of smallest angle is
+closed first, by a triangle across it (angle under ``CLOSE_ANGLE``), by two triangles to a new node
+on its bisector (under ``BISECT_ANGLE``) or by one triangle on its next edge to a node across the
+gap (an existing front node within reach, else a new one). A gap zips up from its narrow end, and
+a new row of nodes appears only where it is too wide for one rod. New nodes are then relaxed
+towards rods of length R with the lattice held fixed: the regular grid stays regular up to the
+seam.
+
+A seam is a band, not a filler: a new node goes only into a gap (grid nodes on opposite sides of
+it, the nearer within ``SEAM_WIDTH R``) and a triangle only into the uncovered angle at each of its
+corners on the front. Where a gap is too wide, it stays open and is reported
+(``meta["seam_gaps"]``), for another patch or the user.
 """
 
 from __future__ import annotations
