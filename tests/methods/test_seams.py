@@ -133,6 +133,18 @@ def test_cbpm_covers_the_blob_with_seams_where_its_quadrants_meet():
     assert len(grid.seam_faces) < 0.25 * len(grid.faces)
 
 
+def test_no_seam_crosses_a_base_curve_past_where_its_quadrants_met():
+    """At R = 3 m the blob's quadrants meet higher up and leave the base curve's last nodes in no
+    quad: they go, and the seam closes the gap without crossing their rods."""
+    blob = builders.blob()
+    grid = wg.cbpm(blob, 3.0)
+    assert grid.meta["seams"] and crossing_rods(grid, blob) == 0
+    in_faces = np.zeros(len(grid.nodes), dtype=bool)
+    for faces in (grid.faces, grid.boundary_faces, grid.seam_faces):
+        in_faces[np.asarray(faces, dtype=np.int64).ravel()] = True
+    assert in_faces.all()
+
+
 def test_patches_and_seam_bands_cover_the_overhang_from_poor_base_curves():
     """Vertical plane sections at 45 degrees cut the curl obliquely and converge: one quadrant
     dies at front 5 and leaves a third of the shell to later patches; the seams stay bands."""

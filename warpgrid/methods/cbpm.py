@@ -137,6 +137,8 @@ def cbpm(
             "triangulate": bool(triangulate), "diagonal": diagonal, "sizing_i": schedule_i.kind,
             "sizing_j": schedule_j.kind, **fronts.meta(crossings)}
     meta.update(run.run_meta(trim))
+    if fronts.sites:
+        fronts.drop_faceless()  # base curve nodes past where their quadrants met: the seams cover there
     if meta["folds"]:
         first = meta["folds"][0]
         warnings.warn(f"cbpm: {len(meta['folds'])} nodes would fold their quad (first {first['node']} in front "
@@ -235,7 +237,7 @@ class _Fronts:
         run, growth = self.run, self.run.growth
         sign = _orientation(b1, b2, s1, s2, run.surface, origin)
         if self.patch is not None:
-            self._drop_faceless()
+            self.drop_faceless()
         alive = growth.alive()
         if self.patch is None:
             self.sign0, offset = sign, np.zeros(2, dtype=np.int64)
@@ -292,9 +294,9 @@ class _Fronts:
                 "folds": [s for s in self.stops if s["reason"] == "fold"],
                 "iterations": int(sum(r["iterations"] for r in self.info))}
 
-    def _drop_faceless(self):
-        """Drop the nodes in no quad (base curve nodes past the last quadrant node): a rod line
-        the next patch would meet and the seams would fill along."""
+    def drop_faceless(self):
+        """Drop the nodes in no quad (base curve nodes past the last quadrant node): a line of rods
+        the next patch would meet and a seam would cross."""
         growth = self.run.growth
         alive, _, _, faces = growth.topology()
         lone = np.ones(len(alive), dtype=bool)
