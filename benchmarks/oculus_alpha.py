@@ -5,7 +5,10 @@ domes with the same slopes.
     python benchmarks/oculus_alpha.py          # prints the tables and appends them to RESULTS.md
 
 alpha' = std / mean of the rod lengths (eq. 12), over the interior rods (rods of lattice faces
-whose nodes all lie at least R from the boundary, as ``wg.evaluate`` takes them) in each bin.
+whose nodes all lie at least R from the boundary, as ``wg.evaluate`` takes them) in each bin. The
+total Gaussian curvature of the interior (angle defects, positive for a dome, negative for a
+saddle) says how much curvature the lattice must absorb: the oculus's funnel and outer slope are
+saddle-shaped.
 """
 
 from __future__ import annotations
@@ -43,6 +46,20 @@ def interior_rods(grid, surface) -> np.ndarray:
     return np.isin(keys, sides @ [count, 1])
 
 
+def total_curvature(surface) -> tuple[float, float]:
+    """(integral of K+, of K-) [sr] over the vertices at least R from the boundary: the angle
+    defects 2 pi - sum of the corner angles, split by sign (a dome's are positive, a saddle's
+    negative): how much curvature an equal-rod lattice must absorb there."""
+    v, f = surface.vertices, surface.faces
+    angles = np.zeros(len(v))
+    for k in range(3):
+        a, b = v[f[:, (k + 1) % 3]] - v[f[:, k]], v[f[:, (k + 2) % 3]] - v[f[:, k]]
+        cos = np.einsum("ij,ij->i", a, b) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1))
+        np.add.at(angles, f[:, k], np.arccos(np.clip(cos, -1.0, 1.0)))
+    defect = (2.0 * np.pi - angles)[surface.distance_to_boundary(v) >= R]
+    return float(defect[defect > 0].sum()), float(-defect[defect < 0].sum()) + 0.0  # no -0.0
+
+
 def alpha(lengths: np.ndarray) -> str:
     return f"{np.std(lengths) / np.mean(lengths):.4f} ({len(lengths)})" if len(lengths) >= 20 else "-"
 
@@ -65,6 +82,7 @@ def measure(name, surface):
                if len(seam_nodes) else np.full(len(middle), np.inf))
     return {"name": name, "report": report.interior.alpha_prime, "all": alpha(lengths),
             "away": alpha(lengths[to_seam >= 2.0]), "steepest": float(slope.max()),
+            "curvature": total_curvature(surface),
             "slope": binned(slope, lengths, SLOPES), "seam": binned(to_seam, lengths, SEAM_BINS),
             "ring": binned(ring, lengths, RING_BINS), "rings": int(grid.rounds.max()),
             "seams": len(grid.meta["seams"])}
@@ -80,9 +98,9 @@ def tables(rows) -> str:
         return "\n".join(out) + "\n"
 
     summary = ["| surface | interior alpha' (evaluate) | interior rods here | >= 2 R from a seam | steepest interior "
-               "rod (deg) | rings | seams |", "| :--- | ---: | ---: | ---: | ---: | ---: | ---: |"]
-    summary += [f"| {r['name']} | {r['report']:.4f} | {r['all']} | {r['away']} | {r['steepest']:.0f} | {r['rings']} "
-                f"| {r['seams']} |" for r in rows]
+               "rod (deg) | int K+ / K- dA (sr) | rings | seams |", "| :--- |" + " ---: |" * 7]
+    summary += [f"| {r['name']} | {r['report']:.4f} | {r['all']} | {r['away']} | {r['steepest']:.0f} | "
+                f"{r['curvature'][0]:.2f} / {r['curvature'][1]:.2f} | {r['rings']} | {r['seams']} |" for r in rows]
     return "\n".join(["PBPM with defaults, R = 2 m.", "", *summary, "",
                       table("the slope of the surface under them", "slope", SLOPES, " deg"),
                       table("their distance from the nearest seam node", "seam", SEAM_BINS, " R"),

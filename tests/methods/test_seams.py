@@ -80,8 +80,9 @@ def test_pbpm_covers_the_oculus_roof_with_a_seam(oculus, oculus_grid):
 
 def test_pbpm_alpha_on_the_oculus_is_no_worse_than_on_a_dome_of_its_wall_slope(oculus, oculus_grid):
     """The oculus's interior alpha' comes from its 60-degree walls, not from the seam (see
-    benchmarks/oculus_alpha.py): a sphere cap whose edge is as steep does worse, and the same roof
-    with 30-degree walls does better than the plain roof."""
+    benchmarks/oculus_alpha.py): a sphere cap whose edge is as steep (and whose interior holds as
+    much Gaussian curvature) does worse, and the same roof with 30-degree walls does better than
+    the plain roof."""
     away = wg.evaluate(oculus_grid, oculus).interior.alpha_prime
     dome = builders.sphere_cap(radius=30.0, footprint_radius=26.0)  # its edge at 60 degrees
     assert away < wg.evaluate(wg.pbpm(dome, R), dome).interior.alpha_prime
