@@ -5,14 +5,19 @@ lines run nearly straight (a Chebyshev net), so they cannot wrap round an oculus
 the roof behind it stays empty. After the first patch has grown, :func:`next_crossing` finds the
 uncovered place of the true surface farthest from both the grid and the boundary; where it has
 room for a patch of its own (``PATCH_CLEARANCE R``), a second patch grows from there, from the
-default base curves through it, until its fronts meet the grid already grown; the seams then
-close the narrow gaps between the patches (``growth.seams``).
+default base curves through it, until its fronts meet the grid already grown (its nodes within
+``PATCH_MEET R`` of it stop, as do its base curves); more follow while such a place is left, up to
+``MAX_PATCHES``. The seams then close the narrow gaps between the patches (``growth.seams``), at
+the places where fronts met and at the places between two patches that neither covers
+(:func:`gap_sites`: nets whose lattice lines run out of base curve nodes end short of each other
+without meeting).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..growth import NODE_UNBORN
 from ..growth.seams import SEAM_WIDTH
 from ..quality.coverage import area_samples, grid_offsets
 
@@ -108,7 +113,7 @@ def patch_frontier(growth, ids: np.ndarray) -> np.ndarray:
     place outside)."""
     ids = np.asarray(ids, dtype=np.int64)
     link = growth.link[ids]
-    placed = (link >= 0) & (growth.state[np.maximum(link, 0)] != 0)
+    placed = (link >= 0) & (growth.state[np.maximum(link, 0)] != NODE_UNBORN)
     edge = ids[placed.sum(axis=1) < link.shape[1]]
     neighbours = growth.link[edge].ravel()
     return np.union1d(edge, neighbours[neighbours >= 0])
