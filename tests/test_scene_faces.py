@@ -17,14 +17,7 @@ def scene_runs():
             with resources.as_file(entry) as path:
                 variants = [None] + [v for v in Scene.variants(path) if v == "tri60"]
                 runs += [(entry.name, variant) for variant in variants]
-    return [pytest.param(*run, marks=KNOWN_GAPS[run]) if run in KNOWN_GAPS else run for run in runs]
-
-
-# Seam triangles in a quad grid ride through trimming as quads with a repeated corner, and where
-# such a face is cut, trimming falls back to an outline polygon whose sides are not all rods
-# (issue 10 is open on it). Strict: the test fails once it is fixed, so the mark must go.
-KNOWN_GAPS = {("overhang.toml", None): pytest.mark.xfail(
-    strict=True, reason="clipped seam triangles of a quad grid fall back to an outline polygon")}
+    return runs
 
 
 @pytest.mark.parametrize("file, variant", scene_runs())

@@ -1,15 +1,21 @@
 """Seams: where parts of a front met, the gap between them closed by a band of triangles.
 
-A front that wraps round a hole, or CBPM quadrants that grow round it from both sides, meet
-themselves. The growth stops the nodes that would collide (``fronts.meeting``) and remembers where
-(the meeting *sites*); :func:`close_seams` then closes the gap left between the two stopped fronts,
-locally, the way advancing-front meshers do (Netgen, gmsh's frontal algorithms): the grid's free
-edges near the sites are a front, and the corner of smallest angle is closed first, by a triangle
-across it (angle under ``CLOSE_ANGLE``), by two triangles to a new node on its bisector (under
-``BISECT_ANGLE``) or by one triangle on its next edge to a node across the gap (an existing front
-node within reach, else a new one). A gap zips up from its narrow end, and a new row of nodes
-appears only where it is too wide for one rod. New nodes are then relaxed towards rods of length
-R with the lattice held fixed: the regular grid stays regular up to the seam.
+A front that wraps round a hole, CBPM quadrants that meet where a section shrinks, or two CBPM
+patches meet each other. The growth stops the nodes that would collide (``fronts.meeting``) and
+remembers where (the meeting *sites*); :func:`close_seams` then closes the gap left between the
+two stopped fronts, locally, the way advancing-front meshers do (Netgen, gmsh's frontal
+algorithms): the grid's free edges near the sites are a front, and the corner of smallest angle is
+closed first, by a triangle across it (angle under ``CLOSE_ANGLE``), by two triangles to a new node
+on its bisector (under ``BISECT_ANGLE``) or by one triangle on its next edge to a node across the
+gap (an existing front node within reach, else a new one). A gap zips up from its narrow end, and
+a new row of nodes appears only where it is too wide for one rod. New nodes are then relaxed
+towards rods of length R with the lattice held fixed: the regular grid stays regular up to the
+seam.
+
+A seam is a band, not a filler: a new node goes only into a gap (grid nodes on opposite sides of
+it, the nearer within ``SEAM_WIDTH R``) and a triangle only into the uncovered angle at each of its
+corners on the front. Where a gap is too wide, it stays open and is reported
+(``meta["seam_gaps"]``), for another patch or the user.
 """
 
 from __future__ import annotations
@@ -20,16 +26,30 @@ import math
 import numpy as np
 
 from ..boundary import inside
+from ..geometry.distance import near_any
+from ..geometry.merging import connected_components
 from ..grid import Grid
 from .fronts import surface_normals
 
-__all__ = ["SEAM_ROUND", "close_seams", "seam_report"]
+__all__ = ["SEAM_ROUND", "SEAM_WIDTH", "close_seams", "gap_report", "seam_report"]
 
 SEAM_ROUND = -2
 """``Grid.rounds`` of the nodes a seam adds (trimming's nodes have -1)."""
 
 SITE_REACH = 3.0
 """Times R: the grid's free edges this near a meeting site belong to its seam's front."""
+
+SEAM_WIDTH = 1.75
+"""Times R: a seam's new node lies at most this far from the grid grown before it, so a seam is a
+band: a gap up to about 4 R wide closes (up to four rows of triangles); a wider one stays open and
+is reported (``meta["seam_gaps"]``) rather than filled with poor triangles."""
+
+GAP_ANGLE = 160.0
+"""Degrees: a seam's new node needs grid nodes on opposite sides of it, one within
+``SEAM_WIDTH R`` and one within twice that, seen from it more than this apart (along a straight
+edge of the grid they are at most 151 degrees apart), so a seam fills gaps, never a fringe along
+the grid's edge."""
+
 
 CLOSE_ANGLE = 80.0
 """Degrees: a front corner sharper than this is closed by one triangle across it."""
@@ -49,6 +69,9 @@ MIN_SPACING = 0.55
 
 MIN_ANGLE = 15.0
 """Degrees: no seam triangle has a smaller angle."""
+
+SECTOR_SLACK = 0.5
+"""Degrees: a triangle's side may lie this far outside the uncovered angle at its front corner."""
 
 LONGEST = 1.5
 """Times R: no seam rod is longer."""
@@ -79,17 +102,39 @@ def close_seams(grid: Grid, surface, truth, sites: np.ndarray) -> Grid:
     Grid
         The grid with the seams' nodes (``rounds`` ``SEAM_ROUND``, lattice coordinates of the
         nearest old node), rods (rest R) and ``seam_faces``; ``meta["seams"]`` from
-        :func:`seam_report`. ``grid`` itself when there is nothing to close.
+        :func:`seam_report`, ``meta["seam_gaps"]`` the places on the true surface where a seam
+        would have put a node outside every gap narrow enough to close (:func:`gap_report`; empty
+        when every gap closed).
+        ``grid`` itself when there is nothing to close.
     """
     sites = np.asarray(sites, dtype=np.float64).reshape(-1, 3)
     if not len(sites) or not len(grid.faces):
         return grid
     front = _Front(grid, surface, truth, sites)
     front.advance()
-    if not front.faces:
-        return grid
-    front.relax()
-    return front.grid()
+    gaps = gap_report(np.array(front.refused).reshape(-1, 3), grid.R)
+    out = grid
+    if front.faces:
+        front.relax()
+        out = front.grid()
+    out.meta["seam_gaps"] = gaps
+    return out
+
+
+def gap_report(points: np.ndarray, R: float) -> list[dict]:
+    """The gaps a seam left open: ``points`` (P, 3) [m], where it would have put nodes outside every
+    gap narrow enough to close, grouped (points within 2 R are one gap); per gap its ``centre``
+    and ``extent`` [m] and how many ``places`` it holds."""
+    if not len(points):
+        return []
+    close = np.linalg.norm(points[:, None] - points[None], axis=2) < 2.0 * R
+    label = connected_components(len(points), np.argwhere(np.triu(close, 1)))
+    out = []
+    for c in np.unique(label):
+        x = points[label == c]
+        out.append({"centre": [float(v) for v in x.mean(axis=0)], "extent": [float(v) for v in np.ptp(x, axis=0)],
+                    "places": int(len(x))})
+    return out
 
 
 def seam_report(grid: Grid) -> list[dict]:
@@ -131,19 +176,7 @@ def seam_report(grid: Grid) -> list[dict]:
 
 def _components(tris: np.ndarray, count: int) -> np.ndarray:
     """(T,) a label per triangle, the same for triangles connected through shared nodes."""
-    parent = np.arange(count)
-
-    def root(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    for a, b, c in tris.tolist():
-        ra, rb, rc = root(a), root(b), root(c)
-        parent[rb] = ra
-        parent[rc] = ra
-    return np.array([root(a) for a in tris[:, 0].tolist()])
+    return connected_components(count, np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]]]))[tris[:, 0]]
 
 
 def _rows_in(rows: np.ndarray, wanted: np.ndarray) -> np.ndarray:
@@ -167,7 +200,7 @@ class _Front:
             self.out.setdefault(a, set()).add(b)
             self.into.setdefault(b, set()).add(a)
         vertices = np.array(sorted(self.out), dtype=np.int64)
-        near = _near_any(grid.nodes[vertices], sites, SITE_REACH * self.R) if len(vertices) else vertices
+        near = near_any(grid.nodes[vertices], sites, SITE_REACH * self.R) if len(vertices) else vertices
         self.active = set(vertices[near].tolist())
         self.normal = dict(zip(vertices.tolist(), surface_normals(surface, grid.nodes[vertices]))) if len(
             vertices) else {}
@@ -175,6 +208,15 @@ class _Front:
         self.cells: dict[tuple, set] = {}
         for v in self.out:
             self._index(v)
+        # the grid's nodes a seam node may lean on (those of its faces), in cells of the reach of
+        # the gap test
+        self.old_cell = 2.0 * SEAM_WIDTH * self.R
+        self.old_cells: dict[tuple, list] = {}
+        on_faces = np.unique(grid.faces)
+        reach = (SITE_REACH + 2.0 * SEAM_WIDTH) * self.R
+        for v in on_faces[near_any(grid.nodes[on_faces], sites, reach)].tolist():
+            self.old_cells.setdefault(_cell(grid.nodes[v], self.old_cell), []).append(v)
+        self.refused: list[np.ndarray] = []  # where a node would lie outside every gap (on the true surface)
         self.faces: list[tuple[int, int, int]] = []
         self.version: dict[int, int] = {}
         self.heap: list = []
@@ -182,22 +224,30 @@ class _Front:
     # ---- bookkeeping ---------------------------------------------------------------------------
 
     def _key(self, p) -> tuple:
-        return tuple(np.floor(np.asarray(p) / self.cell).astype(int).tolist())
+        return _cell(p, self.cell)
 
     def _index(self, v: int):
         self.cells.setdefault(self._key(self.x[v]), set()).add(v)
 
     def _nearby(self, p, radius: float) -> list[int]:
         """Front nodes within ``radius`` (<= cell) of p."""
-        k = self._key(p)
-        out = []
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for dz in (-1, 0, 1):
-                    for v in self.cells.get((k[0] + dx, k[1] + dy, k[2] + dz), ()):
-                        if (self.out.get(v) or self.into.get(v)) and np.linalg.norm(self.x[v] - p) < radius:
-                            out.append(v)
-        return out
+        return [v for v in _around(self.cells, self._key(p))
+                if (self.out.get(v) or self.into.get(v)) and np.linalg.norm(self.x[v] - p) < radius]
+
+    def _in_gap(self, p, normal) -> bool:
+        """Whether p lies in a gap of the grid: grid nodes on opposite sides of it (``GAP_ANGLE``
+        in the tangent plane of ``normal``), one within ``SEAM_WIDTH R``, the other within twice
+        that."""
+        ids = np.array(list(_around(self.old_cells, _cell(p, self.old_cell))), dtype=np.int64)
+        d = self.grid0.nodes[ids] - p
+        d -= np.outer(d @ normal, normal)
+        length = np.linalg.norm(d, axis=1)
+        near, reach = length < SEAM_WIDTH * self.R, (length < 2.0 * SEAM_WIDTH * self.R) & (length > 0.0)
+        if not near.any():
+            return False
+        u = d[reach] / length[reach, None]
+        cos = (d[near] / np.maximum(length[near, None], 1e-300)) @ u.T
+        return bool((cos < np.cos(np.radians(GAP_ANGLE))).any())
 
     def _corner(self, v: int):
         """(u, w) of a front node with one edge in and one out, else None."""
@@ -289,9 +339,14 @@ class _Front:
             return None
         if self._nearby(p, MIN_SPACING * self.R):
             return None
+        normal = surface_normals(self.surface, p[None])[0]
+        if not self._in_gap(p, normal):
+            if not beyond:  # beyond the boundary the trimming cuts the grid anyway
+                self.refused.append(p)
+            return None
         i = len(self.x)
         self.x.append(p)
-        self.normal[i] = surface_normals(self.surface, p[None])[0]
+        self.normal[i] = normal
         self.active.add(i)
         return i
 
@@ -327,8 +382,8 @@ class _Front:
 
     def _valid(self, tri) -> bool:
         """A triangle is valid if it turns with the surface normal, has no angle under
-        ``MIN_ANGLE``, no side over ``LONGEST R``, and neither crosses a front edge nor covers a
-        front node."""
+        ``MIN_ANGLE``, no side over ``LONGEST R``, lies in the uncovered angle at each of its
+        corners on the front, and neither crosses a front edge nor covers a front node."""
         p = np.array([self.x[i] for i in tri])
         n = sum(self.normal[i] for i in tri if i in self.normal)
         sides = np.roll(p, -1, axis=0) - p
@@ -340,7 +395,25 @@ class _Front:
             cos = a @ b / max(np.linalg.norm(a) * np.linalg.norm(b), 1e-300)
             if math.degrees(math.acos(min(1.0, max(-1.0, cos)))) < MIN_ANGLE:
                 return False
+        if not all(self._in_sector(tri[k], tri[k - 1], tri[(k + 1) % 3]) for k in range(3)):
+            return False
         return not self._blocked(tri, p, n / max(np.linalg.norm(n), 1e-300))
+
+    def _in_sector(self, v: int, a: int, b: int) -> bool:
+        """Whether the sides v-a and v-b of a triangle at front node v lie in one uncovered angle
+        at v (from an outgoing front edge clockwise to the nearest incoming one; a node where the
+        front touches itself has several): a triangle reaching past a front edge at one of its
+        own corners crosses no front edge, but covers what is covered already."""
+        ins, outs = self.into.get(v, ()), self.out.get(v, ())
+        if not ins or not outs:
+            return True
+        for w in outs:
+            openings = [self._angle(u, v, w) for u in ins]
+            opening = min(o if o > SECTOR_SLACK else 360.0 for o in openings)
+            turns = [0.0 if q == w else self._angle(q, v, w) for q in (a, b)]
+            if all(t <= opening + SECTOR_SLACK or t >= 360.0 - SECTOR_SLACK for t in turns):
+                return True
+        return False
 
     def _blocked(self, tri, p: np.ndarray, n: np.ndarray) -> bool:
         """A front edge crosses a side of the triangle, or a front node lies inside it (in the
@@ -427,6 +500,19 @@ class _Front:
         return out
 
 
+def _cell(p, size: float) -> tuple:
+    """The key of the cube of side ``size`` holding point p."""
+    return tuple(np.floor(np.asarray(p) / size).astype(int).tolist())
+
+
+def _around(cells: dict, key: tuple):
+    """The ids in the 27 cells of ``cells`` (cell key -> ids) around cell ``key``."""
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                yield from cells.get((key[0] + dx, key[1] + dy, key[2] + dz), ())
+
+
 def _free_edges(faces: np.ndarray, count: int) -> np.ndarray:
     """(E, 2) the half-edges a -> b of ``faces`` whose twin b -> a is in no face: the grid's free
     edges, the face on their left."""
@@ -441,15 +527,6 @@ def _face_sides(tris: np.ndarray) -> np.ndarray:
     """(E, 2) the distinct sides of triangles ``tris``, as sorted pairs."""
     sides = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
     return np.unique(np.sort(sides, axis=1), axis=0)
-
-
-def _near_any(points: np.ndarray, sites: np.ndarray, radius: float) -> np.ndarray:
-    """(P,) bool: which points lie within ``radius`` of some site (in blocks, to bound memory)."""
-    out = np.zeros(len(points), dtype=bool)
-    for start in range(0, len(sites), 256):
-        block = sites[start:start + 256]
-        out |= (np.linalg.norm(points[:, None] - block[None], axis=2) < radius).any(axis=1)
-    return out
 
 
 def _turned(x: np.ndarray, tris: np.ndarray, normals: np.ndarray) -> np.ndarray:

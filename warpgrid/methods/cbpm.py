@@ -15,9 +15,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..checks import boolean, choice, optional_integer, positive
+from ..checks import boolean, choice, integer, optional_integer, positive
 from ..curve import Curve, crossing
 from ..errors import GridError, GrowthWarning
+from ..geometry.distance import near_any
 from ..grid import Grid
 from ..growth import (
     NODE_FIXED,
@@ -43,6 +44,7 @@ from .entry import (
     report_quadrants,
     round_cap,
 )
+from .patches import MAX_PATCHES, PATCH_MEET, gap_sites, next_crossing, patch_frontier
 from .run import MERGE, GrowthRun, check_surface_and_R, growth_surface
 
 __all__ = ["cbpm", "DIAGONALS"]
@@ -73,6 +75,7 @@ def cbpm(
     merge: float = MERGE,
     extension: float = 3.0,
     holes: str = "auto",
+    patches: int = MAX_PATCHES,
     progress: Callable[[dict], None] | None = None,
 ):
     """Grow a quad (or triangulated) grid on `surface` from two crossing base curves.
@@ -84,8 +87,8 @@ def cbpm(
         Specified rod length [m].
     curves : (Curve, Curve) or ((K, 3), (K, 3)), optional
         Base curves B1 (lattice direction i) and B2 (direction j); pulled onto the surface. Default:
-        two perpendicular plane sections through the point farthest from the boundary, at the
-        heading where the shorter of them is longest (``warpgrid.methods.defaults.default_curves``).
+        two perpendicular normal plane sections through the point farthest from the boundary, along
+        its principal directions of curvature (``warpgrid.methods.defaults.default_curves``).
     triangulate : bool
         Split every quad into two triangles.
     diagonal : "consistent" or "shorter"
@@ -114,12 +117,18 @@ def cbpm(
         As for ``pbpm``: grow on the surface extended beyond its boundary (by ``extension * R``
         divided by the sine of the base curves' angle, so the quadrants' parallelograms reach the
         far corners), with the base curves continued onto it, then cut at the true boundary.
+    patches : int
+        The most patches grown (1: the paper's single crossing). Where the first patch leaves a
+        place of the true surface uncovered with room for a patch of its own (behind an oculus),
+        another grows from a crossing there, from the default base curves through it
+        (``warpgrid.methods.patches``); ``meta["patches"]`` lists their crossings.
 
     Notes
     -----
     Where the growth meets another part of the grid (quadrants growing round a hole from both
-    sides), the meeting nodes stop and a seam closes the gap (``meta["seams"]``, ``seam_faces``;
-    stops with reason "seam").
+    sides, a shrinking section, a second patch meeting the first), the meeting nodes stop and a
+    seam closes the gap (``meta["seams"]``, ``seam_faces``; stops with reason "seam"); a gap too
+    wide for a seam is listed in ``meta["seam_gaps"]``.
 
     Returns
     -------
@@ -135,6 +144,7 @@ def cbpm(
     opts = check_options(where, seed=seed, settings=settings, default=RelaxSettings(tolerance=1e-5, still=1e-6),
                          trim=trim, merge=merge, extension=extension, progress=progress, recorder=recorder)
     seed, settings, trim, merge, extension = opts.seed, opts.settings, opts.trim, opts.merge, opts.extension
+    patches = integer(patches, "patches", where, minimum=1)
     max_fronts = optional_integer(max_fronts, "max_fronts", where, minimum=1)
     schedule_i, schedule_j = check_schedule(sizing_i, "sizing_i", where), check_schedule(sizing_j, "sizing_j", where)
     b1, b2 = _base_curves(default_curves(surface) if curves is None else curves, surface)
@@ -144,30 +154,25 @@ def cbpm(
     grow_on = surface
     if trim:
         grow_on = growth_surface(surface, margin, holes)
-        b1, b2 = _base_curves((b1.extended(2 * margin), b2.extended(2 * margin)), grow_on)
-        origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
     run = GrowthRun(surface, grow_on, R, QuadLattice, settings=settings, seed=seed, recorder=recorder)
-    fronts = _Fronts(run, _Factors(schedule_i, grow_on, R), _Factors(schedule_j, grow_on, R), fold_angle, progress)
-    fronts.place_base_curves(b1, b2, s1, s2, origin)
-    fronts.sign0 = _orientation(b1, b2, s1, s2, grow_on, origin)
-    fronts.estimate = estimate
-    fronts.grow_all(max_fronts)
-
-    stops = fronts.stops
-    meta = {"method": "cbpm", "R": R, "seed": int(seed), "origin": [float(v) for v in origin],
+    fronts = _Fronts(run, schedule_i, schedule_j, fold_angle, progress, estimate=estimate)
+    crossings = _grow_patches(fronts, b1, b2, origin, patches=patches, max_fronts=max_fronts,
+                              extend=2 * margin if trim else None, tolerance=tolerance)
+    meta = {"method": "cbpm", "R": R, "seed": int(seed), "origin": [float(v) for v in crossings[0]],
             "triangulate": bool(triangulate), "diagonal": diagonal, "sizing_i": schedule_i.kind,
-            "sizing_j": schedule_j.kind,
-            "base_points": {f"{'ij'[a]}{'-' if s < 0 else '+'}": n for (a, s), n in fronts.base_counts.items()},
-            "fronts": fronts.info, "stops": stops, "folds": [s for s in stops if s["reason"] == "fold"],
-            "iterations": int(sum(r["iterations"] for r in fronts.info))}
+            "sizing_j": schedule_j.kind, **fronts.meta(crossings)}
     meta.update(run.run_meta(trim))
+    if fronts.sites:
+        fronts.drop_faceless()  # base curve nodes past where their quadrants met: the seams cover there
     if meta["folds"]:
         first = meta["folds"][0]
         warnings.warn(f"cbpm: {len(meta['folds'])} nodes would fold their quad (first {first['node']} in front "
                       f"{first['front']}, angle {first['angle']:.1f} deg); their branches stop there "
                       "(grid.meta['stops'])", GrowthWarning, stacklevel=2)
     grid = run.grid("cbpm", meta)
-    grid.meta["quadrants"] = report_quadrants(grid.lattice, stops, meta["base_points"], where)
+    first = fronts.in_first_patch(grid.lattice)
+    grid.meta["quadrants"] = report_quadrants(grid.lattice[first], [s for s in meta["stops"] if "patch" not in s],
+                                              meta["base_points"], where)
     if fronts.sign0 < 0:  # lattice (i, j) turns clockwise about the surface normal: flip the quads
         grid.faces = grid.faces[:, ::-1].copy()
     if fronts.sites:
@@ -177,99 +182,249 @@ def cbpm(
     return run.finish(grid, trim=trim, merge=merge, rod_tolerance=rod_tolerance, rod_types=rod_types)
 
 
-@dataclass
-class _Fronts:
-    """The anti-diagonal fronts |i| + |j| = k of one CBPM run, over all four quadrants."""
+def _grow_patches(fronts, b1, b2, origin, *, patches: int, max_fronts, extend, tolerance) -> list[np.ndarray]:
+    """Grow the patch of base curves b1, b2 (on the true surface, crossing near ``origin``), then,
+    while a place of the true surface is left uncovered with room for a patch (``next_crossing``),
+    one from the default base curves there, up to ``patches`` in all; each runs ``max_fronts``
+    fronts at most, its curves continued by ``extend`` metres (None: as they are) onto the growth
+    surface. Where patches end short of each other, the places between them become seam sites
+    (``gap_sites``). Returns the crossings, world (3,) [m]."""
+    run = fronts.run
+    truth, R = run.truth, run.R
+    crossings = []
+    while True:
+        if extend is not None:
+            b1, b2 = _base_curves((b1.extended(extend), b2.extended(extend)), run.surface)
+        origin, s1, s2 = crossing(b1, b2, tolerance=tolerance, near=origin)
+        fronts.start_patch(b1, b2, s1, s2, origin)
+        crossings.append(origin)
+        fronts.grow_all(max_fronts)
+        if len(crossings) == patches:
+            break
+        nodes, faces = fronts.quads()
+        origin = next_crossing(truth, nodes, faces, R, crossings)
+        if origin is None:
+            break
+        b1, b2 = _base_curves(default_curves(truth, origin), truth)
+    if len(crossings) > 1:
+        fronts.sites.append(gap_sites(truth, fronts.patch_quads(), R))
+    return crossings
 
-    run: GrowthRun
+
+@dataclass
+class _Patch:
+    """One crossing's quad net: its lattice coordinates are (i, j) + ``offset``, apart from every
+    other patch's, so no rod or face joins two patches; ``others`` are the earlier patches' nodes
+    its fronts can meet (``patches.patch_frontier``), at ``others_x`` (local frame)."""
+
+    index: int
+    offset: np.ndarray
     factor_i: _Factors
     factor_j: _Factors
+    others: np.ndarray
+    others_x: np.ndarray
+
+
+@dataclass
+class _Fronts:
+    """The anti-diagonal fronts |i| + |j| = k of one CBPM run, over all four quadrants of each
+    patch in turn."""
+
+    run: GrowthRun
+    schedule_i: object
+    schedule_j: object
     fold_angle: float
     progress: Callable[[dict], None] | None
+    patch: _Patch | None = None
     k: int = 1
     sign0: float = 1.0
     estimate: int = 1  # fronts expected (entry.front_estimate), for progress
     stops: list = field(default_factory=list)
     info: list = field(default_factory=list)
-    base_counts: dict = field(default_factory=dict)
+    base_points: dict = field(default_factory=dict)
     sites: list = field(default_factory=list)  # (M, 3) world positions of nodes stopped where fronts met
+    patch_starts: list = field(default_factory=list)  # the first node id of each patch
+    patch_offsets: list = field(default_factory=list)  # the lattice offset of each patch
 
     def rod_rest(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Rest lengths of the rods between lattice nodes a and b, both (P, 2) (eq. 17): a rod
-        along B1 (i changes) takes k_i of its column max(|i|), a rod along B2 k_j of its row."""
+        """Rest lengths of the rods between lattice nodes a and b of the patch, both (P, 2) (eq. 17):
+        a rod along B1 (i changes) takes k_i of its column max(|i|), a rod along B2 k_j of its row."""
+        a, b = a - self.patch.offset, b - self.patch.offset
         along_i = a[:, 0] != b[:, 0]
         column = np.maximum(np.abs(a[:, 0]), np.abs(b[:, 0]))
         row = np.maximum(np.abs(a[:, 1]), np.abs(b[:, 1]))
-        k_i = self.factor_i.table(int(column.max(initial=0)))
-        k_j = self.factor_j.table(int(row.max(initial=0)))
+        k_i = self.patch.factor_i.table(int(column.max(initial=0)))
+        k_j = self.patch.factor_j.table(int(row.max(initial=0)))
         return self.run.R * np.where(along_i, k_i[column], k_j[row])
 
-    def place_base_curves(self, b1, b2, s1, s2, origin):
-        """Fix the crossing O and the nodes along both base curves, divided at chords k_n R."""
-        run = self.run
-        centre = run.growth.add(np.zeros((1, 2)), 0, self.rod_rest)
-        run.growth.place(centre, run.surface.to_local(origin[None]), NODE_FIXED)
-        for axis, curve, s, factor in ((0, b1, s1, self.factor_i), (1, b2, s2, self.factor_j)):
+    def start_patch(self, b1, b2, s1, s2, origin):
+        """Begin a patch at the crossing O of b1 and b2 (on the growth surface): fix O and the nodes
+        along both base curves, divided at chords k_n R. A later patch is turned like the first
+        (B2 reversed if need be, so one face orientation holds for all) and its base curves end
+        where they meet the grid grown before."""
+        run, growth = self.run, self.run.growth
+        sign = _orientation(b1, b2, s1, s2, run.surface, origin)
+        if self.patch is not None:
+            self.drop_faceless()
+        alive = growth.alive()
+        if self.patch is None:
+            self.sign0, offset = sign, np.zeros(2, dtype=np.int64)
+        else:
+            if sign != self.sign0:
+                b2, s2 = Curve(b2.points[::-1]), b2.length - s2
+            offset = np.array([int(growth.coords[alive, 0].max()) + _reach(b1, s1, run.R) + 2, 0])
+        others = patch_frontier(growth, alive) if len(alive) else alive
+        index = 0 if self.patch is None else self.patch.index + 1
+        self.patch = _Patch(index, offset, _Factors(self.schedule_i, run.surface, run.R),
+                            _Factors(self.schedule_j, run.surface, run.R), others, growth.positions(others))
+        self.k = 1
+        self.patch_starts.append(growth.count)
+        self.patch_offsets.append(offset)
+        centre = growth.add(offset[None], 0, self.rod_rest)
+        growth.place(centre, run.surface.to_local(origin[None]), NODE_FIXED)
+        for axis, curve, s, factor in ((0, b1, s1, self.patch.factor_i), (1, b2, s2, self.patch.factor_j)):
             halves = curve.split_at(s)  # each starts at O: (towards the curve's start, towards its end)
             factor.halves = [h for h in halves if h is not None]
-            for sign, half in zip((-1, 1), halves):
-                self.base_counts[(axis, sign)] = _place_base(run, half, axis, sign, factor, self.rod_rest, self.stops)
-        run.track.show("base curves")
+            for sign_n, half in zip((-1, 1), halves):
+                name = f"{'p' + str(index + 1) + ' ' if index else ''}{'ij'[axis]}{'-' if sign_n < 0 else '+'}"
+                self.base_points[name] = self._place_base(half, axis, sign_n, factor)
+        run.track.show("base curves" if not index else f"patch {index + 1}: base curves")
 
     def grow_all(self, max_fronts: int | None):
-        """Grow fronts until none can be placed, or ``max_fronts``; without it, at a cap well past
-        the estimate (:func:`~warpgrid.methods.entry.round_cap`), which is reported if met."""
+        """Grow the patch's fronts until none can be placed, or ``max_fronts``; without it, at a cap
+        well past the estimate (:func:`~warpgrid.methods.entry.round_cap`), which is reported if met."""
         cap = round_cap(self.estimate) if max_fronts is None else max_fronts
         while self.k < cap + 1:
             if not self.grow():
                 return
         if max_fronts is None:
             warnings.warn(f"cbpm: stopped at the cap of {cap} fronts (about {self.estimate} expected) with nodes still "
-                          "on the surface; pass max_fronts to grow further", GrowthWarning, stacklevel=3)
+                          "on the surface; pass max_fronts to grow further", GrowthWarning, stacklevel=4)
+
+    def _place_base(self, half, axis, sign, factor) -> int:
+        """Divide a half base curve from O at chords k_n R and fix its nodes, up to where it leaves
+        the surface or meets an earlier patch (a seam's site). Returns how many it placed."""
+        run, patch = self.run, self.patch
+        if half is None:
+            return 0
+        points = half.divide(lambda n: run.R * factor(n))[1:]
+        if not len(points):
+            return 0
+        placed, on = run.project(run.surface.to_local(points))
+        on = np.cumsum(~on) == 0  # up to where it leaves the surface
+        if len(patch.others):
+            met = near_any(placed, patch.others_x, PATCH_MEET * run.R) & on
+            if met.any():
+                self.sites.append(run.surface.to_world(placed[np.argmax(met)][None]))
+            on &= np.cumsum(met) == 0
+        count = int(np.argmin(on)) if not on.all() else len(on)
+        if count < len(on):
+            self.stops.append({"node": _axis_coord(axis, sign, count + 1), "front": count + 1, "reason": "off_surface",
+                               **self._patch_key()})
+        coords = np.array([_axis_coord(axis, sign, n) for n in range(1, count + 1)], dtype=np.int64).reshape(-1, 2)
+        ids = run.growth.add(coords + patch.offset, np.abs(coords).sum(axis=1), self.rod_rest)
+        run.growth.place(ids, placed[:count], NODE_FIXED)
+        return count
+
+    def meta(self, crossings: list) -> dict:
+        """The run's facts this growth knows: base points, fronts, patches, stops and folds."""
+        return {"base_points": self.base_points, "fronts": self.info,
+                "patches": [{"origin": [float(v) for v in c]} for c in crossings], "stops": self.stops,
+                "folds": [s for s in self.stops if s["reason"] == "fold"],
+                "iterations": int(sum(r["iterations"] for r in self.info))}
+
+    def drop_faceless(self):
+        """Drop the nodes in no quad (base curve nodes past the last quadrant node): a line of rods
+        the next patch would meet and a seam would cross."""
+        growth = self.run.growth
+        alive, _, _, faces = growth.topology()
+        lone = np.ones(len(alive), dtype=bool)
+        lone[faces.ravel()] = False
+        growth.set_state(alive[lone], NODE_UNBORN)
+
+    def quads(self) -> tuple[np.ndarray, np.ndarray]:
+        """The grid grown so far: its placed nodes (world, (N, 3)) and quads ((F, 4) into them)."""
+        alive, _, _, faces = self.run.growth.topology()
+        return self.run.surface.to_world(self.run.growth.positions(alive)), faces
+
+    def patch_quads(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per patch, as :meth:`quads` (a patch's nodes are the ids made from its start on)."""
+        nodes, faces = self.quads()
+        alive = self.run.growth.alive()
+        patch = np.searchsorted(np.asarray(self.patch_starts), alive, side="right") - 1
+        return [(nodes, faces[(patch[faces] == p).all(axis=1)]) for p in range(len(self.patch_starts))]
+
+    def in_first_patch(self, lattice: np.ndarray) -> np.ndarray:
+        """(N,) bool: which lattice coordinates (N, 2) belong to the first patch (the later ones lie
+        beyond its largest i)."""
+        if len(self.patch_offsets) < 2:
+            return np.ones(len(lattice), dtype=bool)
+        return lattice[:, 0] < self.patch_offsets[1][0]
+
+    def _patch_key(self) -> dict:
+        return {"patch": self.patch.index + 1} if self.patch.index else {}
+
+    def _stop(self, ids: np.ndarray, k: int, reason: str, **extra):
+        for c in self.run.growth.coords[ids] - self.patch.offset:
+            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": reason, **extra,
+                               **self._patch_key()})
 
     def grow(self) -> bool:
-        """Predict, relax and check front k + 1; False when no node of it can be placed."""
-        run, growth = self.run, self.run.growth
+        """Predict, relax and check front k + 1 of the patch; False when no node of it can be placed."""
+        run, growth, offset = self.run, self.run.growth, self.patch.offset
         self.k += 1
         k = self.k
-        coords = _front_coords(k)
+        coords = _front_coords(k) + offset
         stencils = growth.stencils(coords)
         complete = (stencils[:, 0, 0] >= 0) & (stencils[:, 0, 2] >= 0)
         coords, stencils = coords[complete], stencils[complete]
         if not len(coords):
             return False
         placed, on = run.project(growth.predict(stencils))
-        for c in coords[~on]:
-            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
+        for c in coords[~on] - offset:
+            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface",
+                               **self._patch_key()})
         if not on.any():
             return False
         ids = growth.add(coords[on], k, self.rod_rest)
         growth.place(ids, placed[on], NODE_FREE)
-        nearby = growth.index.get(_band_coords(k))
-        result = run.relax(ids, nearby[nearby >= 0], round_index=k, label=f"front {k}")
+        nearby = growth.index.get(_band_coords(k) + offset)
+        context = np.concatenate([nearby[nearby >= 0], self._others_near(placed[on])])
+        label = f"front {k}" if not self.patch.index else f"patch {self.patch.index + 1}: front {k}"
+        result = run.relax(ids, context, round_index=k, label=label)
         growth.set_state(ids, NODE_FIXED)
-        ids = self._stop_meeting(ids, nearby[nearby >= 0], k)
+        ids = self._stop_meeting(ids, context, k)
         dropped = self._stop_branches(ids, k)
         growth.set_state(np.array(dropped, dtype=np.int64), NODE_UNBORN)
         info = {"ring": k, "nodes": int(len(ids) - len(dropped)), "dropped": int((~on).sum() + len(dropped)),
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
                 "converged": result.converged,
-                "estimate": max(k, self.estimate)}
+                "estimate": max(k, self.estimate), **self._patch_key()}
         self.info.append(info)
         if self.progress is not None:
             self.progress(dict(info, total_nodes=growth.alive_count))
         return True
 
+    def _others_near(self, x: np.ndarray) -> np.ndarray:
+        """The earlier patches' nodes within 2 R of positions x (local, (M, 3)): the new front's
+        context, so that it meets them."""
+        patch = self.patch
+        if not len(patch.others):
+            return patch.others
+        return patch.others[near_any(patch.others_x, x, 2.0 * self.run.R)]
+
     def _stop_meeting(self, ids: np.ndarray, context: np.ndarray, k: int) -> np.ndarray:
         """Stop the nodes of front k that met another part of the grid (listed in ``stops`` with
         reason "seam", their places the seam's sites); the rest of the front's ids."""
-        run, growth = self.run, self.run.growth
+        run, growth, patch = self.run, self.run.growth, self.patch
         met = meeting(growth, ids, context, run.R, run.relaxer)
+        if len(patch.others):
+            near = near_any(growth.positions(ids), patch.others_x, PATCH_MEET * run.R)
+            met = np.union1d(met, ids[near])
         if not len(met):
             return ids
         self.sites.append(run.surface.to_world(growth.positions(met)))
-        for c in growth.coords[met]:
-            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "seam"})
+        self._stop(met, k, "seam")
         growth.set_state(met, NODE_UNBORN)
         return np.setdiff1d(ids, met)
 
@@ -277,14 +432,11 @@ class _Fronts:
         """Nodes of front k whose quad folds, or that are held on the growth surface's edge: their
         branches stop there (listed in ``stops``)."""
         run = self.run
-        folded = _folded(run.growth, run.surface, ids, self.sign0, self.fold_angle)
+        folded = _folded(run.growth, run.surface, ids, self.sign0, self.fold_angle, self.patch.offset)
         for i, angle in folded:
-            c = run.growth.coords[i]
-            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "fold", "angle": angle})
+            self._stop(np.array([i]), k, "fold", angle=angle)
         pinned = pinned_at_boundary(run, ids, error=1e-3 * run.R)
-        for i in pinned:
-            c = run.growth.coords[i]
-            self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface"})
+        self._stop(pinned, k, "off_surface")
         folded = folded + [(int(i), 0.0) for i in pinned if int(i) not in {j for j, _ in folded}]
         return [i for i, _ in folded]
 
@@ -359,22 +511,9 @@ def _covering_margin(surface, b1, b2, s1, s2, origin, band: float) -> float:
     return float(max(band, max(reach) + band / 3.0))
 
 
-def _place_base(run: GrowthRun, half, axis, sign, factor, rod_rest, stops) -> int:
-    """Divide a half base curve from O at chords k_n R and fix its nodes, up to where it leaves the
-    surface. Returns how many it placed."""
-    if half is None:
-        return 0
-    points = half.divide(lambda n: run.R * factor(n))[1:]
-    if not len(points):
-        return 0
-    placed, on = run.project(run.surface.to_local(points))
-    count = int(np.argmin(on)) if not on.all() else len(on)
-    if count < len(on):
-        stops.append({"node": _axis_coord(axis, sign, count + 1), "front": count + 1, "reason": "off_surface"})
-    coords = np.array([_axis_coord(axis, sign, n) for n in range(1, count + 1)], dtype=np.int64).reshape(-1, 2)
-    ids = run.growth.add(coords, np.abs(coords).sum(axis=1), rod_rest)
-    run.growth.place(ids, placed[:count], NODE_FIXED)
-    return count
+def _reach(curve, s: float, R: float) -> int:
+    """An upper bound of the nodes a half of ``curve`` split at ``s`` holds (chords of at least R / 4)."""
+    return int(4.0 * max(s, curve.length - s) / R) + 1
 
 
 def _axis_coord(axis: int, sign: int, n: int) -> list[int]:
@@ -407,10 +546,11 @@ def _orientation(b1, b2, s1, s2, surface, origin) -> float:
     return 1.0 if turn >= 0 else -1.0
 
 
-def _folded(growth, surface, ids, sign0, fold_angle) -> list[tuple[int, float]]:
-    """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over."""
+def _folded(growth, surface, ids, sign0, fold_angle, offset) -> list[tuple[int, float]]:
+    """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over (their patch's
+    lattice coordinates start at ``offset``)."""
     c = growth.coords[ids]
-    s = np.sign(c)
+    s = np.sign(c - offset)
     step_i, step_j = s * [1, 0], s * [0, 1]
     index = growth.index
     quads = np.stack([index.get(c - s), index.get(c - step_i), ids, index.get(c - step_j)], axis=1)

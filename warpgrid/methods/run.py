@@ -120,7 +120,7 @@ class GrowthRun:
         """Trim `grid` at the true boundary (if asked), then with a `rod_tolerance` [m] space its
         boundary nodes for rods within it (and with `rod_types` for fewer rod types), and record it
         as the last time code, with its seams described in ``meta["seams"]``
-        (``growth.seam_report``)."""
+        (``growth.seam_report``; ``meta["seam_gaps"]`` the gaps left open, empty where none)."""
         trim = bool(trim and self.truth.boundary_loops)
         if trim:
             start = time.perf_counter()
@@ -129,6 +129,7 @@ class GrowthRun:
             if rod_tolerance is not None:
                 grid = self._fit_boundary(grid, rod_tolerance, rod_types)
         grid.meta["seams"] = seam_report(grid)
+        grid.meta.setdefault("seam_gaps", [])
         self.track.finish(grid, trimmed=trim)
         return grid
 
