@@ -182,9 +182,7 @@ def _rhombi(tri, R):
 
 
 def _num(v, d):
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return "-"
-    return f"{v:.{d}f}"
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.{d}f}"
 
 
 def pair(full, interior, d):
@@ -224,9 +222,7 @@ def our_row(case, key, source="**ours**"):
 
 
 def reduction(ours, base):
-    if ours is None or base is None or not base:
-        return None
-    return 100.0 * (1.0 - ours / base)
+    return None if ours is None or base is None or not base else 100.0 * (1.0 - ours / base)
 
 
 def pct(v):

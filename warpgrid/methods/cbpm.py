@@ -162,24 +162,31 @@ def cbpm(
             "triangulate": bool(triangulate), "diagonal": diagonal, "sizing_i": schedule_i.kind,
             "sizing_j": schedule_j.kind, **fronts.meta(crossings)}
     meta.update(run.run_meta(trim))
+    grid = _assemble(fronts, meta, triangulate=triangulate, diagonal=diagonal)
+    return run.finish(grid, trim=trim, merge=merge, rod_tolerance=rod_tolerance, rod_types=rod_types)
+
+
+def _assemble(fronts, meta: dict, *, triangulate: bool, diagonal: str) -> Grid:
+    """The grown patches as one untrimmed Grid: warned of folds, quadrants reported (of the first
+    patch), quads turned counter-clockwise, seams closed, triangulated if asked."""
     if fronts.sites:
         fronts.drop_faceless()  # base curve nodes past where their quadrants met: the seams cover there
     if meta["folds"]:
         first = meta["folds"][0]
         warnings.warn(f"cbpm: {len(meta['folds'])} nodes would fold their quad (first {first['node']} in front "
                       f"{first['front']}, angle {first['angle']:.1f} deg); their branches stop there "
-                      "(grid.meta['stops'])", GrowthWarning, stacklevel=2)
-    grid = run.grid("cbpm", meta)
+                      "(grid.meta['stops'])", GrowthWarning, stacklevel=3)
+    grid = fronts.run.grid("cbpm", meta)
     first = fronts.in_first_patch(grid.lattice)
     grid.meta["quadrants"] = report_quadrants(grid.lattice[first], [s for s in meta["stops"] if "patch" not in s],
-                                              meta["base_points"], where)
+                                              meta["base_points"], "cbpm")
     if fronts.sign0 < 0:  # lattice (i, j) turns clockwise about the surface normal: flip the quads
         grid.faces = grid.faces[:, ::-1].copy()
     if fronts.sites:
-        grid = close_seams(grid, grow_on, surface, np.concatenate(fronts.sites))
+        grid = close_seams(grid, fronts.run.surface, fronts.run.truth, np.concatenate(fronts.sites))
     if triangulate:
-        grid = _triangulate(grid, diagonal, R)
-    return run.finish(grid, trim=trim, merge=merge, rod_tolerance=rod_tolerance, rod_types=rod_types)
+        grid = _triangulate(grid, diagonal, fronts.run.R)
+    return grid
 
 
 def _grow_patches(fronts, b1, b2, origin, *, patches: int, max_fronts, extend, tolerance) -> list[np.ndarray]:

@@ -237,7 +237,7 @@ def report_quadrants(coords: np.ndarray, stops: list, base_points: dict, where: 
         said.append(f"quadrant ({name[si]}i, {name[sj]}j) holds {count} nodes: {'; '.join(why) or 'no room'}")
     if said:
         warnings.warn(f"{where}: {len(said)} quadrant(s) nearly empty against {most} nodes in the fullest: "
-                      f"{' | '.join(said)} (grid.meta['stops'])", GrowthWarning, stacklevel=3)
+                      f"{' | '.join(said)} (grid.meta['stops'])", GrowthWarning, stacklevel=4)
     return {f"{name[si]}i{name[sj]}j": count for (si, sj), count in counts.items()}
 
 

@@ -18,6 +18,7 @@ import numpy as np
 from ..boundary import inside
 from ..checks import boolean, choice, integer, number, optional_integer
 from ..errors import FoldError, GridError, GrowthWarning
+from ..grid import Grid
 from ..growth import (
     NODE_FIXED,
     NODE_FREE,
@@ -109,12 +110,10 @@ def pbpm(
         every rod a little off (the lowest alpha'); "tolerance" brings most rods within
         `rod_tolerance` of R and a few off (the paper's Table 2 measure: more rods within 1 cm, a
         higher alpha').
-    rod_tolerance : float or None
+    rod_tolerance, rod_types : float or None, bool
         The fabrication tolerance mu [m]. With ``trim``, boundary nodes then slide along the
         boundary to bring boundary and cut rods within it (``warpgrid.boundary.spacing``) and, with
         `rod_types`, into fewer rod types (``warpgrid.fit_rod_types``). None: no such fit.
-    rod_types : bool
-        See `rod_tolerance`.
     max_rings : int, optional
         Stop after this many rings.
     on_fold : "stop", "raise" or "warn"
@@ -127,10 +126,9 @@ def pbpm(
     trim : bool
         Grow on the surface extended ``extension * R`` beyond its boundary, then cut the grid at the
         true boundary (``warpgrid.boundary.trim``): boundary nodes and rods, no notches, no slivers.
-    merge : float
-        With trim: boundary nodes closer than ``merge * R`` to another node are merged.
-    extension : float
-        With trim: width of the growth band beyond the boundary, in rod lengths (paper: 2-3).
+    merge, extension : float
+        With trim: boundary nodes closer than ``merge * R`` to another node are merged; the growth
+        band beyond the boundary is ``extension`` rod lengths wide (paper: 2-3).
     holes : "auto", "open" or "cap"
         With trim: whether the grid grows across a hole (a cap for growth only, trimmed away) or
         round it (an oculus is open sky); "auto" leaves open the holes with steep walls (see
@@ -152,35 +150,32 @@ def pbpm(
                          extension=extension, progress=progress, recorder=recorder)
     seed, trim, merge, extension = opts.seed, opts.trim, opts.merge, opts.extension
     settings = _settings(opts.settings, objective, rod_tolerance)
-    keep_moving = (1 if mode == "default" else 0) if keep_moving is None else integer(keep_moving, "keep_moving",
-                                                                                        where, minimum=0)
-    final_relax = (mode == "default") if final_relax is None else boolean(final_relax, "final_relax", where)
+    keep_moving, final_relax = _mode_settings(mode, keep_moving, final_relax)
     max_rings = optional_integer(max_rings, "max_rings", where, minimum=1)
     schedule = check_schedule(sizing, "sizing", where)
-    check_budget(surface, R, where, max_nodes=max_nodes, margin=extension * R if trim else 0.0)
-
-    center_world = _centre(surface, center, R)
-    run = GrowthRun(surface, growth_surface(surface, extension * R if trim else 0.0, holes), R, HexLattice,
+    band = extension * R if trim else 0.0
+    check_budget(surface, R, where, max_nodes=max_nodes, margin=band)
+    run = GrowthRun(surface, growth_surface(surface, band, holes), R, HexLattice,
                     settings=settings, seed=seed, recorder=recorder)
     rings = _Rings(run, schedule, keep_moving, on_fold, progress)
-    rings.start(center_world, alpha)
+    rings.start(_centre(surface, center, R), alpha)
     rings.grow_all(max_rings)
     final = _final_relaxation(run, rings, settings, seed) if final_relax else None
-
     meta = {"method": "pbpm", "mode": mode, "R": R, "alpha": float(alpha), "seed": int(seed),
-            "center": [float(v) for v in rings.origin], "keep_moving": keep_moving, "final_relax": final_relax,
-            "objective": settings.objective, "rod_tolerance": rod_tolerance, "sizing": schedule.kind,
-            "rings": rings.info, "folds": rings.folds, "stop": rings.stop_reason,
-            "iterations": int(sum(r["iterations"] for r in rings.info) + (final.iterations if final else 0)),
-            "final_iterations": final.iterations if final else 0}
-    meta.update(run.run_meta(trim))
-    meta["extension"] = float(extension) if trim else 0.0
-    grid = run.grid("pbpm", meta)
-    if rings.sites:
-        grid = close_seams(grid, run.surface, surface, np.concatenate(rings.sites))
-    grid = run.finish(grid, trim=trim, merge=merge, rod_tolerance=rod_tolerance, rod_types=rod_types)
+            "keep_moving": keep_moving, "final_relax": final_relax, "objective": settings.objective,
+            "rod_tolerance": rod_tolerance, "sizing": schedule.kind, "extension": float(extension) if trim else 0.0,
+            **rings.meta(final), **run.run_meta(trim)}
+    grid = run.finish(rings.grid(meta), trim=trim, merge=merge, rod_tolerance=rod_tolerance, rod_types=rod_types)
     name_fold_nodes(grid, grid.meta["folds"])
     return grid
+
+
+def _mode_settings(mode: str, keep_moving, final_relax) -> tuple[int, bool]:
+    """``keep_moving`` and ``final_relax`` as given, else as ``mode`` sets them."""
+    keep_moving = (1 if mode == "default" else 0) if keep_moving is None else integer(keep_moving, "keep_moving",
+                                                                                        "pbpm", minimum=0)
+    final_relax = (mode == "default") if final_relax is None else boolean(final_relax, "final_relax", "pbpm")
+    return keep_moving, final_relax
 
 
 def _settings(settings: RelaxSettings | None, objective: str, rod_tolerance: float | None) -> RelaxSettings:
@@ -222,6 +217,20 @@ class _Rings:
         centre_id = growth.add(np.zeros((1, 2)), 0, self.run.R)
         growth.place(centre_id, surface.to_local(self.origin[None]), NODE_FIXED)
         self.ids.append(centre_id)
+
+    def grid(self, meta: dict) -> Grid:
+        """The placed nodes as an untrimmed Grid, the seams closed where rings met."""
+        grid = self.run.grid("pbpm", meta)
+        if self.sites:
+            grid = close_seams(grid, self.run.surface, self.run.truth, np.concatenate(self.sites))
+        return grid
+
+    def meta(self, final) -> dict:
+        """The run's facts the rings know (``final``: the final relaxation's result, or None)."""
+        final_iterations = final.iterations if final else 0
+        return {"center": [float(v) for v in self.origin], "rings": self.info, "folds": self.folds,
+                "stop": self.stop_reason, "final_iterations": final_iterations,
+                "iterations": int(sum(r["iterations"] for r in self.info) + final_iterations)}
 
     def grow_all(self, max_rings: int | None):
         """Grow rings until growth ends, or ``max_rings``; without it, at a cap well past the
