@@ -48,3 +48,17 @@ def test_default_curves_of_the_overhang_follow_its_length_and_its_arc():
     assert np.ptp(b2.points[:, 0]) < 1e-6  # the circular section x = 0
     assert b2.length == pytest.approx(9.0 * math.radians(225.0 - 30.0), rel=1e-2)
     assert np.ptp(b1.points[:, 0]) == pytest.approx(36.0, rel=1e-6)  # end to end along the shell
+
+
+def test_default_centre_samples_a_fine_mesh_and_lands_near_its_farthest_point():
+    """A curved rectangle meshed with more vertices than CENTRE_SAMPLES: the sampled
+    centre is as far from the boundary as the farthest vertex, within a few vertex spacings."""
+    from warpgrid.methods.defaults import CENTRE_SAMPLES
+
+    surface = wg.Surface.height_field(lambda x, y: 0.05 * x * x + 0.1 * x * y, (0.0, 30.0), (0.0, 12.0),
+                                      chord_tol=0.0002)
+    assert len(surface.vertices) > CENTRE_SAMPLES
+    reach = surface.distance_to_boundary(surface.vertices)
+    spacing = np.sqrt(surface.area / len(surface.vertices))
+    centre = default_centre(surface)
+    assert surface.distance_to_boundary(centre[None])[0] >= reach.max() - 3 * spacing

@@ -19,6 +19,11 @@ SECTION_HEADINGS = 12
 """Headings tried for the default plane sections where no principal direction stands out, evenly
 over 180 degrees."""
 
+CENTRE_SAMPLES = 20_000
+"""The most mesh vertices :func:`default_centre` measures: a finer mesh is sampled at an even
+stride (every shipped scene has fewer vertices; the benchmark cap's 65k cost 2 s in full, and a
+centre a few vertex spacings off the farthest point grows the same grid)."""
+
 ANISOTROPY = 0.2
 """The principal curvatures must differ by this share of the larger for their directions to set the
 default base curves."""
@@ -35,8 +40,8 @@ centroid wins, so a symmetric surface gets its symmetric centre whatever its tes
 
 def default_centre(surface) -> np.ndarray:
     """(3,) world [m]: the surface point farthest from the boundary (Euclidean distance to the
-    boundary polylines, over the mesh vertices), of the tied ones the nearest to the centroid; the
-    point nearest the centroid on a closed surface.
+    boundary polylines, over the mesh vertices, at most :data:`CENTRE_SAMPLES` of them), of the
+    tied ones the nearest to the centroid; the point nearest the centroid on a closed surface.
 
     A ring grows from here farthest before it meets the boundary. The point nearest the centroid
     can sit on the rim of a hole (an oculus roof's centroid lies in the oculus), where PBPM's
@@ -45,11 +50,14 @@ def default_centre(surface) -> np.ndarray:
     centroid = surface.centroid_point()
     if not surface.boundary_loops:
         return centroid
-    x = surface.vertices
+    vertices = surface.vertices
+    nearest = vertices[np.argmin(np.linalg.norm(vertices - centroid, axis=1))]
+    stride = -(-len(vertices) // CENTRE_SAMPLES)
+    x = np.concatenate([vertices[::stride], nearest[None]])
     reach = surface.distance_to_boundary(x)
     tied = np.flatnonzero(reach >= reach.max() * (1.0 - _TIE))
     best = tied[np.argmin(np.linalg.norm(x[tied] - centroid, axis=1))]
-    if reach[best] <= reach[np.argmin(np.linalg.norm(x - centroid, axis=1))] * (1.0 + _TIE):
+    if reach[best] <= reach[-1] * (1.0 + _TIE):
         return centroid  # the centroid's point is as far from the boundary: keep it
     return x[best].copy()
 
