@@ -366,6 +366,8 @@ def undo_folds(moved: np.ndarray, before: np.ndarray, grid, surface) -> tuple[np
     panels = [np.asarray(p, dtype=np.int64) for p in grid.boundary_faces]
     for size in sorted({len(p) for p in panels}):  # boundary panels, polygons, grouped by corner count
         faces.append(np.stack([p for p in panels if len(p) == size]))
+    changed = np.any(moved != before, axis=1)  # only a face with a moved node can fold (or be undone)
+    faces = [g for g in (f[changed[f].any(axis=1)] for f in faces) if len(g)]
     reference = [surface_normals(surface, before[f].mean(axis=1)) for f in faces]
     was = [_folded(before, f, r) for f, r in zip(faces, reference, strict=True)]
     undone = np.zeros(len(moved), dtype=bool)

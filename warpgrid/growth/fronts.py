@@ -9,6 +9,7 @@ import numpy as np
 import warp as wp
 
 from ..kernels.closest import face_turn_kernel, on_edge_kernel, project_kernel
+from .lattice import unique_coords
 from .nodes import NODE_UNBORN
 
 __all__ = ["project_front", "find_folds", "meeting", "pinned_at_boundary", "surface_normals"]
@@ -113,8 +114,8 @@ def _flipped_faces(run, ids) -> int:
     """How many faces touching nodes `ids` turn against the surface normal."""
     growth = run.growth
     lattice = growth.lattice
-    offsets = np.unique(lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)).reshape(-1, 2), axis=0)
-    anchors = np.unique((growth.coords[ids][:, None, :] - offsets[None]).reshape(-1, 2), axis=0)
+    offsets = unique_coords(lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))
+    anchors = unique_coords(growth.coords[ids][:, None, :] - offsets[None])
     members = growth.placed(lattice.cell_faces(anchors))  # each face once: its anchor cell is unique
     faces = members[(members >= 0).all(axis=1)]
     if not len(faces):

@@ -10,7 +10,23 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["HexLattice", "LatticeIndex", "QuadLattice"]
+__all__ = ["HexLattice", "LatticeIndex", "QuadLattice", "coord_keys", "unique_coords"]
+
+_KEY_OFFSET, _KEY_SPAN = 1 << 30, 1 << 31  # lattice coordinates within +-2^30 map to keys below 2^62
+
+
+def coord_keys(coords: np.ndarray) -> np.ndarray:
+    """(M,) int64 keys of lattice coordinates (M, 2), ordered as the rows are lexicographically:
+    one int per node, so sorting and deduplicating are 1-D (``np.unique(axis=0)`` sorts rows
+    through a structured view, several times slower)."""
+    c = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
+    return (c[:, 0] + _KEY_OFFSET) * _KEY_SPAN + (c[:, 1] + _KEY_OFFSET)
+
+
+def unique_coords(coords: np.ndarray) -> np.ndarray:
+    """The distinct rows of lattice coordinates (M, 2), sorted: ``np.unique(coords, axis=0)``."""
+    keys = np.unique(coord_keys(coords))
+    return np.stack([keys // _KEY_SPAN - _KEY_OFFSET, keys % _KEY_SPAN - _KEY_OFFSET], axis=1)
 
 
 class HexLattice:

@@ -14,7 +14,7 @@ from ..grid import Grid
 from ..kernels import buffers
 from ..kernels.buffers import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
 from ..kernels.mirror import mirror_predict_kernel
-from .lattice import LatticeIndex
+from .lattice import LatticeIndex, coord_keys
 
 __all__ = ["Growth", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
 
@@ -109,7 +109,7 @@ class Growth:
             self._allocate(max(2 * self.capacity, n1))
         ids = np.arange(n0, n1)
         taken = self.index.get(coords) >= 0
-        if taken.any() or len(np.unique(coords, axis=0)) < len(coords):
+        if taken.any() or len(np.unique(coord_keys(coords))) < len(coords):
             first = coords[np.argmax(taken)] if taken.any() else coords[0]
             raise ValueError(f"lattice node {tuple(first.tolist())} exists already")
         self.index.set(coords, ids)
@@ -246,14 +246,13 @@ class Growth:
         if ids is None:
             return np.array(self.node_x.numpy()[: self.count], dtype=np.float64)
         ids = np.asarray(ids, dtype=np.int64)
-        unique, inverse = np.unique(ids, return_inverse=True)
-        if not len(unique):
+        if not ids.size:
             return np.zeros(ids.shape + (3,))
-        out = wp.empty(len(unique), dtype=wp.vec3, device=self.device)
-        wp.launch(gather_points_kernel, dim=len(unique), device=self.device,
-                  inputs=[self.node_x, wp.array(unique.astype(np.int32), dtype=wp.int32, device=self.device)],
+        out = wp.empty(ids.size, dtype=wp.vec3, device=self.device)
+        wp.launch(gather_points_kernel, dim=ids.size, device=self.device,
+                  inputs=[self.node_x, wp.array(ids.reshape(-1).astype(np.int32), dtype=wp.int32, device=self.device)],
                   outputs=[out])
-        return out.numpy().astype(np.float64)[inverse.reshape(-1)].reshape(ids.shape + (3,))
+        return out.numpy().astype(np.float64).reshape(ids.shape + (3,))
 
     def topology(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(alive ids, rods, rod rest lengths, faces) of the placed nodes, with rods and faces
