@@ -129,9 +129,14 @@ class LatticeIndex:
         """Ids at `coords` (..., 2): shape (...), -1 where there is no node."""
         c = np.asarray(coords, dtype=np.int64)
         flat = c.reshape(-1, 2) - self.lo
-        ok = (flat >= 0).all(axis=1) & (flat < self.table.shape).all(axis=1)
+        i, j = flat[:, 0], flat[:, 1]
+        rows, cols = self.table.shape
+        ok = (i >= 0) & (i < rows) & (j >= 0) & (j < cols)
+        table = self.table.reshape(-1)
+        if ok.all():  # the common case: every query within the table
+            return table[i * cols + j].reshape(c.shape[:-1])
         out = np.full(len(flat), -1, dtype=np.int64)
-        out[ok] = self.table[flat[ok, 0], flat[ok, 1]]
+        out[ok] = table[i[ok] * cols + j[ok]]
         return out.reshape(c.shape[:-1])
 
     def set(self, coords: np.ndarray, ids: np.ndarray):
