@@ -1,8 +1,11 @@
-"""Lattice bookkeeping (warpgrid.growth.lattice): the coordinate index and 1-D coordinate keys,
-against plain numpy on small random inputs."""
+"""Lattice bookkeeping (warpgrid.growth.lattice, Growth.face_anchors): the coordinate index, 1-D
+coordinate keys and the cells of the faces at a set of nodes, against plain numpy on small random
+inputs."""
 
 import numpy as np
+import pytest
 
+from warpgrid.growth import NODE_FIXED, Growth, HexLattice, QuadLattice
 from warpgrid.growth.lattice import LatticeIndex, coord_keys, unique_coords
 
 
@@ -29,3 +32,20 @@ def test_lattice_index_grows_to_hold_any_coordinate_and_answers_minus_one_elsewh
     want = np.array([truth.get(tuple(q), -1) for q in queries.tolist()])
     np.testing.assert_array_equal(index.get(queries), want)
     np.testing.assert_array_equal(index.get(queries.reshape(40, 50, 2)), want.reshape(40, 50))
+
+
+@pytest.mark.parametrize("lattice", [HexLattice, QuadLattice])
+def test_face_anchors_are_the_distinct_cells_of_the_faces_at_the_nodes(lattice):
+    """Growth.face_anchors against numpy's row-unique of every (node - corner offset) pair, on a
+    random patch of nodes and a random subset of them."""
+    rng = np.random.default_rng(5)
+    growth = Growth(lattice, device="cpu", capacity=8)
+    coords = unique_coords(rng.integers(-6, 7, size=(120, 2)))
+    ids = growth.add(coords, 0, 1.0)
+    growth.place(ids, rng.normal(size=(len(ids), 3)), NODE_FIXED)
+    offsets = np.unique(lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)).reshape(-1, 2), axis=0)
+    for pick in (ids, rng.choice(ids, 25, replace=False), np.concatenate([ids[:5], ids[:5]])):
+        want = np.unique((growth.coords[pick][:, None] - offsets[None]).reshape(-1, 2), axis=0)
+        got = growth.face_anchors(pick)
+        assert len(got) == len(want)
+        np.testing.assert_array_equal(unique_coords(got), want)

@@ -9,7 +9,6 @@ import numpy as np
 import warp as wp
 
 from ..kernels.closest import face_turn_kernel, on_edge_kernel, project_kernel
-from .lattice import unique_coords
 from .nodes import NODE_UNBORN
 
 __all__ = ["project_front", "find_folds", "meeting", "pinned_at_boundary", "surface_normals"]
@@ -113,10 +112,7 @@ def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
 def _flipped_faces(run, ids) -> int:
     """How many faces touching nodes `ids` turn against the surface normal."""
     growth = run.growth
-    lattice = growth.lattice
-    offsets = unique_coords(lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))
-    anchors = unique_coords(growth.coords[ids][:, None, :] - offsets[None])
-    members = growth.placed(lattice.cell_faces(anchors))  # each face once: its anchor cell is unique
+    members = growth.placed(growth.lattice.cell_faces(growth.face_anchors(ids)))  # each face once
     faces = members[(members >= 0).all(axis=1)]
     if not len(faces):
         return 0

@@ -14,7 +14,7 @@ from ..grid import Grid
 from ..kernels import buffers
 from ..kernels.buffers import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
 from ..kernels.mirror import mirror_predict_kernel
-from .lattice import LatticeIndex, coord_keys
+from .lattice import LatticeIndex, coord_keys, unique_coords
 
 __all__ = ["Growth", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
 
@@ -225,6 +225,22 @@ class Growth:
         ok = ids >= 0
         ids[ok] = np.where(self.state[ids[ok]] == NODE_UNBORN, -1, ids[ok])
         return ids
+
+    def face_anchors(self, ids: np.ndarray) -> np.ndarray:
+        """(M', 2) each lattice cell whose faces (``lattice.cell_faces``) have a corner at a node
+        of `ids`, once (in no particular order). An anchor reached from several nodes is kept from
+        the first offset that reaches it, found by lattice look-ups instead of a sort."""
+        ids = np.unique(np.asarray(ids, dtype=np.int64))
+        offsets = unique_coords(self.lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))  # corners of a cell's faces
+        anchors = self.coords[ids][:, None, :] - offsets[None]  # (M, K, 2)
+        in_ids = np.zeros(self.count, dtype=bool)
+        in_ids[ids] = True
+        first = np.ones(anchors.shape[:2], dtype=bool)
+        for k in range(1, len(offsets)):
+            for earlier in offsets[:k]:  # the anchor is also reached from a node of ids at anchor + earlier
+                other = self.index.get(anchors[:, k] + earlier)
+                first[:, k] &= ~((other >= 0) & in_ids[np.maximum(other, 0)])
+        return anchors[first]
 
     def predict(self, stencils: np.ndarray) -> np.ndarray:
         """(M, 3) predicted positions (local frame) from stencils."""
