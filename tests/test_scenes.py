@@ -24,3 +24,24 @@ def test_scene_grows_a_grid_covering_its_surface(name):
     assert report.coverage >= 0.97, f"{name}: coverage {report.coverage:.3f}"
     assert report.interior.alpha_prime < 0.05
     assert not grid.meta["folds"]
+
+
+@pytest.mark.parametrize("method, relax", [("cbpm", ""), ("pbpm", ""), ("cbpm", "[relax]\nmax_iterations = 40\n")])
+def test_a_scene_grows_the_grid_of_the_same_call(tmp_path, method, relax):
+    """A scene without [relax] takes the method's own relaxation defaults (CBPM's are tighter
+    than PBPM's); a [relax] table replaces only the fields it names."""
+    import dataclasses
+
+    import numpy as np
+    from warpgrid.methods.cbpm import SETTINGS as CBPM
+    from warpgrid.methods.pbpm import SETTINGS as PBPM
+    from warpgrid.scenes import builders
+
+    path = tmp_path / "scene.toml"
+    path.write_text(f'[surface]\nbuilder = "roof"\n\n[{method}]\nR = 3.0\n\n{relax}')
+    grid, _ = Scene.load(path).run()
+    settings = {"cbpm": CBPM, "pbpm": PBPM}[method]
+    if relax:
+        settings = dataclasses.replace(settings, max_iterations=40)
+    direct = getattr(wg, method)(builders.roof(), 3.0, settings=settings)
+    np.testing.assert_array_equal(grid.nodes, direct.nodes)

@@ -48,6 +48,8 @@ from pathlib import Path
 from .errors import GridError
 from .growth import RelaxSettings
 from .methods import cbpm, pbpm
+from .methods.cbpm import SETTINGS as CBPM_SETTINGS
+from .methods.pbpm import SETTINGS as PBPM_SETTINGS
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -99,7 +101,8 @@ class Scene:
     surface_spec: dict
     method: str
     params: dict
-    relax: RelaxSettings
+    relax: dict
+    """The [relax] table: RelaxSettings fields that replace the method's defaults (``SETTINGS``)."""
     record_every: int = 1
     record_mb: float = RECORD_MB
     description: str = ""
@@ -159,7 +162,7 @@ class Scene:
         relax = _table(where, data, "relax", required=False)
         _unknown(where, "relax", relax, RELAX_FIELDS)
         try:
-            settings = RelaxSettings(**relax)
+            RelaxSettings(**relax)  # checked here, applied over the method's defaults at run time
         except (TypeError, ValueError) as err:
             raise SceneError(f"{where}: [relax]: {err}") from None
         record = _table(where, data, "record", required=False)
@@ -175,7 +178,7 @@ class Scene:
         meta = _table(where, data, "scene", required=False)
         _unknown(where, "scene", meta, {"name", "description"})
         return cls(path=Path(path), name=str(meta.get("name", Path(path).stem)), surface_spec=surface,
-                   method=method, params=params, relax=settings, record_every=every, record_mb=float(budget),
+                   method=method, params=params, relax=dict(relax), record_every=every, record_mb=float(budget),
                    description=str(meta.get("description", "")), raw=data)
 
     def overridden(self, *, R=None, alpha=None, method=None, max_nodes=None, record_every=None) -> Scene:
@@ -241,10 +244,10 @@ class Scene:
         params = dict(self.params)
         if self.method == "cbpm" and "curves" in params:  # else cbpm's default base curves
             params["curves"] = self.build_curves(surface)
-        methods = {"pbpm": pbpm, "cbpm": cbpm}
+        method, defaults = {"pbpm": (pbpm, PBPM_SETTINGS), "cbpm": (cbpm, CBPM_SETTINGS)}[self.method]
+        settings = dataclasses.replace(defaults, **self.relax) if self.relax else None  # None: the method's own
         try:
-            grid = methods[self.method](surface, settings=self.relax, device=device, recorder=recorder,
-                                        progress=progress, **params)
+            grid = method(surface, settings=settings, device=device, recorder=recorder, progress=progress, **params)
         except (TypeError, ValueError) as err:
             raise SceneError(f"{self.path}: [{self.method}]: {err}") from None
         return grid, surface

@@ -47,9 +47,13 @@ from .entry import (
 from .patches import MAX_PATCHES, PATCH_MEET, gap_sites, next_crossing, patch_frontier
 from .run import MERGE, GrowthRun, check_surface_and_R, growth_surface
 
-__all__ = ["cbpm", "DIAGONALS"]
+__all__ = ["cbpm", "DIAGONALS", "SETTINGS"]
 
 DIAGONALS = ("consistent", "shorter")
+
+SETTINGS = RelaxSettings(tolerance=1e-5, still=1e-6)
+"""CBPM's relaxation defaults: a front's nodes each meet only their two lower neighbours, so they
+settle to (near) exact rest lengths; a tighter plateau and stillness than PBPM's keep them there."""
 
 
 def cbpm(
@@ -141,7 +145,7 @@ def cbpm(
     diagonal = choice(diagonal, "diagonal", where, DIAGONALS)
     triangulate = boolean(triangulate, "triangulate", where)
     fold_angle = positive(fold_angle, "fold_angle", where)
-    opts = check_options(where, seed=seed, settings=settings, default=RelaxSettings(tolerance=1e-5, still=1e-6),
+    opts = check_options(where, seed=seed, settings=settings, default=SETTINGS,
                          trim=trim, merge=merge, extension=extension, progress=progress, recorder=recorder)
     seed, settings, trim, merge, extension = opts.seed, opts.settings, opts.trim, opts.merge, opts.extension
     patches = integer(patches, "patches", where, minimum=1)

@@ -35,10 +35,13 @@ from .defaults import default_centre
 from .entry import MAX_NODES, check_budget, check_options, check_schedule, name_fold_nodes, near_hole, round_cap
 from .run import MERGE, GrowthRun, check_surface_and_R, growth_surface
 
-__all__ = ["pbpm", "MODES"]
+__all__ = ["pbpm", "MODES", "SETTINGS"]
 
 MODES = ("default", "paper")
 ON_FOLD = ("stop", "raise", "warn")
+
+SETTINGS = RelaxSettings()
+"""PBPM's relaxation defaults (the fields' own: the paper's parameters)."""
 
 MEET_PASSES = 3
 """Rounds of stopping met nodes and relaxing the rest again, per ring."""
@@ -146,7 +149,7 @@ def pbpm(
     mode = choice(mode, "mode", where, MODES)
     on_fold = choice(on_fold, "on_fold", where, ON_FOLD)
     alpha = number(alpha, "alpha", where)
-    opts = check_options(where, seed=seed, settings=settings, default=RelaxSettings(), trim=trim, merge=merge,
+    opts = check_options(where, seed=seed, settings=settings, default=SETTINGS, trim=trim, merge=merge,
                          extension=extension, progress=progress, recorder=recorder)
     seed, trim, merge, extension = opts.seed, opts.trim, opts.merge, opts.extension
     settings = _settings(opts.settings, objective, rod_tolerance)
@@ -182,7 +185,7 @@ def _settings(settings: RelaxSettings | None, objective: str, rod_tolerance: flo
     """The run's relaxation settings with its objective and tolerance."""
     if objective == "tolerance" and rod_tolerance is None:
         raise GridError("pbpm: objective='tolerance' needs a rod_tolerance [m] (or pass objective='squared')")
-    settings = settings or RelaxSettings()
+    settings = settings or SETTINGS
     return dataclasses.replace(settings, objective=objective,
                                rod_tolerance=settings.rod_tolerance if rod_tolerance is None else rod_tolerance)
 
