@@ -1,6 +1,7 @@
 """Small test meshes and mesh measures shared by the surface tests."""
 
 import numpy as np
+from lattices import axial_topology
 
 
 def grid_patch(n, size, hole=None, z=None):
@@ -32,14 +33,7 @@ def hex_patch(radius, side=1.0):
     index = {c: i for i, c in enumerate(coords)}
     q, r = np.array(coords, dtype=float).reshape(-1, 2).T
     nodes = np.stack([side * (q + 0.5 * r), side * np.sqrt(3.0) / 2.0 * r, np.zeros_like(q)], axis=1)
-    rods, tris = [], []
-    for (a, b), i in index.items():
-        for dq, dr in ((1, 0), (0, 1), (-1, 1)):
-            if (a + dq, b + dr) in index:
-                rods.append((i, index[a + dq, b + dr]))
-        for (q1, r1), (q2, r2) in (((1, 0), (0, 1)), ((0, 1), (-1, 1))):  # up and down triangles
-            if (a + q1, b + r1) in index and (a + q2, b + r2) in index:
-                tris.append((i, index[a + q1, b + r1], index[a + q2, b + r2]))
+    rods, tris = axial_topology(index)
     return nodes, np.array(rods, dtype=np.int64).reshape(-1, 2), np.array(tris, dtype=np.int64).reshape(-1, 3)
 
 

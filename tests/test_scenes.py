@@ -1,10 +1,15 @@
 """Every shipped scene file runs: it loads, grows a grid that covers its surface, and says so."""
 
+import dataclasses
 from importlib import resources
 
+import numpy as np
 import pytest
+from warpgrid.scenes import builders
 
 import warpgrid as wg
+from warpgrid.methods.cbpm import SETTINGS as CBPM
+from warpgrid.methods.pbpm import SETTINGS as PBPM
 from warpgrid.scene import Scene
 
 SCENE_FILES = sorted(p.name for p in resources.files("warpgrid.scenes").iterdir() if p.name.endswith(".toml"))
@@ -30,13 +35,6 @@ def test_scene_grows_a_grid_covering_its_surface(name):
 def test_a_scene_grows_the_grid_of_the_same_call(tmp_path, method, relax):
     """A scene without [relax] takes the method's own relaxation defaults (CBPM's are tighter
     than PBPM's); a [relax] table replaces only the fields it names."""
-    import dataclasses
-
-    import numpy as np
-    from warpgrid.methods.cbpm import SETTINGS as CBPM
-    from warpgrid.methods.pbpm import SETTINGS as PBPM
-    from warpgrid.scenes import builders
-
     path = tmp_path / "scene.toml"
     path.write_text(f'[surface]\nbuilder = "roof"\n\n[{method}]\nR = 3.0\n\n{relax}')
     grid, _ = Scene.load(path).run()
