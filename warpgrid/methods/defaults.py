@@ -47,6 +47,11 @@ def default_centre(surface) -> np.ndarray:
     can sit on the rim of a hole (an oculus roof's centroid lies in the oculus), where PBPM's
     first rings fall off the surface at once.
     """
+    return surface.derived("default_centre", lambda: _farthest_from_boundary(surface)).copy()
+
+
+def _farthest_from_boundary(surface) -> np.ndarray:
+    """:func:`default_centre`, computed."""
     centroid = surface.centroid_point()
     if not surface.boundary_loops:
         return centroid

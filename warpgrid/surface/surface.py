@@ -40,7 +40,8 @@ class _Shared:
     """What the views of one surface (:meth:`Surface.on`) share: the Warp meshes per device, the
     views themselves, the extensions made, and data computed on first use."""
 
-    __slots__ = ("extensions", "mean_abs_curvature", "segment_index", "vertex_curvature", "views", "wp_meshes")
+    __slots__ = ("derived", "extensions", "mean_abs_curvature", "segment_index", "vertex_curvature", "views",
+                 "wp_meshes")
 
     def __init__(self):
         self.wp_meshes: dict[str, tuple[wp.Mesh, wp.array, wp.array]] = {}
@@ -49,6 +50,7 @@ class _Shared:
         self.vertex_curvature: np.ndarray | None = None
         self.mean_abs_curvature: float | None = None
         self.segment_index: SegmentIndex | None = None
+        self.derived: dict = {}
 
 
 class Surface:
@@ -428,6 +430,14 @@ class Surface:
         boundary segment; ``inf`` on a closed surface."""
         p = checked_points(points, "Surface.distance_to_boundary")
         return self.boundary_index.distance(p.reshape(-1, 3)).reshape(p.shape[:-1])
+
+    def derived(self, key: str, make: Callable[[], object]):
+        """``make()``, computed once per surface (its views share it) and kept under `key`: facts
+        other modules derive from the surface alone, such as the default centre, so a second run
+        on the same surface does not pay for them again."""
+        if key not in self._shared.derived:
+            self._shared.derived[key] = make()
+        return self._shared.derived[key]
 
     @property
     def boundary_index(self) -> SegmentIndex:
