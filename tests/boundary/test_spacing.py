@@ -7,7 +7,7 @@ import pytest
 from boundary_cases import signed_areas, squares, surface_named
 
 import warpgrid as wg
-from warpgrid.boundary.spacing import _chain_cost, nearest_gap, rod_cost, space_boundary
+from warpgrid.boundary.spacing import _chain_cost, nearest_gap, off_types, rod_cost, space_boundary
 from warpgrid.grid import Grid, rod_lengths
 from warpgrid.quality import fit_rod_types, rod_schedule
 
@@ -125,3 +125,60 @@ def _is_corner(point, name):
     corners = {"disc": [], "square": [(x, y) for x in (-5, 5) for y in (-5, 5)],
                "holed": [(x, y) for x in (-6, 6, -2, 2) for y in (-6, 6, -2, 2) if (abs(x) == abs(y))]}[name]
     return any(np.hypot(point[0] - x, point[1] - y) < 1e-6 for x, y in corners)
+
+
+def test_off_types_answers_as_the_nearest_gap_does_even_on_the_switch_points():
+    rng = np.random.default_rng(4)
+    mu = 0.01
+    nominal = np.sort(rng.uniform(1.5, 2.5, size=12))
+    switches = np.concatenate([nominal - mu, nominal + mu])
+    length = np.concatenate([rng.uniform(1.0, 3.0, size=20000), switches, np.nextafter(switches, 0.0),
+                             np.nextafter(switches, 9.0), nominal])
+    for lengths in (length, length.reshape(-1, 2)[:, ::-1], length[:1], np.full(5, 2.0)):
+        np.testing.assert_array_equal(off_types(lengths, nominal, mu), nearest_gap(lengths, nominal) > mu)
+    assert off_types(length, np.zeros(0), mu).all()
+
+
+def test_a_run_is_placed_where_the_cheapest_of_all_placements_is():
+    """_place_run, which prices every rod over all candidate pairs at once, against trying every
+    combination of candidates and pricing each rod by itself: rods along the run, to held nodes,
+    a second rod between two nodes, and one across the run (priced with its far end held). Each
+    kind of rod changes the best placement here, so dropping any kind would fail."""
+    from warpgrid.boundary.classify import BoundaryLoops
+    from warpgrid.boundary.spacing import MOVE_WEIGHT, _place_run, _Pricing, _runs
+
+    plate = squares(-5.0, 5.0, 10)
+    plate = wg.Surface(plate.vertices * [1.0, 0.2, 1.0], plate.faces)
+    grid, _ = edge_grid([-5.0, -3.05, -0.9, 1.1, 3.05, 5.0])
+    x = grid.nodes
+    rods = np.concatenate([grid.rods, [[1, 6], [7, 2], [3, 8], [2, 3], [1, 3]]])
+    kinds = {"chain": (1, 2, 3), "held": (0, 4, 5, 6, 7), "double": (8,), "across": (9,)}
+    fixed = np.zeros(len(x), bool)
+    fixed[[0, 5]] = True
+    (run,) = _runs(BoundaryLoops(plate, 60.0, 0.5), x, np.arange(6), fixed)
+    rng = np.random.default_rng(5)
+    rests = np.concatenate([grid.rod_rest, rng.uniform(1.8, 2.3, 3), [2.0 + rng.uniform(-0.1, 0.1)],
+                            [4.0 + rng.uniform(0.0, 0.2)]])
+    cands = [s + np.sort(rng.choice(np.arange(-0.12, 0.121, 0.03), size=5, replace=False)) for s in run.arc]
+    for types in (None, [np.array([2.0]), np.array([1.31, 2.4])]):
+        pricing = _Pricing(x, rods, rests, (np.arange(len(rods)) < len(grid.rods)).astype(np.int64), 2.0, 0.3, types)
+
+        def total(arcs, skip=(), pricing=pricing):
+            if np.any(np.diff(arcs) < 0.3):
+                return np.inf
+            at = x.copy()
+            at[run.nodes] = run.loop.point(np.asarray(arcs))
+            far = at.copy()
+            far[3] = x[3]  # the rod across the run (1-3) is priced with node 3 held
+            cost = MOVE_WEIGHT * np.abs(np.asarray(arcs) - run.arc).sum() / 2.0
+            for e, (i, j) in enumerate(rods):
+                p = far if (i, j) == (1, 3) else at
+                if e not in skip:
+                    cost += pricing.cost(np.array([np.linalg.norm(p[i] - p[j])]), np.array([e]), 0.02)[0]
+            return cost
+
+        best = min(itertools.product(*cands), key=total)
+        np.testing.assert_allclose(_place_run(run, cands, pricing, 0.02), best)
+        if types is None:
+            for kind, skip in kinds.items():
+                assert min(itertools.product(*cands), key=lambda a, s=skip: total(a, s)) != best, kind

@@ -30,6 +30,7 @@ __all__ = [
     "BoundaryLoops",
     "NodeSides",
     "Tolerances",
+    "boundary_loops",
     "classify_nodes",
     "classify_points",
     "corner_vertices",
@@ -462,3 +463,10 @@ def classify_points(points, surface, loops: BoundaryLoops, R: float, tol: Tolera
     c[d < SIDE_BAND * R] = s[d < SIDE_BAND * R] < 0
     c[d <= tol.on] = True
     return c
+
+
+def boundary_loops(surface, corner_angle: float, window: float) -> BoundaryLoops:
+    """The :class:`BoundaryLoops` of `surface` at these corner settings, built once per surface
+    (``Surface.derived``): trimming and each round of boundary spacing ask for the same loops."""
+    return surface.derived(f"boundary loops {float(corner_angle)!r} {float(window)!r}",
+                           lambda: BoundaryLoops(surface, corner_angle, window))

@@ -18,9 +18,9 @@ import dataclasses
 import numpy as np
 
 from ..grid import rod_lengths
-from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops
+from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, boundary_loops
 
-__all__ = ["space_boundary", "undo_folds"]
+__all__ = ["off_types", "space_boundary", "undo_folds"]
 
 REACH = 0.3
 """Times R: how far along the boundary a boundary node may slide from where trimming put it."""
@@ -65,6 +65,35 @@ def nearest_gap(length: np.ndarray, nominal: np.ndarray) -> np.ndarray:
     return np.minimum(np.abs(length - below), np.abs(length - above))
 
 
+BINS_PER_TOLERANCE = 16
+""":func:`off_types` sorts lengths into bins this many per tolerance wide."""
+
+
+def off_types(length: np.ndarray, nominal: np.ndarray, tolerance: float) -> np.ndarray:
+    """``nearest_gap(length, nominal) > tolerance``, elementwise, the same booleans at a fraction
+    of the cost: the lengths fall into bins a ``1 / BINS_PER_TOLERANCE`` tolerance wide, a bin
+    that no switch point (a nominal +- the tolerance, with rounding room) reaches takes the answer
+    of its middle, and only the lengths in the few other bins are measured."""
+    length = np.asarray(length, dtype=np.float64)
+    if not len(nominal) or not length.size:
+        return nearest_gap(length, nominal) > tolerance
+    width = tolerance / BINS_PER_TOLERANCE
+    low, high = float(length.min()), float(length.max())
+    if not np.isfinite(high - low) or (high - low) / width > 1 << 20:  # lengths too spread for a table
+        return nearest_gap(length, nominal) > tolerance
+    bins = int((high - low) / width) + 1
+    edges = low + width * np.arange(bins + 1)
+    room = 1e-9 * (1.0 + abs(high)) + 1e-6 * width
+    switches = np.sort(np.concatenate([nominal - tolerance, nominal + tolerance]))
+    sure = np.searchsorted(switches, edges[:-1] - room) == np.searchsorted(switches, edges[1:] + room, side="right")
+    answer = nearest_gap(0.5 * (edges[:-1] + edges[1:]), nominal) > tolerance
+    which = np.minimum(((length - low) / width).astype(np.int64), bins - 1)
+    out = answer[which]
+    unsure = ~sure[which]
+    out[unsure] = nearest_gap(length[unsure], nominal) > tolerance
+    return out
+
+
 def rod_cost(length: np.ndarray, rest, tolerance: float, R: float, types=None) -> np.ndarray:
     """The cost of rods of `length` [m] with target `rest`: 1 for each outside `tolerance` of it,
     ``WIDER_WEIGHT`` for each outside each of the ``WIDER`` tolerances, plus
@@ -98,14 +127,6 @@ class _Loop:
         k = np.clip(np.searchsorted(self.arc, s, side="right") - 1, 0, len(self.P) - 1)
         t = (s - self.arc[k]) / np.maximum(self.arc[k + 1] - self.arc[k], 1e-300)
         return self.P[k] + t[..., None] * self.D[k]
-
-
-def _distances(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """(A, B) distances [m] between the points p (A, 3) and q (B, 3), as one matrix product
-    (relative to p's first point, so that float64 keeps them to well under a micrometre)."""
-    p, q = p - p[0], q - p[0]
-    square = np.einsum("ij,ij->i", p, p)[:, None] + np.einsum("ij,ij->i", q, q)[None] - 2.0 * p @ q.T
-    return np.sqrt(np.maximum(square, 0.0))
 
 
 def _chain_cost(unary: list, pair: list) -> tuple[float, list]:
@@ -196,74 +217,97 @@ class _Pricing:
         self.floor = np.minimum(self.gap, rod_lengths(self.x, self.rods))
 
     def cost(self, length: np.ndarray, e: np.ndarray, tolerance: float) -> np.ndarray:
-        """The costs of rods `e` at `length` [m] (arrays of one shape): :func:`rod_cost`, infinite
-        below the rod's floor (the gap, or its own length if shorter)."""
-        cost = rod_cost(length, self.rests[e], tolerance, self.R)
+        """The costs of rods `e` (M,) at `length` [m] (M, ...), each row one rod's lengths:
+        :func:`rod_cost`, infinite below the rod's floor (the gap, or its own length if shorter)."""
+        per_row = (slice(None),) + (None,) * (length.ndim - 1)
+        cost = rod_cost(length, self.rests[e][per_row], tolerance, self.R)
         if self.types is not None:
             kind = self.kinds[e]
             for k, nominal in enumerate(self.types):
-                off = (kind == k) & (nearest_gap(length, nominal) > tolerance)
-                cost = cost + off
-        return np.where(length < self.floor[e], np.inf, cost)
+                rows = kind == k
+                cost[rows] += off_types(length[rows], nominal, tolerance)
+        return np.where(length < self.floor[e][per_row], np.inf, cost)
 
-    def add_held(self, unary: list, points: list, held: list, tolerance: float) -> None:
-        """Add to ``unary[k]`` the costs of the rods from node k to a held node, (rod, k, held
-        node) in `held`, all in one pass over their candidates ``points[k]``."""
-        if not held:
+    def add_held(self, unary: np.ndarray, points: np.ndarray, e: np.ndarray, k: np.ndarray, other: np.ndarray,
+                 tolerance: float) -> None:
+        """Add to ``unary[k]`` (K, S) the costs of the rods `e` from run node `k` to the held nodes
+        `other`, over all of node k's candidate points ``points[k]`` (K, S, 3) at once."""
+        if not len(e):
             return
-        e, k, other = (np.array(v, dtype=np.int64) for v in zip(*held, strict=True))
-        sizes = np.array([len(points[n]) for n in k.tolist()])
-        at = np.concatenate([points[n] for n in k.tolist()])
-        length = np.linalg.norm(at - np.repeat(self.x[other], sizes, axis=0), axis=1)
-        costs = np.split(self.cost(length, np.repeat(e, sizes), tolerance), np.cumsum(sizes)[:-1])
-        for n, c in zip(k.tolist(), costs, strict=True):
-            unary[n] += c
+        length = np.linalg.norm(points[k] - self.x[other][:, None], axis=2)
+        np.add.at(unary, k, self.cost(length, e, tolerance))
+
+
+def _padded(cands: list) -> np.ndarray:
+    """(K, S) the candidates of each node in a row, padded with NaN to the longest row."""
+    out = np.full((len(cands), max(len(c) for c in cands)), np.nan)
+    for k, c in enumerate(cands):
+        out[k, :len(c)] = c
+    return out
 
 
 def _place_run(run: _Run, cands: list, pricing: _Pricing, tolerance: float) -> np.ndarray:
-    """(K,) the best arc positions among the candidates of the run's nodes, the others held."""
+    """(K,) the best arc positions among the candidates of the run's nodes, the others held; every
+    rod of the run priced over all its candidate pairs at once (candidates padded to one count,
+    the padding infinitely dear)."""
     R, gap = pricing.R, pricing.gap
-    points = [run.loop.point(c) for c in cands]
-    index = {int(v): k for k, v in enumerate(run.nodes)}
-    unary = [MOVE_WEIGHT * np.abs(c - s) / R for c, s in zip(cands, run.arc, strict=True)]
-    pair = [np.zeros((len(a), len(b))) for a, b in zip(cands[:-1], cands[1:], strict=True)]
-    closing = np.zeros((len(cands[-1]), len(cands[0])))
-    held = []  # (rod, node of the run, held node)
-    for e, (i, j) in enumerate(pricing.rods.tolist()):
-        a, b = index.get(i), index.get(j)
-        if a is None and b is None:
-            continue
-        if a is None or b is None:  # a rod to a held node
-            held.append((e, a, j) if b is None else (e, b, i))
-        elif abs(a - b) == 1:
-            length = _distances(points[min(a, b)], points[max(a, b)])
-            pair[min(a, b)] += pricing.cost(length, np.full(length.shape, e), tolerance)
-        elif run.closed and {a, b} == {0, len(cands) - 1}:
-            length = _distances(points[-1], points[0])
-            closing += pricing.cost(length, np.full(length.shape, e), tolerance)
-        else:  # rods across the run (rare): priced with its other end where it stands
-            held.append((e, a, j))
-    pricing.add_held(unary, points, held, tolerance)
-    for k in range(len(pair)):  # order along the boundary, at least the gap apart
-        pair[k][cands[k + 1][None] - cands[k][:, None] < gap] = np.inf
-    if not run.closed or len(cands) < 3:
+    arcs = _padded(cands)
+    K, valid = len(arcs), ~np.isnan(arcs)
+    points = run.loop.point(np.where(valid, arcs, run.arc[:, None]))
+    unary = np.where(valid, MOVE_WEIGHT * np.abs(arcs - run.arc[:, None]) / R, np.inf)
+    where = np.full(len(pricing.x), -1)
+    where[run.nodes] = np.arange(K)
+    a, b = where[pricing.rods[:, 0]], where[pricing.rods[:, 1]]
+    e = np.arange(len(a))
+    held = (a < 0) != (b < 0)  # a rod to a held node
+    chain = (a >= 0) & (b >= 0) & (np.abs(a - b) == 1)
+    closing_rod = (a >= 0) & (b >= 0) & (np.abs(a - b) == K - 1) & run.closed & (K > 2) & ~chain
+    across = (a >= 0) & (b >= 0) & ~chain & ~closing_rod  # rods across the run (rare): other end held
+    k = np.concatenate([np.where(a[held] >= 0, a[held], b[held]), a[across]])
+    other = np.concatenate([np.where(a[held] >= 0, pricing.rods[held, 1], pricing.rods[held, 0]),
+                            pricing.rods[across, 1]])
+    pricing.add_held(unary, points, np.concatenate([e[held], e[across]]), k, other, tolerance)
+    pair = np.zeros((K - 1, arcs.shape[1], arcs.shape[1]))
+    lo = np.minimum(a, b)[chain]
+    np.add.at(pair, lo, _pair_costs(points[lo], points[lo + 1], e[chain], pricing, tolerance))
+    pair[arcs[1:, None, :] - arcs[:-1, :, None] < gap] = np.inf  # order along the boundary, the gap apart
+    if not run.closed or K < 3:
         pick = _chain_cost(unary, pair)[1]
     else:
-        pick = _pick_closed(run, cands, unary, pair, closing, gap)
-    return np.array([c[k] for c, k in zip(cands, pick, strict=True)])
+        n = int(closing_rod.sum())  # rods from the last node to the first
+        closing = _pair_costs(np.repeat(points[-1:], n, axis=0), np.repeat(points[:1], n, axis=0), e[closing_rod],
+                              pricing, tolerance).sum(axis=0)
+        pick = _pick_closed(run, arcs, unary, pair, closing, gap)
+    return arcs[np.arange(K), pick]
 
 
-def _pick_closed(run: _Run, cands, unary, pair, closing, gap: float) -> list:
+def _pair_costs(p: np.ndarray, q: np.ndarray, e: np.ndarray, pricing: _Pricing, tolerance: float) -> np.ndarray:
+    """(M, S, S) the costs of rods `e` (M,) between every candidate of their ends p (M, S, 3) and
+    q (M, S, 3)."""
+    return pricing.cost(_distances(p, q), e, tolerance)
+
+
+def _distances(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """(M, A, B) distances [m] between the points p (M, A, 3) and q (M, B, 3) of each row, as one
+    batched matrix product (relative to each row's first p, so that float64 keeps them to well
+    under a micrometre); a tenth of the time of the differences' norms."""
+    p, q = p - p[:, :1], q - p[:, :1]
+    square = (np.einsum("mij,mij->mi", p, p)[:, :, None] + np.einsum("mij,mij->mi", q, q)[:, None]
+              - 2.0 * p @ q.transpose(0, 2, 1))
+    return np.sqrt(np.maximum(square, 0.0))
+
+
+def _pick_closed(run: _Run, arcs: np.ndarray, unary, pair, closing, gap: float) -> list:
     """A run round a whole loop: the chain solved open (without the closing rod, the last node
     to the first), then again with the first node held where the open chain put it and the
     closing rod a cost on the last node."""
     _, open_pick = _chain_cost(unary, pair)
     c0 = open_pick[0]
-    first = np.full(len(cands[0]), np.inf)
+    first = np.full(len(unary[0]), np.inf)
     first[c0] = unary[0][c0]
     last = unary[-1] + closing[:, c0]
-    last = np.where(cands[0][c0] + run.loop.length - cands[-1] < gap, np.inf, last)
-    return _chain_cost([first] + unary[1:-1] + [last], pair)[1]
+    last = np.where(arcs[0, c0] + run.loop.length - arcs[-1] < gap, np.inf, last)
+    return _chain_cost([first, *unary[1:-1], last], pair)[1]
 
 
 def _space_run(run: _Run, pricing: _Pricing, tolerance: float, reach: float) -> np.ndarray:
@@ -317,7 +361,7 @@ def space_boundary(grid, surface, *, tolerance: float, reach: float = REACH, typ
     on_boundary[rods[np.asarray(grid.boundary_rods, dtype=bool)].ravel()] = True
     if not surface.boundary_loops or not on_boundary.any():
         return grid, {"slid": 0, "undone": 0, "on_target": [0, 0]}
-    loops = BoundaryLoops(surface, corner_angle, CORNER_WINDOW * R)
+    loops = boundary_loops(surface, corner_angle, CORNER_WINDOW * R)
     ids = np.flatnonzero(on_boundary)
     fixed = np.zeros(len(x), dtype=bool)
     fixed[ids] = _at_corner(loops, x[ids], R)
