@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from . import checks
+from .arrays import distinct
 from .errors import GridError
 
 __all__ = ["Grid", "rod_lengths"]
@@ -118,7 +119,7 @@ class Grid:
         self.seam_faces = _triangles(self.seam_faces, "seam_faces")
         self.node_ids = (np.arange(n, dtype=np.int64) if self.node_ids is None
                          else checks.shaped(self.node_ids, "node_ids", "Grid", shape=(n,), dtype=np.int64, fill=0))
-        if len(np.unique(self.node_ids)) != n:
+        if len(distinct(self.node_ids)) != n:
             raise GridError("Grid: node_ids must be unique (one stable id per node)")
         checks.positive(self.R, "R", "Grid")
         for name, idx in (("rods", self.rods), ("faces", self.faces), ("seam_faces", self.seam_faces)):

@@ -50,15 +50,28 @@ def test_default_curves_of_the_overhang_follow_its_length_and_its_arc():
     assert np.ptp(b1.points[:, 0]) == pytest.approx(36.0, rel=1e-6)  # end to end along the shell
 
 
-def test_default_centre_samples_a_fine_mesh_and_lands_near_its_farthest_point():
-    """A curved rectangle meshed with more vertices than CENTRE_SAMPLES: the sampled
-    centre is as far from the boundary as the farthest vertex, within a few vertex spacings."""
-    from warpgrid.methods.defaults import CENTRE_SAMPLES
+def _farthest_vertex(surface):
+    """default_centre by its definition, every vertex measured."""
+    centroid = surface.centroid_point()
+    v = surface.vertices
+    x = np.concatenate([v, v[np.argmin(np.linalg.norm(v - centroid, axis=1))][None]])
+    reach = surface.distance_to_boundary(x)
+    tied = np.flatnonzero(reach >= reach.max() * (1.0 - 1e-3))
+    best = tied[np.argmin(np.linalg.norm(x[tied] - centroid, axis=1))]
+    return centroid if reach[best] <= reach[-1] * (1.0 + 1e-3) else x[best]
 
-    surface = wg.Surface.height_field(lambda x, y: 0.05 * x * x + 0.1 * x * y, (0.0, 30.0), (0.0, 12.0),
-                                      chord_tol=0.0002)
-    assert len(surface.vertices) > CENTRE_SAMPLES
-    reach = surface.distance_to_boundary(surface.vertices)
-    spacing = np.sqrt(surface.area / len(surface.vertices))
-    centre = default_centre(surface)
-    assert surface.distance_to_boundary(centre[None])[0] >= reach.max() - 3 * spacing
+
+@pytest.mark.parametrize("name", ["fine", "roof", "oculus", "overhang"])
+def test_default_centre_measures_few_vertices_yet_finds_the_farthest_one(name):
+    """The cell bound measures one vertex per cell and the cells that could win, and gives the
+    vertex that measuring every vertex gives (the fine mesh has 20k+ vertices, 10x the cells)."""
+    from warpgrid.methods.defaults import CENTRE_CELLS, _may_be_farthest
+
+    if name == "fine":
+        surface = wg.Surface.height_field(lambda x, y: 0.05 * x * x + 0.1 * x * y, (0.0, 30.0), (0.0, 12.0),
+                                          chord_tol=0.0002)
+        assert len(surface.vertices) > 10 * CENTRE_CELLS
+        assert _may_be_farthest(surface, surface.vertices).sum() < len(surface.vertices) / 4  # a ridge: many near ties
+    else:
+        surface = getattr(builders, name)()
+    np.testing.assert_array_equal(default_centre(surface), _farthest_vertex(surface))

@@ -17,6 +17,7 @@ import dataclasses
 
 import numpy as np
 
+from ..arrays import distinct
 from ..grid import rod_lengths
 from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, boundary_loops
 
@@ -161,7 +162,7 @@ def _runs(loops: BoundaryLoops, x, ids: np.ndarray, fixed: np.ndarray) -> list[_
     per loop, in loop order."""
     _, seg, u, _ = loops.nearest(x[ids])
     runs = []
-    for loop in np.unique(loops.loop[seg]).tolist():
+    for loop in distinct(loops.loop[seg]).tolist():
         poly = _Loop(loops, loop)
         here = loops.loop[seg] == loop
         local = seg[here] - int(loops.start[loop])
@@ -417,7 +418,7 @@ def undo_folds(moved: np.ndarray, before: np.ndarray, grid, surface) -> tuple[np
     undone = np.zeros(len(moved), dtype=bool)
     for _ in range(UNDO_ROUNDS):
         bad = [f[_folded(moved, f, r) & ~w] for f, r, w in zip(faces, reference, was, strict=True)]
-        ids = np.unique(np.concatenate([b.ravel() for b in bad])) if bad else np.zeros(0, np.int64)
+        ids = distinct(np.concatenate([b.ravel() for b in bad])) if bad else np.zeros(0, np.int64)
         ids = ids[np.any(moved[ids] != before[ids], axis=1)]
         if not len(ids):
             break

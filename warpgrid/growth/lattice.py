@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..arrays import distinct
+
 __all__ = ["HexLattice", "LatticeIndex", "QuadLattice", "coord_keys", "unique_coords"]
 
 _KEY_OFFSET, _KEY_SPAN = 1 << 30, 1 << 31  # lattice coordinates within +-2^30 map to keys below 2^62
@@ -25,7 +27,7 @@ def coord_keys(coords: np.ndarray) -> np.ndarray:
 
 def unique_coords(coords: np.ndarray) -> np.ndarray:
     """The distinct rows of lattice coordinates (M, 2), sorted: ``np.unique(coords, axis=0)``."""
-    keys = np.unique(coord_keys(coords))
+    keys = distinct(coord_keys(coords))
     return np.stack([keys // _KEY_SPAN - _KEY_OFFSET, keys % _KEY_SPAN - _KEY_OFFSET], axis=1)
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
+from ..arrays import distinct
 from ..grid import Grid
 from ..kernels import buffers
 from ..kernels.buffers import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
@@ -109,7 +110,7 @@ class Growth:
             self._allocate(max(2 * self.capacity, n1))
         ids = np.arange(n0, n1)
         taken = self.index.get(coords) >= 0
-        if taken.any() or len(np.unique(coord_keys(coords))) < len(coords):
+        if taken.any() or len(distinct(coord_keys(coords))) < len(coords):
             first = coords[np.argmax(taken)] if taken.any() else coords[0]
             raise ValueError(f"lattice node {tuple(first.tolist())} exists already")
         self.index.set(coords, ids)
@@ -230,7 +231,7 @@ class Growth:
         """(M', 2) each lattice cell whose faces (``lattice.cell_faces``) have a corner at a node
         of `ids`, once (in no particular order). An anchor reached from several nodes is kept from
         the first offset that reaches it, found by lattice look-ups instead of a sort."""
-        ids = np.unique(np.asarray(ids, dtype=np.int64))
+        ids = distinct(np.asarray(ids, dtype=np.int64))
         offsets = unique_coords(self.lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))  # corners of a cell's faces
         anchors = self.coords[ids][:, None, :] - offsets[None]  # (M, K, 2)
         in_ids = np.zeros(self.count, dtype=bool)

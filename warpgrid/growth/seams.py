@@ -25,6 +25,7 @@ import math
 
 import numpy as np
 
+from ..arrays import distinct
 from ..boundary import inside
 from ..geometry.distance import near_any
 from ..geometry.merging import connected_components
@@ -130,7 +131,7 @@ def gap_report(points: np.ndarray, R: float) -> list[dict]:
     close = np.linalg.norm(points[:, None] - points[None], axis=2) < 2.0 * R
     label = connected_components(len(points), np.argwhere(np.triu(close, 1)))
     out = []
-    for c in np.unique(label):
+    for c in distinct(label):
         x = points[label == c]
         out.append({"centre": [float(v) for v in x.mean(axis=0)], "extent": [float(v) for v in np.ptp(x, axis=0)],
                     "places": int(len(x))})
@@ -153,9 +154,9 @@ def seam_report(grid: Grid) -> list[dict]:
     on_boundary[grid.rods[grid.boundary_rods].ravel()] = True
     ends = np.sort(grid.rods, axis=1)
     out = []
-    for c in np.unique(label):
+    for c in distinct(label):
         faces = tris[label == c]
-        nodes = np.unique(faces)
+        nodes = distinct(faces)
         x = grid.nodes[nodes]
         sides = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
         rods = _rows_in(ends, sides)
@@ -182,7 +183,7 @@ def _components(tris: np.ndarray, count: int) -> np.ndarray:
 def _rows_in(rows: np.ndarray, wanted: np.ndarray) -> np.ndarray:
     """Indices of the rows of ``rows`` (E, 2) that occur in ``wanted`` (W, 2), both sorted pairs."""
     m = int(max(rows.max(initial=0), wanted.max(initial=0))) + 1
-    key, want = rows[:, 0] * m + rows[:, 1], np.unique(wanted[:, 0] * m + wanted[:, 1])
+    key, want = rows[:, 0] * m + rows[:, 1], distinct(wanted[:, 0] * m + wanted[:, 1])
     return np.flatnonzero(np.isin(key, want))
 
 
@@ -212,7 +213,7 @@ class _Front:
         # the gap test
         self.old_cell = 2.0 * SEAM_WIDTH * self.R
         self.old_cells: dict[tuple, list] = {}
-        on_faces = np.unique(grid.faces)
+        on_faces = distinct(grid.faces)
         reach = (SITE_REACH + 2.0 * SEAM_WIDTH) * self.R
         for v in on_faces[near_any(grid.nodes[on_faces], sites, reach)].tolist():
             self.old_cells.setdefault(_cell(grid.nodes[v], self.old_cell), []).append(v)

@@ -8,6 +8,8 @@ those that stay longest on the surface).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..curve import Curve
@@ -19,10 +21,11 @@ SECTION_HEADINGS = 12
 """Headings tried for the default plane sections where no principal direction stands out, evenly
 over 180 degrees."""
 
-CENTRE_SAMPLES = 20_000
-"""The most mesh vertices :func:`default_centre` measures: a finer mesh is sampled at an even
-stride (every shipped scene has fewer vertices; the benchmark cap's 65k cost 2 s in full, and a
-centre a few vertex spacings off the farthest point grows the same grid)."""
+CENTRE_CELLS = 2000
+""":func:`default_centre` measures one vertex per cell of about this many, then every vertex of
+the cells that could hold the farthest one (a distance moves no faster than the point: a cell's
+vertices lie within its radius of what its first one measured). The benchmark cap's 65k vertices
+cost 2 s measured in full."""
 
 ANISOTROPY = 0.2
 """The principal curvatures must differ by this share of the larger for their directions to set the
@@ -39,9 +42,9 @@ centroid wins, so a symmetric surface gets its symmetric centre whatever its tes
 
 
 def default_centre(surface) -> np.ndarray:
-    """(3,) world [m]: the surface point farthest from the boundary (Euclidean distance to the
-    boundary polylines, over the mesh vertices, at most :data:`CENTRE_SAMPLES` of them), of the
-    tied ones the nearest to the centroid; the point nearest the centroid on a closed surface.
+    """(3,) world [m]: the mesh vertex farthest from the boundary (Euclidean distance to the
+    boundary polylines), of the tied ones the nearest to the centroid; the point nearest the
+    centroid on a closed surface (or where it is as far from the boundary).
 
     A ring grows from here farthest before it meets the boundary. The point nearest the centroid
     can sit on the rim of a hole (an oculus roof's centroid lies in the oculus), where PBPM's
@@ -51,20 +54,40 @@ def default_centre(surface) -> np.ndarray:
 
 
 def _farthest_from_boundary(surface) -> np.ndarray:
-    """:func:`default_centre`, computed."""
+    """:func:`default_centre`, computed: the same answer as measuring every vertex."""
     centroid = surface.centroid_point()
     if not surface.boundary_loops:
         return centroid
     vertices = surface.vertices
     nearest = vertices[np.argmin(np.linalg.norm(vertices - centroid, axis=1))]
-    stride = -(-len(vertices) // CENTRE_SAMPLES)
-    x = np.concatenate([vertices[::stride], nearest[None]])
+    x = np.concatenate([vertices[_may_be_farthest(surface, vertices)], nearest[None]])
     reach = surface.distance_to_boundary(x)
     tied = np.flatnonzero(reach >= reach.max() * (1.0 - _TIE))
     best = tied[np.argmin(np.linalg.norm(x[tied] - centroid, axis=1))]
     if reach[best] <= reach[-1] * (1.0 + _TIE):
         return centroid  # the centroid's point is as far from the boundary: keep it
     return x[best].copy()
+
+
+def _may_be_farthest(surface, vertices: np.ndarray) -> np.ndarray:
+    """(V,) bool: the vertices that can be as far from the boundary as the farthest one, or tie
+    with it (within ``_TIE``): those of the cells (about :data:`CENTRE_CELLS`) whose first
+    vertex's distance plus the cell's radius reaches ``(1 - _TIE)`` of the largest first-vertex
+    distance. Every vertex that ties is among them, since distance is 1-Lipschitz."""
+    lo = vertices.min(axis=0)
+    extent = np.sort(vertices.max(axis=0) - lo)[::-1]
+    side = math.sqrt(extent[0] * extent[1] / CENTRE_CELLS) if extent[1] > 0 else extent[0] / CENTRE_CELLS
+    if not side > 0:
+        return np.ones(len(vertices), dtype=bool)
+    keys = np.floor((vertices - lo) / side).astype(np.int64)
+    _, first, cell = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    cell = cell.reshape(-1)
+    radius = np.zeros(len(first))
+    np.maximum.at(radius, cell, np.linalg.norm(vertices - vertices[first][cell], axis=1))
+    reach = surface.distance_to_boundary(vertices[first])
+    slack = 1e-9 * (1.0 + float(np.abs(vertices).max()))  # rounding of the measured distances
+    maybe = reach + radius + slack >= reach.max() * (1.0 - _TIE)
+    return maybe[cell]
 
 
 def default_curves(surface, point=None, *, angle: float = 90.0) -> tuple[Curve, Curve]:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..arrays import distinct
 from ..geometry.distance import near_segment_distance
 from ..geometry.vectors import tangent_frame, unit
 from .mesh import unique_edges
@@ -355,7 +356,7 @@ def _balls(v: np.ndarray, start: np.ndarray, nbr: np.ndarray, ids: np.ndarray, r
     for _ in range(64):
         count = start[front_v + 1] - start[front_v]
         first = np.repeat(start[front_v] - (np.cumsum(count) - count), count) + np.arange(count.sum())
-        keys = np.unique(np.repeat(front_a, count) * nv + nbr[first])
+        keys = distinct(np.repeat(front_a, count) * nv + nbr[first])
         keys = keys[~np.isin(keys, seen, assume_unique=True)]  # the next ring of each anchor
         if not keys.size:
             break

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..arrays import distinct
 from ..geometry.distance import loop_segments, segment_distance
 from .band import MAX_ROWS, NoExtension, build_band, finite
 from .tessellate import SurfaceGenerator
@@ -140,6 +141,6 @@ def domain_extension(core: Surface, gen: SurfaceGenerator, widths):
     band = ~((ci >= 0) & (ci < nu) & (cj >= 0) & (cj < nv))
     v00, v10, v11, v01 = ids[:-1, :-1][band], ids[1:, :-1][band], ids[1:, 1:][band], ids[:-1, 1:][band]
     faces = np.concatenate([np.stack([v00, v10, v11], -1), np.stack([v00, v11, v01], -1)])
-    used = np.unique(faces)
+    used = distinct(faces)
     points = finite(gen.evaluate(u.ravel()[used], v.ravel()[used]))
     return points, np.searchsorted(used, faces) + len(core.vertices)

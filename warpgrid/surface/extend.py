@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
+from ..arrays import distinct
 from ..checks import positive
 from ..errors import GridError
 from ..geometry.distance import SegmentIndex, loop_segments, segment_distance
@@ -157,7 +158,7 @@ def attach(core: Surface, points: np.ndarray, faces: np.ndarray):
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     if len(core.boundary_vertex_loops):
-        rim = np.unique(np.concatenate(core.boundary_vertex_loops))
+        rim = distinct(np.concatenate(core.boundary_vertex_loops))
     else:
         rim = np.zeros(0, dtype=np.int64)
     rep = merge_close(np.concatenate([core.vertices[rim], points]) - core.origin, MERGE_REL * core.diagonal)
@@ -173,7 +174,7 @@ def attach(core: Surface, points: np.ndarray, faces: np.ndarray):
     fresh = np.zeros(len(keys), dtype=bool)
     fresh[first] = True
     f = f[fresh[n_core:]]
-    used = np.unique(f[f >= base])
+    used = distinct(f[f >= base])
     lookup = np.full(len(every), -1, dtype=np.int64)
     lookup[:base] = np.arange(base)
     lookup[used] = base + np.arange(len(used))
@@ -197,14 +198,14 @@ def _problem(core: Surface, vertices, faces, loops, widths, *, check_reach: bool
     keys, counts = np.unique(key, return_counts=True)
     if counts.max() > 2:
         return "the extension makes non-manifold edges"
-    if len(np.unique(directed)) != len(directed):
+    if len(distinct(directed)) != len(directed):
         return "the extension is not wound consistently with the surface"
     core_keys, core_counts = np.unique(edge_table(core.faces.astype(np.int64), nv)[0], return_counts=True)
     rim = core_keys[core_counts == 1]
     if np.any(counts[np.searchsorted(keys, rim)] != 2):
         return "part of the boundary is not extended"
     if check_reach:
-        outer = vertices[np.unique(np.concatenate(loops))] if loops else np.zeros((0, 3))
+        outer = vertices[distinct(np.concatenate(loops))] if loops else np.zeros((0, 3))
         dist = np.stack(
             [SegmentIndex(loop_segments(core.vertices[lp])).distance(outer) for lp in core.boundary_vertex_loops]
         )

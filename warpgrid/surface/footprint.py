@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..arrays import distinct
 from ..errors import GridError
 from ..geometry.polygons import ear_clip, self_intersection
 
@@ -101,7 +102,7 @@ def clipped_grid(poly, x_range, y_range, nx: int, ny: int):
                     faces.append(np.array(tris) + n_points)
                     n_points += len(loop)
     uv, faces = np.concatenate(points), np.concatenate(faces).astype(np.int64)
-    used = np.unique(faces)
+    used = distinct(faces)
     return uv[used], np.searchsorted(used, faces), (hx, hy)
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..arrays import distinct
 from ..errors import GridError
 from ..geometry.merging import merge_close
 from ..geometry.vectors import tangent_frame, unit
@@ -64,7 +65,7 @@ def clean(vertices, faces) -> tuple[np.ndarray, np.ndarray]:
     f = f.astype(np.int64)
     if f.min() < 0 or f.max() >= len(v):
         raise GridError(f"Surface: face indices must lie in [0, {len(v)})")
-    used = np.unique(f)
+    used = distinct(f)
     if not np.all(np.isfinite(v[used])):
         raise GridError("Surface: vertices must be finite")
     v, f = v[used], np.searchsorted(used, f)
@@ -79,7 +80,7 @@ def clean(vertices, faces) -> tuple[np.ndarray, np.ndarray]:
     f = f[np.sort(first)]
     if len(f) == 0:
         raise GridError("Surface: mesh has no faces left after cleaning (all degenerate)")
-    used = np.unique(f)
+    used = distinct(f)
     return v[used], np.searchsorted(used, f)
 
 
