@@ -61,7 +61,9 @@ def domain_extension(core: Surface, gen: SurfaceGenerator, widths):
     def is_boundary(axis, c):
         other = vs if axis == 0 else us
         edge = at(axis, np.full(len(other), c), other)
-        return bool(core.distance_to_boundary(edge).max() <= tol), edge
+        probe = edge[[0, len(edge) // 2, -1]]  # a side off the boundary shows it at once (a round footprint)
+        on = core.distance_to_boundary(probe).max() <= tol and core.distance_to_boundary(edge).max() <= tol
+        return bool(on), edge
 
     def grow(axis, end, other, edge):
         """Extension lengths along the lines ``other`` of the other axis, and the row count."""
