@@ -433,17 +433,29 @@ class NodeSides:
 
 
 def classify_nodes(X, surface, loops: BoundaryLoops, R: float, tol: Tolerances, *,
-                   reach: float = math.inf) -> NodeSides:
+                   reach: float = math.inf, hints=None) -> NodeSides:
     """Classify the nodes ``X`` (N, 3) [m] (see :class:`NodeSides` and the module notes).
 
     Only nodes that may lie within ``reach`` [m] of the boundary (at least ``SIDE_BAND R``) are
-    measured; the others get distance inf: what they are is :func:`inside`'s answer alone."""
+    measured; the others get distance inf: what they are is :func:`inside`'s answer alone.
+    ``hints`` (``band.NodeBounds``: per node a lower bound of the distance to the boundary and
+    whether :func:`inside` is proven True) spare the measuring of nodes bound to lie beyond
+    ``reach`` and the asking of :func:`inside` where its answer is known."""
     N = len(X)
-    band = np.flatnonzero(loops.distance_bound(X) <= max(reach, SIDE_BAND * R) + tol.eps)
+    limit = max(reach, SIDE_BAND * R) + tol.eps
+    if hints is None:
+        band = np.flatnonzero(loops.distance_bound(X) <= limit)
+    else:
+        band = np.flatnonzero(hints.lower <= limit)
+        band = band[loops.distance_bound(X[band]) <= limit]
     side, seg, u = np.full(N, np.inf), np.zeros(N, np.int64), np.zeros(N)
     side[band], seg[band], u[band], _ = loops.side(X[band])
     dist = np.abs(side)
-    cls = inside(X, surface, R)
+    if hints is None:
+        cls = inside(X, surface, R)
+    else:
+        cls = np.ones(N, dtype=bool)
+        cls[~hints.proven] = inside(X[~hints.proven], surface, R)
     on = dist <= tol.on
     near = (dist < SIDE_BAND * R) & ~on
     reclassified = int(np.count_nonzero(cls[near] != (side[near] < 0)))

@@ -597,6 +597,8 @@ def cut_rods(edges: Edges, cls, hits: Crossings, pieces: LoopPieces, N: int, R: 
         [m]
     flags : (K,) bool
         Boundary rods.
+    plain : int
+        The first ``plain`` rods are the uncut inside ones, in edge order.
     """
     ea, eb = edges.ends[:, 0], edges.ends[:, 1]
     no_hits = np.ones(len(edges.ends), dtype=bool)
@@ -623,4 +625,4 @@ def cut_rods(edges: Edges, cls, hits: Crossings, pieces: LoopPieces, N: int, R: 
             rods.append(np.array([p[:2] for p in more], dtype=np.int64))
             rests.append(np.array([p[2] for p in more], dtype=np.float64))
             flags.append(np.array([p[3] for p in more], dtype=bool))
-    return np.concatenate(rods).reshape(-1, 2), np.concatenate(rests), np.concatenate(flags)
+    return np.concatenate(rods).reshape(-1, 2), np.concatenate(rests), np.concatenate(flags), len(plain)

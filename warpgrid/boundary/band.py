@@ -1,0 +1,217 @@
+"""The band of a grid that trimming works on, and the interior it passes through unchanged.
+
+Trimming changes a grid only near the true boundary (and beyond it). A node is *interior* when two
+cheap bounds prove that
+
+- it lies farther than :data:`TRIM_BAND` R from every boundary segment (a lower bound of that
+  distance, from cells along the boundary), and
+- :func:`~.classify.inside` says it is inside: it is nearer to the surface than to the boundary (an
+  upper bound of its distance to the surface: one closest-point query per cell of nodes, plus the
+  way from the cell's queried node), so its closest surface point is off the boundary.
+
+The band is every other node; :func:`select_band` takes it with every rod and face touching it,
+and the nodes of those, as the sub-grid trimming runs on. An interior node is inside, never near
+the boundary, never merged, never moved, and an interior rod or face (one without a band node)
+never crosses the boundary or meets a merge: trimming keeps them as they are, so the trimmed
+interior is the input's, and trimming costs what the band holds (``trimming._splice`` puts the
+two together).
+
+Both bounds are per cell of a cubic grid of :data:`CELL` R: sorting the nodes into cells is one
+vectorised pass, the boundary cells are as many as the boundary is long, and the surface queries
+are one per cell of nodes, not one per node.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .classify import SIDE_BAND
+from .cut import CANDIDATE_PAD, WINDING_BAND
+
+__all__ = ["CELL", "TRIM_BAND", "Band", "NodeBounds", "node_bounds", "select_band"]
+
+TRIM_BAND = 3.0
+"""Times R: nodes farther than this from the boundary (and inside) pass through trimming unchanged.
+The farthest any step of trimming looks from the boundary: the winding vote (``cut.WINDING_BAND``,
+2 R), the side test (``classify.SIDE_BAND``, R), the crossing search (an edge's length: a rod or
+face with a side longer than the band less the search's slack puts its nodes in the band), merging
+(``merge R`` < 0.5 R, between nodes next to the boundary); the corner window (0.25 R) runs along
+the loops, not into the grid. 3 R is the winding vote's 2 R with a rod length to spare."""
+
+CELL = 3.0
+"""Times R: the cells of both bounds. Smaller cells make the bounds tighter (a thinner band) but
+cost more surface queries (one per cell of nodes, about N / (CELL^2) of them)."""
+
+PROOF_MARGIN = 0.01
+"""Times R (plus 100 ``Tolerances.eps``): how much nearer than the boundary the surface must be to
+prove a node inside; far above the float32 rounding of a closest-point query."""
+
+_REACH = 2.0  # times CELL: the boundary cells reach this far, past the cells' diagonal (sqrt 3)
+_SLACK = 1e-9  # relative rounding margin of the cell arithmetic (times 1 + the coordinates' size)
+
+assert TRIM_BAND >= max(WINDING_BAND, SIDE_BAND), "the band must hold every node a step looks at"
+assert _REACH > math.sqrt(3.0), "beyond the boundary cells' reach a whole cell of nodes must be provable"
+
+
+@dataclass
+class NodeBounds:
+    """Per node, what the cells prove.
+
+    Attributes
+    ----------
+    lower : (N,) float64
+        A lower bound of the distance to the boundary segments [m].
+    proven : (N,) bool
+        :func:`~.classify.inside` is True for the node (its closest surface point is off the
+        boundary), proven without asking.
+    """
+
+    lower: np.ndarray
+    proven: np.ndarray
+
+    def select(self, index) -> NodeBounds:
+        return NodeBounds(lower=self.lower[index], proven=self.proven[index])
+
+
+class _Cells:
+    """The nodes sorted into cubic cells of side ``size`` [m] (cell index 0 at the nodes' minimum)."""
+
+    def __init__(self, X, size: float):
+        self.size, self.origin = size, X.min(axis=0)
+        q = self.index(X)
+        self.dims = q.max(axis=0) + 1
+        self.keys, self.first, self.of = np.unique(self.key(q), return_index=True, return_inverse=True)
+        self.of = self.of.ravel()
+
+    def index(self, x):
+        """(M, 3) int64 cell indices of points (M, 3) (floor of the offset over the size)."""
+        return np.floor((x - self.origin) / self.size).astype(np.int64)
+
+    def key(self, q):
+        """(M,) int64 keys of cell indices (M, 3) inside ``dims``."""
+        return (q[:, 0] * self.dims[1] + q[:, 1]) * self.dims[2] + q[:, 2]
+
+
+def _boundary_pieces(segments, loop, size: float):
+    """Bounding boxes (lo, hi) (B, 3) of the boundary cut into pieces of at most ``size`` along it:
+    the ``segments`` (S, 2, 3) of the loops ``loop`` (S,) split into parts of at most ``size / 2``,
+    consecutive parts of a loop grouped by ``size / 2`` of arc length (so a box spans at most
+    ``size``; as many boxes as the boundary is long, however finely it is tessellated)."""
+    P, Q = segments[:, 0], segments[:, 1]
+    length = np.linalg.norm(Q - P, axis=1)
+    parts = np.maximum(1, np.ceil(length / (0.5 * size))).astype(np.int64)
+    seg = np.repeat(np.arange(len(P)), parts)
+    k = np.arange(len(seg)) - np.repeat(np.cumsum(parts) - parts, parts)
+    t0, t1 = (k / parts[seg])[:, None], ((k + 1) / parts[seg])[:, None]
+    a, b = P[seg] + t0 * (Q - P)[seg], P[seg] + t1 * (Q - P)[seg]
+    arc = np.cumsum(length[seg] / parts[seg]) - length[seg] / parts[seg]
+    group = np.floor(arc / (0.5 * size)).astype(np.int64)
+    starts = np.flatnonzero(np.r_[True, (group[1:] != group[:-1]) | (loop[seg][1:] != loop[seg][:-1])])
+    return (np.minimum.reduceat(np.minimum(a, b), starts, axis=0),
+            np.maximum.reduceat(np.maximum(a, b), starts, axis=0))
+
+
+def _cell_lower(cells: _Cells, segments, loop, reach: float, slack: float) -> np.ndarray:
+    """(K,) a lower bound of the distance [m] from every point of each cell of nodes to the
+    boundary ``segments`` (of the loops ``loop``): the least distance between the cell's box and
+    the boxes of the boundary pieces within ``reach`` of it, ``reach`` where none is (less
+    ``slack``)."""
+    out = np.full(len(cells.keys), reach - slack)
+    if not len(segments):
+        return out
+    lo, hi = _boundary_pieces(segments, loop, cells.size)
+    first, last = cells.index(lo - reach), cells.index(hi + reach)
+    span = int((last - first).max()) + 1
+    offsets = np.stack(np.meshgrid(*[np.arange(span)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    piece = np.repeat(np.arange(len(lo)), len(offsets))
+    q = (first[:, None, :] + offsets[None]).reshape(-1, 3)
+    ok = np.all((q <= last[piece]) & (q >= 0) & (q < cells.dims), axis=1)
+    piece, q = piece[ok], q[ok]
+    slot = np.clip(np.searchsorted(cells.keys, cells.key(q)), 0, len(cells.keys) - 1)
+    hit = cells.keys[slot] == cells.key(q)
+    piece, q, slot = piece[hit], q[hit], slot[hit]
+    box_lo = cells.origin + q * cells.size
+    gap = np.maximum(np.maximum(lo[piece] - (box_lo + cells.size), box_lo - hi[piece]), 0.0)
+    np.minimum.at(out, slot, np.linalg.norm(gap, axis=1) - slack)
+    return np.maximum(out, 0.0)
+
+
+def node_bounds(X, surface, R: float, tol) -> NodeBounds:
+    """The :class:`NodeBounds` of the nodes ``X`` (N, 3) [m] on the true ``surface``.
+
+    The lower bound is its cell's (:func:`_cell_lower`). The upper bound of the distance to the
+    surface is the distance of the cell's first node to it (a closest-point query) plus the way to
+    that node. A node is proven inside when the surface is nearer than the boundary by
+    :data:`PROOF_MARGIN`: its closest surface point (what :func:`~.classify.inside` asks for, to
+    float32 precision) then lies off the boundary, and that makes it inside."""
+    X = np.asarray(X, dtype=np.float64).reshape(-1, 3)
+    if not len(X):
+        return NodeBounds(lower=np.zeros(0), proven=np.zeros(0, dtype=bool))
+    cells = _Cells(X, CELL * R)
+    segments = np.asarray(surface.boundary_segments, dtype=np.float64).reshape(-1, 2, 3)
+    loop = np.repeat(np.arange(len(surface.boundary_loops)), [len(lp) for lp in surface.boundary_loops])
+    slack = _SLACK * (1.0 + float(np.abs(X).max()) + (float(np.abs(segments).max()) if len(segments) else 0.0))
+    lower = _cell_lower(cells, segments, loop, _REACH * CELL * R, slack)[cells.of]
+    _, d_first, _ = surface.closest_point(X[cells.first])
+    upper = d_first[cells.of] + np.linalg.norm(X - X[cells.first][cells.of], axis=1) + slack
+    margin = PROOF_MARGIN * R + 100.0 * tol.eps
+    proven = (upper + margin < lower) & (upper < 0.5 * float(surface.diagonal))
+    return NodeBounds(lower=lower, proven=proven)
+
+
+# ---- the band ------------------------------------------------------------------------------------
+
+
+@dataclass
+class Band:
+    """The part of a grid trimming works on.
+
+    Attributes
+    ----------
+    nodes : (n,) int64
+        The sub-grid's nodes, as input node indices, ascending: the band and the nodes of its rods
+        and faces.
+    rods, faces : (k,) int64, (f,) int64
+        The input rods and faces with all their nodes among ``nodes``, ascending (every rod and face
+        touching the band, and any other among those nodes).
+    bounds : NodeBounds
+        The sub-grid nodes' bounds.
+    """
+
+    nodes: np.ndarray
+    rods: np.ndarray
+    faces: np.ndarray
+    bounds: NodeBounds
+
+
+def _long_elements(X, rods, faces, limit: float) -> np.ndarray:
+    """(N,) bool: the nodes of rods and faces with a side longer than ``limit`` [m]."""
+    out = np.zeros(len(X), dtype=bool)
+    d = X[rods[:, 1]] - X[rods[:, 0]]
+    out[rods[np.einsum("ij,ij->i", d, d) > limit * limit].ravel()] = True
+    if len(faces):
+        d = X[np.roll(faces, -1, axis=1)] - X[faces]
+        out[faces[(np.einsum("fkj,fkj->fk", d, d) > limit * limit).any(axis=1)].ravel()] = True
+    return out
+
+
+def select_band(X, rods, faces, bounds: NodeBounds, R: float, tol) -> Band:
+    """The :class:`Band` of a grid of nodes ``X`` (N, 3) [m], ``rods`` (E, 2) and ``faces``
+    (F, W) (seam triangles among them) with the nodes' ``bounds``.
+
+    A node is in the band unless proven inside and farther than :data:`TRIM_BAND` R from the
+    boundary, or when it is on a rod or face with a side that could reach the boundary from beyond
+    the band (longer than the band less the crossing search's slack, ``cut.distance_reach``)."""
+    band = ~(bounds.proven & (bounds.lower > TRIM_BAND * R))
+    band |= _long_elements(X, rods, faces, TRIM_BAND * R - (CANDIDATE_PAD + 4.0) * tol.on)
+    held = band.copy()
+    held[rods[band[rods].any(axis=1)].ravel()] = True
+    if len(faces):
+        held[faces[band[faces].any(axis=1)].ravel()] = True
+    nodes = np.flatnonzero(held)
+    sub_rods = np.flatnonzero(held[rods].all(axis=1))
+    sub_faces = np.flatnonzero(held[faces].all(axis=1)) if len(faces) else np.zeros(0, dtype=np.int64)
+    return Band(nodes=nodes, rods=sub_rods, faces=sub_faces, bounds=bounds.select(nodes))
