@@ -187,14 +187,32 @@ class Band:
     bounds: NodeBounds
 
 
+def _any_of(mask, index) -> np.ndarray:
+    """(K,) bool: some node of each row of ``index`` (K, W) is in ``mask`` (N,) (column by column:
+    a fancy-indexed (K, W) block costs several times as much)."""
+    out = mask[index[:, 0]].copy()
+    for k in range(1, index.shape[1]):
+        out |= mask[index[:, k]]
+    return out
+
+
 def _long_elements(X, rods, faces, limit: float) -> np.ndarray:
-    """(N,) bool: the nodes of rods and faces with a side longer than ``limit`` [m]."""
+    """(N,) bool: the nodes of rods and faces that may have a side longer than ``limit`` [m]
+    (lengths in float32 about the nodes' minimum, less a rounding margin; column by column)."""
+    Xt = np.ascontiguousarray(X.T)  # column by column: reductions and gathers along a row are fast
+    lo = Xt.min(axis=1)
+    x = [(Xt[c] - lo[c]).astype(np.float32) for c in range(3)]
+    bound = max(0.0, limit - 1e-5 * float((Xt.max(axis=1) - lo).max())) ** 2
     out = np.zeros(len(X), dtype=bool)
-    d = X[rods[:, 1]] - X[rods[:, 0]]
-    out[rods[np.einsum("ij,ij->i", d, d) > limit * limit].ravel()] = True
-    if len(faces):
-        d = X[np.roll(faces, -1, axis=1)] - X[faces]
-        out[faces[(np.einsum("fkj,fkj->fk", d, d) > limit * limit).any(axis=1)].ravel()] = True
+    for index in (rods, faces):
+        if not len(index):
+            continue
+        W = index.shape[1]
+        col = [np.ascontiguousarray(index[:, k]) for k in range(W)]  # gathers by a strided index are slow
+        long = np.zeros(len(index), dtype=bool)
+        for k in range(W if W > 2 else 1):
+            long |= sum((xc[col[(k + 1) % W]] - xc[col[k]]) ** 2 for xc in x) > bound
+        out[index[long].ravel()] = True
     return out
 
 
@@ -208,10 +226,10 @@ def select_band(X, rods, faces, bounds: NodeBounds, R: float, tol) -> Band:
     band = ~(bounds.proven & (bounds.lower > TRIM_BAND * R))
     band |= _long_elements(X, rods, faces, TRIM_BAND * R - (CANDIDATE_PAD + 4.0) * tol.on)
     held = band.copy()
-    held[rods[band[rods].any(axis=1)].ravel()] = True
+    held[rods[_any_of(band, rods)].ravel()] = True
     if len(faces):
-        held[faces[band[faces].any(axis=1)].ravel()] = True
+        held[faces[_any_of(band, faces)].ravel()] = True
     nodes = np.flatnonzero(held)
-    sub_rods = np.flatnonzero(held[rods].all(axis=1))
-    sub_faces = np.flatnonzero(held[faces].all(axis=1)) if len(faces) else np.zeros(0, dtype=np.int64)
+    sub_rods = np.flatnonzero(~_any_of(~held, rods))
+    sub_faces = np.flatnonzero(~_any_of(~held, faces)) if len(faces) else np.zeros(0, dtype=np.int64)
     return Band(nodes=nodes, rods=sub_rods, faces=sub_faces, bounds=bounds.select(nodes))
