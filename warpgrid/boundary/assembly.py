@@ -19,7 +19,7 @@ import numpy as np
 from ..grid import Grid
 from .classify import BoundaryLoops, NodeSides, Tolerances
 from .cut import Edges
-from .faces import dedupe, is_thin, project, sliver_chord, splice
+from .faces import dedupe, is_thin, sliver_chord, splice
 from .merge import Merge
 
 __all__ = ["ALONG_GAP", "DROPPED_AREA", "CutGrid", "Interior", "assemble"]
@@ -241,7 +241,7 @@ def _final_polygons(merger: Merge, final):
             continue
         if len(ids) < 3:
             continue
-        if bnd[ids].all() and is_thin(ids, pos, project(ids, pos, merger.ref_normal(p))[1]):
+        if bnd[ids].all() and is_thin(ids, pos, merger.triangulate.area(ids, pos, merger.ref_normal(p))):
             slivers.append(ids)
         else:
             kept[p] = [ids, merger.ref_normal(p), False]
@@ -286,7 +286,7 @@ def _clipped_polygons(kept: dict, pos, triangulate, R: float):
         elif triangulate(ids, pos, normal) is not None:
             outlines.append(ids)
         else:
-            dropped += int(abs(project(ids, pos, normal)[1]) > DROPPED_AREA * R * R)  # zero-area ones quietly
+            dropped += int(abs(triangulate.area(ids, pos, normal)) > DROPPED_AREA * R * R)  # zero-area: quietly
     return whole_faces, outlines, dropped
 
 

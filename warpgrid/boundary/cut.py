@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry.polygons import newell_normal
 from .classify import BoundaryLoops, NodeSides, Tolerances, classify_points
 
 __all__ = [
@@ -481,23 +480,24 @@ class FacePolygons:
 def _face_events(edges: Edges, hits: Crossings) -> dict:
     """Face -> its crossings, faces in order of their first crossing."""
     events = {}
-    for h in range(len(hits)):
-        e = hits.edge[h]
-        for f in (edges.left_face[e], edges.right_face[e]):
+    left, right = edges.left_face[hits.edge].tolist(), edges.right_face[hits.edge].tolist()
+    for h, (fl, fr) in enumerate(zip(left, right, strict=True)):
+        for f in (fl, fr):
             if f >= 0:
-                events.setdefault(int(f), []).append(h)
+                events.setdefault(f, []).append(h)
     return events
 
 
-def _outline_events(f: int, hs, edges: Edges, hits: Crossings) -> list:
-    """The crossings of face f as (outline position, crossing, role) sorted along its outline; the
-    position is side k plus the fraction along it, role 1 where the boundary enters, 0 where it
-    exits."""
+def _outline_events(f: int, hs, face_edge, face_fwd, hit_edge, hit_t, entered) -> list:
+    """The crossings ``hs`` of face f as (outline position, crossing, role) sorted along its
+    outline; the position is side k plus the fraction along it, role 1 where the boundary enters, 0
+    where it exits (``face_edge``, ``face_fwd``: the face's row of the edge table, as lists; the
+    crossings' edge, t and entered face, as lists)."""
     ev = []
     for h in hs:
-        k = int(np.flatnonzero(edges.face_edge[f] == hits.edge[h])[0])
-        t = hits.t[h] if edges.face_fwd[f, k] else 1.0 - hits.t[h]
-        role = 1 if hits.entered[h] == f else 0
+        k = face_edge.index(hit_edge[h])
+        t = hit_t[h] if face_fwd[k] else 1.0 - hit_t[h]
+        role = 1 if entered[h] == f else 0
         ev.append((k + min(max(t, 1e-9), 1.0 - 1e-9), h, role))
     ev.sort()
     return ev
@@ -554,6 +554,18 @@ def _clip_face(ev, verts, cls, N: int, pieces: LoopPieces):
     return found if len(used) == len(ev) else None
 
 
+def _newell_normals(pf) -> list:
+    """The unit Newell normals of the polygons (F, W, 3), each as ``newell_normal`` gives it (the
+    same sums and norm; the cross products at once)."""
+    n = np.cross(pf, np.roll(pf, -1, axis=1)).sum(axis=1)
+    out = []
+    for row in n:
+        row = row.copy()  # a fresh (3,) vector, as newell_normal's, for its norm's dot product
+        norm = np.linalg.norm(row)
+        out.append(row / norm if norm > 0 else np.array([0.0, 0.0, 1.0]))
+    return out
+
+
 def clip_faces(edges: Edges, cls, hits: Crossings, pieces: LoopPieces, X) -> FacePolygons:
     """The :class:`FacePolygons`: whole faces (all nodes inside, no crossing) and the inside
     polygons of the cut ones. A cut face whose loop pieces do not pair up falls back to the
@@ -566,16 +578,20 @@ def clip_faces(edges: Edges, cls, hits: Crossings, pieces: LoopPieces, X) -> Fac
     whole = np.flatnonzero(whole)
     out = FacePolygons(polys=faces[whole].tolist(), normals=[None] * len(whole), regular=whole.tolist(),
                        repaired=0, whole=faces[whole])
-    for f, hs in events.items():
+    cut = np.array(list(events), dtype=np.int64)
+    normals = _newell_normals(X[faces[cut]])
+    face_edge, face_fwd = edges.face_edge[cut].tolist(), edges.face_fwd[cut].tolist()
+    crossing = hits.edge.tolist(), hits.t.tolist(), hits.entered.tolist()
+    for i, (f, hs) in enumerate(events.items()):
         verts = faces[f]
-        ev = _outline_events(f, hs, edges, hits)
+        ev = _outline_events(f, hs, face_edge[i], face_fwd[i], *crossing)
         found = _clip_face(ev, verts, cls, N, pieces)
         if found is None:
             out.repaired += 1
             outline = [(float(k), int(verts[k])) for k in range(width) if cls[verts[k]]]
             outline += [(p, N + h) for p, h, _ in ev]
             found = [[v for _, v in sorted(outline)]]
-        normal = newell_normal(X[verts])
+        normal = normals[i]
         for poly in found:
             out.polys.append(poly)
             out.normals.append(normal)

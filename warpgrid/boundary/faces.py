@@ -11,7 +11,8 @@ import math
 
 import numpy as np
 
-from ..geometry.polygons import crossings, signed_area, to_plane, triangulate
+# the tangent frame of to_plane, kept per normal (the same arithmetic, or the projections move by rounding)
+from ..geometry.polygons import _tangent_frame, crossings, signed_area, to_plane, triangulate
 
 __all__ = [
     "SLIVER_QUOTIENT",
@@ -39,13 +40,14 @@ def project(ids, pos, normal):
     return xy, signed_area(xy)
 
 
-def triangulate_ids(ids, pos, normal, tol_area: float):
+def triangulate_ids(ids, pos, normal, tol_area: float, *, projected=None):
     """Triangles (node id triples) of the polygon ``ids`` seen from ``normal``, the worst as good
     as can be (:func:`warpgrid.geometry.polygons.triangulate`); None when it repeats a node or is
-    not a simple counter-clockwise polygon of area above ``tol_area`` [m^2]."""
+    not a simple counter-clockwise polygon of area above ``tol_area`` [m^2]. ``projected``: its
+    :func:`project` if at hand."""
     if len(ids) < 3 or len(set(ids)) != len(ids):
         return None
-    xy, area = project(ids, pos, normal)
+    xy, area = project(ids, pos, normal) if projected is None else projected
     if area <= tol_area:
         return None
     if len(ids) == 3:
@@ -55,9 +57,10 @@ def triangulate_ids(ids, pos, normal, tol_area: float):
 
 
 class Triangulations:
-    """:func:`triangulate_ids` with a memory: a polygon asked about again with the same nodes at
-    the same positions, seen from the same normal, gets the same answer without the work (merging
-    asks about the faces round a node at every contraction it tries, and at the end).
+    """:func:`triangulate_ids` and :func:`project` with a memory: a polygon asked about again with
+    the same nodes at the same positions, seen from the same normal, gets the same answer without
+    the work (merging asks about the faces round a node at every contraction it tries, for their
+    area and their triangles, and again at the end).
 
     Parameters
     ----------
@@ -68,12 +71,35 @@ class Triangulations:
     def __init__(self, tol_area: float):
         self.tol_area = tol_area
         self._memo = {}
+        self._projected = {}
+        self._frames = {}  # normal -> its tangent frame: a polygon's normal is its face's, met again and again
 
     def __call__(self, ids, pos, normal):
-        key = (tuple(ids), pos[ids].tobytes(), np.asarray(normal, dtype=np.float64).tobytes())
+        key = self._key(ids, pos, normal)
         got = self._memo.get(key, self)
         if got is self:
-            got = self._memo[key] = triangulate_ids(ids, pos, normal, self.tol_area)
+            got = self._memo[key] = triangulate_ids(ids, pos, normal, self.tol_area,
+                                                    projected=self._project(key, ids, pos, normal))
+        return got
+
+    def area(self, ids, pos, normal) -> float:
+        """The signed area [m^2] of the polygon ``ids`` seen from ``normal`` (:func:`project`'s)."""
+        return self._project(self._key(ids, pos, normal), ids, pos, normal)[1]
+
+    @staticmethod
+    def _key(ids, pos, normal):
+        return tuple(ids), pos[ids].tobytes(), np.asarray(normal, dtype=np.float64).tobytes()
+
+    def _project(self, key, ids, pos, normal):
+        """:func:`project`, remembered (the same arithmetic: the tangent frame is to_plane's)."""
+        got = self._projected.get(key)
+        if got is None:
+            frame = self._frames.get(key[2])
+            if frame is None:
+                frame = self._frames[key[2]] = _tangent_frame(normal)
+            points = pos[ids]
+            xy = ((points - points[0]) @ frame.T).tolist()
+            got = self._projected[key] = (xy, signed_area(xy))
         return got
 
 

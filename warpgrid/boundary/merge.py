@@ -12,7 +12,7 @@ import numpy as np
 
 from .classify import BoundaryLoops
 from .cut import FacePolygons, Nodes
-from .faces import Triangulations, dedupe, dissolve, is_thin, project, sliver_chord, split_pinched
+from .faces import Triangulations, dedupe, dissolve, is_thin, sliver_chord, split_pinched
 
 __all__ = ["MAX_ROUNDS", "Merge"]
 
@@ -206,7 +206,7 @@ class Merge:
     def _bad(self, p: int, ids, s: int, s_bnd: bool, before: dict) -> bool:
         """Polygon piece ``ids`` of polygon p after merging into s would be wrong."""
         pos, bnd = self.nodes.pos, self.nodes.bnd
-        area = project(ids, pos, self.ref_normal(p))[1]
+        area = self.triangulate.area(ids, pos, self.ref_normal(p))
         if all(s_bnd if w == s else bnd[w] for w in ids) and is_thin(ids, pos, area):
             # a sliver between boundary chords goes at the end, unless it folds back
             return sliver_chord(ids, pos, loose=True) is None
