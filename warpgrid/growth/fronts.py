@@ -112,10 +112,7 @@ def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
 def _flipped_faces(run, ids) -> int:
     """How many faces touching nodes `ids` turn against the surface normal."""
     growth = run.growth
-    lattice = growth.lattice
-    offsets = np.unique(lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)).reshape(-1, 2), axis=0)
-    anchors = np.unique((growth.coords[ids][:, None, :] - offsets[None]).reshape(-1, 2), axis=0)
-    members = growth.placed(lattice.cell_faces(anchors))  # each face once: its anchor cell is unique
+    members = growth.placed(growth.lattice.cell_faces(growth.face_anchors(ids)))  # each face once
     faces = members[(members >= 0).all(axis=1)]
     if not len(faces):
         return 0

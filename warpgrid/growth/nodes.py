@@ -14,7 +14,7 @@ from ..grid import Grid
 from ..kernels import buffers
 from ..kernels.buffers import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
 from ..kernels.mirror import mirror_predict_kernel
-from .lattice import LatticeIndex
+from .lattice import LatticeIndex, coord_keys, unique_coords
 
 __all__ = ["Growth", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
 
@@ -109,7 +109,7 @@ class Growth:
             self._allocate(max(2 * self.capacity, n1))
         ids = np.arange(n0, n1)
         taken = self.index.get(coords) >= 0
-        if taken.any() or len(np.unique(coords, axis=0)) < len(coords):
+        if taken.any() or len(np.unique(coord_keys(coords))) < len(coords):
             first = coords[np.argmax(taken)] if taken.any() else coords[0]
             raise ValueError(f"lattice node {tuple(first.tolist())} exists already")
         self.index.set(coords, ids)
@@ -226,6 +226,22 @@ class Growth:
         ids[ok] = np.where(self.state[ids[ok]] == NODE_UNBORN, -1, ids[ok])
         return ids
 
+    def face_anchors(self, ids: np.ndarray) -> np.ndarray:
+        """(M', 2) each lattice cell whose faces (``lattice.cell_faces``) have a corner at a node
+        of `ids`, once (in no particular order). An anchor reached from several nodes is kept from
+        the first offset that reaches it, found by lattice look-ups instead of a sort."""
+        ids = np.unique(np.asarray(ids, dtype=np.int64))
+        offsets = unique_coords(self.lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))  # corners of a cell's faces
+        anchors = self.coords[ids][:, None, :] - offsets[None]  # (M, K, 2)
+        in_ids = np.zeros(self.count, dtype=bool)
+        in_ids[ids] = True
+        first = np.ones(anchors.shape[:2], dtype=bool)
+        for k in range(1, len(offsets)):
+            for earlier in offsets[:k]:  # the anchor is also reached from a node of ids at anchor + earlier
+                other = self.index.get(anchors[:, k] + earlier)
+                first[:, k] &= ~((other >= 0) & in_ids[np.maximum(other, 0)])
+        return anchors[first]
+
     def predict(self, stencils: np.ndarray) -> np.ndarray:
         """(M, 3) predicted positions (local frame) from stencils."""
         out = wp.zeros(len(stencils), dtype=wp.vec3, device=self.device)
@@ -246,14 +262,13 @@ class Growth:
         if ids is None:
             return np.array(self.node_x.numpy()[: self.count], dtype=np.float64)
         ids = np.asarray(ids, dtype=np.int64)
-        unique, inverse = np.unique(ids, return_inverse=True)
-        if not len(unique):
+        if not ids.size:
             return np.zeros(ids.shape + (3,))
-        out = wp.empty(len(unique), dtype=wp.vec3, device=self.device)
-        wp.launch(gather_points_kernel, dim=len(unique), device=self.device,
-                  inputs=[self.node_x, wp.array(unique.astype(np.int32), dtype=wp.int32, device=self.device)],
+        out = wp.empty(ids.size, dtype=wp.vec3, device=self.device)
+        wp.launch(gather_points_kernel, dim=ids.size, device=self.device,
+                  inputs=[self.node_x, wp.array(ids.reshape(-1).astype(np.int32), dtype=wp.int32, device=self.device)],
                   outputs=[out])
-        return out.numpy().astype(np.float64)[inverse.reshape(-1)].reshape(ids.shape + (3,))
+        return out.numpy().astype(np.float64).reshape(ids.shape + (3,))
 
     def topology(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(alive ids, rods, rod rest lengths, faces) of the placed nodes, with rods and faces
