@@ -31,7 +31,7 @@ def test_triangulate_ids_gives_node_ids_or_none():
 def test_triangulations_remember_their_answers(monkeypatch):
     calls = []
     real = faces.triangulate_ids
-    monkeypatch.setattr(faces, "triangulate_ids", lambda *a: calls.append(a[0]) or real(*a))
+    monkeypatch.setattr(faces, "triangulate_ids", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
     memo = Triangulations(1e-10)
     pos = POS.copy()
     assert memo([0, 1, 2, 3], pos, UP) == real([0, 1, 2, 3], pos, UP, 1e-10)

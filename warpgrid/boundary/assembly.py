@@ -133,9 +133,10 @@ def assemble(grid: Grid, cut: CutGrid, inner: Interior, loops: BoundaryLoops, to
     new_index[used_all] = np.arange(int(used_all.sum()))
     out_rods, out_rest, out_flag = _all_rods(inner, new_index, lift, merger.rods, index < cut.plain, index,
                                              rods, rests, flags, R)
-    out_faces, out_seams = _all_faces(inner, new_index, new_index[lift][whole_faces], face_index, cut.edges.flip,
+    to_out = new_index[lift]
+    out_faces, out_seams = _all_faces(inner, new_index, to_out[whole_faces], face_index, cut.edges.flip,
                                       lattice_faces)
-    out_panels = [new_index[lift][ids] for ids in outlines]
+    out_panels = [to_out[ids] for ids in outlines]
     if cut.edges.flip:
         out_panels = [ids[::-1] for ids in out_panels]
     if cut.repaired or dropped_faces or cut.unmatched:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..checks import positive
-from ..geometry.distance import SegmentIndex, nearest_on_segments
+from ..geometry.distance import SegmentIndex
 from ..kernels.closest import OFF_SURFACE_COS
 
 __all__ = [
@@ -58,7 +58,6 @@ nodes whose rods can cross the boundary."""
 
 _CHUNK = 1 << 20  # point-segment pairs per block in the vectorised distance computations
 _BOXES = 64  # bounding boxes of runs of consecutive boundary segments in the distance bound
-_FEW = 8  # BoundaryLoops.nearest: up to this many points are measured against the nearby segments only
 
 
 def _run_length(count: int) -> int:
@@ -199,8 +198,6 @@ class BoundaryLoops:
         self.corners_of = [np.flatnonzero(self.corner[s : s + c]) for s, c in zip(start, count, strict=True)]
         self.lo = np.minimum(P, Q)
         self.hi = np.maximum(P, Q)
-        self._segments = np.stack([P, Q], axis=1)
-        self._slack = 1e-9 * (1.0 + (float(np.abs(P).max()) if len(P) else 0.0))  # rounding of the culling
         self._box_lo, self._box_hi = _segment_boxes(P, Q)
 
     def overlapping(self, lo, hi):
@@ -246,28 +243,10 @@ class BoundaryLoops:
         x = np.asarray(x, dtype=np.float64).reshape(-1, 3)
         if not len(self.P) or not len(x):
             return np.full(len(x), np.inf), np.zeros(len(x), np.int64), np.zeros(len(x)), x.copy()
-        if len(x) <= _FEW:
-            dist, seg, u = self._nearest_few(x)
-        else:
-            if self._index is None:
-                self._index = SegmentIndex(np.stack([self.P, self.Q], axis=1))
-            dist, seg, u = self._index.nearest(x)
+        if self._index is None:
+            self._index = SegmentIndex(np.stack([self.P, self.Q], axis=1))
+        dist, seg, u = self._index.nearest(x)
         return dist, seg, u, self.P[seg] + u[:, None] * self.D[seg]
-
-    def _nearest_few(self, x):
-        """:meth:`nearest`'s (distance, segment, u) for a few points (merging asks one at a time),
-        measured against the segments that can be nearest only: those whose boxes come as near
-        as the nearest vertex (plus rounding). The same numbers, the same formula on the same
-        pairs (ties to the lowest index), a fraction of the work."""
-        d_vertex = np.sqrt(((x[:, None, :] - self.P[None]) ** 2).sum(axis=2)).min(axis=1)
-        gap = np.maximum(np.maximum(self.lo[None] - x[:, None], x[:, None] - self.hi[None]), 0.0)
-        near = (gap**2).sum(axis=2) <= ((d_vertex + self._slack) ** 2)[:, None]
-        dist, seg, u = np.empty(len(x)), np.empty(len(x), np.int64), np.empty(len(x))
-        for i, row in enumerate(near):
-            pick = np.flatnonzero(row)
-            dist[i : i + 1], j, u[i : i + 1] = nearest_on_segments(x[i : i + 1], self._segments[pick])
-            seg[i] = pick[j[0]]
-        return dist, seg, u
 
     def outward(self, seg, u):
         """(M, 3) outward tangent directions at boundary points (segment, u): the segment's, or at
