@@ -13,7 +13,7 @@ The band is every other node; :func:`select_band` takes it with every rod and fa
 and the nodes of those, as the sub-grid trimming runs on. An interior node is inside, never near
 the boundary, never merged, never moved, and an interior rod or face (one without a band node)
 never crosses the boundary or meets a merge: trimming keeps them as they are, so the trimmed
-interior is the input's, and trimming costs what the band holds (``trimming._splice`` puts the
+interior is the input's, and trimming costs what the band holds (``assembly.assemble`` puts the
 two together).
 
 Both bounds are per cell of a cubic grid of :data:`CELL` R: sorting the nodes into cells is one
@@ -73,6 +73,7 @@ class NodeBounds:
     proven: np.ndarray
 
     def select(self, index) -> NodeBounds:
+        """The bounds of the nodes ``index``."""
         return NodeBounds(lower=self.lower[index], proven=self.proven[index])
 
 

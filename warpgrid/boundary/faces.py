@@ -75,6 +75,7 @@ class Triangulations:
         self._frames = {}  # normal -> its tangent frame: a polygon's normal is its face's, met again and again
 
     def __call__(self, ids, pos, normal):
+        """:func:`triangulate_ids` of the polygon, remembered."""
         key = self._key(ids, pos, normal)
         got = self._memo.get(key, self)
         if got is self:
@@ -88,6 +89,7 @@ class Triangulations:
 
     @staticmethod
     def _key(ids, pos, normal):
+        """What an answer depends on: the ids, their positions' bytes and the normal's."""
         return tuple(ids), pos[ids].tobytes(), np.asarray(normal, dtype=np.float64).tobytes()
 
     def _project(self, key, ids, pos, normal):

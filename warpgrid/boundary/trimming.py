@@ -1,5 +1,5 @@
 """Trimming a grid grown on an extended surface at the true boundary: :func:`trim`, the
-orchestration of classify, cut and merge, and the assembly of the trimmed grid."""
+orchestration of the band (``band``), classify, cut, merge and the assembly (``assembly``)."""
 
 from __future__ import annotations
 
@@ -124,8 +124,9 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
 
 
 def _trim_all(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGLE):
-    """:func:`trim` working on every node, rod and face of the grid: the reference the band is
-    held to (the same output)."""
+    """:func:`trim` working on every node, rod and face of the grid, no band: kept only as the
+    reference the band is held to, the same output bit for bit (tests/boundary/test_trim_band.py)
+    and the baseline of benchmarks/trim_speed.py."""
     return _trim(grid, surface, merge, corner_angle, band=False)
 
 

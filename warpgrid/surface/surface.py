@@ -432,18 +432,16 @@ class Surface:
         return self.boundary_index.distance(p.reshape(-1, 3)).reshape(p.shape[:-1])
 
     def derived(self, key: str, make: Callable[[], object]):
-        """``make()``, computed once per surface (its views share it) and kept under `key`: facts
-        other modules derive from the surface alone, such as the default centre, so a second run
-        on the same surface does not pay for them again."""
+        """``make()``, computed once per surface (its views share it) and kept under `key`: facts derived
+        from the surface alone (the default centre), so a second run on it does not pay for them again."""
         if key not in self._shared.derived:
             self._shared.derived[key] = make()
         return self._shared.derived[key]
 
     @property
     def boundary_index(self) -> SegmentIndex:
-        """:class:`~warpgrid.geometry.distance.SegmentIndex` of :attr:`boundary_segments`, for
-        nearest boundary points (``boundary_index.nearest(points) -> (distance, segment, t)``);
-        built once."""
+        """:class:`~warpgrid.geometry.distance.SegmentIndex` of :attr:`boundary_segments`, built once, for
+        nearest boundary points (``boundary_index.nearest(points) -> (distance, segment, t)``)."""
         if self._shared.segment_index is None:
             self._shared.segment_index = SegmentIndex(self.boundary_segments)
         return self._shared.segment_index
