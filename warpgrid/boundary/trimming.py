@@ -11,7 +11,7 @@ from ..errors import GridError
 from ..grid import Grid
 from .assembly import CutGrid, Interior, assemble
 from .band import node_bounds, select_band
-from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, Tolerances, classify_nodes
+from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, Tolerances, boundary_loops, classify_nodes
 from .cut import clip_faces, cut_rods, distance_reach, edge_table, find_crossings, loop_pieces, node_table
 from .merge import Merge
 
@@ -139,7 +139,7 @@ def _trim(grid, surface, merge, corner_angle: float, *, band: bool):
     R = float(grid.R)
     lattice_faces = len(grid.faces)
     full = _with_seam_faces(grid)
-    loops = BoundaryLoops(surface, corner_angle, CORNER_WINDOW * R)
+    loops = boundary_loops(surface, corner_angle, CORNER_WINDOW * R)
     tol = Tolerances.of(surface, R)
     if band:
         bounds = node_bounds(full.nodes, surface, R, tol)
