@@ -130,3 +130,23 @@ def test_divide_callable_arithmetic_chords():
         c.divide(lambda i: -1.0)
     with pytest.raises(ValueError, match="chord must be > 0"):
         c.divide(0.0)
+
+
+def test_a_curve_pulled_onto_a_surface_is_kept_for_the_next_run():
+    """A second pull of the same curve onto the same surface returns the first result; another
+    surface (of the same mesh) pulls afresh, to equal points; the oldest of more than
+    PULLED_KEPT curves goes."""
+    from warpgrid.curve.curve import PULLED_KEPT
+
+    roof = builders.roof()
+    line = Curve(np.array([[-30.0, 0.5, 10.0], [30.0, 0.5, 10.0]]))
+    pulled = line.on_surface(roof)
+    assert line.on_surface(roof) is pulled
+    assert Curve(line.points.copy()).on_surface(roof) is pulled  # the same points, another object
+    fresh = line.on_surface(builders.roof())
+    assert fresh is not pulled
+    np.testing.assert_array_equal(fresh.points, pulled.points)
+    assert line.on_surface(roof, spacing=0.5) is not pulled
+    for k in range(PULLED_KEPT):
+        Curve(line.points + [0.0, 0.01 * (k + 1), 0.0]).on_surface(roof)
+    assert line.on_surface(roof) is not pulled

@@ -11,6 +11,8 @@ into half base curves running away from the crossing; and divide a half base cur
 
 from __future__ import annotations
 
+import collections
+import hashlib
 import math
 
 import numpy as np
@@ -29,6 +31,7 @@ PLANES = ("vertical", "normal")
 
 _DUP_REL = 1e-12  # points closer than this fraction of the bbox diagonal to their predecessor are dropped
 _ARC_REL = 1e-9  # arc-length slack of point_at / split_at, as a fraction of the length
+PULLED_KEPT = 16  # curves pulled onto one surface kept for its next runs (a CBPM run pulls four)
 _BOUNDARY_REL = 1e-6  # pulled points this close to the boundary (fraction of the diagonal) are on it
 _EXIT_BISECTIONS = 30  # bisections locating where a pulled curve reaches the boundary
 _MAX_DIVISIONS = 1_000_000
@@ -289,6 +292,17 @@ class Curve:
         """
         who = "Curve.on_surface"
         spacing = surface.diagonal / 2000.0 if spacing is None else positive(spacing, "spacing", who)
+        pulled = surface.derived("pulled curves", collections.OrderedDict)
+        key = (hashlib.blake2b(self.points.tobytes(), digest_size=16).digest(), float(spacing))
+        if key not in pulled:
+            pulled[key] = self._pulled(surface, spacing)
+            while len(pulled) > PULLED_KEPT:
+                pulled.popitem(last=False)
+        pulled.move_to_end(key)
+        return pulled[key]
+
+    def _pulled(self, surface, spacing: float) -> Curve:
+        """:meth:`on_surface`, computed."""
         s = self._resampled_arc(spacing)
         closest, interior = _pull(surface, self.point_at(s))
         if not interior.any():
