@@ -9,6 +9,9 @@ report.md shows.
 
 from __future__ import annotations
 
+import numpy as np
+
+from warpgrid.grid import rod_lengths
 from warpgrid.quality import rod_schedule
 from warpgrid.quality.report import TABLE2_TOLERANCES, tolerance_rows
 
@@ -93,5 +96,17 @@ def squares_observation(ok: dict) -> str | None:
             f"{f.interior.alpha_prime:.4f} vs {s.interior.alpha_prime:.4f}; rod types at 1 cm "
             f"{rod_schedule(run.grid, 0.01).types} vs {rod_schedule(squared.grid, 0.01).types}. The squares spread "
             "the strain of the surface's curvature over every rod (each about 1 cm off); the tolerance objective "
-            "leaves most rods exact and gathers the strain in a few lines of short rods (seams, 3 to 15 cm short), "
-            "which costs alpha'.")
+            f"leaves most rods exact and gathers the strain in a few: {_off_rods(run.grid)}, which costs alpha'.")
+
+
+def _off_rods(grid) -> str:
+    """How many rods not touching the boundary are more than 1 cm short or long, and how far."""
+    nodes, rods = np.asarray(grid.nodes, dtype=np.float64), np.asarray(grid.rods).reshape(-1, 2)
+    error = rod_lengths(nodes, rods) - np.asarray(grid.rod_rest, dtype=np.float64)
+    ends = np.zeros(len(nodes), dtype=bool)
+    ends[rods[np.asarray(grid.boundary_rods, dtype=bool)].ravel()] = True
+    error = error[~ends[rods].any(axis=1)]
+    short, long = -error[error < -0.01], error[error > 0.01]
+    return (f"of the {len(error)} rods not touching the boundary {len(short)} are over 1 cm short (at most "
+            f"{100 * short.max(initial=0.0):.0f} cm) and {len(long)} over 1 cm long (at most "
+            f"{100 * long.max(initial=0.0):.0f} cm)")

@@ -10,9 +10,11 @@ its neighbour list (``kernels.neighbours``) closer than the overlap radius r_o (
 
 Two objectives price a link whose length is off its rest by x: the paper's squares (eq. 7, x^2,
 which spreads the error over every rod) and the tolerance objective of a fabricator, who would
-rather have most rods exact and a few off: nothing within a band of the rest, a pseudo-Huber
-cost (about 2 c |x|, the L1 norm that leaves most residuals at zero) beyond it, plus a small share
-of the squares that keeps the few off rods from straying far (:func:`link_cost`).
+rather have most rods exact and a few off: nothing within a band of the rest, a cost beyond it
+that levels off (c^2 log(1 + (e / c)^2), a rod far off costs little more than one just off, so the
+error gathers in a few rods), plus a share of the squares that spreads those few evenly and keeps
+alpha' low (:func:`link_cost`). A link may weigh less than 1 (``MoveParameters.weight``: PBPM's
+final relaxation hardly minds the rods that trimming will cut).
 
 A node moves only while its neighbourhood does: it is *active* when it, or a node it interacts
 with, moved more than the standstill distance within the last `patience` iterations. A node at
@@ -33,7 +35,7 @@ NEVER_MOVED = wp.constant(-(1 << 30))  # moved_at of a node that has not moved i
 FNV_OFFSET = wp.constant(wp.uint32(0x811C9DC5))
 FNV_PRIME = wp.constant(wp.uint32(0x01000193))
 LOSS_SQUARED = wp.constant(0)  # eq. 7: the sum of (L_ij - R_ij)^2
-LOSS_TOLERANCE = wp.constant(1)  # free within a band of the rest, about L1 beyond (link_cost)
+LOSS_TOLERANCE = wp.constant(1)  # free within a band of the rest, levelling off beyond (link_cost)
 PRECONDITION_MAX = wp.constant(8.0)  # the tolerance step's preconditioner is capped here
 
 
@@ -53,8 +55,8 @@ class MoveParameters:
     """The Monte Carlo step (paper 2.3, eq. 15): eta, surface attraction k_s, motion limit k_l,
     overlap radius r_o [m], surface query distance [m], step halvings, patience (iterations at rest
     before a node stops trying) and the run's seed; the objective (``LOSS_SQUARED`` or
-    ``LOSS_TOLERANCE`` with its band and scale [m] and the share of the squares kept,
-    :func:`link_cost`)."""
+    ``LOSS_TOLERANCE`` with its band and scale [m] and spread [m^2], :func:`link_cost`); the link
+    weights per node (empty: every link weighs 1; else a link weighs the smaller of its nodes')."""
 
     eta: float
     attraction: float
@@ -68,28 +70,38 @@ class MoveParameters:
     band: float
     scale: float
     spread: float
+    weight: wp.array(dtype=float)
 
 
 @wp.func
-def link_cost(x: float, step: MoveParameters):
-    """(cost, pull, weight) of a link whose length is off its rest by x [m].
+def link_cost(x: float, rest: float, step: MoveParameters):
+    """(cost, pull, weight) of a link of rest length `rest` [m] whose length is off it by x [m].
 
     Squares: x^2, pull x (half the derivative: the paper's threshold force). Tolerance: with the
-    excess e = max(|x| - band, 0) and the scale c, (1 - s) 2 c^2 (sqrt(1 + (e / c)^2) - 1) + s x^2
-    for the squares share s: nothing within the band, x^2-like just beyond, 2 c |x|-like far
-    beyond. The weight is pull / x (the link's stiffness in a reweighted least-squares step), 1
-    for squares."""
+    excess e = max(|x| - band, 0), the scale c and the squares' share s = spread / rest^2 (so that
+    the squares price the relative error x / rest, as alpha' does),
+    c^2 log(1 + (e / c)^2) + s x^2: nothing but s x^2 within the band, e^2-like just beyond, then
+    levelling off (a rod far off costs hardly more than one just off). The weight is pull / x (the
+    link's stiffness in a reweighted least-squares step), 1 for squares."""
     if step.loss == LOSS_SQUARED:
         return x * x, x, 1.0
+    share = wp.min(step.spread / (rest * rest), 1.0)
     excess = wp.max(wp.abs(x) - step.band, 0.0)
-    root = wp.sqrt(1.0 + (excess / step.scale) * (excess / step.scale))
-    keep = 1.0 - step.spread
-    cost = keep * 2.0 * step.scale * step.scale * (root - 1.0) + step.spread * x * x
-    pull = keep * wp.sign(x) * excess / root + step.spread * x
-    weight = keep / root
+    u2 = (excess / step.scale) * (excess / step.scale)
+    cost = step.scale * step.scale * wp.log(1.0 + u2) + share * x * x
+    pull = wp.sign(x) * excess / (1.0 + u2) + share * x
+    weight = share
     if wp.abs(x) > 0.0:
         weight = pull / x
     return cost, pull, weight
+
+
+@wp.func
+def link_weight(i: int, j: int, step: MoveParameters) -> float:
+    """How much the link i-j counts: the smaller of its nodes' weights (1 without weights)."""
+    if step.weight.shape[0] == 0:
+        return 1.0
+    return wp.min(step.weight[i], step.weight[j])
 
 
 @wp.func
@@ -102,13 +114,13 @@ def neighbour_terms(
     with_direction: bool,
 ):
     """The one neighbour walk of node i placed at p: E_s (eq. 7 or the tolerance objective over
-    its links, :func:`link_cost`, plus (L - r_o)^2 for each unlinked neighbour inside the overlap
-    radius) and, if `with_direction`, the search direction
-    d_i = sum_j (R_ij / L_ij)^2 pull(L_ij - R_ij) u_ij: a pair closer than its threshold repels, a
-    farther one attracts, with a Coulomb weight. Under the tolerance objective d_i is divided by
-    the links' mean weight (multiplied by at most ``PRECONDITION_MAX``): about the step a
-    reweighted least-squares solve would take, since links far beyond the band pull with a bounded
-    force."""
+    its links, :func:`link_cost`, each times its :func:`link_weight` w_ij, plus (L - r_o)^2 for
+    each unlinked neighbour inside the overlap radius) and, if `with_direction`, the search
+    direction d_i = sum_j w_ij (R_ij / L_ij)^2 pull(L_ij - R_ij) u_ij: a pair closer than its
+    threshold repels, a farther one attracts, with a Coulomb weight. Under the tolerance objective
+    d_i is divided by the links' mean stiffness (multiplied by at most ``PRECONDITION_MAX``): about
+    the step a reweighted least-squares solve would take, since links within or far beyond the band
+    pull weakly."""
     e = float(0.0)
     d = wp.vec3(0.0)
     weights = float(0.0)
@@ -120,10 +132,11 @@ def neighbour_terms(
                 delta = node_x[j] - p
                 l = wp.length(delta)
                 rest = nodes.rest[i, k]
-                cost, pull, weight = link_cost(l - rest, step)
-                e += cost
+                cost, pull, weight = link_cost(l - rest, rest, step)
+                counts = link_weight(i, j, step)
+                e += counts * cost
                 if with_direction and l > 0.0:
-                    w = (rest / l) * (rest / l)
+                    w = counts * (rest / l) * (rest / l)
                     d += w * pull * (delta / l)
                     weights += w
                     stiffness += w * wp.max(weight, 0.0)

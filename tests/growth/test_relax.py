@@ -84,7 +84,7 @@ def test_rounds_of_one_size_share_a_graph(device):
 
 @pytest.mark.parametrize("bad", [{"eta": 0.6}, {"check_every": 0}, {"check_every": 64}, {"patience": 0},
                                  {"skin": 0.0}, {"still": -1.0}, {"rod_tolerance": 0.0}, {"scale": 0.0},
-                                 {"band": -0.1}, {"spread": 1.0}])
+                                 {"band": -0.1}, {"spread": -1.0}, {"cut_weight": 1.5}, {"cut_weight": -0.1}])
 def test_settings_out_of_range_are_refused(bad):
     with pytest.raises(ValueError, match="out of range"):
         RelaxSettings(**bad)
@@ -114,3 +114,43 @@ def test_one_node_at_a_time_reaches_the_same_equilibrium(device):
     assert result.converged and presult.converged
     assert rod_errors(growth).max() < 0.01 and rod_errors(parallel).max() < 0.01
     assert not np.array_equal(growth.positions(), parallel.positions())
+
+
+def test_the_final_settings_are_longer_and_finer():
+    """A final relaxation runs longer; the squares' plateau test is finer, the tolerance
+    objective's standstill finer and its plateau test coarser; nothing else changes."""
+    squares = RelaxSettings(eta=0.3)
+    final = squares.final()
+    assert final.max_iterations == 2000 and final.tolerance == pytest.approx(0.1 * squares.tolerance)
+    assert (final.still, final.eta, final.objective) == (squares.still, 0.3, "squared")
+    tolerance = RelaxSettings(objective="tolerance", eta=0.3)
+    final = tolerance.final()
+    assert final.max_iterations == 2000 and final.tolerance == pytest.approx(3.0 * tolerance.tolerance)
+    assert final.still == pytest.approx(0.1 * tolerance.still)
+    assert (final.eta, final.objective, final.cut_weight) == (0.3, "tolerance", tolerance.cut_weight)
+
+
+@pytest.mark.parametrize("objective", ["squared", "tolerance"])
+def test_weightless_nodes_neither_move_nor_pull(device, objective):
+    """Nodes weighed 0 (PBPM's nodes beyond the boundary at cut_weight=0) keep their places and
+    their links pull nobody: the rest relaxes as if they were not there. Weighing drops the round
+    graphs captured before (they hold the old parameters)."""
+    growth, fixed, free = jittered_patch(device)
+    start = growth.positions(free)
+    relaxer = Relaxer(growth, plane_mesh(device), 1.0, np.array([[-20, -20, -1], [20, 20, 1.0]]),
+                      RelaxSettings(objective=objective), seed=3)
+    context = np.concatenate([fixed, free])
+    relaxer.relax(free, context, round_index=2)  # a graph captured without weights
+    moved = growth.positions(free)
+    outer = growth.rounds[free] == 4
+    assert np.abs(moved[outer] - start[outer]).max() > 1e-3  # weighing 1: the outer ring relaxes too
+    growth.place(free, start, NODE_FREE)
+    relaxer.weigh(free[outer], 0.0)
+    relaxer.relax(free, context, round_index=2)
+    after = growth.positions(free)
+    np.testing.assert_array_equal(after[outer], start[outer])
+    alive, rods, rest, _ = growth.topology()
+    x = growth.positions()[alive]
+    inner = ~np.isin(alive[rods], free[outer]).any(axis=1)
+    errors = np.abs(np.linalg.norm(x[rods[:, 1]] - x[rods[:, 0]], axis=1) - rest)
+    assert errors[inner].max() < 0.01 and errors[~inner].max() > 0.02

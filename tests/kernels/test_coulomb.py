@@ -64,39 +64,45 @@ def near_reference(i, x, link, state, context, radius):
 
 
 class Objective:
-    """A link's cost in numpy: squares (eq. 7) or the tolerance objective (band, scale [m], the
-    squares' share)."""
+    """A link's cost in numpy: squares (eq. 7) or the tolerance objective (band, scale [m], spread
+    [m^2]: the squares' share of a link of rest r is spread / r^2)."""
 
     def __init__(self, tolerance=False, band=0.0, scale=1.0, spread=0.0):
         self.tolerance, self.band, self.scale, self.spread = tolerance, band, scale, spread
 
-    def cost(self, x):
-        """(cost, pull, weight) of a link off its rest by x."""
+    def cost(self, x, rest=1.0):
+        """(cost, pull, weight) of a link of rest `rest` off it by x."""
         if not self.tolerance:
             return x * x, x, 1.0
+        share = min(self.spread / rest**2, 1.0)
         excess = max(abs(x) - self.band, 0.0)
-        root = np.sqrt(1.0 + (excess / self.scale) ** 2)
-        keep = 1.0 - self.spread
-        cost = keep * 2 * self.scale**2 * (root - 1) + self.spread * x * x
-        pull = keep * np.sign(x) * excess / root + self.spread * x
-        return cost, pull, (pull / x if x != 0 else keep / root)
+        u2 = (excess / self.scale) ** 2
+        cost = self.scale**2 * np.log1p(u2) + share * x * x
+        pull = np.sign(x) * excess / (1.0 + u2) + share * x
+        return cost, pull, (pull / x if x != 0 else share)
 
-    def parameters(self, step):
+    def parameters(self, step, device=None, weights=None):
         step.loss = int(LOSS_TOLERANCE) if self.tolerance else int(LOSS_SQUARED)
         step.band, step.scale, step.spread = self.band, self.scale, self.spread
+        step.weight = wp.array(np.zeros(0) if weights is None else weights, dtype=float, device=device)
         return step
+
+
+def link_weight(weights, i, j):
+    """The numpy link weight: the smaller of the two nodes' (1 without weights)."""
+    return 1.0 if weights is None else min(weights[i], weights[j])
 
 
 SQUARED = Objective()
 
 
-def energy_reference(i, p, x, link, rest, state, near, r_o, objective=SQUARED):
+def energy_reference(i, p, x, link, rest, state, near, r_o, objective=SQUARED, weights=None):
     e = 0.0
     for k in range(link.shape[1]):
         j = link[i, k]
         if j >= 0 and state[j] != NODE_UNBORN:
             l = np.linalg.norm(p - x[j])
-            e += objective.cost(l - rest[i, k])[0]
+            e += link_weight(weights, i, j) * objective.cost(l - rest[i, k], rest[i, k])[0]
     for j in near:
         l = np.linalg.norm(p - x[j])
         if l < r_o:
@@ -104,27 +110,27 @@ def energy_reference(i, p, x, link, rest, state, near, r_o, objective=SQUARED):
     return e
 
 
-def direction_reference(i, p, x, link, rest, state, near, r_o, objective=SQUARED):
+def direction_reference(i, p, x, link, rest, state, near, r_o, objective=SQUARED, weights=None):
     d = np.zeros(3)
-    weights = stiffness = 0.0
+    weights_sum = stiffness = 0.0
     for k in range(link.shape[1]):
         j = link[i, k]
         if j >= 0 and state[j] != NODE_UNBORN:
             delta = x[j] - p
             l = np.linalg.norm(delta)
-            _, pull, weight = objective.cost(l - rest[i, k])
-            w = (rest[i, k] / l) ** 2
+            _, pull, weight = objective.cost(l - rest[i, k], rest[i, k])
+            w = link_weight(weights, i, j) * (rest[i, k] / l) ** 2
             d += w * pull * delta / l
-            weights, stiffness = weights + w, stiffness + w * max(weight, 0.0)
+            weights_sum, stiffness = weights_sum + w, stiffness + w * max(weight, 0.0)
     for j in near:
         delta = x[j] - p
         l = np.linalg.norm(delta)
         if 0 < l < r_o:
             w = (r_o / l) ** 2
             d += w * (l - r_o) * delta / l
-            weights, stiffness = weights + w, stiffness + w
+            weights_sum, stiffness = weights_sum + w, stiffness + w
     if objective.tolerance:  # the reweighted step, capped
-        d *= min(weights / max(stiffness, weights / PRECONDITION_MAX), PRECONDITION_MAX)
+        d *= min(weights_sum / max(stiffness, weights_sum / PRECONDITION_MAX), PRECONDITION_MAX)
     return d
 
 
@@ -183,11 +189,11 @@ class System:
         counts[int(SLOT_ROUND)] = 3
         self.counts = wp.array(counts, dtype=wp.int32, device=self.device)
 
-    def step(self, *, eta=0.5, limit=0.5, tries=4, seed=7, patience=2, objective=SQUARED):
+    def step(self, *, eta=0.5, limit=0.5, tries=4, seed=7, patience=2, objective=SQUARED, weights=None):
         step = MoveParameters()
         step.eta, step.attraction, step.motion_limit, step.overlap_radius = eta, 1.0, limit, self.r_o
         step.max_dist, step.tries, step.patience, step.seed = 30.0, tries, patience, seed
-        return objective.parameters(step)
+        return objective.parameters(step, self.device, weights)
 
     def move(self, mesh, **kw):
         n = len(self.movers) + 8
@@ -222,69 +228,101 @@ def test_neighbour_lists_count_what_does_not_fit(device):
     assert s.overflow.numpy()[0] > 0
 
 
-TOLERANCE = Objective(tolerance=True, band=0.05, scale=0.02, spread=0.01)
+TOLERANCE = Objective(tolerance=True, band=0.05, scale=0.02, spread=0.3)
 
 
-@pytest.mark.parametrize("objective", [SQUARED, TOLERANCE], ids=["squared", "tolerance"])
+def random_weights(seed, n):
+    """Per-node link weights in [0, 1], some exactly 0 and some 1."""
+    rng = np.random.default_rng(100 + seed)
+    w = rng.uniform(0.0, 1.0, n)
+    w[rng.random(n) < 0.2], w[rng.random(n) < 0.2] = 0.0, 1.0
+    return w.astype(np.float32)
+
+
+CASES = {"squared": (SQUARED, False), "tolerance": (TOLERANCE, False), "weighted squared": (SQUARED, True),
+         "weighted tolerance": (TOLERANCE, True)}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_energy_kernel_matches_numpy(seed, objective, device):
+def test_energy_kernel_matches_numpy(seed, case, device):
+    objective, weighted = CASES[case]
     s = System(seed, device, r_o=1.2)
+    weights = random_weights(seed, len(s.x)) if weighted else None
     wp.launch(energy_kernel, dim=len(s.movers) + 8, device=device,
-              inputs=[s.node_x, s.nodes, s.movers_dev, s.counts, int(SLOT_ALL), s.step(objective=objective)],
+              inputs=[s.node_x, s.nodes, s.movers_dev, s.counts, int(SLOT_ALL),
+                      s.step(objective=objective, weights=weights)],
               outputs=[s.node_energy])
-    expected = [energy_reference(i, s.x[i], s.x, s.link, s.rest, s.state, s.near[int(i)], s.r_o, objective)
+    expected = [energy_reference(i, s.x[i], s.x, s.link, s.rest, s.state, s.near[int(i)], s.r_o, objective, weights)
                 for i in s.movers]
     np.testing.assert_allclose(s.node_energy.numpy()[s.movers], expected, rtol=1e-5, atol=1e-6)
     assert any(s.near[int(i)] for i in s.movers)  # the overlap terms were exercised
 
 
 @wp.kernel
-def _link_cost_kernel(x: wp.array(dtype=float), step: MoveParameters, out: wp.array2d(dtype=float)):
+def _link_cost_kernel(x: wp.array(dtype=float), rest: wp.array(dtype=float), step: MoveParameters,
+                      out: wp.array2d(dtype=float)):
     t = wp.tid()
-    cost, pull, weight = link_cost(x[t], step)
+    cost, pull, weight = link_cost(x[t], rest[t], step)
     out[t, 0] = cost
     out[t, 1] = pull
     out[t, 2] = weight
 
 
-def test_the_tolerance_cost_is_free_in_its_band_and_about_linear_far_beyond(device):
-    objective = Objective(tolerance=True, band=0.005, scale=0.001, spread=0.0)
-    x = np.array([-0.2, -0.01, -0.005, -0.001, 0.0, 0.003, 0.0051, 0.02, 0.5], dtype=np.float32)
+def link_costs(objective, x, rest, device):
+    """(len(x), 3) the kernel's (cost, pull, weight) of links off their rests by x."""
     out = wp.zeros((len(x), 3), dtype=float, device=device)
     wp.launch(_link_cost_kernel, dim=len(x), device=device,
-              inputs=[wp.array(x, dtype=float, device=device), objective.parameters(MoveParameters())],
+              inputs=[wp.array(x, dtype=float, device=device), wp.array(rest, dtype=float, device=device),
+                      objective.parameters(MoveParameters(), device)],
               outputs=[out])
-    got = out.numpy()
-    np.testing.assert_allclose(got, [objective.cost(float(v)) for v in x], rtol=1e-4, atol=1e-9)
+    return out.numpy()
+
+
+def test_the_tolerance_cost_is_free_in_its_band_and_levels_off_far_beyond(device):
+    """Without squares: nothing within the band, then a cost that levels off (a rod 20 cm off
+    costs less than four times one 2 cm off, L1 would say 13) with a pull that fades; the squares' share is spread /
+    rest^2, the same relative price at every rod length."""
+    objective = Objective(tolerance=True, band=0.005, scale=0.006, spread=0.0)
+    x = np.array([-0.2, -0.01, -0.005, -0.001, 0.0, 0.003, 0.0051, 0.02, 0.2], dtype=np.float32)
+    rest = np.full(len(x), 2.0, dtype=np.float32)
+    got = link_costs(objective, x, rest, device)
+    np.testing.assert_allclose(got, [objective.cost(float(v), 2.0) for v in x], rtol=1e-4, atol=1e-9)
     inside = np.abs(x) <= 0.005
     assert (got[inside, 0] == 0).all() and (got[inside, 1] == 0).all()
-    far = np.abs(x) > 0.1
-    np.testing.assert_allclose(got[far, 1], np.sign(x[far]) * 0.001, rtol=1e-3)  # a bounded pull: c
-    np.testing.assert_allclose(got[far, 0], 2 * 0.001 * (np.abs(x[far]) - 0.005), rtol=2e-2)
+    assert got[-1, 0] < 4 * got[-2, 0] and abs(got[-1, 1]) < 0.1 * abs(got[-2, 1])
+    squares = Objective(tolerance=True, band=0.005, scale=0.006, spread=0.04)
+    rests = np.array([1.0, 2.0, 4.0], dtype=np.float32)
+    x = (0.001 * rests).astype(np.float32)  # the same relative error, within the band
+    got = link_costs(squares, x, rests, device)
+    np.testing.assert_allclose(got[:, 0], 0.04 * 0.001**2, rtol=1e-4)  # share x^2 = spread (x / rest)^2
+    np.testing.assert_allclose(got[:, 2], 0.04 / rests**2, rtol=1e-4)
 
 
-@pytest.mark.parametrize("objective", [SQUARED, TOLERANCE], ids=["squared", "tolerance"])
+@pytest.mark.parametrize("case", sorted(CASES))
 @pytest.mark.parametrize("seed", [0, 1])
-def test_coulomb_move_follows_the_threshold_direction_and_lowers_energy(seed, objective, device):
+def test_coulomb_move_follows_the_threshold_direction_and_lowers_energy(seed, case, device):
+    objective, weighted = CASES[case]
     s = System(seed, device)
-    candidate, energy, accepted, active = move_all(s, device, objective=objective)
+    weights = random_weights(seed, len(s.x)) if weighted else None
+    candidate, energy, accepted, active = move_all(s, device, objective=objective, weights=weights)
     assert active == len(s.movers)
     assert (accepted[len(s.movers):] == -7).all()  # padding threads leave their slots alone
     moved = 0
     for t, i in enumerate(s.movers):
         p = s.x[i].astype(np.float64)
         near = s.near[int(i)]
-        e0 = energy_reference(i, p, s.x, s.link, s.rest, s.state, near, s.r_o, objective)
+        e0 = energy_reference(i, p, s.x, s.link, s.rest, s.state, near, s.r_o, objective, weights)
         if accepted[t] == 2:  # no step lowered E_s: the node stays, its energy reported
             np.testing.assert_allclose(energy[t], e0, rtol=1e-4, atol=1e-5)
             continue
         assert accepted[t] == 1
         moved += 1
         step = candidate[t] - p
-        e1 = energy_reference(i, candidate[t], s.x, s.link, s.rest, s.state, near, s.r_o, objective)
+        e1 = energy_reference(i, candidate[t], s.x, s.link, s.rest, s.state, near, s.r_o, objective, weights)
         np.testing.assert_allclose(energy[t], e1, rtol=1e-4, atol=1e-5)
         assert e1 < e0
-        d = direction_reference(i, p, s.x, s.link, s.rest, s.state, near, s.r_o, objective)
+        d = direction_reference(i, p, s.x, s.link, s.rest, s.state, near, s.r_o, objective, weights)
         limit = 0.5 * s.rest[i][s.link[i] >= 0].mean()
         # On a plane the pull-back is exact; the step is lambda d (lambda <= eta) unless clamped.
         assert abs(candidate[t][2]) < 1e-6

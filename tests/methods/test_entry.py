@@ -184,10 +184,12 @@ def test_a_hole_near_the_centre_is_covered_and_a_fold_beside_it_would_name_it():
 
 
 def test_fold_reports_name_nodes_of_the_returned_grid():
-    """The Admirant shell's section shrinks: PBPM's rings overlap from ring 9 on (paper 4.2.2)."""
+    """The Admirant shell's section shrinks: PBPM's rings overlap from ring 9 on (paper 4.2.2). With
+    the squares: under the tolerance objective rings 8-10 fold without overlapping nodes, and no
+    node would be named."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", wg.GrowthWarning)
-        grid = wg.pbpm(builders.admirant(), 2.0, on_fold="warn", max_rings=10)
+        grid = wg.pbpm(builders.admirant(), 2.0, on_fold="warn", max_rings=10, objective="squared")
     folds = grid.meta["folds"]
     assert folds and "nodes" not in folds[0]
     assert any(node >= 0 for fold in folds for node in fold["grid_nodes"])

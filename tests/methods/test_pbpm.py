@@ -134,8 +134,12 @@ def test_roof_scene_meets_the_quality_bar():
     assert 200 <= len(grid.nodes) <= 320  # the paper's model: about 270 nodes
 
 
-# The paper's Table 2, model 4 (roof, R = 2 m, alpha = 0): shares of all rods within 1 / 3 / 5 / 8 cm.
-PAPER_TABLE_2 = {0.01: 0.601, 0.03: 0.638, 0.05: 0.675, 0.08: 0.738}
+# The paper's Table 2 (models 3-8: the roof at R = 1.5, 2, 3 m, alpha = 90 and 0): shares of all
+# rods within 1 / 3 / 5 / 8 cm.
+PAPER_TABLE_2 = {(1.5, 0): (0.631, 0.703, 0.774, 0.849), (1.5, 90): (0.647, 0.713, 0.786, 0.865),
+                 (2.0, 0): (0.601, 0.638, 0.675, 0.738), (2.0, 90): (0.611, 0.642, 0.695, 0.751),
+                 (3.0, 0): (0.524, 0.605, 0.609, 0.627), (3.0, 90): (0.539, 0.594, 0.612, 0.653)}
+TOLERANCES = (0.01, 0.03, 0.05, 0.08)
 
 
 @pytest.fixture(scope="module")
@@ -143,28 +147,58 @@ def roof():
     return builders.roof()
 
 
-def test_the_tolerance_objective_beats_the_papers_table_2_on_the_roof(roof):
-    """Issue 12: most rods exact and a few off. All rods at every mu at or above the paper's,
-    the interior within 1 cm >= 80 %, coverage kept; alpha' pays (0.0090 against 0.0067 with the
-    squares, the bar of issue 12 being 0.008: not met, see the squares' test below)."""
-    grid = wg.pbpm(roof, 2.0, objective="tolerance")
-    report = wg.evaluate(grid, roof)
-    for mu, share in PAPER_TABLE_2.items():
-        assert report.full.tolerance_shares[mu] >= share
+@pytest.fixture(scope="module")
+def roof_runs(roof):
+    """(R, alpha, objective) -> (grid, report) on the roof, grown once per module."""
+    cache = {}
+
+    def run(R, alpha, objective=None, **kw):
+        key = (R, alpha, objective, tuple(sorted(kw.items())))
+        if key not in cache:
+            grid = wg.pbpm(roof, R, alpha=alpha, objective=objective, **kw)
+            cache[key] = grid, wg.evaluate(grid, roof)
+        return cache[key]
+
+    return run
+
+
+@pytest.mark.parametrize(("R", "alpha"), sorted(PAPER_TABLE_2))
+def test_the_default_beats_the_papers_table_2_on_the_roof(roof_runs, R, alpha):
+    """Issue 12, by default (the tolerance objective): all rods at every mu at or above the paper's
+    Table 2 row, the interior within 1 cm >= 80 % at interior alpha' <= 0.008, coverage kept."""
+    grid, report = roof_runs(R, alpha)
+    for mu, share in zip(TOLERANCES, PAPER_TABLE_2[(R, alpha)], strict=True):
+        assert report.full.tolerance_shares[mu] >= share, mu
     assert report.interior.tolerance_shares[0.01] >= 0.80
-    assert report.interior.alpha_prime <= 0.0095
+    assert report.interior.alpha_prime <= 0.008
     assert report.coverage >= 0.99
     assert grid.meta["objective"] == "tolerance" and grid.meta["boundary_fit"]["slid"] > 0
 
 
-def test_the_squares_keep_the_lowest_spread(roof):
+def test_the_squares_keep_the_lowest_spread(roof_runs):
     """objective="squared" (eq. 7, no boundary fit) is the paper's relaxation: every rod close to
-    R, few exact (interior alpha' <= 0.0070, under half of the rods within 1 cm)."""
-    grid = wg.pbpm(roof, 2.0, objective="squared", rod_tolerance=None)
-    report = wg.evaluate(grid, roof)
-    assert report.interior.alpha_prime <= 0.0070
-    assert report.interior.tolerance_shares[0.01] < 0.5
-    assert "boundary_fit" not in grid.meta
+    R, few exact (interior alpha' <= 0.0070, below the tolerance objective's, and far fewer rods
+    within 1 cm)."""
+    grid, report = roof_runs(2.0, 0, "squared", rod_tolerance=None)
+    _, tolerance = roof_runs(2.0, 0)
+    assert report.interior.alpha_prime <= min(0.0070, tolerance.interior.alpha_prime)
+    assert report.interior.tolerance_shares[0.01] < tolerance.interior.tolerance_shares[0.01] - 0.2
+    assert "boundary_fit" not in grid.meta and grid.meta["objective"] == "squared"
+
+
+def test_the_cut_rods_weigh_little_in_the_final_relaxation(roof_runs):
+    """At R = 3 m, alpha = 90 the rods beyond the boundary (cut by trimming) hold much of the
+    interior's strain when they count in full (cut_weight=1): interior alpha' over 0.008; at the
+    default weight the interior relaxes as if they were gone."""
+    _, weighed = roof_runs(3.0, 90)
+    _, full = roof_runs(3.0, 90, settings=wg.RelaxSettings(cut_weight=1.0))
+    assert full.interior.alpha_prime > 0.008 >= weighed.interior.alpha_prime
+
+
+def test_the_papers_mode_keeps_the_papers_squares(plane):
+    assert wg.pbpm(plane, 2.0, mode="paper", trim=False, max_rings=2).meta["objective"] == "squared"
+    assert wg.pbpm(plane, 2.0, trim=False, max_rings=2).meta["objective"] == "tolerance"
+    assert wg.pbpm(plane, 2.0, trim=False, max_rings=2, rod_tolerance=None).meta["objective"] == "squared"
 
 
 def test_the_tolerance_objective_needs_a_tolerance(plane):
@@ -177,3 +211,13 @@ def test_the_tolerance_objective_needs_a_tolerance(plane):
 def test_on_a_plane_the_tolerance_objective_is_exact_too(plane):
     grid = wg.pbpm(plane, 2.0, trim=False, objective="tolerance")
     assert wg.evaluate(grid, plane).full.tolerance_shares[0.01] == 1.0
+
+
+def test_the_objective_settles_the_rods_where_they_are_settled(cap):
+    """Before a final relaxation the rings grow by the squares whatever the objective (the same
+    rings), and the final relaxation uses the objective; without one each ring uses it."""
+    runs = {(objective, final): wg.pbpm(cap, 2.5, objective=objective, final_relax=final, max_rings=4, trim=False)
+            for objective in ("squared", "tolerance") for final in (True, False)}
+    assert runs["squared", True].meta["rings"] == runs["tolerance", True].meta["rings"]
+    assert not np.array_equal(runs["squared", True].nodes, runs["tolerance", True].nodes)
+    assert runs["squared", False].meta["rings"] != runs["tolerance", False].meta["rings"]

@@ -13,6 +13,7 @@ result.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -70,13 +71,19 @@ class RelaxSettings:
         against; the same relaxation, with as many launches per iteration as movers.
     objective : what a rod's length error costs. "squared": (L - R)^2, eq. 7, the paper's (it
         spreads the error over every rod: low alpha', few exact rods). "tolerance": free within
-        ``band * rod_tolerance`` of the rest, then a pseudo-Huber cost of scale
-        ``scale * rod_tolerance`` (about L1: most rods end within the tolerance, a few off), plus
-        the share ``spread`` of the squares (which keeps the few from straying far and alpha' low);
-        see ``kernels.coulomb.link_cost``.
+        ``band * rod_tolerance`` of the rest, then a cost of scale ``scale * rod_tolerance`` that
+        levels off (most rods end within the tolerance, a few off), plus a share of the squares
+        that spreads the few evenly and keeps alpha' low; see ``kernels.coulomb.link_cost``.
     rod_tolerance : the fabrication tolerance mu [m] the tolerance objective aims at.
     band, scale : of the tolerance objective, as fractions of ``rod_tolerance``.
-    spread : of the tolerance objective, in [0, 1): the share of the squares kept.
+    spread : of the tolerance objective, >= 0: what the relative error (x / R_ij)^2 of a rod costs,
+        in units of rod_tolerance^2, against the tolerance cost; the squares' share of a link of
+        rest R_ij is ``spread * (rod_tolerance / R_ij)^2`` (0.035 at R = 2 m, mu = 1 cm), so the
+        same balance of alpha' and rods within mu holds at every R.
+    cut_weight : in [0, 1]: how much a link to a node beyond the true boundary counts in PBPM's
+        final relaxation (the rods trimming cuts; their lengths are the trim's, not the
+        relaxation's). Below 1 the grid inside relaxes as if the strain of the band beyond the edge
+        were not there.
     """
 
     eta: float = 0.5
@@ -94,8 +101,9 @@ class RelaxSettings:
     objective: str = "squared"
     rod_tolerance: float = 0.01
     band: float = 0.5
-    scale: float = 0.1
-    spread: float = 0.001
+    scale: float = 0.6
+    spread: float = 1400.0
+    cut_weight: float = 0.03
 
     def __post_init__(self):
         if self.objective not in OBJECTIVES:
@@ -115,13 +123,27 @@ class RelaxSettings:
             "rod_tolerance": self.rod_tolerance > 0.0,
             "band": self.band >= 0.0,
             "scale": self.scale > 0.0,
-            "spread": 0.0 <= self.spread < 1.0,
+            "spread": self.spread >= 0.0,
+            "cut_weight": 0.0 <= self.cut_weight <= 1.0,
         }
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
             raise GridError(f"RelaxSettings: out of range: {', '.join(f'{b}={getattr(self, b)}' for b in bad)} "
                             f"(eta in (0, 0.5], attraction in (0, 1], overlap in (0, 1), check_every in "
-                            f"[1, {int(HISTORY) - 1}], spread in [0, 1), others positive)")
+                            f"[1, {int(HISTORY) - 1}], cut_weight in [0, 1], others positive)")
+
+    def final(self) -> RelaxSettings:
+        """The settings of a final relaxation of all nodes together, which settles what every rod
+        ends at: longer (at least 2000 iterations). Under the squares the plateau test is ten times
+        finer. Under the tolerance objective the standstill is ten times finer instead (a rod within
+        the band feels only the weak squares share, and its nodes settle in steps below the
+        growth's standstill: on the roof interior alpha' 0.0080-0.0086 without) and the plateau
+        test three times coarser (the total is mostly the flat cost of the few rods off: finer, it
+        doubles the iterations, and a recording's size, for the same grid)."""
+        if self.objective == "tolerance":
+            return dataclasses.replace(self, max_iterations=max(self.max_iterations, 2000), still=0.1 * self.still,
+                                       tolerance=3.0 * self.tolerance)
+        return dataclasses.replace(self, max_iterations=max(self.max_iterations, 2000), tolerance=0.1 * self.tolerance)
 
 
 @dataclass(frozen=True)
@@ -135,8 +157,9 @@ class RelaxResult:
     node_iterations: int = 0  # movers that tried, summed over the iterations
 
 
-def _move_parameters(settings: RelaxSettings, overlap_radius: float, max_dist: float, seed: int) -> MoveParameters:
-    """The Monte Carlo step's parameters as the kernel takes them."""
+def _move_parameters(settings: RelaxSettings, overlap_radius: float, max_dist: float, seed: int,
+                     device) -> MoveParameters:
+    """The Monte Carlo step's parameters as the kernel takes them (no link weights)."""
     step = MoveParameters()
     step.eta, step.attraction, step.motion_limit = settings.eta, settings.attraction, settings.motion_limit
     step.overlap_radius, step.max_dist = overlap_radius, max_dist
@@ -144,7 +167,8 @@ def _move_parameters(settings: RelaxSettings, overlap_radius: float, max_dist: f
     step.loss = int(LOSS_TOLERANCE) if settings.objective == "tolerance" else int(LOSS_SQUARED)
     step.band = settings.band * settings.rod_tolerance
     step.scale = settings.scale * settings.rod_tolerance
-    step.spread = settings.spread
+    step.spread = settings.spread * settings.rod_tolerance ** 2
+    step.weight = wp.zeros(0, dtype=float, device=device)
     return step
 
 
@@ -220,7 +244,8 @@ class Relaxer:
         self.hash_grid = wp.HashGrid(int(dims[0]), int(dims[1]), int(dims[2]), device=self.device)
         self.graph_launches = 0
         self.node_iterations = 0
-        self.step = _move_parameters(settings, self.overlap_radius, self.max_dist, self.seed)
+        self.step = _move_parameters(settings, self.overlap_radius, self.max_dist, self.seed, self.device)
+        self._weights: np.ndarray | None = None  # per-node link weights (host copy), None: all 1
         self.seconds = 0.0  # wall time spent in relax(), for the run's report
         self._capacity = 0
         self._rounds: dict[tuple[int, ...], _RoundBuffers] = {}
@@ -261,7 +286,22 @@ class Relaxer:
         self.nodes = Interactions()
         self.nodes.link, self.nodes.rest, self.nodes.state = g.node_link, g.node_rest, g.node_state
         self.nodes.near, self.nodes.near_count = self.node_near, self.node_near_count
+        if self._weights is not None:  # the growth grew: its new nodes weigh 1
+            self._weights = np.concatenate([self._weights, np.ones(capacity - len(self._weights), np.float32)])
+            self.step.weight = wp.array(self._weights, dtype=float, device=d)
         self._rounds.clear()
+
+    def weigh(self, ids: np.ndarray, weight: float):
+        """Let the links of nodes `ids` count `weight` times in E_s and the direction (a link
+        weighs the smaller of its two nodes' weights; every other node weighs 1). PBPM's final
+        relaxation weighs the nodes beyond the true boundary so: trimming cuts their rods."""
+        self._fit_capacity()
+        ids = np.asarray(ids, dtype=np.int64)
+        weights = np.ones(self._capacity, dtype=np.float32)
+        weights[ids] = weight
+        self._weights = weights
+        self.step.weight = wp.array(weights, dtype=float, device=self.device)
+        self._rounds.clear()  # captured graphs hold the old parameters
 
     def overlapping(self, ids: np.ndarray, radius: float) -> np.ndarray:
         """(M,) bool: which nodes of `ids` (movers of this relaxer's last round) have a placed,

@@ -65,7 +65,7 @@ def pbpm(
     keep_moving: int | None = None,
     final_relax: bool | None = None,
     settings: RelaxSettings | None = None,
-    objective: str = "squared",
+    objective: str | None = None,
     rod_tolerance: float | None = 0.01,
     rod_types: bool = True,
     max_rings: int | None = None,
@@ -104,15 +104,15 @@ def pbpm(
     sizing : Schedule, callable or dict, optional
         Size control of eq. 16, R_k = k_k R for ring k (see ``warpgrid.sizing``).
     keep_moving, final_relax : optional
-        Override the mode: how many older rings move with a new one, and whether all nodes are
-        relaxed together at the end.
+        Override the mode: how many older rings move with a new one; whether all nodes relax at the end.
     settings : RelaxSettings, optional
         Relaxation parameters (eta, k_s, k_l, ...); `objective` and `rod_tolerance` replace its own.
-    objective : "squared" or "tolerance"
-        What a rod's length error costs (``RelaxSettings.objective``): "squared" (default) is eq. 7,
-        every rod a little off (the lowest alpha'); "tolerance" brings most rods within
-        `rod_tolerance` of R and a few off (the paper's Table 2 measure: more rods within 1 cm, a
-        higher alpha').
+    objective : "tolerance", "squared" or None
+        What a rod's length error costs where the rods are settled, in the final relaxation (the
+        rings before it grow by the squares) or else each ring's: "tolerance" brings most rods within
+        `rod_tolerance` of R, a few off (on the roof over 80 % of the interior within 1 cm, interior
+        alpha' under 0.008); "squared" is eq. 7, every rod a little off (the lowest alpha', few
+        rods within 1 cm). None: "tolerance"; "squared" in mode "paper" or without a tolerance.
     rod_tolerance, rod_types : float or None, bool
         The fabrication tolerance mu [m]. With ``trim``, boundary nodes then slide along the
         boundary to bring boundary and cut rods within it (``warpgrid.boundary.spacing``) and, with
@@ -152,14 +152,14 @@ def pbpm(
     opts = check_options(where, seed=seed, settings=settings, default=SETTINGS, trim=trim, merge=merge,
                          extension=extension, progress=progress, recorder=recorder)
     seed, trim, merge, extension = opts.seed, opts.trim, opts.merge, opts.extension
-    settings = _settings(opts.settings, objective, rod_tolerance)
+    settings = _settings(opts.settings, objective, rod_tolerance, mode)
     keep_moving, final_relax = _mode_settings(mode, keep_moving, final_relax)
     max_rings = optional_integer(max_rings, "max_rings", where, minimum=1)
     schedule = check_schedule(sizing, "sizing", where)
     band = extension * R if trim else 0.0
     check_budget(surface, R, where, max_nodes=max_nodes, margin=band)
     run = GrowthRun(surface, growth_surface(surface, band, holes), R, HexLattice,
-                    settings=settings, seed=seed, recorder=recorder)
+                    settings=_ring_settings(settings, final_relax), seed=seed, recorder=recorder)
     rings = _Rings(run, schedule, keep_moving, on_fold, progress)
     rings.start(_centre(surface, center, R), alpha)
     rings.grow_all(max_rings)
@@ -181,13 +181,24 @@ def _mode_settings(mode: str, keep_moving, final_relax) -> tuple[int, bool]:
     return keep_moving, final_relax
 
 
-def _settings(settings: RelaxSettings | None, objective: str, rod_tolerance: float | None) -> RelaxSettings:
-    """The run's relaxation settings with its objective and tolerance."""
+def _settings(settings: RelaxSettings | None, objective: str | None, rod_tolerance: float | None,
+              mode: str) -> RelaxSettings:
+    """The run's relaxation settings with its objective (None: the tolerance objective, or the
+    squares in the paper's mode or without a tolerance) and tolerance."""
+    if objective is None:
+        objective = "squared" if mode == "paper" or rod_tolerance is None else "tolerance"
     if objective == "tolerance" and rod_tolerance is None:
         raise GridError("pbpm: objective='tolerance' needs a rod_tolerance [m] (or pass objective='squared')")
     settings = settings or SETTINGS
     return dataclasses.replace(settings, objective=objective,
                                rod_tolerance=settings.rod_tolerance if rod_tolerance is None else rod_tolerance)
+
+
+def _ring_settings(settings: RelaxSettings, final_relax: bool) -> RelaxSettings:
+    """The rings' settings: the objective's where it settles the rods, the squares where a final
+    relaxation follows (it settles every rod; the squares place the rings in fewer iterations, a
+    third fewer on the roof, with the same final grid quality)."""
+    return dataclasses.replace(settings, objective="squared") if final_relax else settings
 
 
 @dataclass
@@ -348,24 +359,28 @@ class _Rings:
 
 
 def _final_relaxation(run: GrowthRun, rings: _Rings, settings: RelaxSettings, seed: int):
-    """Relax all nodes together (default mode), with longer and finer settings."""
+    """Relax all nodes together (default mode), with longer and finer settings
+    (``RelaxSettings.final``); the links of the nodes beyond the true boundary count
+    ``settings.cut_weight`` times."""
     growth, surface, truth, R = run.growth, run.surface, run.truth, run.R
     everyone = np.concatenate(rings.ids[1:]) if len(rings.ids) > 1 else np.zeros(0, np.int64)
+    beyond = np.zeros(0, np.int64)
     if surface is not truth:
         # Nodes deep in the growth band only pad the grid for trimming; relaxed with the rest
         # they would bend it over a larger, more curved patch. Keep one band of them.
         x = surface.to_world(growth.positions(everyone))
-        far = ~inside(x, truth, R)
-        far[far] = truth.distance_to_boundary(x[far]) > FINAL_BAND * R  # only the outside nodes asked
+        out = ~inside(x, truth, R)
+        far = out.copy()
+        far[out] = truth.distance_to_boundary(x[out]) > FINAL_BAND * R  # only the outside nodes asked
         growth.set_state(everyone[far], NODE_UNBORN)
+        beyond = everyone[out & ~far]  # trimming cuts their rods: settings.cut_weight
         everyone = everyone[~far]
     growth.set_state(everyone, NODE_FREE)
     growth.anchor_here(everyone)
-    final_settings = RelaxSettings(**{**settings.__dict__,
-                                      "max_iterations": max(settings.max_iterations, 2000),
-                                      "tolerance": settings.tolerance * 0.1})
+    relaxer = run.new_relaxer(settings.final(), seed + 1)
+    relaxer.weigh(beyond, settings.cut_weight)
     result = run.relax(everyone, np.concatenate([rings.ids[0], everyone]), round_index=10**6,
-                       label="final relaxation", relaxer=run.new_relaxer(final_settings, seed + 1))
+                       label="final relaxation", relaxer=relaxer)
     growth.set_state(everyone, NODE_FIXED)
     return result
 
