@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 import trimesh
-from boundary_cases import R, surface_named
+from boundary_cases import SURFACES, R, surface_named
 from warpgrid.kernels.closest import OFF_SURFACE_COS
 
 from warpgrid.boundary import INSIDE_ANGLE, inside
@@ -76,6 +76,17 @@ def test_boundary_loops_keep_the_surface_on_their_left():
         mid = 0.5 * (b.P + b.Q)
         assert not inside(mid + 0.1 * b.out, surface, R).any()
         assert inside(mid - 0.1 * b.out, surface, R).all()
+
+
+def test_boundary_loops_are_built_once_per_surface_and_settings():
+    surface = surface_named("square")
+    b = BoundaryLoops.of(surface, CORNER_ANGLE, 0.25 * R)
+    assert BoundaryLoops.of(surface, CORNER_ANGLE, 0.25 * R) is b
+    other = BoundaryLoops.of(surface, 2.0 * CORNER_ANGLE, 0.25 * R)
+    assert other is not b and BoundaryLoops.of(SURFACES["square"][0](), CORNER_ANGLE, 0.25 * R) is not b
+    fresh = BoundaryLoops(surface, CORNER_ANGLE, 0.25 * R)
+    np.testing.assert_array_equal(b.P, fresh.P)
+    np.testing.assert_array_equal(b.corner, fresh.corner)
 
 
 def test_side_and_nearest():

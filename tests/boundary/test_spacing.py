@@ -7,7 +7,7 @@ import pytest
 from boundary_cases import signed_areas, squares, surface_named
 
 import warpgrid as wg
-from warpgrid.boundary.spacing import _chain_cost, nearest_gap, rod_cost, space_boundary
+from warpgrid.boundary.spacing import _chain_cost, _distances, nearest_gap, rod_cost, space_boundary
 from warpgrid.grid import Grid, rod_lengths
 from warpgrid.quality import fit_rod_types, rod_schedule
 
@@ -29,6 +29,17 @@ def test_nearest_gap_is_the_distance_to_the_nearest_nominal():
     np.testing.assert_allclose(nearest_gap(length, nominal), [0.8, 0.2, 0.2, 0.25, 0.6])
     np.testing.assert_allclose(nearest_gap(length, np.array([1.5])), np.abs(length - 1.5))
     assert np.isinf(nearest_gap(length, np.zeros(0))).all()
+
+
+def test_distances_are_the_pairwise_ones_and_batch_over_leading_axes():
+    """One matrix product per pair of candidate sets, or per leading index of a stack of them (the
+    rods along the boundary priced in one batch): the same figures as numpy's pairwise norms."""
+    rng = np.random.default_rng(5)
+    p, q = rng.normal(size=(4, 6, 3)) + 100.0, rng.normal(size=(4, 7, 3)) + 100.0
+    expected = np.linalg.norm(p[:, :, None] - q[:, None], axis=-1)
+    np.testing.assert_allclose(_distances(p, q), expected, rtol=0, atol=1e-9)
+    for k in range(4):
+        np.testing.assert_array_equal(_distances(p[k], q[k]), _distances(p, q)[k])
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

@@ -200,6 +200,13 @@ class BoundaryLoops:
         self.hi = np.maximum(P, Q)
         self._box_lo, self._box_hi = _segment_boxes(P, Q)
 
+    @classmethod
+    def of(cls, surface, corner_angle: float, window: float) -> BoundaryLoops:
+        """The loops of `surface` at these corner settings, built once per surface
+        (``Surface.derived``): a run trims and then spaces its boundary nodes several times."""
+        return surface.derived(f"BoundaryLoops({float(corner_angle)!r}, {float(window)!r})",
+                               lambda: cls(surface, corner_angle, window))
+
     def overlapping(self, lo, hi):
         """The segments whose bounding boxes overlap the boxes ``lo``, ``hi`` (K, 3) [m]: (box, segment)
         index arrays, ordered by box, then segment (as ``np.nonzero`` of the (K, S) overlap table).

@@ -101,10 +101,12 @@ class _Loop:
 
 
 def _distances(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """(A, B) distances [m] between the points p (A, 3) and q (B, 3), as one matrix product
-    (relative to p's first point, so that float64 keeps them to well under a micrometre)."""
-    p, q = p - p[0], q - p[0]
-    square = np.einsum("ij,ij->i", p, p)[:, None] + np.einsum("ij,ij->i", q, q)[None] - 2.0 * p @ q.T
+    """(..., A, B) distances [m] between the points p (..., A, 3) and q (..., B, 3), as one matrix
+    product per leading index (relative to p's first point, so that float64 keeps them to well
+    under a micrometre)."""
+    p, q = p - p[..., :1, :], q - p[..., :1, :]
+    square = (np.einsum("...ij,...ij->...i", p, p)[..., :, None] + np.einsum("...ij,...ij->...i", q, q)[..., None, :]
+              - 2.0 * p @ np.swapaxes(q, -1, -2))
     return np.sqrt(np.maximum(square, 0.0))
 
 
@@ -206,6 +208,20 @@ class _Pricing:
                 cost = cost + off
         return np.where(length < self.floor[e], np.inf, cost)
 
+    def add_chain(self, pair: list, points: list, chain: list, tolerance: float) -> None:
+        """Add to ``pair[k]`` the costs of the rods between consecutive nodes k and k + 1, (rod, k)
+        in `chain`, all in one pass over the candidates ``points`` padded to one count."""
+        if not chain:
+            return
+        e, k = (np.array(v, dtype=np.int64) for v in zip(*chain, strict=True))
+        sizes = np.array([len(p) for p in points])
+        first = np.cumsum(sizes) - sizes
+        padded = np.concatenate(points)[first[:, None] + np.minimum(np.arange(sizes.max()), sizes[:, None] - 1)]
+        length = _distances(padded[k], padded[k + 1])
+        costs = self.cost(length, np.broadcast_to(e[:, None, None], length.shape), tolerance)
+        for n, c in zip(k.tolist(), costs, strict=True):
+            pair[n] += c[:len(points[n]), :len(points[n + 1])]
+
     def add_held(self, unary: list, points: list, held: list, tolerance: float) -> None:
         """Add to ``unary[k]`` the costs of the rods from node k to a held node, (rod, k, held
         node) in `held`, all in one pass over their candidates ``points[k]``."""
@@ -223,12 +239,12 @@ class _Pricing:
 def _place_run(run: _Run, cands: list, pricing: _Pricing, tolerance: float) -> np.ndarray:
     """(K,) the best arc positions among the candidates of the run's nodes, the others held."""
     R, gap = pricing.R, pricing.gap
-    points = [run.loop.point(c) for c in cands]
+    points = np.split(run.loop.point(np.concatenate(cands)), np.cumsum([len(c) for c in cands])[:-1])
     index = {int(v): k for k, v in enumerate(run.nodes)}
     unary = [MOVE_WEIGHT * np.abs(c - s) / R for c, s in zip(cands, run.arc, strict=True)]
     pair = [np.zeros((len(a), len(b))) for a, b in zip(cands[:-1], cands[1:], strict=True)]
     closing = np.zeros((len(cands[-1]), len(cands[0])))
-    held = []  # (rod, node of the run, held node)
+    held, chain = [], []  # (rod, node of the run, held node), (rod, first of two consecutive nodes)
     for e, (i, j) in enumerate(pricing.rods.tolist()):
         a, b = index.get(i), index.get(j)
         if a is None and b is None:
@@ -236,13 +252,13 @@ def _place_run(run: _Run, cands: list, pricing: _Pricing, tolerance: float) -> n
         if a is None or b is None:  # a rod to a held node
             held.append((e, a, j) if b is None else (e, b, i))
         elif abs(a - b) == 1:
-            length = _distances(points[min(a, b)], points[max(a, b)])
-            pair[min(a, b)] += pricing.cost(length, np.full(length.shape, e), tolerance)
+            chain.append((e, min(a, b)))
         elif run.closed and {a, b} == {0, len(cands) - 1}:
             length = _distances(points[-1], points[0])
             closing += pricing.cost(length, np.full(length.shape, e), tolerance)
         else:  # rods across the run (rare): priced with its other end where it stands
             held.append((e, a, j))
+    pricing.add_chain(pair, points, chain, tolerance)
     pricing.add_held(unary, points, held, tolerance)
     for k in range(len(pair)):  # order along the boundary, at least the gap apart
         pair[k][cands[k + 1][None] - cands[k][:, None] < gap] = np.inf
@@ -317,7 +333,7 @@ def space_boundary(grid, surface, *, tolerance: float, reach: float = REACH, typ
     on_boundary[rods[np.asarray(grid.boundary_rods, dtype=bool)].ravel()] = True
     if not surface.boundary_loops or not on_boundary.any():
         return grid, {"slid": 0, "undone": 0, "on_target": [0, 0]}
-    loops = BoundaryLoops(surface, corner_angle, CORNER_WINDOW * R)
+    loops = BoundaryLoops.of(surface, corner_angle, CORNER_WINDOW * R)
     ids = np.flatnonzero(on_boundary)
     fixed = np.zeros(len(x), dtype=bool)
     fixed[ids] = _at_corner(loops, x[ids], R)

@@ -134,7 +134,7 @@ def trim(grid, surface, *, merge: float = 0.3, corner_angle: float = CORNER_ANGL
     N = len(X)
     lattice_faces = len(grid.faces)
     grid = _with_seam_faces(grid)
-    loops = BoundaryLoops(surface, corner_angle, CORNER_WINDOW * R)
+    loops = BoundaryLoops.of(surface, corner_angle, CORNER_WINDOW * R)
     tol = Tolerances.of(surface, R)
 
     sides = classify_nodes(X, surface, loops, R, tol, reach=distance_reach(grid, X, R, tol))
