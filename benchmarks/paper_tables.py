@@ -302,11 +302,11 @@ def run_roof():
         for alpha in (0, 90):
             execute(("roof", "pbpm", R, alpha), f"roof PBPM R={R} alpha={alpha}",
                     lambda R=R, a=alpha: wg.pbpm(surface, R, alpha=a), surface)
+            execute(("roof", "pbpm-tolerance", R, alpha), f"roof PBPM tolerance R={R} alpha={alpha}",
+                    lambda R=R, a=alpha: wg.pbpm(surface, R, alpha=a, objective="tolerance"), surface)
     for alpha in (0, 90):
         execute(("roof", "pbpm-paper", 2.0, alpha), f"roof PBPM paper mode R=2 alpha={alpha}",
                 lambda a=alpha: wg.pbpm(surface, 2.0, alpha=a, mode="paper"), surface)
-        execute(("roof", "pbpm-squared", 2.0, alpha), f"roof PBPM squared R=2 alpha={alpha}",
-                lambda a=alpha: wg.pbpm(surface, 2.0, alpha=a, objective="squared", rod_tolerance=None), surface)
         execute(("roof", "mapping", 2.0, alpha), f"roof mapping tri R=2 alpha={alpha}",
                 lambda a=alpha: mapping(surface, 2.0, lattice="tri", alpha=a), surface)
 
@@ -343,9 +343,9 @@ def roof_section():
             counts = ROOF_COUNTS_PAPER[alpha][:3] if R == 2.0 else ("", "", "")
             lines.append(paper_row(case, f"paper model {model[(R, alpha)]}", ROOF_PAPER[(R, alpha)], counts))
             lines.append(our_row(case, ("roof", "pbpm", R, alpha)))
+            lines.append(our_row(case, ("roof", "pbpm-tolerance", R, alpha), "ours, objective=\"tolerance\""))
             if R == 2.0:
                 lines.append(our_row(case, ("roof", "pbpm-paper", R, alpha), "ours, mode=\"paper\""))
-                lines.append(our_row(case, ("roof", "pbpm-squared", R, alpha), "ours, objective=\"squared\""))
     for alpha in (0, 90):
         case = f"mapping, R = 2, alpha = {alpha}"
         lines.append(paper_row(case, "paper model 1 (direction not given)", ROOF_MAPPING_PAPER))

@@ -57,19 +57,19 @@ def table2_section(runs: dict) -> list[str]:
              "of R over the whole grid. Ours split that figure into the interior rods (as in the tables above), "
              "the rods along the trimmed boundary and the cut rods that end on it (rod counts in parentheses), and "
              "give the rod types at each mu over the whole grid (`warpgrid.rod_schedule`: the fewest lengths with "
-             "every rod within mu of its type's). Default runs relax by the tolerance objective and fit the "
-             "boundary nodes (`warpgrid.boundary.spacing`, `warpgrid.quality.fit_rod_types`); the "
-             "`objective=\"squared\"` rows are the paper's relaxation (eq. 7) without the boundary fit.", "",
+             "every rod within mu of its type's). Default runs relax by the paper's squares (eq. 7); the "
+             "`objective=\"tolerance\"` rows by the tolerance objective; both fit the boundary nodes "
+             "(`warpgrid.boundary.spacing`, `warpgrid.quality.fit_rod_types`).", "",
              HEADER]
     verdicts = []
     for (R, alpha), (model, paper) in ROOF_PAPER.items():
         lines.append(f"| roof R = {R:g}, alpha = {alpha} | paper {model} | {_shares(paper)} | | | | |")
-        for kind, source in (("pbpm", "**ours**"), ("pbpm-squared", "ours, objective=\"squared\""),
+        for kind, source in (("pbpm", "**ours**"), ("pbpm-tolerance", "**ours**, objective=\"tolerance\""),
                              ("pbpm-paper", "ours, mode=\"paper\"")):
             run = ok.get(("roof", kind, R, alpha))
             if run:
                 lines.append(_ours(run, source))
-                if kind == "pbpm":
+                if kind == "pbpm-tolerance":
                     verdicts.append(f"{run.label}: {_beats(run, paper)}")
     for (name, kind, angle), (model, paper) in CBPM_PAPER.items():
         run = ok.get((name, "cbpm", kind, angle))
@@ -85,11 +85,11 @@ def table2_section(runs: dict) -> list[str]:
 
 def squares_observation(ok: dict) -> str | None:
     """The roof at R = 2 m, alpha = 0 under the tolerance objective against the squares."""
-    run, squared = ok.get(("roof", "pbpm", 2.0, 0)), ok.get(("roof", "pbpm-squared", 2.0, 0))
+    run, squared = ok.get(("roof", "pbpm-tolerance", 2.0, 0)), ok.get(("roof", "pbpm", 2.0, 0))
     if not run or not squared:
         return None
     f, s = run.report, squared.report
-    return ("Roof at R = 2 m, alpha = 0, the tolerance objective (default) against the squares of eq. 7: "
+    return ("Roof at R = 2 m, alpha = 0, the tolerance objective against the squares of eq. 7 (default): "
             f"within 1 cm {100 * f.full.tolerance_shares[0.01]:.1f} % vs {100 * s.full.tolerance_shares[0.01]:.1f} % "
             f"of all rods, {100 * f.interior.tolerance_shares[0.01]:.1f} % vs "
             f"{100 * s.interior.tolerance_shares[0.01]:.1f} % of the interior ones; interior alpha' "

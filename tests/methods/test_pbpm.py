@@ -152,7 +152,7 @@ def roof_runs(roof):
     """(R, alpha, objective) -> (grid, report) on the roof, grown once per module."""
     cache = {}
 
-    def run(R, alpha, objective=None, **kw):
+    def run(R, alpha, objective="tolerance", **kw):
         key = (R, alpha, objective, tuple(sorted(kw.items())))
         if key not in cache:
             grid = wg.pbpm(roof, R, alpha=alpha, objective=objective, **kw)
@@ -163,9 +163,9 @@ def roof_runs(roof):
 
 
 @pytest.mark.parametrize(("R", "alpha"), sorted(PAPER_TABLE_2))
-def test_the_default_beats_the_papers_table_2_on_the_roof(roof_runs, R, alpha):
-    """Issue 12, by default (the tolerance objective): all rods at every mu at or above the paper's
-    Table 2 row, the interior within 1 cm >= 80 % at interior alpha' <= 0.008, coverage kept."""
+def test_the_tolerance_objective_beats_the_papers_table_2_on_the_roof(roof_runs, R, alpha):
+    """Issue 12 (objective="tolerance"): all rods at every mu at or above the paper's Table 2 row,
+    the interior within 1 cm >= 80 % at interior alpha' <= 0.008, coverage kept."""
     grid, report = roof_runs(R, alpha)
     for mu, share in zip(TOLERANCES, PAPER_TABLE_2[(R, alpha)], strict=True):
         assert report.full.tolerance_shares[mu] >= share, mu
@@ -195,10 +195,12 @@ def test_the_cut_rods_weigh_little_in_the_final_relaxation(roof_runs):
     assert full.interior.alpha_prime > 0.008 >= weighed.interior.alpha_prime
 
 
-def test_the_papers_mode_keeps_the_papers_squares(plane):
+def test_the_squares_are_the_default_and_the_papers(plane):
+    """The squares by default (the tolerance objective's finer final relaxation costs 5.6x the
+    time at 10k nodes) and in the paper's mode; the tolerance objective when asked."""
+    assert wg.pbpm(plane, 2.0, trim=False, max_rings=2).meta["objective"] == "squared"
     assert wg.pbpm(plane, 2.0, mode="paper", trim=False, max_rings=2).meta["objective"] == "squared"
-    assert wg.pbpm(plane, 2.0, trim=False, max_rings=2).meta["objective"] == "tolerance"
-    assert wg.pbpm(plane, 2.0, trim=False, max_rings=2, rod_tolerance=None).meta["objective"] == "squared"
+    assert wg.pbpm(plane, 2.0, trim=False, max_rings=2, objective="tolerance").meta["objective"] == "tolerance"
 
 
 def test_the_tolerance_objective_needs_a_tolerance(plane):

@@ -65,7 +65,7 @@ def pbpm(
     keep_moving: int | None = None,
     final_relax: bool | None = None,
     settings: RelaxSettings | None = None,
-    objective: str | None = None,
+    objective: str = "squared",
     rod_tolerance: float | None = 0.01,
     rod_types: bool = True,
     max_rings: int | None = None,
@@ -107,12 +107,14 @@ def pbpm(
         Override the mode: how many older rings move with a new one; whether all nodes relax at the end.
     settings : RelaxSettings, optional
         Relaxation parameters (eta, k_s, k_l, ...); `objective` and `rod_tolerance` replace its own.
-    objective : "tolerance", "squared" or None
+    objective : "squared" or "tolerance"
         What a rod's length error costs where the rods are settled, in the final relaxation (the
-        rings before it grow by the squares) or else each ring's: "tolerance" brings most rods within
-        `rod_tolerance` of R, a few off (on the roof over 80 % of the interior within 1 cm, interior
-        alpha' under 0.008); "squared" is eq. 7, every rod a little off (the lowest alpha', few
-        rods within 1 cm). None: "tolerance"; "squared" in mode "paper" or without a tolerance.
+        rings before it grow by the squares) or else each ring's: "squared" (default) is eq. 7,
+        every rod a little off (the lowest alpha'); "tolerance" brings most rods within
+        `rod_tolerance` of R and a few off (the paper's Table 2 measure: on the roof over 80 % of
+        the interior rods within 1 cm at interior alpha' under 0.008), at a price that grows with
+        the grid: its final relaxation settles in finer steps (the roof 1.4x, 10k nodes 5.6x the
+        time of the squares).
     rod_tolerance, rod_types : float or None, bool
         The fabrication tolerance mu [m]. With ``trim``, boundary nodes then slide along the
         boundary to bring boundary and cut rods within it (``warpgrid.boundary.spacing``) and, with
@@ -152,7 +154,7 @@ def pbpm(
     opts = check_options(where, seed=seed, settings=settings, default=SETTINGS, trim=trim, merge=merge,
                          extension=extension, progress=progress, recorder=recorder)
     seed, trim, merge, extension = opts.seed, opts.trim, opts.merge, opts.extension
-    settings = _settings(opts.settings, objective, rod_tolerance, mode)
+    settings = _settings(opts.settings, objective, rod_tolerance)
     keep_moving, final_relax = _mode_settings(mode, keep_moving, final_relax)
     max_rings = optional_integer(max_rings, "max_rings", where, minimum=1)
     schedule = check_schedule(sizing, "sizing", where)
@@ -181,12 +183,8 @@ def _mode_settings(mode: str, keep_moving, final_relax) -> tuple[int, bool]:
     return keep_moving, final_relax
 
 
-def _settings(settings: RelaxSettings | None, objective: str | None, rod_tolerance: float | None,
-              mode: str) -> RelaxSettings:
-    """The run's relaxation settings with its objective (None: the tolerance objective, or the
-    squares in the paper's mode or without a tolerance) and tolerance."""
-    if objective is None:
-        objective = "squared" if mode == "paper" or rod_tolerance is None else "tolerance"
+def _settings(settings: RelaxSettings | None, objective: str, rod_tolerance: float | None) -> RelaxSettings:
+    """The run's relaxation settings with its objective and tolerance."""
     if objective == "tolerance" and rod_tolerance is None:
         raise GridError("pbpm: objective='tolerance' needs a rod_tolerance [m] (or pass objective='squared')")
     settings = settings or SETTINGS
