@@ -108,13 +108,10 @@ def pbpm(
     settings : RelaxSettings, optional
         Relaxation parameters (eta, k_s, k_l, ...); `objective` and `rod_tolerance` replace its own.
     objective : "squared" or "tolerance"
-        What a rod's length error costs where the rods are settled, in the final relaxation (the
-        rings before it grow by the squares) or else each ring's: "squared" (default) is eq. 7,
-        every rod a little off (the lowest alpha'); "tolerance" brings most rods within
-        `rod_tolerance` of R and a few off (the paper's Table 2 measure: on the roof over 80 % of
-        the interior rods within 1 cm at interior alpha' under 0.008), at a price that grows with
-        the grid: its final relaxation settles in finer steps (the roof 1.4x, 10k nodes 5.6x the
-        time of the squares).
+        What a rod's length error costs where the rods are settled (the final relaxation, else each
+        ring): "squared" (default, eq. 7) every rod a little off, the lowest alpha'; "tolerance"
+        most rods within `rod_tolerance` of R and a few off (the roof: over 80 % of the interior
+        within 1 cm, alpha' under 0.008), settling in finer steps (1.4x the time, 5.6x at 10k nodes).
     rod_tolerance, rod_types : float or None, bool
         The fabrication tolerance mu [m]. With ``trim``, boundary nodes then slide along the
         boundary to bring boundary and cut rods within it (``warpgrid.boundary.spacing``) and, with
