@@ -70,3 +70,22 @@ def test_a_patch_frontier_is_its_edge_and_the_row_inside():
     depth = np.minimum.reduce([c[:, 0], 5 - c[:, 0], c[:, 1], 4 - c[:, 1]])
     assert set(depth.tolist()) == {0, 1}
     assert len(frontier) == np.count_nonzero(np.minimum.reduce([i, 5 - i, j, 4 - j]).ravel() <= 1)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_boundary_is_measured_only_where_it_can_decide_the_next_crossing(seed):
+    """_with_boundary_room measures the distance to the boundary at the places whose room (to the
+    grid) could still be the largest: its argmax is the one of measuring everywhere, ties (room
+    rounded to 0.5 m) included, and it measures far fewer places."""
+    from warpgrid.methods.patches import _with_boundary_room
+
+    surface = plate()
+    rng = np.random.default_rng(seed)
+    x = np.column_stack([rng.uniform(0.0, 20.0, 3000), rng.uniform(0.0, 10.0, 3000), np.zeros(3000)])
+    room = np.round(rng.exponential(1.0, 3000) * 2.0) / 2.0
+    full = np.minimum(room, surface.distance_to_boundary(x))
+    got = _with_boundary_room(surface, x, room)
+    assert int(np.argmax(got)) == int(np.argmax(full))
+    measured = got != room
+    np.testing.assert_array_equal(got[measured], full[measured])
+    assert np.all(got >= full) and measured.sum() < 1000

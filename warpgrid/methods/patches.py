@@ -65,15 +65,34 @@ def next_crossing(truth, nodes: np.ndarray, faces: np.ndarray, R: float, tried: 
         Crossings already grown from.
     """
     x = _places(truth, R)
-    room = truth.distance_to_boundary(x) if truth.boundary_loops else np.full(len(x), np.inf)
+    room = np.full(len(x), np.inf)
     if len(faces):
         tris = np.concatenate([faces[:, [0, 1, 2]], faces[:, [0, 2, 3]]])
         normal, plane, _ = grid_offsets(x, nodes, tris, SEARCH * R, truth.device)
         room = np.minimum(room, np.hypot(normal, plane))
     for point in tried:
         room = np.minimum(room, np.linalg.norm(x - point, axis=1))
+    if truth.boundary_loops:
+        room = _with_boundary_room(truth, x, room)
     best = int(np.argmax(room))
     return x[best].copy() if room[best] >= PATCH_CLEARANCE * R else None
+
+
+def _with_boundary_room(truth, x: np.ndarray, room: np.ndarray) -> np.ndarray:
+    """``min(room, distance to the boundary)`` wherever it can be the largest, `room` (an upper
+    bound of it) elsewhere: the places are measured in order of `room`, largest first, in
+    doubling chunks, until the next `room` is below the best measured. The argmax is the one of
+    measuring every place (ties included), at a fraction of the boundary distances (on a 65k-vertex
+    cap 2.5 s of a 1k-node CBPM run)."""
+    out = room.copy()
+    order = np.argsort(-room, kind="stable")
+    best, start, chunk = -np.inf, 0, 256
+    while start < len(order) and room[order[start]] >= best:
+        ids = order[start:start + chunk]
+        out[ids] = np.minimum(room[ids], truth.distance_to_boundary(x[ids]))
+        best = max(best, float(out[ids].max()))
+        start, chunk = start + chunk, 2 * chunk
+    return out
 
 
 def gap_sites(truth, patches: list, R: float) -> np.ndarray:
