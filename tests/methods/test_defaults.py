@@ -75,3 +75,13 @@ def test_default_centre_measures_few_vertices_yet_finds_the_farthest_one(name):
     else:
         surface = getattr(builders, name)()
     np.testing.assert_array_equal(default_centre(surface), _farthest_vertex(surface))
+
+
+def test_default_curves_are_computed_once_per_surface_point_and_angle():
+    roof = builders.roof()
+    pair = default_curves(roof)
+    assert default_curves(roof) is pair
+    assert default_curves(roof, angle=60.0) is not pair
+    again = default_curves(builders.roof())
+    np.testing.assert_array_equal(again[0].points, pair[0].points)
+    np.testing.assert_array_equal(again[1].points, pair[1].points)

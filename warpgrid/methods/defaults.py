@@ -101,8 +101,15 @@ def default_curves(surface, point=None, *, angle: float = 90.0) -> tuple[Curve, 
     every direction (a sphere's cap, a plane), the heading (of :data:`SECTION_HEADINGS` tried)
     whose shorter section is longest: both curves then cross the surface where it is widest.
     Normal sections stay on a steep or overhanging surface, where a vertical plane cuts it
-    obliquely (on a height field's top the two are the same)."""
-    point = default_centre(surface) if point is None else np.asarray(point, dtype=np.float64)
+    obliquely (on a height field's top the two are the same). Computed once per surface, point
+    and angle (``Surface.derived``)."""
+    point = default_centre(surface) if point is None else np.asarray(point, dtype=np.float64).reshape(-1)
+    key = f"default curves {point.tobytes().hex()} {float(angle)!r}"
+    return surface.derived(key, lambda: _widest_sections(surface, point, float(angle)))
+
+
+def _widest_sections(surface, point: np.ndarray, angle: float) -> tuple[Curve, Curve]:
+    """:func:`default_curves`, computed."""
     heading = principal_heading(surface, point)
     headings = [heading] if heading is not None else np.arange(SECTION_HEADINGS) * (180.0 / SECTION_HEADINGS)
     best, best_length = None, -1.0
