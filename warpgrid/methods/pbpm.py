@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..boundary import inside
+from ..boundary.band import node_bounds
+from ..boundary.classify import Tolerances
 from ..checks import boolean, choice, integer, number, optional_integer
 from ..errors import FoldError, GridError, GrowthWarning
 from ..grid import Grid
@@ -364,7 +366,8 @@ def _final_relaxation(run: GrowthRun, rings: _Rings, settings: RelaxSettings, se
         # Nodes deep in the growth band only pad the grid for trimming; relaxed with the rest
         # they would bend it over a larger, more curved patch. Keep one band of them.
         x = surface.to_world(growth.positions(everyone))
-        out = ~inside(x, truth, R)
+        out = ~node_bounds(x, truth, R, Tolerances.of(truth, R)).proven  # proven inside: no need to ask
+        out[out] = ~inside(x[out], truth, R)
         far = out.copy()
         far[out] = truth.distance_to_boundary(x[out]) > FINAL_BAND * R  # only the outside nodes asked
         growth.set_state(everyone[far], NODE_UNBORN)
