@@ -49,3 +49,17 @@ def test_face_anchors_are_the_distinct_cells_of_the_faces_at_the_nodes(lattice):
         got = growth.face_anchors(pick)
         assert len(got) == len(want)
         np.testing.assert_array_equal(unique_coords(got), want)
+
+
+@pytest.mark.parametrize("k", [1, 2, 5, 37])
+def test_ring_k_is_the_6k_cells_k_steps_out_walked_counter_clockwise_from_k_0(k):
+    ring = HexLattice.ring_coords(k)
+    assert ring.shape == (6 * k, 2) and ring.dtype == np.int64
+    np.testing.assert_array_equal(ring[0], [k, 0])
+    assert (HexLattice.steps(ring, np.zeros(2, np.int64)) == k).all()
+    assert len(unique_coords(ring)) == 6 * k
+    step = np.diff(np.vstack([ring, ring[:1]]), axis=0)  # round the ring, back to the start
+    assert (HexLattice.steps(step, np.zeros(2, np.int64)) == 1).all()
+    planar = HexLattice.planar(ring)
+    after = np.roll(planar, -1, axis=0)
+    assert (planar[:, 0] * after[:, 1] - planar[:, 1] * after[:, 0] > 0).all()  # counter-clockwise

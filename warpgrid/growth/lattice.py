@@ -48,14 +48,10 @@ class HexLattice:
         """(6k, 2) coordinates of ring k, walking round it counter-clockwise from (k, 0)."""
         if k == 0:
             return np.zeros((1, 2), dtype=np.int64)
-        out = []
-        cell = np.array([k, 0])
-        for side in range(6):
-            step = cls.directions[(side + 2) % 6]
-            for _ in range(k):
-                out.append(cell.copy())
-                cell = cell + step
-        return np.array(out, dtype=np.int64)
+        steps = np.asarray(cls.directions, dtype=np.int64)[(np.arange(6) + 2) % 6]  # (6, 2): one per side
+        corners = np.array([k, 0], dtype=np.int64) + np.concatenate([np.zeros((1, 2), np.int64),
+                                                                     np.cumsum(k * steps, axis=0)[:-1]])
+        return (corners[:, None, :] + np.arange(k)[None, :, None] * steps[:, None, :]).reshape(-1, 2)
 
     @staticmethod
     def steps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
