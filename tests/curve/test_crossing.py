@@ -42,3 +42,44 @@ def test_crossing_long_curves_is_fast():
     point, s1, s2 = crossing(c1, c2, tolerance=0.5)
     np.testing.assert_allclose(c1.point_at(s1), c2.point_at(s2), atol=0.5)
     assert np.linalg.norm(c1.point_at(s1) - c2.point_at(s2)) < 0.1
+
+
+def _flood_labels(i, j):
+    """Per pair, the smallest pair index of its 8-neighbourhood component, by flood fill."""
+    where = {(a, b): k for k, (a, b) in enumerate(zip(i.tolist(), j.tolist()))}
+    label = np.full(len(i), -1)
+    for k in range(len(i)):
+        if label[k] >= 0:
+            continue
+        stack, members = [k], []
+        label[k] = k
+        while stack:
+            m = stack.pop()
+            members.append(m)
+            for da in (-1, 0, 1):
+                for db in (-1, 0, 1):
+                    other = where.get((i[m] + da, j[m] + db))
+                    if other is not None and label[other] < 0:
+                        label[other] = k
+                        stack.append(other)
+        label[members] = min(members)
+    return label
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_crossing_components_are_the_8_neighbourhood_ones(seed):
+    """_components (runs of one i joined across neighbouring i) against a flood fill, on random
+    sparse and dense pair sets in random order, one of them a dense block (a pole's 250k pairs in
+    small)."""
+    from warpgrid.curve.crossing import _components
+
+    rng = np.random.default_rng(seed)
+    n1, n2 = rng.integers(5, 40, size=2)
+    mask = rng.random((n1, n2)) < rng.uniform(0.05, 0.6)
+    if seed == 0:
+        mask[:] = False
+        mask[3:20, 2:30] = True
+    i, j = np.nonzero(mask)
+    shuffle = rng.permutation(len(i))
+    i, j = i[shuffle], j[shuffle]
+    np.testing.assert_array_equal(_components(i, j, int(n2)), _flood_labels(i, j))

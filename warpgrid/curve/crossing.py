@@ -142,17 +142,27 @@ def _slack(bound: float) -> float:
 
 def _components(i: np.ndarray, j: np.ndarray, n2: int) -> np.ndarray:
     """Connected components of segment pairs (i, j) under 8-neighbourhood: per pair, the smallest
-    pair index of its component."""
-    key = i * n2 + j
-    order = np.argsort(key)
-    key_sorted = key[order]
-    n = len(key)
-    edges = []
-    for di in (-1, 0, 1):
-        for dj in (-1, 0, 1):
-            jj = j + dj
-            target = (i + di) * n2 + jj
-            pos = np.minimum(np.searchsorted(key_sorted, target), n - 1)
-            hit = (key_sorted[pos] == target) & (jj >= 0) & (jj < n2)
-            edges.append(np.stack([np.flatnonzero(hit), order[pos[hit]]], axis=1))
-    return connected_components(n, np.concatenate(edges))
+    pair index of its component. Found on runs (pairs of one i with consecutive j), joined where
+    runs of neighbouring i come within one j: two curves crossing where both are finely cut (a
+    pole of a parametric mesh) give 250k pairs but a few hundred runs."""
+    n = len(i)
+    if not n:
+        return np.zeros(0, dtype=np.int64)
+    order = np.lexsort((j, i))
+    si, sj = i[order], j[order]
+    new_run = np.r_[True, (si[1:] != si[:-1]) | (sj[1:] - sj[:-1] > 1)]
+    run = np.cumsum(new_run) - 1
+    starts = np.flatnonzero(new_run)
+    row, lo, hi = si[starts], sj[starts], sj[np.r_[starts[1:], n] - 1]
+    width = np.int64(n2) + 2  # keys (row, j) in order, with room for j - 1 and j + 1
+    first = np.searchsorted(row * width + hi, (row + 1) * width + lo - 1, side="left")
+    last = np.searchsorted(row * width + lo, (row + 1) * width + hi + 1, side="right")
+    count = np.maximum(last - first, 0)
+    a = np.repeat(np.arange(len(starts)), count)
+    b = np.repeat(first - np.cumsum(count) + count, count) + np.arange(int(count.sum()))
+    component = connected_components(len(starts), np.stack([a, b], axis=1))[run]
+    low = np.full(len(starts), n, dtype=np.int64)
+    np.minimum.at(low, component, order)
+    label = np.empty(n, dtype=np.int64)
+    label[order] = low[component]
+    return label
