@@ -113,7 +113,7 @@ def pbpm(
         What a rod's length error costs where the rods are settled (the final relaxation, else each
         ring): "squared" (default, eq. 7) every rod a little off, the lowest alpha'; "tolerance"
         most rods within `rod_tolerance` of R and a few off (the roof: over 80 % of the interior
-        within 1 cm, alpha' under 0.008), settling in finer steps (1.4x the time, 5.6x at 10k nodes).
+        within 1 cm, alpha' under 0.008), settling in finer steps (1.3x the time, 5.6x at 10k nodes).
     rod_tolerance, rod_types : float or None, bool
         The fabrication tolerance mu [m]. With ``trim``, boundary nodes then slide along the
         boundary to bring boundary and cut rods within it (``warpgrid.boundary.spacing``) and, with
