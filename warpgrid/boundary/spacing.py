@@ -80,8 +80,8 @@ def off_types(length: np.ndarray, nominal: np.ndarray, tolerance: float) -> np.n
         return nearest_gap(length, nominal) > tolerance
     width = tolerance / BINS_PER_TOLERANCE
     low, high = float(length.min()), float(length.max())
-    if not np.isfinite(high - low) or (high - low) / width > 1 << 20:  # lengths too spread for a table
-        return nearest_gap(length, nominal) > tolerance
+    if not np.isfinite(high - low) or (high - low) / width > min(1 << 20, length.size):
+        return nearest_gap(length, nominal) > tolerance  # a table of more bins than lengths does not pay
     bins = int((high - low) / width) + 1
     edges = low + width * np.arange(bins + 1)
     room = 1e-9 * (1.0 + abs(high)) + 1e-6 * width
@@ -256,9 +256,7 @@ def _place_run(run: _Run, cands: list, pricing: _Pricing, tolerance: float) -> n
     K, valid = len(arcs), ~np.isnan(arcs)
     points = run.loop.point(np.where(valid, arcs, run.arc[:, None]))
     unary = np.where(valid, MOVE_WEIGHT * np.abs(arcs - run.arc[:, None]) / R, np.inf)
-    where = np.full(len(pricing.x), -1)
-    where[run.nodes] = np.arange(K)
-    a, b = where[pricing.rods[:, 0]], where[pricing.rods[:, 1]]
+    a, b = _place_in(run.nodes, pricing.rods[:, 0]), _place_in(run.nodes, pricing.rods[:, 1])
     e = np.arange(len(a))
     held = (a < 0) != (b < 0)  # a rod to a held node
     chain = (a >= 0) & (b >= 0) & (np.abs(a - b) == 1)
@@ -280,6 +278,16 @@ def _place_run(run: _Run, cands: list, pricing: _Pricing, tolerance: float) -> n
                               pricing, tolerance).sum(axis=0)
         pick = _pick_closed(run, arcs, unary, pair, closing, gap)
     return arcs[np.arange(K), pick]
+
+
+def _place_in(nodes: np.ndarray, ids: np.ndarray) -> np.ndarray:
+    """(M,) the position of each of `ids` among the run's `nodes` (K,), -1 for one not in it: by a
+    search over the K nodes, not a table over the whole grid (each run of each pass would fill one
+    of N entries)."""
+    order = np.argsort(nodes, kind="stable")
+    sorted_nodes = nodes[order]
+    at = np.minimum(np.searchsorted(sorted_nodes, ids), len(nodes) - 1)
+    return np.where(sorted_nodes[at] == ids, order[at], -1)
 
 
 def _pair_costs(p: np.ndarray, q: np.ndarray, e: np.ndarray, pricing: _Pricing, tolerance: float) -> np.ndarray:

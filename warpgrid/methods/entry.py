@@ -245,12 +245,10 @@ def name_fold_nodes(grid, folds: list) -> None:
     """Give each fold report the indices of its nodes in the returned ``grid`` (``"grid_nodes"``,
     -1 for a node the grid no longer has: a ring dropped on a fold, a node merged by trimming),
     found by lattice coordinates among the grown nodes (``rounds`` >= 0)."""
-    if not any(fold.get("coords") for fold in folds):
-        for fold in folds:
-            fold["grid_nodes"] = []
-        return
-    grown = np.flatnonzero(grid.rounds >= 0)
-    where = {tuple(c): int(i) for c, i in zip(grid.lattice[grown].tolist(), grown)}
+    where = {}
+    if any(fold.get("coords") for fold in folds):  # the table only where a fold names a node
+        grown = np.flatnonzero(grid.rounds >= 0)
+        where = {tuple(c): int(i) for c, i in zip(grid.lattice[grown].tolist(), grown)}
     for fold in folds:
         fold["grid_nodes"] = [where.get(tuple(c), -1) for c in fold.get("coords", [])]
 
