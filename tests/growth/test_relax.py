@@ -82,6 +82,24 @@ def test_rounds_of_one_size_share_a_graph(device):
     assert relaxer.graph_launches >= 3 and len(relaxer._rounds) == 1  # (more: a pause for new lists)
 
 
+def test_rounds_of_any_split_within_one_launch_size_share_a_graph_and_match_the_eager_path(device):
+    """Rounds of 70..120 movers (one launch size; colour classes of 23 to 40, so of two launch
+    sizes; contexts of two) replay one graph, and each ends where the same round run eagerly ends."""
+    subsets = [slice(0, 120), slice(50, 120), slice(0, 100)]
+    grids = []
+    for eager in (False, True):
+        growth, fixed, free = jittered_patch(device, rings=6)
+        relaxer = Relaxer(growth, plane_mesh(device), 1.0, np.array([[-20, -20, -1], [20, 20, 1.0]]),
+                          RelaxSettings(), seed=0)
+        for k, part in enumerate(subsets):
+            context = np.concatenate([fixed, free]) if k != 1 else free
+            relaxer.relax(free[part], context, round_index=k, on_iteration=(lambda _: None) if eager else None)
+        grids.append(growth.positions())
+        if not eager:
+            assert len(relaxer._rounds) == 1 and relaxer.graph_launches >= 3
+    np.testing.assert_array_equal(grids[0], grids[1])
+
+
 @pytest.mark.parametrize("bad", [{"eta": 0.6}, {"check_every": 0}, {"check_every": 64}, {"patience": 0},
                                  {"skin": 0.0}, {"still": -1.0}, {"rod_tolerance": 0.0}, {"scale": 0.0},
                                  {"band": -0.1}, {"spread": -1.0}, {"cut_weight": 1.5}, {"cut_weight": -0.1}])

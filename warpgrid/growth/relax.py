@@ -6,7 +6,7 @@ class, an energy sum and the plateau test. The loop pauses when a node has moved
 the skin since the neighbour lists were built; the host rebuilds them (a hash-grid build is no
 graph operation on CUDA) and launches the loop again, a few times per round, mostly early. The
 host uploads the round's movers and context and reads back six numbers per launch. Graphs are
-cached by launch sizes (powers of two), so rounds of similar size share one. With a per-iteration
+cached by the movers' launch size (a power of two), so rounds of similar size share one. With a per-iteration
 callback (recording) the same kernels run eagerly, one iteration at a time, and give the same
 result.
 """
@@ -178,33 +178,50 @@ def _bucket(n: int) -> int:
 
 
 class _RoundBuffers:
-    """Device buffers of one launch-size key: the round's ids (packed), candidates, the hash-grid
-    points. A captured graph holds their addresses, so they live as long as the graph."""
+    """Device buffers of one launch size (a power of two, at least MIN_BUCKET movers): each colour
+    class's ids and all movers' ids, packed in one array, and the candidates. A captured graph
+    holds their addresses, so they live as long as the graph. A class is as wide as all movers
+    (one at a time: one mover), so one graph serves every round of up to that many movers, however
+    they split into classes."""
 
-    def __init__(self, sizes: tuple[int, ...], device):
-        self.sizes = sizes  # (colour buckets..., all movers, context)
-        offsets = np.concatenate([[0], np.cumsum(sizes)])
-        self.offsets = offsets
-        self.ids = wp.zeros(int(offsets[-1]), dtype=wp.int32, device=device)
-        self.slices = [self.ids[int(offsets[k]):int(offsets[k + 1])] for k in range(len(sizes))]
-        widest = max(sizes[:-2])
-        self.candidate = wp.zeros(widest, dtype=wp.vec3, device=device)
-        self.energy = wp.zeros(widest, dtype=float, device=device)
-        self.accepted = wp.zeros(widest, dtype=wp.int32, device=device)
-        self.points = wp.zeros(sizes[-1], dtype=wp.vec3, device=device)
+    def __init__(self, width: int, class_width: int, classes: int, device):
+        self.width, self.class_width = width, class_width
+        self.offsets = [k * class_width for k in range(classes + 1)]
+        self.ids = wp.zeros(classes * class_width + width, dtype=wp.int32, device=device)
+        self.slices = [self.ids[k * class_width:(k + 1) * class_width] for k in range(classes)]
+        self.slices.append(self.ids[classes * class_width:])
+        self.candidate = wp.zeros(class_width, dtype=wp.vec3, device=device)
+        self.energy = wp.zeros(class_width, dtype=float, device=device)
+        self.accepted = wp.zeros(class_width, dtype=wp.int32, device=device)
         self.graph = None
 
     @property
     def colours(self) -> list:
-        return self.slices[:-2]
+        return self.slices[:-1]
 
     @property
     def movers(self):
-        return self.slices[-2]
-
-    @property
-    def context(self):
         return self.slices[-1]
+
+
+class _Context:
+    """The round's context ids and their positions for the hash grid, in buffers that only grow
+    (no graph reads them). ``points`` spans the context's launch size: slots past the count repeat
+    a node, as ``gather_context_kernel`` fills them."""
+
+    def __init__(self, device):
+        self.device = device
+        self.buffer = wp.zeros(0, dtype=wp.int32, device=device)
+        self.points_buffer = wp.zeros(0, dtype=wp.vec3, device=device)
+        self.size = 0
+
+    def upload(self, context: np.ndarray):
+        self.size = _bucket(len(context))
+        if self.size > self.buffer.shape[0]:
+            self.buffer = wp.zeros(self.size, dtype=wp.int32, device=self.device)
+            self.points_buffer = wp.zeros(self.size, dtype=wp.vec3, device=self.device)
+        wp.copy(self.buffer, wp.array(context, dtype=wp.int32, device="cpu"), count=len(context))
+        self.ids, self.points = self.buffer[:self.size], self.points_buffer[:self.size]
 
 
 class Relaxer:
@@ -248,7 +265,8 @@ class Relaxer:
         self._weights: np.ndarray | None = None  # per-node link weights (host copy), None: all 1
         self.seconds = 0.0  # wall time spent in relax(), for the run's report
         self._capacity = 0
-        self._rounds: dict[tuple[int, ...], _RoundBuffers] = {}
+        self._rounds: dict[tuple[int, int], _RoundBuffers] = {}  # by launch size and classes
+        self._context = _Context(self.device)
         d = self.device
         self.counts = wp.zeros(COUNT_SLOTS, dtype=wp.int32, device=d)
         self.floor = wp.zeros(1, dtype=wp.float64, device=d)
@@ -368,19 +386,21 @@ class Relaxer:
             classes = [movers[t:t + 1] for t in range(len(movers))]
         else:
             classes = self.growth.colour_classes(movers)
-        parts = classes + [movers, context]
-        sizes = tuple(_bucket(len(p)) for p in parts)
-        bufs = self._rounds.get(sizes)
+        width = _bucket(len(movers))
+        key = (width, len(classes))
+        bufs = self._rounds.get(key)
         if bufs is None:
-            bufs = self._rounds[sizes] = _RoundBuffers(sizes, self.device)
-        packed = np.zeros(int(bufs.offsets[-1]), dtype=np.int32)
-        for part, offset in zip(parts, bufs.offsets[:-1]):
-            packed[int(offset):int(offset) + len(part)] = part
+            class_width = MIN_BUCKET if self.settings.one_at_a_time else width
+            bufs = self._rounds[key] = _RoundBuffers(width, class_width, len(classes), self.device)
+        packed = np.zeros(bufs.ids.shape[0], dtype=np.int32)
+        for part, offset in zip(classes + [movers], bufs.offsets, strict=True):
+            packed[offset:offset + len(part)] = part
         counts = np.zeros(COUNT_SLOTS + len(classes), dtype=np.int32)
         counts[COUNT_SLOTS:] = [len(c) for c in classes]
         counts[int(SLOT_ALL)], counts[int(SLOT_CONTEXT)] = len(movers), len(context)
         counts[int(SLOT_ROUND)] = round_index
         wp.copy(bufs.ids, wp.array(packed, dtype=wp.int32, device="cpu"))
+        self._context.upload(context)
         if self.counts.shape[0] < len(counts):
             self.counts = wp.zeros(len(counts), dtype=wp.int32, device=self.device)
             self._rounds = {k: b for k, b in self._rounds.items() if b.graph is None}  # graphs hold the old one
@@ -392,9 +412,9 @@ class Relaxer:
     def _prologue(self, bufs: _RoundBuffers):
         """Mark the movers as just moved (the context as never), list their neighbours and take
         the starting energy."""
-        d, all_movers = self.device, bufs.sizes[-2]
-        wp.launch(buffers.fill_ids_kernel, dim=bufs.sizes[-1], device=d,
-                  inputs=[bufs.context, self.counts, int(SLOT_CONTEXT), int(NEVER_MOVED)], outputs=[self.node_moved_at])
+        d, all_movers, context = self.device, bufs.width, self._context
+        wp.launch(buffers.fill_ids_kernel, dim=context.size, device=d,
+                  inputs=[context.ids, self.counts, int(SLOT_CONTEXT), int(NEVER_MOVED)], outputs=[self.node_moved_at])
         wp.launch(buffers.fill_ids_kernel, dim=all_movers, device=d,
                   inputs=[bufs.movers, self.counts, int(SLOT_ALL), 0], outputs=[self.node_moved_at])
         self._neighbour_lists(bufs)
@@ -411,11 +431,11 @@ class Relaxer:
         between graph launches: a hash-grid build is no graph operation on CUDA)."""
         s, g, d = self.settings, self.growth, self.device
         for c, ids in enumerate(bufs.colours):
-            wp.launch(coulomb_move_kernel, dim=bufs.sizes[c], device=d,
+            wp.launch(coulomb_move_kernel, dim=bufs.class_width, device=d,
                       inputs=[self.mesh.id, g.node_x, g.node_anchor, self.nodes, self.node_moved_at, ids,
                               self.counts, COUNT_SLOTS + c, self.iteration, self.step],
                       outputs=[bufs.candidate, bufs.energy, bufs.accepted, self.active])
-            wp.launch(commit_kernel, dim=bufs.sizes[c], device=d,
+            wp.launch(commit_kernel, dim=bufs.class_width, device=d,
                       inputs=[ids, self.counts, COUNT_SLOTS + c, bufs.candidate, bufs.energy, bufs.accepted,
                               self.iteration, self.node_x_built, s.still * self.R, 0.5 * s.skin * self.R],
                       outputs=[g.node_x, self.node_energy, self.node_moved_at, self.rebuild])
@@ -427,17 +447,17 @@ class Relaxer:
 
     def _neighbour_lists(self, bufs: _RoundBuffers):
         """Hash grid over the context, then each mover's unlinked neighbours within r_o + skin."""
-        g, d = self.growth, self.device
-        wp.launch(gather_context_kernel, dim=bufs.sizes[-1], device=d,
-                  inputs=[g.node_x, bufs.context, self.counts, int(SLOT_CONTEXT)], outputs=[bufs.points])
-        self.hash_grid.build(bufs.points, self.cell)
-        wp.launch(neighbour_list_kernel, dim=bufs.sizes[-2], device=d,
-                  inputs=[self.hash_grid.id, g.node_x, g.node_link, g.node_state, bufs.context, bufs.movers,
+        g, d, context = self.growth, self.device, self._context
+        wp.launch(gather_context_kernel, dim=context.size, device=d,
+                  inputs=[g.node_x, context.ids, self.counts, int(SLOT_CONTEXT)], outputs=[context.points])
+        self.hash_grid.build(context.points, self.cell)
+        wp.launch(neighbour_list_kernel, dim=bufs.width, device=d,
+                  inputs=[self.hash_grid.id, g.node_x, g.node_link, g.node_state, context.ids, bufs.movers,
                           self.counts, int(SLOT_CONTEXT), int(SLOT_ALL), self.list_radius],
                   outputs=[self.node_near, self.node_near_count, self.node_x_built, self.overflow])
         self.rebuild.zero_()
 
     def _energy_sum(self, bufs: _RoundBuffers):
-        wp.launch(energy_sum_kernel, dim=bufs.sizes[-2], device=self.device,
+        wp.launch(energy_sum_kernel, dim=bufs.width, device=self.device,
                   inputs=[self.node_energy, bufs.movers, self.counts, int(SLOT_ALL), 1.0 / (self.R * self.R)],
                   outputs=[self.total])
