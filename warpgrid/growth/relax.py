@@ -370,11 +370,12 @@ class Relaxer:
                         called = time.perf_counter()
                         on_iteration(iteration)
                         start += time.perf_counter() - called  # the callback's time is not relaxation
-            if self.status.numpy()[5]:  # finished (not paused for new lists)
+            status = self.status.numpy().tolist()  # the one read-back of a launch
+            if status[5]:  # finished (not paused for new lists)
                 break
             self._neighbour_lists(bufs)
             self.keep_going.fill_(1)
-        iterations, e_start, e_end, converged, node_iterations, _ = self.status.numpy().tolist()
+        iterations, e_start, e_end, converged, node_iterations, _ = status
         self.seconds += time.perf_counter() - start
         self.node_iterations += int(node_iterations)
         return RelaxResult(int(iterations), e_start, e_end, bool(converged), int(node_iterations))
