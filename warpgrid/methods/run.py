@@ -30,6 +30,16 @@ fit (``warpgrid.boundary.spacing``) brings within tolerance (on the roof at R = 
 rods within 1 cm at 0.45 against 70 % at 0.3)."""
 
 
+def expected_nodes(surface: Surface, R: float, lattice) -> int:
+    """Node slots for a lattice of rod length R over `surface`, a quarter to spare (between 1024
+    and 2^22): the growth's buffers start this large, so they are seldom reallocated, which
+    copies them and invalidates every captured round graph (a 100k-node grid grown from 1024 slots
+    reallocates 7 times)."""
+    a, b = lattice.planar(lattice.directions[:2])
+    cell = abs(a[0] * b[1] - a[1] * b[0]) * R * R
+    return int(np.clip(1.25 * surface.area / cell, 1024, 1 << 22))
+
+
 def growth_surface(surface: Surface, margin: float, holes: str = "auto") -> Surface:
     """The surface a grid grows on: `surface` extended `margin` metres beyond its boundary (the
     grid is trimmed at the true boundary afterwards; `holes` capped for growth or left open, see
@@ -80,7 +90,7 @@ class GrowthRun:
         self.device = surface.device
         self.mesh = surface.wp_mesh()
         self.face_sides = _face_sides(surface)
-        self.growth = Growth(lattice, device=self.device)
+        self.growth = Growth(lattice, device=self.device, capacity=expected_nodes(surface, R, lattice))
         self.relaxer = self.new_relaxer(settings, seed)
         self.track = GrowthRecording(self.growth, truth, recorder, R=R, grown_on=surface)
 
