@@ -12,6 +12,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import warp as wp
+
+from ..kernels import segments as _kernels
 
 __all__ = [
     "SegmentIndex",
@@ -28,8 +31,7 @@ _TINY = np.finfo(float).tiny
 _CHUNK = 1 << 22  # point-segment pairs evaluated at a time
 _BLOCK = 1024  # points per block in near_segment_distance
 _BRUTE_PAIRS = 1 << 15  # SegmentIndex: point-segment pairs below which all pairs are measured
-_CELL_POINTS = 4  # SegmentIndex: query points per cell, about, at each level
-_GATHER_COST = 2  # SegmentIndex: a culled pair costs about this many pairs measured all at once
+_CANDIDATES = 8  # SegmentIndex: candidate segments the kernel keeps per point
 
 
 def loop_segments(loop) -> np.ndarray:
@@ -205,37 +207,41 @@ def _scan(points: np.ndarray, segments: np.ndarray, skip, with_index: bool):
 
 
 class SegmentIndex:
-    """Nearest-segment queries over a fixed set of segments, about linear in the query points.
+    """Nearest-segment queries over a fixed set of segments, on a Warp device.
 
     The same numbers as :func:`nearest_on_segments` (bit for bit: the same per-pair formula and
-    minimum), found by culling instead of measuring every pair. Query points are bucketed in
-    cells of about 4 points; the cell centres are queried first (recursively, the same way),
-    and since the distance to the segments is 1-Lipschitz, a point within ``rho`` of its cell's
-    centre ``c`` can only be nearest to the segments within ``D(c) + 2 rho`` of ``c``: only
-    those pairs are measured. Small queries (under 32k pairs) measure all pairs directly.
+    minimum), found by pruning instead of measuring every pair. A kernel
+    (``kernels/segments.py``) finds per point the segments within a rounding margin of its least
+    distance, skipping groups of consecutive segments whose bounding balls lie farther; the host
+    measures those few pairs in float64 as :func:`_scan` does and keeps the least. Points with
+    more than :data:`_CANDIDATES` such segments (near-ties, e.g. a circle's centre), and small
+    queries (under 32k pairs), measure all pairs on the host.
 
     Parameters
     ----------
     segments : array_like, shape (S, 2, 3)
         Segment end points [m]; kept as given.
+    device : Warp device or alias, optional
+        Where the kernel runs (Warp's default device by default).
 
     Examples
     --------
-    >>> index = SegmentIndex(surface.boundary_segments)
+    >>> index = SegmentIndex(surface.boundary_segments, device=surface.device)
     >>> distance, segment, t = index.nearest(points)
     """
 
-    def __init__(self, segments):
+    def __init__(self, segments, *, device=None):
         seg = np.ascontiguousarray(np.asarray(segments, dtype=np.float64).reshape(-1, 2, 3))
         self.segments = seg
         """(S, 2, 3) float64: the segments [m]."""
+        self.device = wp.get_device(device)
+        """The Warp device the kernel runs on."""
         # exactly as _scan makes them (the layout decides how the length sum rounds)
-        self._a = seg[:, 0].T  # (3, S)
-        self._ab = seg[:, 1].T - self._a
-        self._inv_ab2 = 1.0 / np.maximum((self._ab * self._ab).sum(axis=0), _TINY)
-        self._a_rows, self._ab_rows = seg[:, 0].copy(), np.ascontiguousarray(self._ab.T)  # (S, 3) for gathers
-        extent = np.abs(seg).max() if len(seg) else 0.0
-        self._slack = 1e-9 * (1.0 + float(extent))  # rounding margin of the culling bounds
+        ab = seg[:, 1].T - seg[:, 0].T  # (3, S)
+        self._inv_ab2 = 1.0 / np.maximum((ab * ab).sum(axis=0), _TINY)
+        self._a_rows, self._ab_rows = seg[:, 0].copy(), np.ascontiguousarray(ab.T)  # (S, 3) for gathers
+        self._extent = float(np.abs(seg).max()) if len(seg) else 0.0
+        self._arrays = None  # the kernel's inputs on the device, at the first large query
 
     def __len__(self) -> int:
         return len(self.segments)
@@ -246,7 +252,12 @@ class SegmentIndex:
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         if not len(self.segments) or len(p) * len(self.segments) <= _BRUTE_PAIRS:
             return _scan(p, self.segments, None, False)[0]
-        return self._within(p, np.zeros(len(p)))[0]
+        dist = np.empty(len(p))
+        rows, start, d2, _, _ = self._candidates(p)
+        dist[rows] = np.sqrt(np.minimum.reduceat(d2, start))
+        rest = np.setdiff1d(np.arange(len(p)), rows, assume_unique=True)
+        dist[rest] = _scan(p[rest], self.segments, None, False)[0]
+        return dist
 
     def nearest(self, points) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The nearest segment to each point (N, 3): (distance, index, t) as
@@ -255,14 +266,58 @@ class SegmentIndex:
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         if not len(self.segments) or len(p) * len(self.segments) <= _BRUTE_PAIRS:
             return _scan(p, self.segments, None, True)
-        dist, who, seg, d2 = self._within(p, np.zeros(len(p)))
-        low = np.minimum.reduceat(d2, np.searchsorted(who, np.arange(len(p))))
-        best = np.flatnonzero(d2 == low[who])
-        first = best[np.unique(who[best], return_index=True)[1]]  # lowest segment index of the ties
-        index = seg[first]
-        return dist, index, self._pairs(p, who[first], index)[1]
+        dist, index, param = np.empty(len(p)), np.empty(len(p), dtype=np.int64), np.empty(len(p))
+        rows, start, d2, k, t = self._candidates(p)
+        low = np.minimum.reduceat(d2, start)
+        at_low = np.flatnonzero(d2 == np.repeat(low, np.diff(np.append(start, len(d2)))))
+        first = at_low[np.unique(np.searchsorted(start, at_low, side="right") - 1, return_index=True)[1]]
+        dist[rows], index[rows], param[rows] = np.sqrt(d2[first]), k[first], t[first]
+        rest = np.setdiff1d(np.arange(len(p)), rows, assume_unique=True)
+        dist[rest], index[rest], param[rest] = _scan(p[rest], self.segments, None, True)
+        return dist, index, param
 
     # ------------------------------------------------------------------ internals
+
+    def _candidates(self, points: np.ndarray):
+        """The kernel's candidates, measured exactly: (rows (R,) the points that have at most
+        :data:`_CANDIDATES` of them, start (R,) of each row's pairs, and per pair (sorted by row,
+        then segment) the squared distance, segment and parameter)."""
+        a, ab, inv_ab2, centre, radius, size = self._device_arrays()
+        margin = 1e-9 * (1.0 + self._extent + float(np.abs(points).max()))  # far above float64 rounding
+        count = wp.zeros(len(points), dtype=wp.int32, device=self.device)
+        found = wp.zeros((len(points), _CANDIDATES), dtype=wp.int32, device=self.device)
+        wp.launch(
+            _kernels.segment_candidates_kernel, dim=len(points), device=self.device,
+            inputs=[wp.array(points, dtype=wp.vec3d, device=self.device), a, ab, inv_ab2, centre, radius, size,
+                    wp.float64(margin)],
+            outputs=[count, found],
+        )
+        count, found = count.numpy(), found.numpy()
+        rows = np.flatnonzero((count > 0) & (count <= _CANDIDATES))
+        per = count[rows]
+        row, slot = np.nonzero(np.arange(_CANDIDATES) < per[:, None])
+        i, k = rows[row], found[rows[row], slot].astype(np.int64)
+        d2, t = self._pairs(points, i, k)
+        return rows, np.cumsum(per) - per, d2, k, t
+
+    def _device_arrays(self):
+        """The segments and their groups' bounding balls on the device, made once: groups of about
+        sqrt(S) consecutive segments, so a point measures about sqrt(S) balls and a few groups."""
+        if self._arrays is None:
+            size = max(8, round(math.sqrt(len(self.segments))))
+            ends = self.segments.reshape(-1, 2 * 3)
+            starts = np.arange(0, len(self.segments), size)
+            lo = np.minimum.reduceat(np.minimum(ends[:, :3], ends[:, 3:]), starts)
+            hi = np.maximum.reduceat(np.maximum(ends[:, :3], ends[:, 3:]), starts)
+            centre = 0.5 * (lo + hi)
+            far = np.linalg.norm(self.segments - centre[np.arange(len(self.segments)) // size, None], axis=2)
+            radius = np.maximum.reduceat(far.max(axis=1), starts) * (1.0 + 1e-12)  # the ball holds its segments
+            self._arrays = tuple(
+                wp.array(x, dtype=dtype, device=self.device)
+                for x, dtype in ((self._a_rows, wp.vec3d), (self._ab_rows, wp.vec3d), (self._inv_ab2, wp.float64),
+                                 (centre, wp.vec3d), (radius, wp.float64))
+            ) + (size,)
+        return self._arrays
 
     def _pairs(self, points: np.ndarray, i: np.ndarray, k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Squared distances and parameters of the pairs (points[i], segment k): _scan's formula."""
@@ -271,81 +326,3 @@ class SegmentIndex:
         t = np.clip((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) * self._inv_ab2[k], 0.0, 1.0)
         d2 = sum((ap[c] - t * ab[c]) ** 2 for c in range(3))
         return d2, t
-
-    def _within(self, points: np.ndarray, slack: np.ndarray):
-        """Nearest distance D (N,) of each point and every pair (point, segment) with distance at
-        most D + slack (+ a rounding margin), as (D, point (P,), segment (P,), squared distance
-        (P,)), pairs sorted by point and, per point, by segment."""
-        n, count = len(points), len(self.segments)
-        cells = _cells(points, n // _CELL_POINTS) if n * count > _BRUTE_PAIRS else None
-        if cells is None or len(cells[0]) > n // 2:  # few pairs, or points too spread to bucket
-            return self._within_all(points, slack)
-        centres, cell, rho = cells
-        cell_slack = 2.0 * rho + np.maximum.reduceat(*_grouped(slack, cell, len(centres)))
-        _, ci, ck, _ = self._within(centres, cell_slack)
-        # each point takes its cell's candidates (grouped by cell, in segment order)
-        start = np.searchsorted(ci, np.arange(len(centres) + 1))
-        per = (start[1:] - start[:-1])[cell]
-        if per.sum() * _GATHER_COST > n * count:  # culling no longer pays
-            return self._within_all(points, slack)
-        i = np.repeat(np.arange(n), per)
-        k = ck[start[cell][i] + (np.arange(len(i)) - np.repeat(np.cumsum(per) - per, per))]
-        return self._keep(points, slack, i, k)
-
-    def _within_all(self, points: np.ndarray, slack: np.ndarray):
-        """:meth:`_within` measuring every pair, in blocks (broadcast, as :func:`_scan` does)."""
-        n, count = len(points), len(self.segments)
-        a, ab, inv = self._a, self._ab, self._inv_ab2
-        step = max(1, _CHUNK // count)
-        parts = []
-        for s in range(0, n, step):
-            ap = [points[s : s + step, c, None] - a[c] for c in range(3)]  # 3 x (n, S)
-            t = np.clip((ap[0] * ab[0] + ap[1] * ab[1] + ap[2] * ab[2]) * inv, 0.0, 1.0)
-            d2 = sum((ap[c] - t * ab[c]) ** 2 for c in range(3))
-            d = np.sqrt(d2)
-            dist = d.min(axis=1)
-            i, k = np.nonzero(d <= (dist + slack[s : s + step] + self._slack)[:, None])
-            parts.append((dist, i + s, k, d2[i, k]))
-        dist, i, k, d2 = (np.concatenate(x) for x in zip(*parts, strict=True))
-        return dist, i, k, d2
-
-    def _keep(self, points, slack, i, k):
-        """Measure the pairs (i sorted, every point present) and keep those within D + slack."""
-        d2 = self._pairs(points, i, k)[0]
-        d = np.sqrt(d2)
-        dist = np.minimum.reduceat(d, np.searchsorted(i, np.arange(len(points))))
-        keep = d <= dist[i] + slack[i] + self._slack
-        return dist, i[keep], k[keep], d2[keep]
-
-def _cells(points: np.ndarray, target: int):
-    """Points bucketed into about ``target`` cubic cells: (centres (M, 3), cell of each point (N,),
-    distance (M,) from each centre to its farthest point), or None for too few points."""
-    if target < 2:
-        return None
-    lo = points.min(axis=0)
-    extent = np.sort(np.maximum(points.max(axis=0) - lo, 0.0))[::-1]
-    if extent[0] <= 0:
-        return None
-    h = extent[0] / target
-    if extent[1] > h:  # a surface-like spread fills two axes, a cloud three
-        h = math.sqrt(extent[0] * extent[1] / target)
-        if extent[2] > h:
-            h = (extent[0] * extent[1] * extent[2] / target) ** (1.0 / 3.0)
-    for _ in range(4):  # points on a curved surface fill fewer cells of its box: shrink them
-        key = np.floor((points - lo) / h).astype(np.int64)
-        unique, cell = np.unique(key, axis=0, return_inverse=True)
-        if len(unique) >= 0.5 * target:
-            break
-        h *= math.sqrt(len(unique) / target)
-    cell = cell.ravel()
-    centres = lo + (unique + 0.5) * h
-    rho = np.zeros(len(centres))
-    np.maximum.at(rho, cell, np.linalg.norm(points - centres[cell], axis=1))
-    return centres, cell, rho
-
-
-def _grouped(values: np.ndarray, group: np.ndarray, count: int):
-    """``values`` sorted by group and the start of each group: arguments for a ufunc's reduceat
-    (every group 0..count-1 must be present)."""
-    order = np.argsort(group, kind="stable")
-    return values[order], np.searchsorted(group[order], np.arange(count))

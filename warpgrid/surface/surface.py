@@ -443,7 +443,7 @@ class Surface:
         """:class:`~warpgrid.geometry.distance.SegmentIndex` of :attr:`boundary_segments`, built once, for
         nearest boundary points (``boundary_index.nearest(points) -> (distance, segment, t)``)."""
         if self._shared.segment_index is None:
-            self._shared.segment_index = SegmentIndex(self.boundary_segments)
+            self._shared.segment_index = SegmentIndex(self.boundary_segments, device=self._device)
         return self._shared.segment_index
 
     def mean_curvature(self, points) -> np.ndarray:
