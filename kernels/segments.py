@@ -40,7 +40,7 @@ def segment_candidates_kernel(
     p = points[i]
     count = seg_a.shape[0]
     groups = group_centre.shape[0]
-    # the group whose ball comes nearest first: its segments make a tight bound for the rest
+    # the group whose ball comes nearest first: its segments make a tight bound for the others
     first = int(0)
     reach = wp.float64(1e300)
     for g in range(groups):
@@ -48,12 +48,21 @@ def segment_candidates_kernel(
         if gap < reach:
             first, reach = g, gap
     best = wp.float64(1e300)
-    for k in range(first * group_size, wp.min((first + 1) * group_size, count)):
-        best = wp.min(best, segment_distance(p, seg_a[k], seg_ab[k], seg_inv_ab2[k]))
-    for g in range(groups):
-        if g != first and wp.length(p - group_centre[g]) - group_radius[g] <= best + margin:
+    second = wp.float64(1e300)  # the least distance of the other segments measured
+    nearest = int(-1)
+    for j in range(groups):
+        g = (first + j) % groups  # the first group, then the others
+        if j == 0 or wp.length(p - group_centre[g]) - group_radius[g] <= best + margin:
             for k in range(g * group_size, wp.min((g + 1) * group_size, count)):
-                best = wp.min(best, segment_distance(p, seg_a[k], seg_ab[k], seg_inv_ab2[k]))
+                d = segment_distance(p, seg_a[k], seg_ab[k], seg_inv_ab2[k])
+                if d < best:
+                    second, best, nearest = best, d, k
+                elif d < second:
+                    second = d
+    if second > best + margin:  # no other segment comes near: the usual case
+        candidates[i, 0] = wp.int32(nearest)
+        candidate_count[i] = wp.int32(1)
+        return
     limit = best + margin
     found = int(0)
     room = candidates.shape[1]

@@ -22,10 +22,15 @@ SECTION_HEADINGS = 12
 over 180 degrees."""
 
 CENTRE_CELLS = 2000
-""":func:`default_centre` measures one vertex per cell of about this many, then every vertex of
-the cells that could hold the farthest one (a distance moves no faster than the point: a cell's
-vertices lie within its radius of what its first one measured). The benchmark cap's 65k vertices
-cost 2 s measured in full."""
+""":func:`default_centre` measures one vertex per cell of about this many, then only the cells
+that could hold the farthest one (a distance moves no faster than the point: a cell's vertices lie
+within its radius of what its first one measured). The benchmark cap's 65k vertices cost 2 s
+measured in full."""
+
+_LAST_CELLS = 64
+"""The cells that could hold the farthest vertex are bucketed again, in cells of about 8 vertices
+(at least this many cells), until under twice this many vertices are left or no cell drops out;
+those are all measured."""
 
 ANISOTROPY = 0.2
 """The principal curvatures must differ by this share of the larger for their directions to set the
@@ -71,23 +76,35 @@ def _farthest_from_boundary(surface) -> np.ndarray:
 
 def _may_be_farthest(surface, vertices: np.ndarray) -> np.ndarray:
     """(V,) bool: the vertices that can be as far from the boundary as the farthest one, or tie
-    with it (within ``_TIE``): those of the cells (about :data:`CENTRE_CELLS`) whose first
-    vertex's distance plus the cell's radius reaches ``(1 - _TIE)`` of the largest first-vertex
-    distance. Every vertex that ties is among them, since distance is 1-Lipschitz."""
-    lo = vertices.min(axis=0)
-    extent = np.sort(vertices.max(axis=0) - lo)[::-1]
-    side = math.sqrt(extent[0] * extent[1] / CENTRE_CELLS) if extent[1] > 0 else extent[0] / CENTRE_CELLS
-    if not side > 0:
-        return np.ones(len(vertices), dtype=bool)
-    keys = np.floor((vertices - lo) / side).astype(np.int64)
-    _, first, cell = np.unique(keys, axis=0, return_index=True, return_inverse=True)
-    cell = cell.reshape(-1)
-    radius = np.zeros(len(first))
-    np.maximum.at(radius, cell, np.linalg.norm(vertices - vertices[first][cell], axis=1))
-    reach = surface.distance_to_boundary(vertices[first])
+    with it (within ``_TIE``). The vertices are bucketed in cells (about :data:`CENTRE_CELLS`),
+    each cell's first vertex measured, and only the cells whose first vertex's distance plus the
+    cell's radius reaches ``(1 - _TIE)`` of the largest distance measured so far stay; the cells
+    that stay are bucketed again, finer, while that still rules vertices out. Every vertex that
+    ties stays, since distance is 1-Lipschitz."""
     slack = 1e-9 * (1.0 + float(np.abs(vertices).max()))  # rounding of the measured distances
-    maybe = reach + radius + slack >= reach.max() * (1.0 - _TIE)
-    return maybe[cell]
+    maybe, top, cells = np.arange(len(vertices)), -np.inf, CENTRE_CELLS
+    while len(maybe) > 2 * _LAST_CELLS:
+        x = vertices[maybe]
+        lo = x.min(axis=0)
+        extent = np.sort(x.max(axis=0) - lo)[::-1]
+        side = math.sqrt(extent[0] * extent[1] / cells) if extent[1] > 0 else extent[0] / cells
+        if not side > 0:
+            break
+        ijk = np.floor((x - lo) / side).astype(np.int64)
+        size = ijk.max(axis=0) + 1
+        _, first, cell = np.unique((ijk[:, 0] * size[1] + ijk[:, 1]) * size[2] + ijk[:, 2], return_index=True,
+                                   return_inverse=True)
+        radius = np.zeros(len(first))
+        np.maximum.at(radius, cell, np.linalg.norm(x - x[first][cell], axis=1))
+        reach = surface.distance_to_boundary(x[first])
+        top = max(top, float(reach.max()))
+        keep = (reach + radius + slack >= top * (1.0 - _TIE))[cell]
+        if keep.all():
+            break
+        maybe, cells = maybe[keep], max(_LAST_CELLS, len(maybe[keep]) // 8)
+    out = np.zeros(len(vertices), dtype=bool)
+    out[maybe] = True
+    return out
 
 
 def default_curves(surface, point=None, *, angle: float = 90.0) -> tuple[Curve, Curve]:
