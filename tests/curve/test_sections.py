@@ -9,6 +9,7 @@ from polylines import polyline_distance
 from warpgrid.scenes import builders
 
 from warpgrid.curve import Curve, crossing
+from warpgrid.curve.sections import _mesh_plane
 from warpgrid.surface import Surface
 
 
@@ -93,3 +94,20 @@ def test_normal_sections_of_an_overhang_follow_its_arc_and_its_length():
 def test_plane_sections_unknown_planes():
     with pytest.raises(ValueError, match="planes must be one of"):
         Curve.plane_sections(builders.plane(size=(10.0, 10.0)), (0, 0, 0), planes="tilted")
+
+
+def test_mesh_plane_on_the_cut_faces_only_equals_trimesh_on_every_face():
+    """The same segments in the same order, also where the plane runs through vertices and along
+    edges (a plane grid cut at its vertex rows) or meets no face."""
+    rng = np.random.default_rng(5)
+    for surface in (builders.roof(), builders.plane(), builders.overhang()):
+        mesh = surface.mesh
+        v = surface.vertices
+        planes = [(np.array([1.0, 0.0, 0.0]), v[len(v) // 2]), (np.array([0.0, 0.0, 1.0]), v[0]),
+                  (np.array([0.0, 0.0, 1.0]), v.max(axis=0) + 1.0)]
+        planes += [(n / np.linalg.norm(n), v.mean(axis=0)) for n in rng.normal(size=(4, 3))]
+        for normal, origin in planes:
+            want = trimesh.intersections.mesh_plane(mesh, normal, origin)
+            got = _mesh_plane(mesh, normal, origin)
+            assert got.shape == want.shape
+            np.testing.assert_array_equal(got, want)

@@ -36,7 +36,7 @@ def section(surface, point: np.ndarray, along: np.ndarray, up: np.ndarray) -> np
     Raises ValueError where the plane misses the surface."""
     plane_normal = np.cross(along, up)
     plane_normal /= np.linalg.norm(plane_normal)
-    segments = trimesh.intersections.mesh_plane(surface.mesh, plane_normal, point)
+    segments = _mesh_plane(surface.mesh, plane_normal, point)
     if len(segments) == 0:
         raise ValueError("the plane misses the surface")
     chains = _chains(np.asarray(segments, dtype=np.float64) - surface.origin, _WELD_REL * surface.diagonal)
@@ -52,6 +52,19 @@ def section(surface, point: np.ndarray, along: np.ndarray, up: np.ndarray) -> np
         chain = np.roll(chain[:-1], -far, axis=0)
         chain = np.vstack([chain, chain[:1]])
     return chain if np.dot(chain[nearest + 1] - chain[nearest], along) >= 0 else chain[::-1]
+
+
+def _mesh_plane(mesh: trimesh.Trimesh, normal: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    """``trimesh.intersections.mesh_plane(mesh, normal, origin)``, the same segments in the same
+    order, given only the faces the plane can cut (a vertex on it or on each side, with trimesh's
+    own dot products and tolerance): the rest cost it a sort per face."""
+    dots = np.dot(mesh.vertices - origin, normal)  # as mesh_plane computes them
+    signs = np.zeros(len(dots), dtype=np.int8)
+    signs[dots < -trimesh.tol.merge] = -1
+    signs[dots > trimesh.tol.merge] = 1
+    f = signs[mesh.faces].T
+    cut = np.flatnonzero((f[0] != f[1]) | (f[1] != f[2]) | (f[0] == 0))
+    return trimesh.intersections.mesh_plane(mesh, normal, origin, local_faces=cut, cached_dots=dots)
 
 
 def _chains(segments: np.ndarray, tol: float) -> list[np.ndarray]:
