@@ -180,14 +180,21 @@ def orient(v: np.ndarray, f: np.ndarray, *, components: bool = False):
 
 
 def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """(V, 3) unit angle-weighted vertex normals; zero for a vertex no face uses."""
-    tri = v[f]
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+    """(V, 3) unit angle-weighted vertex normals; zero for a vertex no face uses.
+
+    Each face's sides ``d[k] = x[k + 1] - x[k]`` are formed once: corner k's edges are ``d[k]``
+    and ``-d[k - 1]``, and negating is exact, so the angles and normals are those of the corner
+    edges formed one by one."""
+    x = [v[f[:, k]] for k in range(3)]
+    d = [x[1] - x[0], x[2] - x[1], x[0] - x[2]]
     acc = np.zeros((len(v), 3))
+    fn = None
     for k in range(3):
-        e1, e2 = tri[:, (k + 1) % 3] - tri[:, k], tri[:, (k + 2) % 3] - tri[:, k]
-        angle = np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.einsum("ij,ij->i", e1, e2))
+        cross = np.cross(d[k], d[k - 1])  # minus the cross product of corner k's edges
+        if fn is None:  # corner 0's: (x1 - x0) x (x2 - x0)
+            fn = -cross
+            fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+        angle = np.arctan2(np.linalg.norm(cross, axis=1), -np.einsum("ij,ij->i", d[k], d[k - 1]))
         for c in range(3):
             acc[:, c] += np.bincount(f[:, k], angle * fn[:, c], len(v))
     norm = np.linalg.norm(acc, axis=1, keepdims=True)
