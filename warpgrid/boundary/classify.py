@@ -188,6 +188,7 @@ class BoundaryLoops:
         self.prev = start[self.loop] + (self.local - 1) % count[self.loop]
         self.len2 = np.einsum("ij,ij->i", self.D, self.D)
         self._index = None  # SegmentIndex of the segments, on the first nearest() query
+        self._device = surface.device  # where its queries run
         _, _, face = surface.closest_point(0.5 * (P + Q)) if len(P) else (None, None, np.zeros(0, int))
         self.n = normals[np.where(face < 0, 0, face)] if len(P) else np.zeros((0, 3))
         out = np.cross(self.D, self.n)
@@ -245,7 +246,7 @@ class BoundaryLoops:
         if not len(self.P) or not len(x):
             return np.full(len(x), np.inf), np.zeros(len(x), np.int64), np.zeros(len(x)), x.copy()
         if self._index is None:
-            self._index = SegmentIndex(np.stack([self.P, self.Q], axis=1))
+            self._index = SegmentIndex(np.stack([self.P, self.Q], axis=1), device=self._device)
         dist, seg, u = self._index.nearest(x)
         return dist, seg, u, self.P[seg] + u[:, None] * self.D[seg]
 
