@@ -92,8 +92,14 @@ def clean_oriented(vertices, faces) -> tuple[np.ndarray, np.ndarray]:
 
 def face_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """(F,) triangle areas [m^2]."""
-    tri = v[f]
-    return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    return 0.5 * np.linalg.norm(_face_cross(v, f), axis=1)
+
+
+def _face_cross(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(F, 3) ``(x1 - x0) x (x2 - x0)`` of each face (twice its vector area), from one gather per
+    corner (contiguous rows, cheaper than slicing ``v[f]``)."""
+    x0 = v[f[:, 0]]
+    return np.cross(v[f[:, 1]] - x0, v[f[:, 2]] - x0)
 
 
 def row_keys(faces: np.ndarray, n_vertices: int) -> np.ndarray:
@@ -139,8 +145,7 @@ def orient(v: np.ndarray, f: np.ndarray, *, components: bool = False):
     a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
     key = np.minimum(a, b) * len(v) + np.maximum(a, b)
     order = np.argsort(key, kind="stable")
-    _, start, count = np.unique(key[order], return_index=True, return_counts=True)
-    s1, s2 = order[start[count == 2]], order[start[count == 2] + 1]
+    s1, s2 = _twice(key[order], order)
     nbr = np.full(3 * nf, -1)
     nbr[s1], nbr[s2] = s2 // 3, s1 // 3
     same = np.zeros(3 * nf, dtype=bool)  # neighbour traverses the shared edge the same way: flip it
@@ -168,15 +173,25 @@ def orient(v: np.ndarray, f: np.ndarray, *, components: bool = False):
         n_comp += 1
 
     f = np.where(flip[:, None], f[:, ::-1], f)
-    tri = v[f] - v.mean(axis=0)
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     closed = np.bincount(comp, (nbr < 0).any(axis=1), n_comp) == 0
-    volume = np.bincount(comp, np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])), n_comp)
-    up = np.bincount(comp, cross[:, 2], n_comp)
-    area2 = np.bincount(comp, np.linalg.norm(cross, axis=1), n_comp)
+    centre, shut = v.mean(axis=0), closed[comp]  # a closed component's volume, an open one's lean decides
+    tri = v[f[shut]] - centre
+    volume = np.bincount(comp[shut], np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])), n_comp)
+    tri = v[f[~shut]] - centre
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    up = np.bincount(comp[~shut], cross[:, 2], n_comp)
+    area2 = np.bincount(comp[~shut], np.linalg.norm(cross, axis=1), n_comp)
     reverse = np.where(closed, volume < 0, up < -1e-6 * area2)
     f = np.where(reverse[comp][:, None], f[:, ::-1], f)
     return (f, comp) if components else f
+
+
+def _twice(sorted_keys: np.ndarray, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two positions (``order`` of the first, of the second) of each key that occurs exactly
+    twice in ``sorted_keys`` (``keys[order]``, stably sorted), in key order."""
+    same = sorted_keys[1:] == sorted_keys[:-1]
+    first = np.flatnonzero(same & np.insert(~same[:-1], 0, True) & np.append(~same[1:], True))
+    return order[first], order[first + 1]
 
 
 def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -206,8 +221,10 @@ def boundary_loops(f: np.ndarray, n_vertices: int) -> list[np.ndarray]:
     """Vertex indices of each boundary loop, chained along the face winding."""
     a, b = f.ravel().astype(np.int64), np.roll(f, -1, axis=1).ravel().astype(np.int64)
     key = np.minimum(a, b) * n_vertices + np.maximum(a, b)
-    _, inv, count = np.unique(key, return_inverse=True, return_counts=True)
-    edge = count[inv] == 1
+    order = np.argsort(key, kind="stable")
+    twin = key[order][1:] == key[order][:-1]  # sorted neighbours that are one edge
+    edge = np.zeros(len(key), dtype=bool)  # sides of one face only
+    edge[order] = ~(np.append(twin, False) | np.insert(twin, 0, False))
     start, end = a[edge].tolist(), b[edge].tolist()
     outgoing: dict[int, list[int]] = {}
     for i, s in enumerate(start):
@@ -253,8 +270,7 @@ def edge_table(faces: np.ndarray, n_vertices: int):
 
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(F, 3) unit face normals (right-hand rule on the winding)."""
-    tri = vertices[faces]
-    return unit(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
+    return unit(_face_cross(vertices, faces))
 
 
 def dihedrals(vertices: np.ndarray, faces: np.ndarray):
