@@ -33,7 +33,14 @@ def section(surface, point: np.ndarray, along: np.ndarray, up: np.ndarray) -> np
     """The section polyline (K, 3) of the plane through `point` spanned by the directions `along`
     and `up` (unit (3,) vectors, not parallel): the piece passing nearest `point`, oriented so that
     it runs along `along` there; a closed one cut open at its vertex farthest from `point`.
-    Raises ValueError where the plane misses the surface."""
+    Raises ValueError where the plane misses the surface. Computed once per surface and plane
+    (``Surface.derived``): the default base curves try each plane of a heading pair twice."""
+    key = f"section {point.tobytes().hex()} {along.tobytes().hex()} {up.tobytes().hex()}"
+    return surface.derived(key, lambda: _section(surface, point, along, up)).copy()
+
+
+def _section(surface, point: np.ndarray, along: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """:func:`section`, computed."""
     plane_normal = np.cross(along, up)
     plane_normal /= np.linalg.norm(plane_normal)
     segments = _mesh_plane(surface.mesh, plane_normal, point)

@@ -207,7 +207,8 @@ def _problem(core: Surface, vertices, faces, loops, widths, *, check_reach: bool
     if check_reach:
         outer = vertices[distinct(np.concatenate(loops))] if loops else np.zeros((0, 3))
         dist = np.stack(
-            [SegmentIndex(loop_segments(core.vertices[lp])).distance(outer) for lp in core.boundary_vertex_loops]
+            [SegmentIndex(loop_segments(core.vertices[lp]), device=core.device).distance(outer)
+             for lp in core.boundary_vertex_loops]
         )
         need = 0.9 * np.asarray(widths)[np.argmin(dist, axis=0)]
         if np.any(dist.min(axis=0) < need - 1e-9 * core.diagonal):
