@@ -325,3 +325,54 @@ def test_extension_is_made_once_per_margin_and_method():
     assert p.extended(2.0) is ext and p.extended(2) is ext and ext.extended(2.0) is ext
     assert p.extended(2.0, method="band") is not ext and p.extended(2.5) is not ext
     assert ext.wp_mesh() is p.extended(2.0).wp_mesh()  # its Warp mesh is built once too
+
+
+def _problem_by_counting(core, vertices, faces):
+    """The extension's first three checks as np.unique counts them (the reference for _problem)."""
+    f = faces.astype(np.int64)
+    a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
+    nv = len(vertices)
+    keys, counts = np.unique(np.minimum(a, b) * nv + np.maximum(a, b), return_counts=True)
+    if counts.max() > 2:
+        return "the extension makes non-manifold edges"
+    if len(np.unique(a * nv + b)) != len(a):
+        return "the extension is not wound consistently with the surface"
+    c = core.faces.astype(np.int64)
+    ca, cb = c.ravel(), np.roll(c, -1, axis=1).ravel()
+    core_keys, core_counts = np.unique(np.minimum(ca, cb) * nv + np.maximum(ca, cb), return_counts=True)
+    rim = core_keys[core_counts == 1]
+    if np.any(counts[np.searchsorted(keys, rim)] != 2):
+        return "part of the boundary is not extended"
+    return None
+
+
+def test_extension_checks_decide_as_counting_the_edges_does():
+    """An extension as made, with a face repeated, one turned over, some dropped at the rim, and
+    one vertex lifted into a fold: each check gives the verdict the edge counts give."""
+    from warpgrid.surface.extend import _problem, loop_widths
+    from warpgrid.surface.mesh import boundary_loops
+
+    core = roof()
+    ext = core.extended(3.0)
+    v, f, n = np.asarray(ext.vertices), np.asarray(ext.faces, dtype=np.int64), len(core.faces)
+    rim_faces = np.flatnonzero(np.isin(f[n:], np.concatenate(core.boundary_vertex_loops)).any(axis=1)) + n
+    lifted = v.copy()
+    lifted[f[-1, 0], 2] += 50.0
+    variants = {
+        "as made": (v, f),
+        "repeated": (v, np.concatenate([f, f[-1:]])),
+        "turned over": (v, np.concatenate([f[:-1], f[-1:, ::-1]])),
+        "dropped": (v, np.delete(f, rim_faces[::5], axis=0)),
+        "lifted": (lifted, f),
+    }
+    verdicts = {}
+    for name, (x, faces) in variants.items():
+        got = _problem(core, x, faces, boundary_loops(faces, len(x)), loop_widths(core, 3.0), check_reach=False)
+        want = _problem_by_counting(core, x, faces)
+        assert got == want or (want is None and name == "lifted"), name
+        verdicts[name] = got
+    assert verdicts["as made"] is None
+    assert verdicts["repeated"].endswith("non-manifold edges")
+    assert verdicts["turned over"].endswith("not wound consistently with the surface")
+    assert verdicts["dropped"] == "part of the boundary is not extended"
+    assert "folds" in verdicts["lifted"] or "creases" in verdicts["lifted"]

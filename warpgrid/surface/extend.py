@@ -30,6 +30,7 @@ from .mesh import (
     face_areas,
     orient,
     row_keys,
+    runs,
     vertex_normals,
 )
 
@@ -194,15 +195,16 @@ def _problem(core: Surface, vertices, faces, loops, widths, *, check_reach: bool
 
     ``loops`` are the boundary vertex loops of the extended mesh (vertices, faces)."""
     n_core, nv = len(core.faces), len(vertices)
-    key, directed, _ = edge_table(faces, nv)
-    keys, counts = np.unique(key, return_counts=True)
-    if counts.max() > 2:
+    edge, side_a, side_b, angle = dihedrals(vertices, faces)
+    if np.any(edge[1:] == edge[:-1]):  # a key twice: three sides on one edge
         return "the extension makes non-manifold edges"
-    if len(distinct(directed)) != len(directed):
+    if np.any(faces.ravel()[side_a] == faces.ravel()[side_b]):  # both sides run from the same vertex
         return "the extension is not wound consistently with the surface"
-    core_keys, core_counts = np.unique(edge_table(core.faces.astype(np.int64), nv)[0], return_counts=True)
-    rim = core_keys[core_counts == 1]
-    if np.any(counts[np.searchsorted(keys, rim)] != 2):
+    core_keys = np.sort(edge_table(core.faces.astype(np.int64), nv)[0])
+    start, length = runs(core_keys)
+    rim = core_keys[start[length == 1]]
+    across = np.isin(edge, rim)
+    if np.count_nonzero(across) != len(rim):  # a rim edge that is not between two faces
         return "part of the boundary is not extended"
     if check_reach:
         outer = vertices[distinct(np.concatenate(loops))] if loops else np.zeros((0, 3))
@@ -215,10 +217,9 @@ def _problem(core: Surface, vertices, faces, loops, widths, *, check_reach: bool
             return (
                 f"the extension reaches only {float((dist.min(axis=0) / need * 0.9).min()):.2f} of its width"
             )
-    edge, fa, fb, angle = dihedrals(vertices, faces)
+    fa, fb = side_a // 3, side_b // 3
     inside = (fa < n_core) & (fb < n_core)
     crease = max(math.radians(10.0), 2.0 * float(angle[inside].max(initial=0.0)))
-    across = np.isin(edge, rim)
     if angle[across].max(initial=0.0) > crease:
         return f"the extension creases at the boundary ({math.degrees(angle[across].max()):.1f} deg)"
     outside = (fa >= n_core) & (fb >= n_core)

@@ -32,6 +32,7 @@ __all__ = [
     "frozen",
     "orient",
     "row_keys",
+    "runs",
     "unique_edges",
     "vertex_curvature",
     "vertex_normals",
@@ -145,7 +146,8 @@ def orient(v: np.ndarray, f: np.ndarray, *, components: bool = False):
     a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
     key = np.minimum(a, b) * len(v) + np.maximum(a, b)
     order = np.argsort(key, kind="stable")
-    s1, s2 = _twice(key[order], order)
+    start, length = runs(key[order])
+    s1, s2 = order[start[length == 2]], order[start[length == 2] + 1]
     nbr = np.full(3 * nf, -1)
     nbr[s1], nbr[s2] = s2 // 3, s1 // 3
     same = np.zeros(3 * nf, dtype=bool)  # neighbour traverses the shared edge the same way: flip it
@@ -175,23 +177,15 @@ def orient(v: np.ndarray, f: np.ndarray, *, components: bool = False):
     f = np.where(flip[:, None], f[:, ::-1], f)
     closed = np.bincount(comp, (nbr < 0).any(axis=1), n_comp) == 0
     centre, shut = v.mean(axis=0), closed[comp]  # a closed component's volume, an open one's lean decides
-    tri = v[f[shut]] - centre
-    volume = np.bincount(comp[shut], np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])), n_comp)
-    tri = v[f[~shut]] - centre
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    x = [v[f[shut, k]] - centre for k in range(3)]
+    volume = np.bincount(comp[shut], np.einsum("ij,ij->i", x[0], np.cross(x[1], x[2])), n_comp)
+    x = [v[f[~shut, k]] - centre for k in range(3)]
+    cross = np.cross(x[1] - x[0], x[2] - x[0])
     up = np.bincount(comp[~shut], cross[:, 2], n_comp)
     area2 = np.bincount(comp[~shut], np.linalg.norm(cross, axis=1), n_comp)
     reverse = np.where(closed, volume < 0, up < -1e-6 * area2)
     f = np.where(reverse[comp][:, None], f[:, ::-1], f)
     return (f, comp) if components else f
-
-
-def _twice(sorted_keys: np.ndarray, order: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The two positions (``order`` of the first, of the second) of each key that occurs exactly
-    twice in ``sorted_keys`` (``keys[order]``, stably sorted), in key order."""
-    same = sorted_keys[1:] == sorted_keys[:-1]
-    first = np.flatnonzero(same & np.insert(~same[:-1], 0, True) & np.append(~same[1:], True))
-    return order[first], order[first + 1]
 
 
 def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -222,9 +216,9 @@ def boundary_loops(f: np.ndarray, n_vertices: int) -> list[np.ndarray]:
     a, b = f.ravel().astype(np.int64), np.roll(f, -1, axis=1).ravel().astype(np.int64)
     key = np.minimum(a, b) * n_vertices + np.maximum(a, b)
     order = np.argsort(key, kind="stable")
-    twin = key[order][1:] == key[order][:-1]  # sorted neighbours that are one edge
+    start, length = runs(key[order])
     edge = np.zeros(len(key), dtype=bool)  # sides of one face only
-    edge[order] = ~(np.append(twin, False) | np.insert(twin, 0, False))
+    edge[order[start[length == 1]]] = True
     start, end = a[edge].tolist(), b[edge].tolist()
     outgoing: dict[int, list[int]] = {}
     for i, s in enumerate(start):
@@ -257,6 +251,13 @@ def barycentric(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return bary / bary.sum(axis=1, keepdims=True)
 
 
+def runs(sorted_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(start (R,), length (R,)) of each run of equal values in the sorted array ``sorted_keys``: what
+    ``np.unique(sorted_keys, return_index=True, return_counts=True)`` gives, without its sort."""
+    start = np.flatnonzero(np.concatenate([[True], sorted_keys[1:] != sorted_keys[:-1]]))
+    return start, np.diff(np.append(start, len(sorted_keys)))
+
+
 def edge_table(faces: np.ndarray, n_vertices: int):
     """Undirected edge key, directed key and face of every face side."""
     faces = np.asarray(faces, dtype=np.int64)
@@ -274,15 +275,17 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def dihedrals(vertices: np.ndarray, faces: np.ndarray):
-    """Interior edges: their undirected keys, both faces and the angle between the face normals [rad]."""
-    key, _, face = edge_table(faces, len(vertices))
-    order = np.argsort(key, kind="stable")
-    key, face = key[order], face[order]
-    pair = np.flatnonzero(key[1:] == key[:-1])  # edges of two faces (callers check there are no more)
-    fa, fb = face[pair], face[pair + 1]
+    """Interior edges: their undirected keys (sorted), the two face sides on each (side s is side
+    s % 3 of face s // 3, as ``edge_table`` numbers them) and the angle between the face normals
+    [rad]. An edge of three or more faces gives a pair per two of them in a row (repeating its key)."""
+    key = edge_table(faces, len(vertices))[0]
+    side = np.argsort(key, kind="stable")
+    key = key[side]
+    pair = np.flatnonzero(key[1:] == key[:-1])
+    sa, sb = side[pair], side[pair + 1]
     normals = face_normals(vertices, faces)
-    cos = np.clip(np.einsum("ij,ij->i", normals[fa], normals[fb]), -1.0, 1.0)
-    return key[pair], fa, fb, np.arccos(cos)
+    cos = np.clip(np.einsum("ij,ij->i", normals[sa // 3], normals[sb // 3]), -1.0, 1.0)
+    return key[pair], sa, sb, np.arccos(cos)
 
 
 def vertex_curvature(x: np.ndarray, n: np.ndarray, faces: np.ndarray, loops: list[np.ndarray]) -> np.ndarray:
