@@ -253,9 +253,8 @@ class SegmentIndex:
         if not len(self.segments) or len(p) * len(self.segments) <= _BRUTE_PAIRS:
             return _scan(p, self.segments, None, False)[0]
         dist = np.empty(len(p))
-        rows, start, d2, _, _ = self._candidates(p)
+        rows, rest, start, d2, _, _ = self._candidates(p)
         dist[rows] = np.sqrt(np.minimum.reduceat(d2, start))
-        rest = np.setdiff1d(np.arange(len(p)), rows, assume_unique=True)
         dist[rest] = _scan(p[rest], self.segments, None, False)[0]
         return dist
 
@@ -267,12 +266,11 @@ class SegmentIndex:
         if not len(self.segments) or len(p) * len(self.segments) <= _BRUTE_PAIRS:
             return _scan(p, self.segments, None, True)
         dist, index, param = np.empty(len(p)), np.empty(len(p), dtype=np.int64), np.empty(len(p))
-        rows, start, d2, k, t = self._candidates(p)
-        low = np.minimum.reduceat(d2, start)
-        at_low = np.flatnonzero(d2 == np.repeat(low, np.diff(np.append(start, len(d2)))))
-        first = at_low[np.unique(np.searchsorted(start, at_low, side="right") - 1, return_index=True)[1]]
+        rows, rest, start, d2, k, t = self._candidates(p)
+        row = np.repeat(np.arange(len(rows)), np.diff(np.append(start, len(d2))))  # of each pair
+        at_low = np.flatnonzero(d2 == np.minimum.reduceat(d2, start)[row])
+        first = at_low[np.concatenate([[True], row[at_low[1:]] != row[at_low[:-1]]])]  # a row's lowest segment
         dist[rows], index[rows], param[rows] = np.sqrt(d2[first]), k[first], t[first]
-        rest = np.setdiff1d(np.arange(len(p)), rows, assume_unique=True)
         dist[rest], index[rest], param[rest] = _scan(p[rest], self.segments, None, True)
         return dist, index, param
 
@@ -280,8 +278,8 @@ class SegmentIndex:
 
     def _candidates(self, points: np.ndarray):
         """The kernel's candidates, measured exactly: (rows (R,) the points that have at most
-        :data:`_CANDIDATES` of them, start (R,) of each row's pairs, and per pair (sorted by row,
-        then segment) the squared distance, segment and parameter)."""
+        :data:`_CANDIDATES` of them, rest the other points, start (R,) of each row's pairs, and per
+        pair (sorted by row, then segment) the squared distance, segment and parameter)."""
         a, ab, inv_ab2, centre, radius, size = self._device_arrays()
         margin = 1e-9 * (1.0 + self._extent + float(np.abs(points).max()))  # far above float64 rounding
         count = wp.zeros(len(points), dtype=wp.int32, device=self.device)
@@ -293,12 +291,13 @@ class SegmentIndex:
             outputs=[count, found],
         )
         count, found = count.numpy(), found.numpy()
-        rows = np.flatnonzero((count > 0) & (count <= _CANDIDATES))
+        kept = (count > 0) & (count <= _CANDIDATES)
+        rows, rest = np.flatnonzero(kept), np.flatnonzero(~kept)
         per = count[rows]
         row, slot = np.nonzero(np.arange(_CANDIDATES) < per[:, None])
         i, k = rows[row], found[rows[row], slot].astype(np.int64)
         d2, t = self._pairs(points, i, k)
-        return rows, np.cumsum(per) - per, d2, k, t
+        return rows, rest, np.cumsum(per) - per, d2, k, t
 
     def _device_arrays(self):
         """The segments and their groups' bounding balls on the device, made once: groups of about
