@@ -139,3 +139,9 @@ def test_segment_index_equals_brute_force_bit_for_bit(device):
         np.testing.assert_array_equal(index.distance(points), ref[0])
         for got, want in zip(index.nearest(points), ref, strict=True):
             np.testing.assert_array_equal(got, want)
+    flat = loop_segments(np.stack([3.0 * np.cos(theta), 3.0 * np.sin(theta), np.zeros_like(theta)], axis=1))
+    centre = np.zeros((100, 3))  # every point ties with every segment: all left to the host
+    index = SegmentIndex(flat, device=device)
+    np.testing.assert_array_equal(index.distance(centre), segment_distance(centre, flat))
+    for got, want in zip(index.nearest(centre), nearest_on_segments(centre, flat), strict=True):
+        np.testing.assert_array_equal(got, want)

@@ -269,7 +269,7 @@ class SegmentIndex:
         rows, rest, start, d2, k, t = self._candidates(p)
         row = np.repeat(np.arange(len(rows)), np.diff(np.append(start, len(d2))))  # of each pair
         at_low = np.flatnonzero(d2 == np.minimum.reduceat(d2, start)[row])
-        first = at_low[np.concatenate([[True], row[at_low[1:]] != row[at_low[:-1]]])]  # a row's lowest segment
+        first = at_low[np.flatnonzero(np.diff(row[at_low], prepend=-1))]  # each row's lowest segment
         dist[rows], index[rows], param[rows] = np.sqrt(d2[first]), k[first], t[first]
         dist[rest], index[rest], param[rest] = _scan(p[rest], self.segments, None, True)
         return dist, index, param
