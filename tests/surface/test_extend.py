@@ -376,3 +376,30 @@ def test_extension_checks_decide_as_counting_the_edges_does():
     assert verdicts["turned over"].endswith("not wound consistently with the surface")
     assert verdicts["dropped"] == "part of the boundary is not extended"
     assert "folds" in verdicts["lifted"] or "creases" in verdicts["lifted"]
+
+
+@pytest.mark.parametrize("name", ["roof", "oculus", "random_surface", "sphere_patch"])
+def test_attach_winds_the_extension_as_orienting_the_whole_mesh_does(name):
+    """attach orients only the core faces at the extension's vertices with it: the windings are
+    those of orienting every face and turning each component to match the core, bit for bit."""
+    from warpgrid.scenes import builders
+
+    from warpgrid.surface.band import mesh_band
+    from warpgrid.surface.domain import domain_extension
+    from warpgrid.surface.extend import attach, loop_widths
+    from warpgrid.surface.mesh import orient
+
+    core = sphere_patch() if name == "sphere_patch" else getattr(builders, name)()
+    widths = loop_widths(core, 2.0)
+    parts = [mesh_band(core, widths)] + ([domain_extension(core, core.generator, widths)] if core.generator else [])
+    for points, faces in parts:
+        vertices, attached = attach(core, points, faces)
+        n = len(core.faces)
+        scrambled = attached.copy()
+        scrambled[n::3] = scrambled[n::3, ::-1]
+        whole, comp = orient(vertices, scrambled, components=True)  # every face, as attach once did
+        turn = np.zeros(comp.max() + 1, dtype=bool)
+        turn[comp[:n][np.any(whole[:n] != core.faces, axis=1)]] = True
+        whole = np.where(turn[comp][:, None], whole[:, ::-1], whole)
+        np.testing.assert_array_equal(attached[n:], whole[n:])
+        np.testing.assert_array_equal(attached[:n], core.faces)

@@ -154,8 +154,12 @@ def attach(core: Surface, points: np.ndarray, faces: np.ndarray):
     and coincident points merged; degenerate and duplicate faces are
     dropped, unused points removed. The core's vertices and faces come
     first and unchanged; the extension is wound consistently with them.
+
+    Only the core faces at extension vertices (the ring) take part in the winding: on an
+    orientable mesh the extension's winding is what orienting the whole mesh gives, at the cost
+    of the band, not the core.
     """
-    base, n_core = len(core.vertices), len(core.faces)
+    base = len(core.vertices)
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     if len(core.boundary_vertex_loops):
@@ -170,24 +174,26 @@ def attach(core: Surface, points: np.ndarray, faces: np.ndarray):
     keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])
     keep &= face_areas(every, f) > AREA_REL * core.diagonal**2
     f = f[keep]
-    keys = row_keys(np.concatenate([core.faces.astype(np.int64), f]), len(every))
+    # the core faces at the extension's vertices: the only ones it can repeat or be wound against
+    touched = np.zeros(len(every), dtype=bool)
+    touched[f] = True
+    ring = core.faces[touched[core.faces].any(axis=1)].astype(np.int64)
+    keys = row_keys(np.concatenate([ring, f]), len(every))
     _, first = np.unique(keys, return_index=True)
     fresh = np.zeros(len(keys), dtype=bool)
     fresh[first] = True
-    f = f[fresh[n_core:]]
+    f = f[fresh[len(ring) :]]
     used = distinct(f[f >= base])
     lookup = np.full(len(every), -1, dtype=np.int64)
     lookup[:base] = np.arange(base)
     lookup[used] = base + np.arange(len(used))
     vertices = np.concatenate([core.vertices, every[used]])
-    all_faces = np.concatenate([core.faces.astype(np.int64), lookup[f]])
-    oriented, comp = orient(vertices, all_faces, components=True)
-    flipped = np.any(oriented[:n_core] != core.faces, axis=1)
+    oriented, comp = orient(vertices, np.concatenate([ring, lookup[f]]), components=True)
+    flipped = np.any(oriented[: len(ring)] != ring, axis=1)
     flip_comp = np.zeros(comp.max() + 1, dtype=bool)
-    flip_comp[comp[:n_core][flipped]] = True
+    flip_comp[comp[: len(ring)][flipped]] = True
     oriented = np.where(flip_comp[comp][:, None], oriented[:, ::-1], oriented)
-    oriented[:n_core] = core.faces  # unchanged, whatever the extension does
-    return vertices, oriented
+    return vertices, np.concatenate([core.faces.astype(np.int64), oriented[len(ring) :]])
 
 
 def _problem(core: Surface, vertices, faces, loops, widths, *, check_reach: bool) -> str | None:
