@@ -403,3 +403,13 @@ def test_attach_winds_the_extension_as_orienting_the_whole_mesh_does(name):
         whole = np.where(turn[comp][:, None], whole[:, ::-1], whole)
         np.testing.assert_array_equal(attached[n:], whole[n:])
         np.testing.assert_array_equal(attached[:n], core.faces)
+
+
+def test_extension_normals_are_those_of_its_whole_mesh(case):
+    """Measured only where the extension touches, the rest taken from the core: bit for bit what
+    vertex_normals gives for the whole extended mesh."""
+    from warpgrid.surface.mesh import vertex_normals
+
+    _, core, ext, _, _, _ = case
+    np.testing.assert_array_equal(ext.vertex_normals, vertex_normals(ext.vertices, ext.faces.astype(np.int64)))
+    assert ext.vertex_normals.shape == (len(ext.vertices), 3) and len(ext.vertices) > len(core.vertices)

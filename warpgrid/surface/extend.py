@@ -238,7 +238,7 @@ def _finish(core: Surface, vertices, faces, name: str, margin: float, method: st
     """The extension as a surface of the core's class, frame and device, holes capped as ``holes``
     says (:func:`caps_hole`); ``loops`` are the boundary vertex loops of (vertices, faces)."""
     vertices, faces = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
-    normals = vertex_normals(vertices, faces)
+    normals = _vertex_normals(core, vertices, faces)
     capped = _cap_holes(vertices, faces, normals, loops, holes)
     if capped is not None:  # the mesh changed: the surface measures it afresh
         vertices, faces = capped
@@ -253,6 +253,18 @@ def _finish(core: Surface, vertices, faces, name: str, margin: float, method: st
         vertex_normals=normals,
         boundary_vertex_loops=loops,
     )
+
+
+def _vertex_normals(core: Surface, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``vertex_normals(vertices, faces)`` of the core (first, unchanged) with its extension,
+    measured only at the vertices the extension's faces touch: at the others the sums run over the
+    same core faces in the same order, so they are the core's own normals, bit for bit."""
+    touched = np.zeros(len(vertices), dtype=bool)
+    touched[faces[len(core.faces) :]] = True
+    normals = np.zeros((len(vertices), 3))
+    normals[: len(core.vertices)] = core.vertex_normals
+    normals[touched] = vertex_normals(vertices, faces[touched[faces].any(axis=1)])[touched]
+    return normals
 
 
 def _cap_holes(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, loops, holes: str) -> tuple | None:
