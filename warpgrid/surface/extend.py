@@ -30,6 +30,7 @@ from .mesh import (
     face_areas,
     orient,
     row_keys,
+    runs,
     vertex_normals,
 )
 
@@ -153,8 +154,12 @@ def attach(core: Surface, points: np.ndarray, faces: np.ndarray):
     and coincident points merged; degenerate and duplicate faces are
     dropped, unused points removed. The core's vertices and faces come
     first and unchanged; the extension is wound consistently with them.
+
+    Only the core faces at extension vertices (the ring) take part in the winding: on an
+    orientable mesh the extension's winding is what orienting the whole mesh gives, at the cost
+    of the band, not the core.
     """
-    base, n_core = len(core.vertices), len(core.faces)
+    base = len(core.vertices)
     points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     if len(core.boundary_vertex_loops):
@@ -169,24 +174,26 @@ def attach(core: Surface, points: np.ndarray, faces: np.ndarray):
     keep = (f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 2] != f[:, 0])
     keep &= face_areas(every, f) > AREA_REL * core.diagonal**2
     f = f[keep]
-    keys = row_keys(np.concatenate([core.faces.astype(np.int64), f]), len(every))
+    # the core faces at the extension's vertices: the only ones it can repeat or be wound against
+    touched = np.zeros(len(every), dtype=bool)
+    touched[f] = True
+    ring = core.faces[touched[core.faces].any(axis=1)].astype(np.int64)
+    keys = row_keys(np.concatenate([ring, f]), len(every))
     _, first = np.unique(keys, return_index=True)
     fresh = np.zeros(len(keys), dtype=bool)
     fresh[first] = True
-    f = f[fresh[n_core:]]
+    f = f[fresh[len(ring) :]]
     used = distinct(f[f >= base])
     lookup = np.full(len(every), -1, dtype=np.int64)
     lookup[:base] = np.arange(base)
     lookup[used] = base + np.arange(len(used))
     vertices = np.concatenate([core.vertices, every[used]])
-    all_faces = np.concatenate([core.faces.astype(np.int64), lookup[f]])
-    oriented, comp = orient(vertices, all_faces, components=True)
-    flipped = np.any(oriented[:n_core] != core.faces, axis=1)
+    oriented, comp = orient(vertices, np.concatenate([ring, lookup[f]]), components=True)
+    flipped = np.any(oriented[: len(ring)] != ring, axis=1)
     flip_comp = np.zeros(comp.max() + 1, dtype=bool)
-    flip_comp[comp[:n_core][flipped]] = True
+    flip_comp[comp[: len(ring)][flipped]] = True
     oriented = np.where(flip_comp[comp][:, None], oriented[:, ::-1], oriented)
-    oriented[:n_core] = core.faces  # unchanged, whatever the extension does
-    return vertices, oriented
+    return vertices, np.concatenate([core.faces.astype(np.int64), oriented[len(ring) :]])
 
 
 def _problem(core: Surface, vertices, faces, loops, widths, *, check_reach: bool) -> str | None:
@@ -194,30 +201,31 @@ def _problem(core: Surface, vertices, faces, loops, widths, *, check_reach: bool
 
     ``loops`` are the boundary vertex loops of the extended mesh (vertices, faces)."""
     n_core, nv = len(core.faces), len(vertices)
-    key, directed, _ = edge_table(faces, nv)
-    keys, counts = np.unique(key, return_counts=True)
-    if counts.max() > 2:
+    edge, side_a, side_b, angle = dihedrals(vertices, faces)
+    if np.any(edge[1:] == edge[:-1]):  # a key twice: three sides on one edge
         return "the extension makes non-manifold edges"
-    if len(distinct(directed)) != len(directed):
+    if np.any(faces.ravel()[side_a] == faces.ravel()[side_b]):  # both sides run from the same vertex
         return "the extension is not wound consistently with the surface"
-    core_keys, core_counts = np.unique(edge_table(core.faces.astype(np.int64), nv)[0], return_counts=True)
-    rim = core_keys[core_counts == 1]
-    if np.any(counts[np.searchsorted(keys, rim)] != 2):
+    core_keys = np.sort(edge_table(core.faces.astype(np.int64), nv)[0])
+    start, length = runs(core_keys)
+    rim = core_keys[start[length == 1]]
+    across = np.isin(edge, rim)
+    if np.count_nonzero(across) != len(rim):  # a rim edge that is not between two faces
         return "part of the boundary is not extended"
     if check_reach:
         outer = vertices[distinct(np.concatenate(loops))] if loops else np.zeros((0, 3))
         dist = np.stack(
-            [SegmentIndex(loop_segments(core.vertices[lp])).distance(outer) for lp in core.boundary_vertex_loops]
+            [SegmentIndex(loop_segments(core.vertices[lp]), device=core.device).distance(outer)
+             for lp in core.boundary_vertex_loops]
         )
         need = 0.9 * np.asarray(widths)[np.argmin(dist, axis=0)]
         if np.any(dist.min(axis=0) < need - 1e-9 * core.diagonal):
             return (
                 f"the extension reaches only {float((dist.min(axis=0) / need * 0.9).min()):.2f} of its width"
             )
-    edge, fa, fb, angle = dihedrals(vertices, faces)
+    fa, fb = side_a // 3, side_b // 3
     inside = (fa < n_core) & (fb < n_core)
     crease = max(math.radians(10.0), 2.0 * float(angle[inside].max(initial=0.0)))
-    across = np.isin(edge, rim)
     if angle[across].max(initial=0.0) > crease:
         return f"the extension creases at the boundary ({math.degrees(angle[across].max()):.1f} deg)"
     outside = (fa >= n_core) & (fb >= n_core)
@@ -230,7 +238,7 @@ def _finish(core: Surface, vertices, faces, name: str, margin: float, method: st
     """The extension as a surface of the core's class, frame and device, holes capped as ``holes``
     says (:func:`caps_hole`); ``loops`` are the boundary vertex loops of (vertices, faces)."""
     vertices, faces = np.asarray(vertices, dtype=np.float64), np.asarray(faces, dtype=np.int64)
-    normals = vertex_normals(vertices, faces)
+    normals = _vertex_normals(core, vertices, faces)
     capped = _cap_holes(vertices, faces, normals, loops, holes)
     if capped is not None:  # the mesh changed: the surface measures it afresh
         vertices, faces = capped
@@ -245,6 +253,18 @@ def _finish(core: Surface, vertices, faces, name: str, margin: float, method: st
         vertex_normals=normals,
         boundary_vertex_loops=loops,
     )
+
+
+def _vertex_normals(core: Surface, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """``vertex_normals(vertices, faces)`` of the core (first, unchanged) with its extension,
+    measured only at the vertices the extension's faces touch: at the others the sums run over the
+    same core faces in the same order, so they are the core's own normals, bit for bit."""
+    touched = np.zeros(len(vertices), dtype=bool)
+    touched[faces[len(core.faces) :]] = True
+    normals = np.zeros((len(vertices), 3))
+    normals[: len(core.vertices)] = core.vertex_normals
+    normals[touched] = vertex_normals(vertices, faces[touched[faces].any(axis=1)])[touched]
+    return normals
 
 
 def _cap_holes(vertices: np.ndarray, faces: np.ndarray, normals: np.ndarray, loops, holes: str) -> tuple | None:

@@ -32,6 +32,7 @@ __all__ = [
     "frozen",
     "orient",
     "row_keys",
+    "runs",
     "unique_edges",
     "vertex_curvature",
     "vertex_normals",
@@ -92,8 +93,14 @@ def clean_oriented(vertices, faces) -> tuple[np.ndarray, np.ndarray]:
 
 def face_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     """(F,) triangle areas [m^2]."""
-    tri = v[f]
-    return 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    return 0.5 * np.linalg.norm(_face_cross(v, f), axis=1)
+
+
+def _face_cross(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(F, 3) ``(x1 - x0) x (x2 - x0)`` of each face (twice its vector area), from one gather per
+    corner (contiguous rows, cheaper than slicing ``v[f]``)."""
+    x0 = v[f[:, 0]]
+    return np.cross(v[f[:, 1]] - x0, v[f[:, 2]] - x0)
 
 
 def row_keys(faces: np.ndarray, n_vertices: int) -> np.ndarray:
@@ -139,8 +146,8 @@ def orient(v: np.ndarray, f: np.ndarray, *, components: bool = False):
     a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
     key = np.minimum(a, b) * len(v) + np.maximum(a, b)
     order = np.argsort(key, kind="stable")
-    _, start, count = np.unique(key[order], return_index=True, return_counts=True)
-    s1, s2 = order[start[count == 2]], order[start[count == 2] + 1]
+    start, length = runs(key[order])
+    s1, s2 = order[start[length == 2]], order[start[length == 2] + 1]
     nbr = np.full(3 * nf, -1)
     nbr[s1], nbr[s2] = s2 // 3, s1 // 3
     same = np.zeros(3 * nf, dtype=bool)  # neighbour traverses the shared edge the same way: flip it
@@ -168,26 +175,35 @@ def orient(v: np.ndarray, f: np.ndarray, *, components: bool = False):
         n_comp += 1
 
     f = np.where(flip[:, None], f[:, ::-1], f)
-    tri = v[f] - v.mean(axis=0)
-    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
     closed = np.bincount(comp, (nbr < 0).any(axis=1), n_comp) == 0
-    volume = np.bincount(comp, np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])), n_comp)
-    up = np.bincount(comp, cross[:, 2], n_comp)
-    area2 = np.bincount(comp, np.linalg.norm(cross, axis=1), n_comp)
+    centre, shut = v.mean(axis=0), closed[comp]  # a closed component's volume, an open one's lean decides
+    x = [v[f[shut, k]] - centre for k in range(3)]
+    volume = np.bincount(comp[shut], np.einsum("ij,ij->i", x[0], np.cross(x[1], x[2])), n_comp)
+    x = [v[f[~shut, k]] - centre for k in range(3)]
+    cross = np.cross(x[1] - x[0], x[2] - x[0])
+    up = np.bincount(comp[~shut], cross[:, 2], n_comp)
+    area2 = np.bincount(comp[~shut], np.linalg.norm(cross, axis=1), n_comp)
     reverse = np.where(closed, volume < 0, up < -1e-6 * area2)
     f = np.where(reverse[comp][:, None], f[:, ::-1], f)
     return (f, comp) if components else f
 
 
 def vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    """(V, 3) unit angle-weighted vertex normals; zero for a vertex no face uses."""
-    tri = v[f]
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+    """(V, 3) unit angle-weighted vertex normals; zero for a vertex no face uses.
+
+    Each face's sides ``d[k] = x[k + 1] - x[k]`` are formed once: corner k's edges are ``d[k]``
+    and ``-d[k - 1]``, and negating is exact, so the angles and normals are those of the corner
+    edges formed one by one."""
+    x = [v[f[:, k]] for k in range(3)]
+    d = [x[1] - x[0], x[2] - x[1], x[0] - x[2]]
     acc = np.zeros((len(v), 3))
+    fn = None
     for k in range(3):
-        e1, e2 = tri[:, (k + 1) % 3] - tri[:, k], tri[:, (k + 2) % 3] - tri[:, k]
-        angle = np.arctan2(np.linalg.norm(np.cross(e1, e2), axis=1), np.einsum("ij,ij->i", e1, e2))
+        cross = np.cross(d[k], d[k - 1])  # minus the cross product of corner k's edges
+        if fn is None:  # corner 0's: (x1 - x0) x (x2 - x0)
+            fn = -cross
+            fn /= np.linalg.norm(fn, axis=1, keepdims=True)
+        angle = np.arctan2(np.linalg.norm(cross, axis=1), -np.einsum("ij,ij->i", d[k], d[k - 1]))
         for c in range(3):
             acc[:, c] += np.bincount(f[:, k], angle * fn[:, c], len(v))
     norm = np.linalg.norm(acc, axis=1, keepdims=True)
@@ -199,8 +215,10 @@ def boundary_loops(f: np.ndarray, n_vertices: int) -> list[np.ndarray]:
     """Vertex indices of each boundary loop, chained along the face winding."""
     a, b = f.ravel().astype(np.int64), np.roll(f, -1, axis=1).ravel().astype(np.int64)
     key = np.minimum(a, b) * n_vertices + np.maximum(a, b)
-    _, inv, count = np.unique(key, return_inverse=True, return_counts=True)
-    edge = count[inv] == 1
+    order = np.argsort(key, kind="stable")
+    start, length = runs(key[order])
+    edge = np.zeros(len(key), dtype=bool)  # sides of one face only
+    edge[order[start[length == 1]]] = True
     start, end = a[edge].tolist(), b[edge].tolist()
     outgoing: dict[int, list[int]] = {}
     for i, s in enumerate(start):
@@ -233,6 +251,13 @@ def barycentric(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
     return bary / bary.sum(axis=1, keepdims=True)
 
 
+def runs(sorted_keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(start (R,), length (R,)) of each run of equal values in the sorted array ``sorted_keys``: what
+    ``np.unique(sorted_keys, return_index=True, return_counts=True)`` gives, without its sort."""
+    start = np.flatnonzero(np.concatenate([[True], sorted_keys[1:] != sorted_keys[:-1]]))
+    return start, np.diff(np.append(start, len(sorted_keys)))
+
+
 def edge_table(faces: np.ndarray, n_vertices: int):
     """Undirected edge key, directed key and face of every face side."""
     faces = np.asarray(faces, dtype=np.int64)
@@ -246,20 +271,21 @@ def edge_table(faces: np.ndarray, n_vertices: int):
 
 def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(F, 3) unit face normals (right-hand rule on the winding)."""
-    tri = vertices[faces]
-    return unit(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
+    return unit(_face_cross(vertices, faces))
 
 
 def dihedrals(vertices: np.ndarray, faces: np.ndarray):
-    """Interior edges: their undirected keys, both faces and the angle between the face normals [rad]."""
-    key, _, face = edge_table(faces, len(vertices))
-    order = np.argsort(key, kind="stable")
-    key, face = key[order], face[order]
-    pair = np.flatnonzero(key[1:] == key[:-1])  # edges of two faces (callers check there are no more)
-    fa, fb = face[pair], face[pair + 1]
+    """Interior edges: their undirected keys (sorted), the two face sides on each (side s is side
+    s % 3 of face s // 3, as ``edge_table`` numbers them) and the angle between the face normals
+    [rad]. An edge of three or more faces gives a pair per two of them in a row (repeating its key)."""
+    key = edge_table(faces, len(vertices))[0]
+    side = np.argsort(key, kind="stable")
+    key = key[side]
+    pair = np.flatnonzero(key[1:] == key[:-1])
+    sa, sb = side[pair], side[pair + 1]
     normals = face_normals(vertices, faces)
-    cos = np.clip(np.einsum("ij,ij->i", normals[fa], normals[fb]), -1.0, 1.0)
-    return key[pair], fa, fb, np.arccos(cos)
+    cos = np.clip(np.einsum("ij,ij->i", normals[sa // 3], normals[sb // 3]), -1.0, 1.0)
+    return key[pair], sa, sb, np.arccos(cos)
 
 
 def vertex_curvature(x: np.ndarray, n: np.ndarray, faces: np.ndarray, loops: list[np.ndarray]) -> np.ndarray:
