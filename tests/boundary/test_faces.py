@@ -30,15 +30,20 @@ def test_triangulate_ids_gives_node_ids_or_none():
 
 def test_triangulations_remember_their_answers(monkeypatch):
     calls = []
-    real = faces.triangulate_ids
-    monkeypatch.setattr(faces, "triangulate_ids", lambda *a, **k: calls.append(a[0]) or real(*a, **k))
+    real = faces.triangulate
+    monkeypatch.setattr(faces, "triangulate", lambda xy, **k: calls.append(len(xy)) or real(xy, **k))
     memo = Triangulations(1e-10)
     pos = POS.copy()
-    assert memo([0, 1, 2, 3], pos, UP) == real([0, 1, 2, 3], pos, UP, 1e-10)
-    assert memo([0, 1, 2, 3], pos, UP) == [(0, 1, 3), (1, 2, 3)] and len(calls) == 1
+    square = [0, 1, 2, 3]
+    assert memo.area(square, pos, UP) == project(square, pos, UP)[1] and not calls  # no triangles asked
+    assert memo(square, pos, UP) == triangulate_ids(square, pos, UP, 1e-10) == [(0, 1, 3), (1, 2, 3)]
+    assert memo(square, pos, UP) == [(0, 1, 3), (1, 2, 3)] and len(calls) == 2  # once by memo, once plainly
+    record = memo.polygon(square, pos, UP)
+    assert memo.triangles(record, square) is memo(square, pos, UP) and len(calls) == 2
     pos[2] = [1.0, 2.0, 0.0]  # a node moved: asked again
-    memo([0, 1, 2, 3], pos, UP)
-    assert len(calls) == 2
+    assert memo(square, pos, UP) == triangulate_ids(square, pos, UP, 1e-10)
+    assert len(calls) == 4
+    assert memo([3, 2, 1, 0], pos, UP) is None and memo([0, 1, 1, 2], pos, UP) is None  # as triangulate_ids
 
 
 def test_splice_two_faces_across_their_common_side():

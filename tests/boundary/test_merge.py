@@ -1,10 +1,15 @@
 """trim()'s merging: boundary nodes closer than merge R to a neighbour are contracted."""
 
+import copy
+
 import numpy as np
 from boundary_cases import R, check_trimmed, surface_named
 from lattices import quad_lattice, tri_lattice
 
+import warpgrid.boundary.trimming as trimming
 from warpgrid.boundary import trim
+from warpgrid.boundary.faces import dedupe, is_thin, project, sliver_chord, split_pinched, triangulate_ids
+from warpgrid.boundary.merge import MAX_ROUNDS, Merge
 
 
 def test_merge_zero_keeps_short_rods_and_merge_removes_them():
@@ -43,3 +48,99 @@ def test_concave_corner():
     out = trim(grid, surface)
     assert out.meta["trim"]["removed_rods"] >= 1
     check_trimmed(out, grid, surface)
+
+
+class _PlainMerge(Merge):
+    """The merge done plainly, pair by pair: each survivor and target found on its own at its
+    contraction, and every affected polygon's triangulability before the merge asked for."""
+
+    def run(self):
+        self.tried = 0
+        for _ in range(MAX_ROUNDS):
+            touched, changed = set(), False
+            self.refused.clear()
+            for _, u, v in self.candidates():
+                if u in touched or v in touched or (min(u, v), max(u, v)) in self.refused:
+                    continue
+                self.tried += 1
+                if not self.contract(*self._survivor(u, v)):
+                    self.refused.add((min(u, v), max(u, v)))
+                    continue
+                touched.update((u, v))
+                self.merged += 1
+                changed = True
+            if not changed:
+                break
+
+    def _survivor(self, u, v):
+        orig, corner, bnd, pos = self.nodes.orig, self.nodes.is_corner, self.nodes.bnd, self.nodes.pos
+        s, o = (u, v) if (orig[u], corner[u], -u) >= (orig[v], corner[v], -v) else (v, u)
+        if corner[s] or corner[o]:
+            return s, o, pos[s] if corner[s] else pos[o]
+        if bnd[s] and bnd[o]:
+            return s, o, self.loops.nearest(0.5 * (pos[s] + pos[o]))[3][0]
+        return s, o, pos[s] if bnd[s] else pos[o]
+
+    def contract(self, s, o, target):
+        pos, bnd, polys = self.nodes.pos, self.nodes.bnd, self.faces.polys
+        old = pos[s].copy()
+        affected = sorted(p for p in self.incident[s] | self.incident[o] if self.alive[p])
+        before = {p: triangulate_ids(polys[p], pos, self.ref_normal(p), self.tol_area) is not None for p in affected}
+        pos[s] = target
+        self.union.attach(o, s)
+        self.node_rods[s] += self.node_rods[o]
+        new_polys = {p: split_pinched(dedupe([s if w == o else w for w in polys[p]]), s) for p in affected}
+        dissolved = self._judge(affected, s, bool(bnd[s] or bnd[o]), before, new_polys)
+        if dissolved is None:
+            pos[s] = old
+            self.union.detach(o)
+            del self.node_rods[s][len(self.node_rods[s]) - len(self.node_rods[o]) :]
+            return False
+        self._commit(s, o, new_polys, dissolved)
+        return True
+
+    def _bad(self, p, ids, s, s_bnd, before):
+        pos, bnd = self.nodes.pos, self.nodes.bnd
+        area = project(ids, pos, self.ref_normal(p))[1]
+        if all(s_bnd if w == s else bnd[w] for w in ids) and is_thin(ids, pos, area):
+            return sliver_chord(ids, pos, loose=True) is None
+        return area < -self.tol_area or (area > self.tol_area and before[p]
+                                         and triangulate_ids(ids, pos, self.ref_normal(p), self.tol_area) is None)
+
+
+def _merge_state(m):
+    n, f = m.nodes, m.faces
+    return (n.pos.tobytes(), n.bnd.tobytes(), n.is_corner.tobytes(), f.polys, f.regular,
+            [None if x is None else np.asarray(x).tobytes() for x in f.normals], m.union.roots().tolist(),
+            m.removed.tolist(), m.alive, sorted(m.touched), m.merged)
+
+
+# (surface, lattice, merge, angle, offset): refusals, rods removed across a concave corner (tri
+# and quad faces), and boundary nodes meeting on a curved boundary
+MERGE_CASES = [("holed", tri_lattice, 0.45, 62.22, (-0.32, -0.10)), ("holed", tri_lattice, 0.3, 14.81, (-0.12, -0.18)),
+               ("holed", quad_lattice, 0.45, 9.88, (-0.3, -0.22)), ("disc", tri_lattice, 0.45, 17.0, (0.1, 0.2)),
+               ("disc", quad_lattice, 0.45, 40.0, (0.3, -0.1))]
+
+
+def test_merge_decides_as_the_plain_pair_by_pair_merge(monkeypatch):
+    # the batched survivors (a round's boundary queries at once) and the triangulability asked
+    # only where it matters give the same merge as the plain one, refusals and repairs included
+    captured = []
+
+    class Recording(Merge):
+        def __init__(self, *args):
+            captured.append(copy.deepcopy(args))
+            super().__init__(*args)
+
+    monkeypatch.setattr(trimming, "Merge", Recording)
+    removed = 0
+    for name, lattice, merge, angle, offset in MERGE_CASES:
+        removed += trim(lattice(9.0, angle, offset), surface_named(name), merge=merge).meta["trim"]["removed_rods"]
+    tried = refused = 0
+    for args in captured:
+        fast, plain = Merge(*copy.deepcopy(args)), _PlainMerge(*copy.deepcopy(args))
+        fast.run()
+        plain.run()
+        assert _merge_state(fast) == _merge_state(plain)
+        tried, refused = tried + plain.tried, refused + plain.tried - plain.merged
+    assert tried > 200 and refused >= 2 and removed >= 3

@@ -40,20 +40,27 @@ def project(ids, pos, normal):
     return xy, signed_area(xy)
 
 
-def triangulate_ids(ids, pos, normal, tol_area: float, *, projected=None):
+def triangulate_ids(ids, pos, normal, tol_area: float):
     """Triangles (node id triples) of the polygon ``ids`` seen from ``normal``, the worst as good
     as can be (:func:`warpgrid.geometry.polygons.triangulate`); None when it repeats a node or is
-    not a simple counter-clockwise polygon of area above ``tol_area`` [m^2]. ``projected``: its
-    :func:`project` if at hand."""
-    if len(ids) < 3 or len(set(ids)) != len(ids):
+    not a simple counter-clockwise polygon of area above ``tol_area`` [m^2]."""
+    if len(ids) < 3:
         return None
-    xy, area = project(ids, pos, normal) if projected is None else projected
-    if area <= tol_area:
+    return _triangles(ids, *project(ids, pos, normal), pos[ids].tolist(), tol_area)
+
+
+def _triangles(ids, xy, area: float, points, tol_area: float):
+    """:func:`triangulate_ids` of the polygon ``ids`` (3 or more) from its :func:`project`
+    (``xy``, ``area``) and its (K, 3) ``points``."""
+    if area <= tol_area or len(set(ids)) != len(ids):
         return None
     if len(ids) == 3:
         return [tuple(ids)]
-    tris = triangulate(xy, min_area=tol_area, points=pos[ids].tolist())
+    tris = triangulate(xy, min_area=tol_area, points=points)
     return None if tris is None else [(ids[a], ids[b], ids[c]) for a, b, c in tris]
+
+
+_UNSET = object()  # a record's triangles not asked for yet
 
 
 class Triangulations:
@@ -70,39 +77,39 @@ class Triangulations:
 
     def __init__(self, tol_area: float):
         self.tol_area = tol_area
-        self._memo = {}
-        self._projected = {}
-        self._frames = {}  # normal -> its tangent frame: a polygon's normal is its face's, met again and again
+        self._memo = {}  # (ids, their positions' bytes, normal's bytes) -> [xy, area, points, triangles]
+        self._frames = {}  # normal's bytes -> its tangent frame: a polygon's normal is its face's, met again and again
 
     def __call__(self, ids, pos, normal):
         """:func:`triangulate_ids` of the polygon, remembered."""
-        key = self._key(ids, pos, normal)
-        got = self._memo.get(key, self)
-        if got is self:
-            got = self._memo[key] = triangulate_ids(ids, pos, normal, self.tol_area,
-                                                    projected=self._project(key, ids, pos, normal))
-        return got
+        return self.triangles(self.polygon(ids, pos, normal), ids)
 
     def area(self, ids, pos, normal) -> float:
         """The signed area [m^2] of the polygon ``ids`` seen from ``normal`` (:func:`project`'s)."""
-        return self._project(self._key(ids, pos, normal), ids, pos, normal)[1]
+        return self.polygon(ids, pos, normal)[1]
 
-    @staticmethod
-    def _key(ids, pos, normal):
-        """What an answer depends on: the ids, their positions' bytes and the normal's."""
-        return tuple(ids), pos[ids].tobytes(), np.asarray(normal, dtype=np.float64).tobytes()
-
-    def _project(self, key, ids, pos, normal):
-        """:func:`project`, remembered (the same arithmetic: the tangent frame is to_plane's)."""
-        got = self._projected.get(key)
+    def polygon(self, ids, pos, normal) -> list:
+        """The remembered record of the polygon: ``[xy, area, points, triangles]``, :func:`project`'s
+        ``xy`` and ``area`` (the same arithmetic: the tangent frame is to_plane's), its positions
+        and its triangles (``_UNSET`` until :meth:`triangles` is asked)."""
+        points = pos[ids]
+        nkey = np.asarray(normal, dtype=np.float64).tobytes()
+        key = (tuple(ids), points.tobytes(), nkey)
+        got = self._memo.get(key)
         if got is None:
-            frame = self._frames.get(key[2])
+            frame = self._frames.get(nkey)
             if frame is None:
-                frame = self._frames[key[2]] = _tangent_frame(normal)
-            points = pos[ids]
+                frame = self._frames[nkey] = _tangent_frame(normal)
             xy = ((points - points[0]) @ frame.T).tolist()
-            got = self._projected[key] = (xy, signed_area(xy))
+            got = self._memo[key] = [xy, signed_area(xy), points, _UNSET]
         return got
+
+    def triangles(self, record: list, ids):
+        """:func:`triangulate_ids` of the polygon ``ids`` of :meth:`polygon`'s ``record``, remembered there."""
+        if record[3] is _UNSET:
+            xy, area, points, _ = record
+            record[3] = _triangles(ids, xy, area, points.tolist(), self.tol_area) if len(ids) >= 3 else None
+        return record[3]
 
 
 def _unions(ids, i, other):

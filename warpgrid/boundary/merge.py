@@ -80,6 +80,11 @@ def _polygon_incidence(faces: FacePolygons, count: int) -> _LazyIncidence:
     return _LazyIncidence(np.concatenate(ids), np.concatenate(nodes), count, set)
 
 
+def _plain_triangle(ids) -> bool:
+    """Three distinct nodes: triangulates (as itself) whenever its area is above zero area."""
+    return len(ids) == 3 and ids[0] != ids[1] and ids[1] != ids[2] and ids[2] != ids[0]
+
+
 class Merge:
     """The merging of a cut grid's close nodes: its state and the contraction rounds.
 
@@ -186,34 +191,38 @@ class Merge:
         out.sort()
         return out
 
-    # ---- one contraction -------------------------------------------------------------------------
-
-    def _survivor(self, u: int, v: int):
-        """(survivor, other, target position): an input node survives before a corner before any
-        other; a corner never moves, an inside node snaps onto the boundary node, two boundary
-        nodes meet at their midpoint snapped onto the boundary."""
+    def survivors(self, pairs) -> tuple:
+        """(survivor, other, target position) of each pair (u, v), arrays: an input node survives
+        before a corner before any other (then the lower id); a corner never moves, an inside node
+        snaps onto the boundary node, two boundary nodes meet at their midpoint snapped onto the
+        boundary. A round's pairs at once (one boundary query): a pair is only tried while neither
+        of its nodes has merged in the round, so their flags and positions are still the round's."""
         orig, corner, bnd, pos = self.nodes.orig, self.nodes.is_corner, self.nodes.bnd, self.nodes.pos
-        keep_u = (orig[u], corner[u], -u) >= (orig[v], corner[v], -v)
-        s, o = (u, v) if keep_u else (v, u)
-        if corner[s] or corner[o]:
-            target = pos[s] if corner[s] else pos[o]
-        elif bnd[s] and bnd[o]:
-            target = self.loops.nearest(0.5 * (pos[s] + pos[o]))[3][0]
-        else:
-            target = pos[s] if bnd[s] else pos[o]
+        u, v = (np.array([pair[i] for pair in pairs], dtype=np.int64).reshape(-1) for i in (0, 1))
+        keep_u = (orig[u] > orig[v]) | ((orig[u] == orig[v]) & ((corner[u] > corner[v])
+                                                               | ((corner[u] == corner[v]) & (u <= v))))
+        s, o = np.where(keep_u, u, v), np.where(keep_u, v, u)
+        target = np.where((corner[s] | (bnd[s] & ~corner[o]))[:, None], pos[s], pos[o])
+        meet = bnd[s] & bnd[o] & ~corner[s] & ~corner[o]
+        if meet.any():
+            target[meet] = self.loops.nearest(0.5 * (pos[s[meet]] + pos[o[meet]]))[3]
         return s, o, target
+
+    # ---- one contraction -------------------------------------------------------------------------
 
     def _bad(self, p: int, ids, s: int, s_bnd: bool, before: dict) -> bool:
         """Polygon piece ``ids`` of polygon p after merging into s would be wrong."""
         pos, bnd = self.nodes.pos, self.nodes.bnd
-        area = self.triangulate.area(ids, pos, self.ref_normal(p))
+        record = self.triangulate.polygon(ids, pos, self.ref_normal(p))
+        area = record[1]
         if all(s_bnd if w == s else bnd[w] for w in ids) and is_thin(ids, pos, area):
             # a sliver between boundary chords goes at the end, unless it folds back
             return sliver_chord(ids, pos, loose=True) is None
         # folding a face is refused; a sliver (already degenerate, e.g. between a node on the
-        # boundary and its coincident crossing) may stay so until it collapses
-        return area < -self.tol_area or (area > self.tol_area and before[p]
-                                         and self.triangulate(ids, pos, self.ref_normal(p)) is None)
+        # boundary and its coincident crossing) may stay so until it collapses; a triangle of
+        # positive area always triangulates (before[p] is only known for the other polygons)
+        return area < -self.tol_area or (area > self.tol_area and not _plain_triangle(ids) and before[p]
+                                         and self.triangulate.triangles(record, ids) is None)
 
     def _judge(self, affected, s: int, s_bnd: bool, before: dict, new_polys: dict):
         """The rods to dissolve for the merge into s (repairing ``new_polys`` in place), or None
@@ -258,19 +267,22 @@ class Merge:
                 for w in extra:
                     self.incident[w].add(len(faces.polys) - 1)
 
-    def contract(self, u: int, v: int) -> bool:
-        """Merge u and v if no face folds (or only rods across a concave corner must go)."""
+    def contract(self, s: int, o: int, target) -> bool:
+        """Merge o into s at ``target`` (:meth:`survivors`) if no face folds (or only rods across a
+        concave corner must go)."""
         pos, bnd = self.nodes.pos, self.nodes.bnd
-        s, o, target = self._survivor(u, v)
         old = pos[s].copy()
         affected = sorted(p for p in self.incident[s] | self.incident[o] if self.alive[p])
         polys = self.faces.polys
-        before = {p: self.triangulate(polys[p], pos, self.ref_normal(p)) is not None for p in affected}
+        new_polys = {p: split_pinched(dedupe([s if w == o else w for w in polys[p]]), s) for p in affected}
+        # whether a polygon triangulated before the merge matters only where a piece of it after
+        # the merge is no plain triangle (see _bad)
+        before = {p: self.triangulate(polys[p], pos, self.ref_normal(p)) is not None for p in affected
+                  if not all(_plain_triangle(ids) for ids in new_polys[p])}
         pos[s] = target
         self.union.attach(o, s)  # tentatively, so rod look-ups see the merge; undone if refused
         self.node_rods[s] += self.node_rods[o]
         s_bnd = bool(bnd[s] or bnd[o])
-        new_polys = {p: split_pinched(dedupe([s if w == o else w for w in polys[p]]), s) for p in affected}
         dissolved = self._judge(affected, s, s_bnd, before, new_polys)
         if dissolved is None:
             pos[s] = old
@@ -285,11 +297,11 @@ class Merge:
         for _ in range(MAX_ROUNDS):
             touched, changed = set(), False
             self.refused.clear()  # what other merges changed may let a refused one through now
-            for _, u, v in self.candidates():
-                u, v = int(u), int(v)
+            pairs = [(u, v) for _, u, v in self.candidates()]
+            for (u, v), s, o, target in zip(pairs, *self.survivors(pairs), strict=True):
                 if u in touched or v in touched or (min(u, v), max(u, v)) in self.refused:
                     continue
-                if not self.contract(u, v):
+                if not self.contract(int(s), int(o), target):
                     self.refused.add((min(u, v), max(u, v)))
                     continue
                 touched.update((u, v))
