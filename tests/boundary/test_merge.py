@@ -144,3 +144,24 @@ def test_merge_decides_as_the_plain_pair_by_pair_merge(monkeypatch):
         assert _merge_state(fast) == _merge_state(plain)
         tried, refused = tried + plain.tried, refused + plain.tried - plain.merged
     assert tried > 200 and refused >= 2 and removed >= 3
+
+
+def test_survivors_at_once_are_the_plain_ones(monkeypatch):
+    # pairs of boundary nodes, corners and inside nodes of a holed square's cut grid, their meeting
+    # points found at once (likely) or one by one (pending) as the plain rule finds them
+    captured = []
+    monkeypatch.setattr(trimming.Merge, "run", lambda self: captured.append(self))
+    trim(tri_lattice(9.0, 17.0, (0.1, 0.2)), surface_named("holed"), merge=0.3)
+    merge = captured[0]
+    rng = np.random.default_rng(5)
+    bnd = np.flatnonzero(merge.nodes.bnd)
+    pairs = [tuple(int(w) for w in rng.choice(bnd, 2, replace=False)) for _ in range(300)]
+    pairs += [tuple(int(w) for w in rng.choice(len(merge.nodes), 2, replace=False)) for _ in range(300)]
+    plain = [_PlainMerge._survivor(merge, u, v) for u, v in pairs]
+    assert merge.nodes.is_corner[[p[1] for p in plain]].any()
+    for likely in (np.ones(len(pairs), dtype=bool), rng.random(len(pairs)) < 0.5):
+        s, o, target, pending = merge.survivors(pairs, likely)
+        for i in np.flatnonzero(pending):
+            target[i] = merge.meeting(s[i : i + 1], o[i : i + 1])[0]
+        assert s.tolist() == [p[0] for p in plain] and o.tolist() == [p[1] for p in plain]
+        assert target.tobytes() == np.array([p[2] for p in plain]).tobytes()

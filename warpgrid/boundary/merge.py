@@ -80,6 +80,17 @@ def _polygon_incidence(faces: FacePolygons, count: int) -> _LazyIncidence:
     return _LazyIncidence(np.concatenate(ids), np.concatenate(nodes), count, set)
 
 
+def _first_takers(pairs) -> np.ndarray:
+    """(n,) bool: the pairs a round tries when it refuses none, each pair in turn whose nodes no
+    earlier one took."""
+    taken, out = set(), np.zeros(len(pairs), dtype=bool)
+    for i, (u, v) in enumerate(pairs):
+        if u not in taken and v not in taken:
+            taken.update((u, v))
+            out[i] = True
+    return out
+
+
 def _plain_triangle(ids) -> bool:
     """Three distinct nodes: triangulates (as itself) whenever its area is above zero area."""
     return len(ids) == 3 and ids[0] != ids[1] and ids[1] != ids[2] and ids[2] != ids[0]
@@ -191,12 +202,15 @@ class Merge:
         out.sort()
         return out
 
-    def survivors(self, pairs) -> tuple:
-        """(survivor, other, target position) of each pair (u, v), arrays: an input node survives
-        before a corner before any other (then the lower id); a corner never moves, an inside node
-        snaps onto the boundary node, two boundary nodes meet at their midpoint snapped onto the
-        boundary. A round's pairs at once (one boundary query): a pair is only tried while neither
-        of its nodes has merged in the round, so their flags and positions are still the round's."""
+    def survivors(self, pairs, likely) -> tuple:
+        """(survivor, other, target position, pending) of each pair (u, v), arrays: an input node
+        survives before a corner before any other (then the lower id); a corner never moves, an
+        inside node snaps onto the boundary node, two boundary nodes meet at :meth:`meeting`.
+
+        A round's pairs at once: a pair is only tried while neither of its nodes has merged in the
+        round, so their flags and positions are still the round's. Two boundary nodes' meeting
+        points are found for the ``likely`` pairs (bool) in one boundary query; for the others
+        (``pending``, tried only where a refusal lets them through) when they are tried."""
         orig, corner, bnd, pos = self.nodes.orig, self.nodes.is_corner, self.nodes.bnd, self.nodes.pos
         u, v = (np.array([pair[i] for pair in pairs], dtype=np.int64).reshape(-1) for i in (0, 1))
         keep_u = (orig[u] > orig[v]) | ((orig[u] == orig[v]) & ((corner[u] > corner[v])
@@ -204,9 +218,15 @@ class Merge:
         s, o = np.where(keep_u, u, v), np.where(keep_u, v, u)
         target = np.where((corner[s] | (bnd[s] & ~corner[o]))[:, None], pos[s], pos[o])
         meet = bnd[s] & bnd[o] & ~corner[s] & ~corner[o]
-        if meet.any():
-            target[meet] = self.loops.nearest(0.5 * (pos[s[meet]] + pos[o[meet]]))[3]
-        return s, o, target
+        now = meet & likely
+        if now.any():
+            target[now] = self.meeting(s[now], o[now])
+        return s, o, target, meet & ~likely
+
+    def meeting(self, s, o) -> np.ndarray:
+        """(n, 3) where boundary nodes s and o (n,) meet: their midpoint snapped onto the boundary."""
+        pos = self.nodes.pos
+        return self.loops.nearest(0.5 * (pos[s] + pos[o]))[3]
 
     # ---- one contraction -------------------------------------------------------------------------
 
@@ -298,10 +318,13 @@ class Merge:
             touched, changed = set(), False
             self.refused.clear()  # what other merges changed may let a refused one through now
             pairs = [(u, v) for _, u, v in self.candidates()]
-            for (u, v), s, o, target in zip(pairs, *self.survivors(pairs), strict=True):
+            s, o, target, pending = self.survivors(pairs, _first_takers(pairs))
+            for i, (u, v) in enumerate(pairs):
                 if u in touched or v in touched or (min(u, v), max(u, v)) in self.refused:
                     continue
-                if not self.contract(int(s), int(o), target):
+                if pending[i]:
+                    target[i] = self.meeting(s[i : i + 1], o[i : i + 1])[0]
+                if not self.contract(int(s[i]), int(o[i]), target[i]):
                     self.refused.add((min(u, v), max(u, v)))
                     continue
                 touched.update((u, v))
