@@ -165,3 +165,32 @@ def test_survivors_at_once_are_the_plain_ones(monkeypatch):
             target[i] = merge.meeting(s[i : i + 1], o[i : i + 1])[0]
         assert s.tolist() == [p[0] for p in plain] and o.tolist() == [p[1] for p in plain]
         assert target.tobytes() == np.array([p[2] for p in plain]).tobytes()
+
+
+def test_bad_asks_whether_the_polygon_triangulated_only_where_it_matters(monkeypatch):
+    # a contraction's verdict on each piece (folded, sliver, no longer triangulable) as the plain
+    # rule gives it with the polygon's triangulability before the merge at hand: pieces of faces
+    # folded at random, before and after a node of theirs moves at random
+    captured = []
+    monkeypatch.setattr(trimming.Merge, "run", lambda self: captured.append(self))
+    trim(quad_lattice(9.0, 9.88, (-0.3, -0.22)), surface_named("holed"), merge=0.45)
+    merge = captured[0]
+    pos, bnd, polys = merge.nodes.pos, merge.nodes.bnd, merge.faces.polys
+    rng = np.random.default_rng(11)
+    pos[:, :2] += rng.normal(0.0, 0.15 * R, (len(pos), 2))
+    seen = set()
+    for p in rng.choice(len(polys), 600):
+        p = int(p)
+        s, o = (int(w) for w in rng.choice(polys[p], 2, replace=False))
+        before = {p: triangulate_ids(polys[p], pos, merge.ref_normal(p), merge.tol_area) is not None}
+        old = pos[s].copy()
+        pos[s, :2] += rng.normal(0.0, 0.5 * R, 2)
+        for ids in split_pinched(dedupe([s if w == o else w for w in polys[p]]), s):
+            s_bnd = bool(bnd[s] or bnd[o])
+            plain = _PlainMerge._bad(merge, p, ids, s, s_bnd, before)
+            assert merge._bad(p, ids, s, s_bnd, old) == plain
+            assert pos[s].tobytes() != old.tobytes()  # left as it was
+            fails = triangulate_ids(ids, pos, merge.ref_normal(p), merge.tol_area) is None
+            seen.add((before[p], fails, plain))
+        pos[s] = old
+    assert {(True, True, True), (False, True, False), (True, False, False)} <= seen

@@ -230,8 +230,8 @@ class Merge:
 
     # ---- one contraction -------------------------------------------------------------------------
 
-    def _bad(self, p: int, ids, s: int, s_bnd: bool, before: dict) -> bool:
-        """Polygon piece ``ids`` of polygon p after merging into s would be wrong."""
+    def _bad(self, p: int, ids, s: int, s_bnd: bool, old) -> bool:
+        """Polygon piece ``ids`` of polygon p after merging into s (moved from ``old``) would be wrong."""
         pos, bnd = self.nodes.pos, self.nodes.bnd
         record = self.triangulate.polygon(ids, pos, self.ref_normal(p))
         area = record[1]
@@ -239,17 +239,27 @@ class Merge:
             # a sliver between boundary chords goes at the end, unless it folds back
             return sliver_chord(ids, pos, loose=True) is None
         # folding a face is refused; a sliver (already degenerate, e.g. between a node on the
-        # boundary and its coincident crossing) may stay so until it collapses; a triangle of
-        # positive area always triangulates (before[p] is only known for the other polygons)
-        return area < -self.tol_area or (area > self.tol_area and not _plain_triangle(ids) and before[p]
-                                         and self.triangulate.triangles(record, ids) is None)
+        # boundary and its coincident crossing) may stay so until it collapses. A triangle of
+        # positive area always triangulates, and whether p did before is asked last (rarely).
+        return area < -self.tol_area or (area > self.tol_area and not _plain_triangle(ids)
+                                         and self.triangulate.triangles(record, ids) is None
+                                         and self._triangulated(p, s, old))
 
-    def _judge(self, affected, s: int, s_bnd: bool, before: dict, new_polys: dict):
+    def _triangulated(self, p: int, s: int, old) -> bool:
+        """Polygon p triangulated before the merge moved s from ``old``."""
+        pos = self.nodes.pos
+        now = pos[s].copy()
+        pos[s] = old
+        got = self.triangulate(self.faces.polys[p], pos, self.ref_normal(p)) is not None
+        pos[s] = now
+        return got
+
+    def _judge(self, affected, s: int, s_bnd: bool, old, new_polys: dict):
         """The rods to dissolve for the merge into s (repairing ``new_polys`` in place), or None
         when it must be refused."""
         dissolved = []
         for p in affected:
-            if not any(self._bad(p, ids, s, s_bnd, before) for ids in new_polys[p]):
+            if not any(self._bad(p, ids, s, s_bnd, old) for ids in new_polys[p]):
                 continue
             fix = dissolve(p, new_polys, self.nodes.pos, self.ref_normal(p), self.tol_area,
                            self.is_boundary_rod) if len(new_polys[p]) == 1 else None
@@ -294,16 +304,12 @@ class Merge:
         old = pos[s].copy()
         affected = sorted(p for p in self.incident[s] | self.incident[o] if self.alive[p])
         polys = self.faces.polys
-        new_polys = {p: split_pinched(dedupe([s if w == o else w for w in polys[p]]), s) for p in affected}
-        # whether a polygon triangulated before the merge matters only where a piece of it after
-        # the merge is no plain triangle (see _bad)
-        before = {p: self.triangulate(polys[p], pos, self.ref_normal(p)) is not None for p in affected
-                  if not all(_plain_triangle(ids) for ids in new_polys[p])}
         pos[s] = target
         self.union.attach(o, s)  # tentatively, so rod look-ups see the merge; undone if refused
         self.node_rods[s] += self.node_rods[o]
         s_bnd = bool(bnd[s] or bnd[o])
-        dissolved = self._judge(affected, s, s_bnd, before, new_polys)
+        new_polys = {p: split_pinched(dedupe([s if w == o else w for w in polys[p]]), s) for p in affected}
+        dissolved = self._judge(affected, s, s_bnd, old, new_polys)
         if dissolved is None:
             pos[s] = old
             self.union.detach(o)
