@@ -38,8 +38,9 @@ def test_triangulations_remember_their_answers(monkeypatch):
     assert memo.area(square, pos, UP) == project(square, pos, UP)[1] and not calls  # no triangles asked
     assert memo(square, pos, UP) == triangulate_ids(square, pos, UP, 1e-10) == [(0, 1, 3), (1, 2, 3)]
     assert memo(square, pos, UP) == [(0, 1, 3), (1, 2, 3)] and len(calls) == 2  # once by memo, once plainly
-    record = memo.polygon(square, pos, UP)
-    assert memo.triangles(record, square) is memo(square, pos, UP) and len(calls) == 2
+    seen = memo.polygon(square, pos, UP)
+    assert seen.xy == project(square, pos, UP)[0] and seen.points.tobytes() == pos[square].tobytes()
+    assert memo.triangles(seen, square) is memo(square, pos, UP) and len(calls) == 2
     pos[2] = [1.0, 2.0, 0.0]  # a node moved: asked again
     assert memo(square, pos, UP) == triangulate_ids(square, pos, UP, 1e-10)
     assert len(calls) == 4

@@ -16,6 +16,7 @@ from ..geometry.polygons import _tangent_frame, crossings, signed_area, to_plane
 
 __all__ = [
     "SLIVER_QUOTIENT",
+    "Projected",
     "Triangulations",
     "dedupe",
     "dissolve",
@@ -60,7 +61,16 @@ def _triangles(ids, xy, area: float, points, tol_area: float):
     return None if tris is None else [(ids[a], ids[b], ids[c]) for a, b, c in tris]
 
 
-_UNSET = object()  # a record's triangles not asked for yet
+class Projected:
+    """A polygon seen from its normal, as :class:`Triangulations` remembers it: ``xy`` and
+    ``area`` as :func:`project` gives them, its (K, 3) ``points`` [m], and its ``triangles``
+    (:func:`triangulate_ids`'s answer; ``Projected.UNSET`` until asked for)."""
+
+    UNSET = object()
+    __slots__ = ("xy", "area", "points", "triangles")
+
+    def __init__(self, xy, area: float, points):
+        self.xy, self.area, self.points, self.triangles = xy, area, points, Projected.UNSET
 
 
 class Triangulations:
@@ -77,7 +87,7 @@ class Triangulations:
 
     def __init__(self, tol_area: float):
         self.tol_area = tol_area
-        self._memo = {}  # (ids, their positions' bytes, normal's bytes) -> [xy, area, points, triangles]
+        self._memo = {}  # (ids, their positions' bytes, normal's bytes) -> Projected
         self._frames = {}  # normal's bytes -> its tangent frame: a polygon's normal is its face's, met again and again
 
     def __call__(self, ids, pos, normal):
@@ -86,12 +96,11 @@ class Triangulations:
 
     def area(self, ids, pos, normal) -> float:
         """The signed area [m^2] of the polygon ``ids`` seen from ``normal`` (:func:`project`'s)."""
-        return self.polygon(ids, pos, normal)[1]
+        return self.polygon(ids, pos, normal).area
 
-    def polygon(self, ids, pos, normal) -> list:
-        """The remembered record of the polygon: ``[xy, area, points, triangles]``, :func:`project`'s
-        ``xy`` and ``area`` (the same arithmetic: the tangent frame is to_plane's), its positions
-        and its triangles (``_UNSET`` until :meth:`triangles` is asked)."""
+    def polygon(self, ids, pos, normal) -> Projected:
+        """The polygon ``ids`` seen from ``normal``, remembered (the same arithmetic as
+        :func:`project`: the tangent frame is to_plane's)."""
         points = pos[ids]
         nkey = np.asarray(normal, dtype=np.float64).tobytes()
         key = (tuple(ids), points.tobytes(), nkey)
@@ -101,15 +110,15 @@ class Triangulations:
             if frame is None:
                 frame = self._frames[nkey] = _tangent_frame(normal)
             xy = ((points - points[0]) @ frame.T).tolist()
-            got = self._memo[key] = [xy, signed_area(xy), points, _UNSET]
+            got = self._memo[key] = Projected(xy, signed_area(xy), points)
         return got
 
-    def triangles(self, record: list, ids):
-        """:func:`triangulate_ids` of the polygon ``ids`` of :meth:`polygon`'s ``record``, remembered there."""
-        if record[3] is _UNSET:
-            xy, area, points, _ = record
-            record[3] = _triangles(ids, xy, area, points.tolist(), self.tol_area) if len(ids) >= 3 else None
-        return record[3]
+    def triangles(self, polygon: Projected, ids):
+        """:func:`triangulate_ids` of the polygon ``ids`` that :meth:`polygon` gave, remembered there."""
+        if polygon.triangles is Projected.UNSET:
+            polygon.triangles = None if len(ids) < 3 else _triangles(ids, polygon.xy, polygon.area,
+                                                                      polygon.points.tolist(), self.tol_area)
+        return polygon.triangles
 
 
 def _unions(ids, i, other):

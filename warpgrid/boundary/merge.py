@@ -233,8 +233,8 @@ class Merge:
     def _bad(self, p: int, ids, s: int, s_bnd: bool, old) -> bool:
         """Polygon piece ``ids`` of polygon p after merging into s (moved from ``old``) would be wrong."""
         pos, bnd = self.nodes.pos, self.nodes.bnd
-        record = self.triangulate.polygon(ids, pos, self.ref_normal(p))
-        area = record[1]
+        seen = self.triangulate.polygon(ids, pos, self.ref_normal(p))
+        area = seen.area
         if all(s_bnd if w == s else bnd[w] for w in ids) and is_thin(ids, pos, area):
             # a sliver between boundary chords goes at the end, unless it folds back
             return sliver_chord(ids, pos, loose=True) is None
@@ -242,7 +242,7 @@ class Merge:
         # boundary and its coincident crossing) may stay so until it collapses. A triangle of
         # positive area always triangulates, and whether p did before is asked last (rarely).
         return area < -self.tol_area or (area > self.tol_area and not _plain_triangle(ids)
-                                         and self.triangulate.triangles(record, ids) is None
+                                         and self.triangulate.triangles(seen, ids) is None
                                          and self._triangulated(p, s, old))
 
     def _triangulated(self, p: int, s: int, old) -> bool:
