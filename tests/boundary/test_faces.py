@@ -5,6 +5,7 @@ import numpy as np
 import warpgrid.boundary.faces as faces
 from warpgrid.boundary.faces import (
     Triangulations,
+    area_below,
     dedupe,
     is_thin,
     project,
@@ -68,3 +69,42 @@ def test_split_pinched_and_dedupe():
     assert split_pinched([5, 1, 2, 5, 3, 4], 5) == [[5, 1, 2], [5, 3, 4]]
     assert split_pinched([5, 1, 5, 3, 4], 5) == [[5, 3, 4]]  # the two-node loop goes
     assert split_pinched([1, 2], 5) == []
+
+
+def _triangles_near(rng, bound, count):
+    """Random triangles 100 m from the origin, 1 mm to 10 m across, seen from random unit normals,
+    their areas a hair from ``bound`` [m^2] (after rounding their corners): (points, normal)."""
+    for _ in range(count):
+        normal = rng.normal(size=3)
+        normal /= np.linalg.norm(normal)
+        e1 = np.cross(normal, rng.normal(size=3))
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(normal, e1)
+        size = 10.0 ** rng.uniform(-3, 1)
+        x1, y1, x2 = size * rng.uniform(0.3, 1.0), size * rng.uniform(-1.0, 1.0), size * rng.uniform(-1.0, 1.0)
+        y2 = (2.0 * bound + y1 * x2) / x1  # x1 y2 - y1 x2 = 2 bound
+        a = rng.uniform(-100.0, 100.0, 3)
+        d1 = x1 * e1 + y1 * e2 + size * rng.uniform(-0.1, 0.1) * normal
+        d2 = x2 * e1 + y2 * e2 + size * rng.uniform(-0.1, 0.1) * normal
+        yield np.array([a, a + d1, a + d2]), normal
+
+
+def test_area_below_tells_what_the_projected_area_tells(monkeypatch):
+    rng = np.random.default_rng(2)
+    memo = Triangulations(1e-10)
+    settled = 0
+    for bound in (-1e-10, 0.0, -1e-4):
+        for points, normal in _triangles_near(rng, bound, 1500):
+            told = area_below(points.tolist(), normal.tolist(), bound)
+            if told is not None:
+                assert told == (memo.area([0, 1, 2], points, normal) < bound)
+                settled += 1
+        for points, normal in _triangles_near(rng, bound + 1e-3, 200):  # clear of the bound: always told
+            assert area_below(points.tolist(), normal.tolist(), bound) == (bound + 1e-3 < bound)
+    assert 300 < settled < 4000  # some near ones told, the nearest left to the projection
+    assert area_below(POS[[0, 1, 2]].tolist(), [0.0, 0.0, 2.0], 0.0) is None  # no unit normal
+    # without its rounding allowance the cross product would tell some of the near ones wrongly
+    monkeypatch.setattr(faces, "AREA_ROUNDING", 0.0)
+    wrong = sum(area_below(p.tolist(), n.tolist(), -1e-10) != (memo.area([0, 1, 2], p, n) < -1e-10)
+                for p, n in _triangles_near(rng, -1e-10, 3000))
+    assert wrong > 0

@@ -15,9 +15,11 @@ import numpy as np
 from ..geometry.polygons import _tangent_frame, crossings, signed_area, to_plane, triangulate
 
 __all__ = [
+    "AREA_ROUNDING",
     "SLIVER_QUOTIENT",
     "Projected",
     "Triangulations",
+    "area_below",
     "dedupe",
     "dissolve",
     "is_thin",
@@ -119,6 +121,32 @@ class Triangulations:
             polygon.triangles = None if len(ids) < 3 else _triangles(ids, polygon.xy, polygon.area,
                                                                       polygon.points.tolist(), self.tol_area)
         return polygon.triangles
+
+
+AREA_ROUNDING = 1e-13
+"""How far :func:`area_below`'s cross product of a triangle and :class:`Triangulations`' projected
+area can part by rounding, relative to the summed squared lengths of its two sides from its first
+corner: under 20 ulp of those (the same side vectors, then dot products, products and a
+difference), kept a hundred times that."""
+
+
+def area_below(points, normal, bound: float):
+    """Whether the triangle ``points`` ((3, 3) list [m]) seen from the unit ``normal`` ((3,) list)
+    has a signed area below ``bound`` [m^2], as :meth:`Triangulations.area` computes it, told from
+    its cross product (no tangent frame, no projection): True or False; None when that lies within
+    its rounding of ``bound`` (:data:`AREA_ROUNDING`) or the normal is no unit vector."""
+    (ax, ay, az), (bx, by, bz), (cx, cy, cz) = points
+    nx, ny, nz = normal
+    if abs(nx * nx + ny * ny + nz * nz - 1.0) > 1e-9:
+        return None
+    ux, uy, uz, vx, vy, vz = bx - ax, by - ay, bz - az, cx - ax, cy - ay, cz - az
+    area = 0.5 * (nx * (uy * vz - uz * vy) + ny * (uz * vx - ux * vz) + nz * (ux * vy - uy * vx))
+    slack = AREA_ROUNDING * (ux * ux + uy * uy + uz * uz + vx * vx + vy * vy + vz * vz)
+    if area < bound - slack:
+        return True
+    if area > bound + slack:
+        return False
+    return None
 
 
 def _unions(ids, i, other):

@@ -12,7 +12,7 @@ import numpy as np
 
 from .classify import BoundaryLoops
 from .cut import FacePolygons, Nodes
-from .faces import Triangulations, dedupe, dissolve, is_thin, sliver_chord, split_pinched
+from .faces import Triangulations, area_below, dedupe, dissolve, is_thin, sliver_chord, split_pinched
 
 __all__ = ["MAX_ROUNDS", "Merge"]
 
@@ -233,9 +233,14 @@ class Merge:
     def _bad(self, p: int, ids, s: int, s_bnd: bool, old) -> bool:
         """Polygon piece ``ids`` of polygon p after merging into s (moved from ``old``) would be wrong."""
         pos, bnd = self.nodes.pos, self.nodes.bnd
+        on_boundary = all(s_bnd if w == s else bnd[w] for w in ids)
+        if not on_boundary and _plain_triangle(ids):  # wrong only when folded: told without its projection
+            folded = area_below(pos.take(ids, axis=0).tolist(), self.ref_normal(p).tolist(), -self.tol_area)
+            if folded is not None:
+                return folded
         seen = self.triangulate.polygon(ids, pos, self.ref_normal(p))
         area = seen.area
-        if all(s_bnd if w == s else bnd[w] for w in ids) and is_thin(ids, pos, area):
+        if on_boundary and is_thin(ids, pos, area):
             # a sliver between boundary chords goes at the end, unless it folds back
             return sliver_chord(ids, pos, loose=True) is None
         # folding a face is refused; a sliver (already degenerate, e.g. between a node on the
