@@ -124,10 +124,11 @@ class Triangulations:
 
 
 AREA_ROUNDING = 1e-13
-"""How far :func:`area_below`'s cross product of a triangle and :class:`Triangulations`' projected
-area can part by rounding, relative to the summed squared lengths of its two sides from its first
-corner: under 20 ulp of those (the same side vectors, then dot products, products and a
-difference), kept a hundred times that."""
+"""How far :func:`area_below`'s estimate of a triangle's area and :class:`Triangulations`' can part
+by rounding, relative to ``|u|^2 + |v|^2`` (u, v its sides from its first corner): both take the
+same u and v; the projection then rounds in two dot products with the tangent frame, two products
+and a difference, the estimate in a cross product and a dot product with the normal (which the
+frame's e1 x e2 is to a few ulp): some 20 ulp in all (under 1 ulp measured), kept 900."""
 
 
 def area_below(points, normal, bound: float):
