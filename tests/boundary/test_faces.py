@@ -93,18 +93,59 @@ def test_area_below_tells_what_the_projected_area_tells(monkeypatch):
     rng = np.random.default_rng(2)
     memo = Triangulations(1e-10)
     settled = 0
-    for bound in (-1e-10, 0.0, -1e-4):
+    for bound in (-1e-10, 0.0, -1e-4, 1e-10):
         for points, normal in _triangles_near(rng, bound, 1500):
             told = area_below(points.tolist(), normal.tolist(), bound)
             if told is not None:
                 assert told == (memo.area([0, 1, 2], points, normal) < bound)
                 settled += 1
+            if bound == memo.tol_area:  # a triangle's triangulation, told so where it can be
+                assert memo([0, 1, 2], points, normal) == triangulate_ids([0, 1, 2], points, normal, memo.tol_area)
         for points, normal in _triangles_near(rng, bound + 1e-3, 200):  # clear of the bound: always told
             assert area_below(points.tolist(), normal.tolist(), bound) == (bound + 1e-3 < bound)
-    assert 300 < settled < 4000  # some near ones told, the nearest left to the projection
+    assert 400 < settled < 5000  # some near ones told, the nearest left to the projection
     assert area_below(POS[[0, 1, 2]].tolist(), [0.0, 0.0, 2.0], 0.0) is None  # no unit normal
     # without its rounding allowance the cross product would tell some of the near ones wrongly
     monkeypatch.setattr(faces, "AREA_ROUNDING", 0.0)
     wrong = sum(area_below(p.tolist(), n.tolist(), -1e-10) != (memo.area([0, 1, 2], p, n) < -1e-10)
                 for p, n in _triangles_near(rng, -1e-10, 3000))
     assert wrong > 0
+
+
+def _quads(rng, count):
+    """Random quadrilaterals 100 m from the origin, 1 mm to 10 m across, seen from random unit
+    normals: convex, any, and thin convex ones (heights 1e-13 to 1e-2 of their length)."""
+    for n in range(count):
+        normal = rng.normal(size=3)
+        normal /= np.linalg.norm(normal)
+        e1 = np.cross(normal, rng.normal(size=3))
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(normal, e1)
+        if n % 3 == 0:  # convex: corners on an ellipse in order
+            t = np.sort(rng.uniform(0.0, 2.0 * np.pi, 4))
+            xy = np.column_stack([np.cos(t), rng.uniform(0.2, 1.0) * np.sin(t)])
+        elif n % 3 == 1:
+            xy = rng.uniform(-1.0, 1.0, (4, 2))
+        else:
+            h = 10.0 ** rng.uniform(-13, -2)
+            xy = np.array([[0.0, 0.0], [1.0, rng.uniform(-h, h)], [rng.uniform(0.5, 1.0), h],
+                           [rng.uniform(0.0, 0.5), h]])
+        xy *= 10.0 ** rng.uniform(-3, 1)
+        lift = rng.uniform(-0.01, 0.01, 4) * np.abs(xy).max()
+        yield rng.uniform(-100.0, 100.0, 3) + xy[:, :1] * e1 + xy[:, 1:] * e2 + lift[:, None] * normal, normal
+
+
+def test_a_clearly_convex_quad_triangulates(monkeypatch):
+    rng = np.random.default_rng(4)
+    quads = list(_quads(rng, 6000))
+    told = 0
+    for tol in (1e-10, 0.0, 1e-4):
+        for points, normal in quads:
+            if faces.clearly_convex(points.tolist(), normal.tolist(), 2.0 * tol):
+                assert triangulate_ids([0, 1, 2, 3], points, normal, tol) is not None
+                told += 1
+    assert 3000 < told < 12000  # the convex ones, less the thinnest
+    # without its margin, some thin ones would be taken for convex that do not triangulate
+    monkeypatch.setattr(faces, "CONVEX_MARGIN", 0.0)
+    assert any(faces.clearly_convex(p.tolist(), n.tolist(), 0.0) and triangulate_ids([0, 1, 2, 3], p, n, 0.0) is None
+               for p, n in quads)

@@ -16,12 +16,15 @@ from ..geometry.polygons import _tangent_frame, crossings, signed_area, to_plane
 
 __all__ = [
     "AREA_ROUNDING",
+    "CONVEX_MARGIN",
     "SLIVER_QUOTIENT",
     "Projected",
     "Triangulations",
     "area_below",
+    "clearly_convex",
     "dedupe",
     "dissolve",
+    "distinct",
     "is_thin",
     "project",
     "sliver_chord",
@@ -55,7 +58,7 @@ def triangulate_ids(ids, pos, normal, tol_area: float):
 def _triangles(ids, xy, area: float, points, tol_area: float):
     """:func:`triangulate_ids` of the polygon ``ids`` (3 or more) from its :func:`project`
     (``xy``, ``area``) and its (K, 3) ``points``."""
-    if area <= tol_area or len(set(ids)) != len(ids):
+    if area <= tol_area or not distinct(ids):
         return None
     if len(ids) == 3:
         return [tuple(ids)]
@@ -93,7 +96,13 @@ class Triangulations:
         self._frames = {}  # normal's bytes -> its tangent frame: a polygon's normal is its face's, met again and again
 
     def __call__(self, ids, pos, normal):
-        """:func:`triangulate_ids` of the polygon, remembered."""
+        """:func:`triangulate_ids` of the polygon, remembered; a triangle (three distinct nodes) told
+        from its cross product (:func:`area_below`) wherever that settles it."""
+        if len(ids) == 3 and distinct(ids):
+            small = area_below(pos.take(ids, axis=0).tolist(), np.asarray(normal, dtype=np.float64).tolist(),
+                               self.tol_area)
+            if small is not None:
+                return None if small else [tuple(ids)]
         return self.triangles(self.polygon(ids, pos, normal), ids)
 
     def area(self, ids, pos, normal) -> float:
@@ -148,6 +157,34 @@ def area_below(points, normal, bound: float):
     if area > bound + slack:
         return False
     return None
+
+
+CONVEX_MARGIN = 1e-6
+""":func:`clearly_convex`'s margin on each corner's cross product, relative to the summed squared
+sides: far above the rounding of any float64 evaluation of it (some 1e-13 of those), and enough
+area for triangulate's check of its triangles' total (1e-6 of the area)."""
+
+
+def clearly_convex(points, normal, tol: float) -> bool:
+    """The quadrilateral ``points`` ((4, 3) list [m]) seen from the unit ``normal`` ((3,) list)
+    turns left at every corner by a cross product (twice the corner triangle's area) above ``tol``
+    [m^2] by a margin (:data:`CONVEX_MARGIN`), told from its sides in 3D. Then, of four distinct
+    nodes, :func:`triangulate_ids` with ``tol_area = tol / 2`` gives triangles: every predicate it
+    evaluates on the projection (area, simplicity, both diagonals) has the sign of one of these."""
+    nx, ny, nz = normal
+    if len(points) != 4 or abs(nx * nx + ny * ny + nz * nz - 1.0) > 1e-9:
+        return False
+    sides = [(bx - ax, by - ay, bz - az) for (ax, ay, az), (bx, by, bz) in zip(points, points[1:] + points[:1])]
+    bound = tol + CONVEX_MARGIN * sum(x * x + y * y + z * z for x, y, z in sides)
+    for (ux, uy, uz), (vx, vy, vz) in zip(sides[-1:] + sides[:-1], sides):  # into and out of each corner
+        if nx * (uy * vz - uz * vy) + ny * (uz * vx - ux * vz) + nz * (ux * vy - uy * vx) <= bound:
+            return False
+    return True
+
+
+def distinct(ids) -> bool:
+    """The polygon ``ids`` visits no node twice."""
+    return len(set(ids)) == len(ids)
 
 
 def _unions(ids, i, other):

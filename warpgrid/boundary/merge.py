@@ -12,7 +12,17 @@ import numpy as np
 
 from .classify import BoundaryLoops
 from .cut import FacePolygons, Nodes
-from .faces import Triangulations, area_below, dedupe, dissolve, is_thin, sliver_chord, split_pinched
+from .faces import (
+    Triangulations,
+    area_below,
+    clearly_convex,
+    dedupe,
+    dissolve,
+    distinct,
+    is_thin,
+    sliver_chord,
+    split_pinched,
+)
 
 __all__ = ["MAX_ROUNDS", "Merge"]
 
@@ -89,11 +99,6 @@ def _first_takers(pairs) -> np.ndarray:
             taken.update((u, v))
             out[i] = True
     return out
-
-
-def _plain_triangle(ids) -> bool:
-    """Three distinct nodes: triangulates (as itself) whenever its area is above zero area."""
-    return len(ids) == 3 and ids[0] != ids[1] and ids[1] != ids[2] and ids[2] != ids[0]
 
 
 class Merge:
@@ -234,10 +239,13 @@ class Merge:
         """Polygon piece ``ids`` of polygon p after merging into s (moved from ``old``) would be wrong."""
         pos, bnd = self.nodes.pos, self.nodes.bnd
         on_boundary = all(s_bnd if w == s else bnd[w] for w in ids)
-        if not on_boundary and _plain_triangle(ids):  # wrong only when folded: told without its projection
-            folded = area_below(pos.take(ids, axis=0).tolist(), self.ref_normal(p).tolist(), -self.tol_area)
-            if folded is not None:
-                return folded
+        plain = len(ids) <= 4 and distinct(ids)
+        if plain and not on_boundary:  # a triangle wrong only when folded, a convex quad never: told cheaply
+            points, normal = pos.take(ids, axis=0).tolist(), self.ref_normal(p).tolist()
+            told = area_below(points, normal, -self.tol_area) if len(ids) == 3 else \
+                (False if clearly_convex(points, normal, 2.0 * self.tol_area) else None)
+            if told is not None:
+                return told
         seen = self.triangulate.polygon(ids, pos, self.ref_normal(p))
         area = seen.area
         if on_boundary and is_thin(ids, pos, area):
@@ -246,7 +254,7 @@ class Merge:
         # folding a face is refused; a sliver (already degenerate, e.g. between a node on the
         # boundary and its coincident crossing) may stay so until it collapses. A triangle of
         # positive area always triangulates, and whether p did before is asked last (rarely).
-        return area < -self.tol_area or (area > self.tol_area and not _plain_triangle(ids)
+        return area < -self.tol_area or (area > self.tol_area and not (plain and len(ids) == 3)
                                          and self.triangulate.triangles(seen, ids) is None
                                          and self._triangulated(p, s, old))
 
