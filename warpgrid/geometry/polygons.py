@@ -362,13 +362,6 @@ def best_triangulation(xy, tol: float, points) -> list[tuple[int, int, int]] | N
     list of (i, j, k) or None
         Local index triples, counter-clockwise; None when no such triangulation exists.
     """
-    if len(xy) == 4:
-        return _best_quad(xy, tol, points)
-    return _klincsek(xy, tol, points)
-
-
-def _klincsek(xy, tol: float, points) -> list[tuple[int, int, int]] | None:
-    """:func:`best_triangulation` by dynamic programming over the diagonals."""
     k = len(xy)
     # only a < b is ever asked for (chains run forward): the lower half stays False
     ok = [[a < b and _is_diagonal(xy, a, b) for b in range(k)] for a in range(k)]
@@ -388,21 +381,6 @@ def _klincsek(xy, tol: float, points) -> list[tuple[int, int, int]] | None:
         tris.append((a, m, b))
         stack += [(a, m), (m, b)]
     return tris
-
-
-def _best_quad(xy, tol: float, points) -> list[tuple[int, int, int]] | None:
-    """:func:`best_triangulation` of a quadrilateral (a face cut by a boundary, the common case),
-    written out: of the diagonals 1-3 and 0-2 (in the order :func:`_klincsek` tries them), the one
-    whose worse triangle is better, 1-3 on a tie; its triangles in :func:`_klincsek`'s order."""
-    p0, p1, p2, p3 = points
-    best = None
-    if cross2(xy[0], xy[1], xy[3]) > tol and cross2(xy[1], xy[2], xy[3]) > tol and _is_diagonal(xy, 1, 3):
-        best = (min(triangle_quality(p0, p1, p3), triangle_quality(p1, p2, p3)), [(0, 1, 3), (1, 2, 3)])
-    if cross2(xy[0], xy[2], xy[3]) > tol and cross2(xy[0], xy[1], xy[2]) > tol and _is_diagonal(xy, 0, 2):
-        worst = min(triangle_quality(p0, p2, p3), triangle_quality(p0, p1, p2))
-        if best is None or worst > best[0]:
-            best = (worst, [(0, 2, 3), (0, 1, 2)])
-    return None if best is None else best[1]
 
 
 def triangulate(xy, *, min_area: float, points=None) -> list[tuple[int, int, int]] | None:
