@@ -169,15 +169,16 @@ def clearly_convex(points, normal, tol: float) -> bool:
     """The quadrilateral ``points`` ((4, 3) list [m]) seen from the unit ``normal`` ((3,) list)
     turns left at every corner by a cross product (twice the corner triangle's area) above ``tol``
     [m^2] by a margin (:data:`CONVEX_MARGIN`), told from its sides in 3D. Then, of four distinct
-    nodes, :func:`triangulate_ids` with ``tol_area = tol / 2`` gives triangles: every predicate it
-    evaluates on the projection (area, simplicity, both diagonals) has the sign of one of these."""
+    nodes, :func:`triangulate_ids` with ``tol_area = tol / 2`` gives triangles: each predicate it
+    evaluates on the projection (the area, the two pairs of opposite sides, both diagonals' cones
+    and triangles) is one of these four cross products, or a sum of two, evaluated otherwise."""
     nx, ny, nz = normal
     if len(points) != 4 or abs(nx * nx + ny * ny + nz * nz - 1.0) > 1e-9:
         return False
     sides = [(bx - ax, by - ay, bz - az) for (ax, ay, az), (bx, by, bz) in zip(points, points[1:] + points[:1])]
     bound = tol + CONVEX_MARGIN * sum(x * x + y * y + z * z for x, y, z in sides)
     for (ux, uy, uz), (vx, vy, vz) in zip(sides[-1:] + sides[:-1], sides):  # into and out of each corner
-        if nx * (uy * vz - uz * vy) + ny * (uz * vx - ux * vz) + nz * (ux * vy - uy * vx) <= bound:
+        if not nx * (uy * vz - uz * vy) + ny * (uz * vx - ux * vz) + nz * (ux * vy - uy * vx) > bound:  # NaN: no
             return False
     return True
 
