@@ -123,8 +123,9 @@ MERGE_CASES = [("holed", tri_lattice, 0.45, 62.22, (-0.32, -0.10)), ("holed", tr
 
 
 def test_merge_decides_as_the_plain_pair_by_pair_merge(monkeypatch):
-    # the batched survivors (a round's boundary queries at once) and the triangulability asked
-    # only where it matters give the same merge as the plain one, refusals and repairs included
+    # the batched survivors (a round's boundary queries at once), triangles and convex quads told
+    # from cross products, and the triangulability before asked only where it matters give the
+    # same merge as the plain one, refusals and repairs included
     captured = []
 
     class Recording(Merge):
@@ -169,8 +170,8 @@ def test_survivors_at_once_are_the_plain_ones(monkeypatch):
 
 def test_bad_asks_whether_the_polygon_triangulated_only_where_it_matters(monkeypatch):
     # a contraction's verdict on each piece (folded, sliver, no longer triangulable) as the plain
-    # rule gives it with the polygon's triangulability before the merge at hand: pieces of faces
-    # folded at random, before and after a node of theirs moves at random
+    # rule gives it from the projections, with the polygon's triangulability before the merge at
+    # hand: pieces (quads, triangles) of faces folded at random, before and after a node moves
     captured = []
     monkeypatch.setattr(trimming.Merge, "run", lambda self: captured.append(self))
     trim(quad_lattice(9.0, 9.88, (-0.3, -0.22)), surface_named("holed"), merge=0.45)
