@@ -15,10 +15,16 @@ import numpy as np
 from ..geometry.polygons import _tangent_frame, crossings, signed_area, to_plane, triangulate
 
 __all__ = [
+    "AREA_ROUNDING",
+    "CONVEX_MARGIN",
     "SLIVER_QUOTIENT",
+    "Projected",
     "Triangulations",
+    "area_below",
+    "clearly_convex",
     "dedupe",
     "dissolve",
+    "distinct",
     "is_thin",
     "project",
     "sliver_chord",
@@ -40,20 +46,36 @@ def project(ids, pos, normal):
     return xy, signed_area(xy)
 
 
-def triangulate_ids(ids, pos, normal, tol_area: float, *, projected=None):
+def triangulate_ids(ids, pos, normal, tol_area: float):
     """Triangles (node id triples) of the polygon ``ids`` seen from ``normal``, the worst as good
     as can be (:func:`warpgrid.geometry.polygons.triangulate`); None when it repeats a node or is
-    not a simple counter-clockwise polygon of area above ``tol_area`` [m^2]. ``projected``: its
-    :func:`project` if at hand."""
-    if len(ids) < 3 or len(set(ids)) != len(ids):
+    not a simple counter-clockwise polygon of area above ``tol_area`` [m^2]."""
+    if len(ids) < 3:
         return None
-    xy, area = project(ids, pos, normal) if projected is None else projected
-    if area <= tol_area:
+    return _triangles(ids, *project(ids, pos, normal), pos[ids].tolist(), tol_area)
+
+
+def _triangles(ids, xy, area: float, points, tol_area: float):
+    """:func:`triangulate_ids` of the polygon ``ids`` (3 or more) from its :func:`project`
+    (``xy``, ``area``) and its (K, 3) ``points``."""
+    if area <= tol_area or not distinct(ids):
         return None
     if len(ids) == 3:
         return [tuple(ids)]
-    tris = triangulate(xy, min_area=tol_area, points=pos[ids].tolist())
+    tris = triangulate(xy, min_area=tol_area, points=points)
     return None if tris is None else [(ids[a], ids[b], ids[c]) for a, b, c in tris]
+
+
+class Projected:
+    """A polygon seen from its normal, as :class:`Triangulations` remembers it: ``xy`` and
+    ``area`` as :func:`project` gives them, its (K, 3) ``points`` [m], and its ``triangles``
+    (:func:`triangulate_ids`'s answer; ``Projected.UNSET`` until asked for)."""
+
+    UNSET = object()
+    __slots__ = ("xy", "area", "points", "triangles")
+
+    def __init__(self, xy, area: float, points):
+        self.xy, self.area, self.points, self.triangles = xy, area, points, Projected.UNSET
 
 
 class Triangulations:
@@ -70,39 +92,100 @@ class Triangulations:
 
     def __init__(self, tol_area: float):
         self.tol_area = tol_area
-        self._memo = {}
-        self._projected = {}
-        self._frames = {}  # normal -> its tangent frame: a polygon's normal is its face's, met again and again
+        self._memo = {}  # (ids, their positions' bytes, normal's bytes) -> Projected
+        self._frames = {}  # normal's bytes -> its tangent frame: a polygon's normal is its face's, met again and again
 
     def __call__(self, ids, pos, normal):
-        """:func:`triangulate_ids` of the polygon, remembered."""
-        key = self._key(ids, pos, normal)
-        got = self._memo.get(key, self)
-        if got is self:
-            got = self._memo[key] = triangulate_ids(ids, pos, normal, self.tol_area,
-                                                    projected=self._project(key, ids, pos, normal))
-        return got
+        """:func:`triangulate_ids` of the polygon, remembered; a triangle (three distinct nodes) told
+        from its cross product (:func:`area_below`) wherever that settles it."""
+        if len(ids) == 3 and distinct(ids):
+            small = area_below(pos.take(ids, axis=0).tolist(), np.asarray(normal, dtype=np.float64).tolist(),
+                               self.tol_area)
+            if small is not None:
+                return None if small else [tuple(ids)]
+        return self.triangles(self.polygon(ids, pos, normal), ids)
 
     def area(self, ids, pos, normal) -> float:
         """The signed area [m^2] of the polygon ``ids`` seen from ``normal`` (:func:`project`'s)."""
-        return self._project(self._key(ids, pos, normal), ids, pos, normal)[1]
+        return self.polygon(ids, pos, normal).area
 
-    @staticmethod
-    def _key(ids, pos, normal):
-        """What an answer depends on: the ids, their positions' bytes and the normal's."""
-        return tuple(ids), pos[ids].tobytes(), np.asarray(normal, dtype=np.float64).tobytes()
-
-    def _project(self, key, ids, pos, normal):
-        """:func:`project`, remembered (the same arithmetic: the tangent frame is to_plane's)."""
-        got = self._projected.get(key)
+    def polygon(self, ids, pos, normal) -> Projected:
+        """The polygon ``ids`` seen from ``normal``, remembered (the same arithmetic as
+        :func:`project`: the tangent frame is to_plane's)."""
+        points = pos[ids]
+        nkey = np.asarray(normal, dtype=np.float64).tobytes()
+        key = (tuple(ids), points.tobytes(), nkey)
+        got = self._memo.get(key)
         if got is None:
-            frame = self._frames.get(key[2])
+            frame = self._frames.get(nkey)
             if frame is None:
-                frame = self._frames[key[2]] = _tangent_frame(normal)
-            points = pos[ids]
+                frame = self._frames[nkey] = _tangent_frame(normal)
             xy = ((points - points[0]) @ frame.T).tolist()
-            got = self._projected[key] = (xy, signed_area(xy))
+            got = self._memo[key] = Projected(xy, signed_area(xy), points)
         return got
+
+    def triangles(self, polygon: Projected, ids):
+        """:func:`triangulate_ids` of the polygon ``ids`` that :meth:`polygon` gave, remembered there."""
+        if polygon.triangles is Projected.UNSET:
+            polygon.triangles = None if len(ids) < 3 else _triangles(ids, polygon.xy, polygon.area,
+                                                                      polygon.points.tolist(), self.tol_area)
+        return polygon.triangles
+
+
+AREA_ROUNDING = 1e-13
+"""How far :func:`area_below`'s estimate of a triangle's area and :class:`Triangulations`' can part
+by rounding, relative to ``|u|^2 + |v|^2`` (u, v its sides from its first corner): both take the
+same u and v; the projection then rounds in two dot products with the tangent frame, two products
+and a difference, the estimate in a cross product and a dot product with the normal (which the
+frame's e1 x e2 is to a few ulp): some 20 ulp in all (under 1 ulp measured), kept 900."""
+
+
+def area_below(points, normal, bound: float):
+    """Whether the triangle ``points`` ((3, 3) list [m]) seen from the unit ``normal`` ((3,) list)
+    has a signed area below ``bound`` [m^2], as :meth:`Triangulations.area` computes it, told from
+    its cross product (no tangent frame, no projection): True or False; None when that lies within
+    its rounding of ``bound`` (:data:`AREA_ROUNDING`) or the normal is no unit vector."""
+    (ax, ay, az), (bx, by, bz), (cx, cy, cz) = points
+    nx, ny, nz = normal
+    if abs(nx * nx + ny * ny + nz * nz - 1.0) > 1e-9:
+        return None
+    ux, uy, uz, vx, vy, vz = bx - ax, by - ay, bz - az, cx - ax, cy - ay, cz - az
+    area = 0.5 * (nx * (uy * vz - uz * vy) + ny * (uz * vx - ux * vz) + nz * (ux * vy - uy * vx))
+    slack = AREA_ROUNDING * (ux * ux + uy * uy + uz * uz + vx * vx + vy * vy + vz * vz)
+    if area < bound - slack:
+        return True
+    if area > bound + slack:
+        return False
+    return None
+
+
+CONVEX_MARGIN = 1e-6
+""":func:`clearly_convex`'s margin on each corner's cross product, relative to the summed squared
+sides: far above the rounding of any float64 evaluation of it (some 1e-13 of those), and enough
+area for triangulate's check of its triangles' total (1e-6 of the area)."""
+
+
+def clearly_convex(points, normal, tol: float) -> bool:
+    """The quadrilateral ``points`` ((4, 3) list [m]) seen from the unit ``normal`` ((3,) list)
+    turns left at every corner by a cross product (twice the corner triangle's area) above ``tol``
+    [m^2] by a margin (:data:`CONVEX_MARGIN`), told from its sides in 3D. Then, of four distinct
+    nodes, :func:`triangulate_ids` with ``tol_area = tol / 2`` gives triangles: each predicate it
+    evaluates on the projection (the area, the two pairs of opposite sides, both diagonals' cones
+    and triangles) is one of these four cross products, or a sum of two, evaluated otherwise."""
+    nx, ny, nz = normal
+    if len(points) != 4 or abs(nx * nx + ny * ny + nz * nz - 1.0) > 1e-9:
+        return False
+    sides = [(bx - ax, by - ay, bz - az) for (ax, ay, az), (bx, by, bz) in zip(points, points[1:] + points[:1])]
+    bound = tol + CONVEX_MARGIN * sum(x * x + y * y + z * z for x, y, z in sides)
+    for (ux, uy, uz), (vx, vy, vz) in zip(sides[-1:] + sides[:-1], sides):  # into and out of each corner
+        if not nx * (uy * vz - uz * vy) + ny * (uz * vx - ux * vz) + nz * (ux * vy - uy * vx) > bound:  # NaN: no
+            return False
+    return True
+
+
+def distinct(ids) -> bool:
+    """The polygon ``ids`` visits no node twice."""
+    return len(set(ids)) == len(ids)
 
 
 def _unions(ids, i, other):

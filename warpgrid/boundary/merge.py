@@ -12,7 +12,17 @@ import numpy as np
 
 from .classify import BoundaryLoops
 from .cut import FacePolygons, Nodes
-from .faces import Triangulations, dedupe, dissolve, is_thin, sliver_chord, split_pinched
+from .faces import (
+    Triangulations,
+    area_below,
+    clearly_convex,
+    dedupe,
+    dissolve,
+    distinct,
+    is_thin,
+    sliver_chord,
+    split_pinched,
+)
 
 __all__ = ["MAX_ROUNDS", "Merge"]
 
@@ -78,6 +88,17 @@ def _polygon_incidence(faces: FacePolygons, count: int) -> _LazyIncidence:
     ids = [np.repeat(np.arange(W), width)] + [np.full(len(poly), W + p) for p, poly in enumerate(clipped)]
     nodes = [faces.whole.ravel()] + [np.asarray(poly, dtype=np.int64) for poly in clipped]
     return _LazyIncidence(np.concatenate(ids), np.concatenate(nodes), count, set)
+
+
+def _first_takers(pairs) -> np.ndarray:
+    """(n,) bool: the pairs a round tries when it refuses none, each pair in turn whose nodes no
+    earlier one took."""
+    taken, out = set(), np.zeros(len(pairs), dtype=bool)
+    for i, (u, v) in enumerate(pairs):
+        if u not in taken and v not in taken:
+            taken.update((u, v))
+            out[i] = True
+    return out
 
 
 class Merge:
@@ -186,41 +207,72 @@ class Merge:
         out.sort()
         return out
 
+    def survivors(self, pairs, likely) -> tuple:
+        """(survivor, other, target position, pending) of each pair (u, v), arrays: an input node
+        survives before a corner before any other (then the lower id); a corner never moves, an
+        inside node snaps onto the boundary node, two boundary nodes meet at :meth:`meeting`.
+
+        A round's pairs at once: a pair is only tried while neither of its nodes has merged in the
+        round, so their flags and positions are still the round's. Two boundary nodes' meeting
+        points are found for the ``likely`` pairs (bool) in one boundary query; for the others
+        (``pending``, tried only where a refusal lets them through) when they are tried."""
+        orig, corner, bnd, pos = self.nodes.orig, self.nodes.is_corner, self.nodes.bnd, self.nodes.pos
+        u, v = (np.array([pair[i] for pair in pairs], dtype=np.int64).reshape(-1) for i in (0, 1))
+        keep_u = (orig[u] > orig[v]) | ((orig[u] == orig[v]) & ((corner[u] > corner[v])
+                                                               | ((corner[u] == corner[v]) & (u <= v))))
+        s, o = np.where(keep_u, u, v), np.where(keep_u, v, u)
+        target = np.where((corner[s] | (bnd[s] & ~corner[o]))[:, None], pos[s], pos[o])
+        meet = bnd[s] & bnd[o] & ~corner[s] & ~corner[o]
+        now = meet & likely
+        if now.any():
+            target[now] = self.meeting(s[now], o[now])
+        return s, o, target, meet & ~likely
+
+    def meeting(self, s, o) -> np.ndarray:
+        """(n, 3) where boundary nodes s and o (n,) meet: their midpoint snapped onto the boundary."""
+        pos = self.nodes.pos
+        return self.loops.nearest(0.5 * (pos[s] + pos[o]))[3]
+
     # ---- one contraction -------------------------------------------------------------------------
 
-    def _survivor(self, u: int, v: int):
-        """(survivor, other, target position): an input node survives before a corner before any
-        other; a corner never moves, an inside node snaps onto the boundary node, two boundary
-        nodes meet at their midpoint snapped onto the boundary."""
-        orig, corner, bnd, pos = self.nodes.orig, self.nodes.is_corner, self.nodes.bnd, self.nodes.pos
-        keep_u = (orig[u], corner[u], -u) >= (orig[v], corner[v], -v)
-        s, o = (u, v) if keep_u else (v, u)
-        if corner[s] or corner[o]:
-            target = pos[s] if corner[s] else pos[o]
-        elif bnd[s] and bnd[o]:
-            target = self.loops.nearest(0.5 * (pos[s] + pos[o]))[3][0]
-        else:
-            target = pos[s] if bnd[s] else pos[o]
-        return s, o, target
-
-    def _bad(self, p: int, ids, s: int, s_bnd: bool, before: dict) -> bool:
-        """Polygon piece ``ids`` of polygon p after merging into s would be wrong."""
+    def _bad(self, p: int, ids, s: int, s_bnd: bool, old) -> bool:
+        """Polygon piece ``ids`` of polygon p after merging into s (moved from ``old``) would be wrong."""
         pos, bnd = self.nodes.pos, self.nodes.bnd
-        area = self.triangulate.area(ids, pos, self.ref_normal(p))
-        if all(s_bnd if w == s else bnd[w] for w in ids) and is_thin(ids, pos, area):
+        on_boundary = all(s_bnd if w == s else bnd[w] for w in ids)
+        plain = len(ids) <= 4 and distinct(ids)
+        if plain and not on_boundary:  # a triangle wrong only when folded, a convex quad never: told cheaply
+            points, normal = pos.take(ids, axis=0).tolist(), self.ref_normal(p).tolist()
+            told = area_below(points, normal, -self.tol_area) if len(ids) == 3 else \
+                (False if clearly_convex(points, normal, 2.0 * self.tol_area) else None)
+            if told is not None:
+                return told
+        seen = self.triangulate.polygon(ids, pos, self.ref_normal(p))
+        area = seen.area
+        if on_boundary and is_thin(ids, pos, area):
             # a sliver between boundary chords goes at the end, unless it folds back
             return sliver_chord(ids, pos, loose=True) is None
         # folding a face is refused; a sliver (already degenerate, e.g. between a node on the
-        # boundary and its coincident crossing) may stay so until it collapses
-        return area < -self.tol_area or (area > self.tol_area and before[p]
-                                         and self.triangulate(ids, pos, self.ref_normal(p)) is None)
+        # boundary and its coincident crossing) may stay so until it collapses. A triangle of
+        # positive area always triangulates, and whether p did before is asked last (rarely).
+        return area < -self.tol_area or (area > self.tol_area and not (plain and len(ids) == 3)
+                                         and self.triangulate.triangles(seen, ids) is None
+                                         and self._triangulated(p, s, old))
 
-    def _judge(self, affected, s: int, s_bnd: bool, before: dict, new_polys: dict):
+    def _triangulated(self, p: int, s: int, old) -> bool:
+        """Polygon p triangulated before the merge moved s from ``old``."""
+        pos = self.nodes.pos
+        now = pos[s].copy()
+        pos[s] = old
+        got = self.triangulate(self.faces.polys[p], pos, self.ref_normal(p)) is not None
+        pos[s] = now
+        return got
+
+    def _judge(self, affected, s: int, s_bnd: bool, old, new_polys: dict):
         """The rods to dissolve for the merge into s (repairing ``new_polys`` in place), or None
         when it must be refused."""
         dissolved = []
         for p in affected:
-            if not any(self._bad(p, ids, s, s_bnd, before) for ids in new_polys[p]):
+            if not any(self._bad(p, ids, s, s_bnd, old) for ids in new_polys[p]):
                 continue
             fix = dissolve(p, new_polys, self.nodes.pos, self.ref_normal(p), self.tol_area,
                            self.is_boundary_rod) if len(new_polys[p]) == 1 else None
@@ -258,20 +310,19 @@ class Merge:
                 for w in extra:
                     self.incident[w].add(len(faces.polys) - 1)
 
-    def contract(self, u: int, v: int) -> bool:
-        """Merge u and v if no face folds (or only rods across a concave corner must go)."""
+    def contract(self, s: int, o: int, target) -> bool:
+        """Merge o into s at ``target`` (:meth:`survivors`) if no face folds (or only rods across a
+        concave corner must go)."""
         pos, bnd = self.nodes.pos, self.nodes.bnd
-        s, o, target = self._survivor(u, v)
         old = pos[s].copy()
         affected = sorted(p for p in self.incident[s] | self.incident[o] if self.alive[p])
         polys = self.faces.polys
-        before = {p: self.triangulate(polys[p], pos, self.ref_normal(p)) is not None for p in affected}
         pos[s] = target
         self.union.attach(o, s)  # tentatively, so rod look-ups see the merge; undone if refused
         self.node_rods[s] += self.node_rods[o]
         s_bnd = bool(bnd[s] or bnd[o])
         new_polys = {p: split_pinched(dedupe([s if w == o else w for w in polys[p]]), s) for p in affected}
-        dissolved = self._judge(affected, s, s_bnd, before, new_polys)
+        dissolved = self._judge(affected, s, s_bnd, old, new_polys)
         if dissolved is None:
             pos[s] = old
             self.union.detach(o)
@@ -285,11 +336,14 @@ class Merge:
         for _ in range(MAX_ROUNDS):
             touched, changed = set(), False
             self.refused.clear()  # what other merges changed may let a refused one through now
-            for _, u, v in self.candidates():
-                u, v = int(u), int(v)
+            pairs = [(u, v) for _, u, v in self.candidates()]
+            s, o, target, pending = self.survivors(pairs, _first_takers(pairs))
+            for i, (u, v) in enumerate(pairs):
                 if u in touched or v in touched or (min(u, v), max(u, v)) in self.refused:
                     continue
-                if not self.contract(u, v):
+                if pending[i]:
+                    target[i] = self.meeting(s[i : i + 1], o[i : i + 1])[0]
+                if not self.contract(int(s[i]), int(o[i]), target[i]):
                     self.refused.add((min(u, v), max(u, v)))
                     continue
                 touched.update((u, v))
