@@ -8,6 +8,7 @@ from lattices import quad_lattice, tri_lattice
 
 import warpgrid.boundary.trimming as trimming
 from warpgrid.boundary import trim
+from warpgrid.boundary.classify import BoundaryLoops
 from warpgrid.boundary.faces import dedupe, is_thin, project, sliver_chord, split_pinched, triangulate_ids
 from warpgrid.boundary.merge import MAX_ROUNDS, Merge
 
@@ -122,6 +123,12 @@ MERGE_CASES = [("holed", tri_lattice, 0.45, 62.22, (-0.32, -0.10)), ("holed", tr
                ("disc", quad_lattice, 0.45, 40.0, (0.3, -0.1))]
 
 
+def _copied(args):
+    """A deep copy of a Merge's arguments but their boundary loops, a read-only query object
+    (its segment index holds a Warp device, which does not copy): both merges share them."""
+    return copy.deepcopy(args, memo={id(a): a for a in args if isinstance(a, BoundaryLoops)})
+
+
 def test_merge_decides_as_the_plain_pair_by_pair_merge(monkeypatch):
     # the batched survivors (a round's boundary queries at once), triangles and convex quads told
     # from cross products, and the triangulability before asked only where it matters give the
@@ -130,7 +137,7 @@ def test_merge_decides_as_the_plain_pair_by_pair_merge(monkeypatch):
 
     class Recording(Merge):
         def __init__(self, *args):
-            captured.append(copy.deepcopy(args))
+            captured.append(_copied(args))
             super().__init__(*args)
 
     monkeypatch.setattr(trimming, "Merge", Recording)
@@ -139,7 +146,7 @@ def test_merge_decides_as_the_plain_pair_by_pair_merge(monkeypatch):
         removed += trim(lattice(9.0, angle, offset), surface_named(name), merge=merge).meta["trim"]["removed_rods"]
     tried = refused = 0
     for args in captured:
-        fast, plain = Merge(*copy.deepcopy(args)), _PlainMerge(*copy.deepcopy(args))
+        fast, plain = Merge(*_copied(args)), _PlainMerge(*_copied(args))
         fast.run()
         plain.run()
         assert _merge_state(fast) == _merge_state(plain)
