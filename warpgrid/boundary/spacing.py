@@ -88,10 +88,13 @@ def off_types(length: np.ndarray, nominal: np.ndarray, tolerance: float) -> np.n
     switches = np.sort(np.concatenate([nominal - tolerance, nominal + tolerance]))
     sure = np.searchsorted(switches, edges[:-1] - room) == np.searchsorted(switches, edges[1:] + room, side="right")
     answer = nearest_gap(0.5 * (edges[:-1] + edges[1:]), nominal) > tolerance
-    which = np.minimum(((length - low) / width).astype(np.int64), bins - 1)
-    out = answer[which]
-    unsure = ~sure[which]
-    out[unsure] = nearest_gap(length[unsure], nominal) > tolerance
+    code = answer.astype(np.uint8) | (~sure).astype(np.uint8) << 1  # bit 0 the answer, bit 1 unsure
+    which = np.subtract(length, low)  # the bin: below bins for every length <= high (as (high - low) / width)
+    which /= width
+    code = code[which.astype(np.intp)]
+    out = code == 1
+    unsure = np.flatnonzero(code >= 2)
+    out.reshape(-1)[unsure] = nearest_gap(length.reshape(-1)[unsure], nominal) > tolerance
     return out
 
 
@@ -100,13 +103,19 @@ def rod_cost(length: np.ndarray, rest, tolerance: float, R: float, types=None) -
     ``WIDER_WEIGHT`` for each outside each of the ``WIDER`` tolerances, plus
     ``ERROR_WEIGHT * min(|error| / R, 1)``; with `types` (sorted nominal lengths [m]), plus 1 for
     each outside `tolerance` of every type's nominal (a rod of a type is one more rod of a kind
-    already made; off the target and every type it is a type of its own)."""
-    error = np.abs(length - rest)
-    cost = (error > tolerance) + ERROR_WEIGHT * np.minimum(error / R, 1.0)
+    already made; off the target and every type it is a type of its own). Summed in place, in that
+    order: a step adds its weight where it applies (adding 0 elsewhere changes nothing, costs being
+    >= +0), a fraction of the passes over the (rods, candidates, candidates) arrays."""
+    error = np.asarray(np.subtract(length, rest), dtype=np.float64)
+    np.abs(error, out=error)
+    cost = np.divide(error, R)
+    np.minimum(cost, 1.0, out=cost)
+    np.multiply(cost, ERROR_WEIGHT, out=cost)
+    np.add(cost, error > tolerance, out=cost)
     for wider in WIDER:
-        cost = cost + WIDER_WEIGHT * (error > wider * tolerance)
+        np.add(cost, WIDER_WEIGHT, out=cost, where=error > wider * tolerance)
     if types is not None:
-        cost = cost + (nearest_gap(length, types) > tolerance)
+        np.add(cost, 1.0, out=cost, where=nearest_gap(length, types) > tolerance)
     return cost
 
 
@@ -130,15 +139,19 @@ class _Loop:
         return self.P[k] + t[..., None] * self.D[k]
 
 
-def _chain_cost(unary: list, pair: list) -> tuple[float, list]:
+def _chain_cost(unary, pair) -> tuple[float, list]:
     """Min-sum over a chain: ``unary[k]`` (S_k,) costs of node k's candidates, ``pair[k]``
-    (S_k, S_k+1) costs between nodes k and k + 1. Returns the total and the chosen candidates."""
-    total = unary[0].copy()
-    back = []
+    (S_k, S_k+1) costs between nodes k and k + 1. Returns the total and the chosen candidates.
+    One buffer for the sums of each step while the counts stay the same (the padded runs)."""
+    total = np.array(unary[0], dtype=np.float64)
+    back, through = [], np.empty(0)
     for k in range(1, len(unary)):
-        through = total[:, None] + pair[k - 1]
-        back.append(np.argmin(through, axis=0))
-        total = through[back[-1], np.arange(through.shape[1])] + unary[k]
+        if through.shape != (len(total), len(unary[k])):
+            through, columns = np.empty((len(total), len(unary[k]))), np.arange(len(unary[k]))
+        np.add(total[:, None], pair[k - 1], out=through)
+        back.append(through.argmin(axis=0))
+        total = through[back[-1], columns]
+        total += unary[k]
     pick = [int(np.argmin(total))]
     for b in reversed(back):
         pick.append(int(b[pick[-1]]))
@@ -226,8 +239,12 @@ class _Pricing:
             kind = self.kinds[e]
             for k, nominal in enumerate(self.types):
                 rows = kind == k
-                cost[rows] += off_types(length[rows], nominal, tolerance)
-        return np.where(length < self.floor[e][per_row], np.inf, cost)
+                if rows.all():  # one kind (the rods along a run): no copies of the rows
+                    np.add(cost, 1.0, out=cost, where=off_types(length, nominal, tolerance))
+                elif rows.any():
+                    cost[rows] += off_types(length[rows], nominal, tolerance)
+        np.copyto(cost, np.inf, where=length < self.floor[e][per_row])
+        return cost
 
     def add_held(self, unary: np.ndarray, points: np.ndarray, e: np.ndarray, k: np.ndarray, other: np.ndarray,
                  tolerance: float) -> None:
@@ -266,10 +283,14 @@ def _place_run(run: _Run, cands: list, pricing: _Pricing, tolerance: float) -> n
     other = np.concatenate([np.where(a[held] >= 0, pricing.rods[held, 1], pricing.rods[held, 0]),
                             pricing.rods[across, 1]])
     pricing.add_held(unary, points, np.concatenate([e[held], e[across]]), k, other, tolerance)
-    pair = np.zeros((K - 1, arcs.shape[1], arcs.shape[1]))
-    lo = np.minimum(a, b)[chain]
-    np.add.at(pair, lo, _pair_costs(points[lo], points[lo + 1], e[chain], pricing, tolerance))
-    pair[arcs[1:, None, :] - arcs[:-1, :, None] < gap] = np.inf  # order along the boundary, the gap apart
+    lo, along = np.minimum(a, b)[chain], e[chain]
+    order = np.argsort(lo, kind="stable")
+    lo, along = lo[order], along[order]
+    pair = _pair_costs(points[lo], points[lo + 1], along, pricing, tolerance)
+    if not np.array_equal(lo, np.arange(K - 1)):  # a link without a rod, or with two: sum them (0 + cost = cost)
+        pair, costs = np.zeros((K - 1, arcs.shape[1], arcs.shape[1])), pair
+        np.add.at(pair, lo, costs)
+    np.copyto(pair, np.inf, where=arcs[1:, None, :] - arcs[:-1, :, None] < gap)  # in order, the gap apart
     if not run.closed or K < 3:
         pick = _chain_cost(unary, pair)[1]
     else:
@@ -299,11 +320,13 @@ def _pair_costs(p: np.ndarray, q: np.ndarray, e: np.ndarray, pricing: _Pricing, 
 def _distances(p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """(M, A, B) distances [m] between the points p (M, A, 3) and q (M, B, 3) of each row, as one
     batched matrix product (relative to each row's first p, so that float64 keeps them to well
-    under a micrometre); a tenth of the time of the differences' norms."""
+    under a micrometre); a tenth of the time of the differences' norms. In place after the product."""
     p, q = p - p[:, :1], q - p[:, :1]
-    square = (np.einsum("mij,mij->mi", p, p)[:, :, None] + np.einsum("mij,mij->mi", q, q)[:, None]
-              - 2.0 * p @ q.transpose(0, 2, 1))
-    return np.sqrt(np.maximum(square, 0.0))
+    cross = 2.0 * p @ q.transpose(0, 2, 1)
+    square = np.einsum("mij,mij->mi", p, p)[:, :, None] + np.einsum("mij,mij->mi", q, q)[:, None]
+    np.subtract(square, cross, out=square)
+    np.maximum(square, 0.0, out=square)
+    return np.sqrt(square, out=square)
 
 
 def _pick_closed(run: _Run, arcs: np.ndarray, unary, pair, closing, gap: float) -> list:
