@@ -51,6 +51,34 @@ def test_length_types_are_optimal_against_brute_force(seed):
     assert np.all(np.diff(nominal) > 0)  # numbered by increasing nominal
 
 
+def greedy_types(lengths, tolerance):
+    """The greedy of length_types written plainly: the shortest ungrouped length starts a type
+    that takes every length up to it + 2 tolerance (+ slack), one type at a time."""
+    order = np.argsort(lengths, kind="stable")
+    labels, nominal, start = np.empty(len(lengths), dtype=np.int64), [], 0
+    while start < len(order):
+        end = start
+        while end < len(order) and lengths[order[end]] <= lengths[order[start]] + 2.0 * tolerance + TOLERANCE_SLACK:
+            end += 1
+        labels[order[start:end]] = len(nominal)
+        nominal.append(0.5 * (lengths[order[start]] + lengths[order[end - 1]]))
+        start = end
+    return labels, np.array(nominal)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_length_types_groups_as_the_plain_greedy_does(seed):
+    """The types' starts found from every length's reach at once: the same labels and nominals,
+    bit for bit, as taking one type at a time (lengths on a grid, so spans of exactly 2 mu occur)."""
+    rng = np.random.default_rng(seed)
+    tolerance = float(rng.choice([0.0, 0.005, 0.01]))
+    lengths = np.concatenate([2.0 + 0.005 * rng.integers(-30, 31, 300), rng.uniform(1.0, 3.0, 300)])
+    labels, nominal = length_types(lengths, tolerance)
+    plain_labels, plain_nominal = greedy_types(lengths, tolerance)
+    np.testing.assert_array_equal(labels, plain_labels)
+    np.testing.assert_array_equal(nominal, plain_nominal)
+
+
 def test_length_types_hand_case():
     labels, nominal = length_types([2.0, 2.015, 2.03, 1.99, 2.5], 0.01)
     assert labels.tolist() == [0, 1, 1, 0, 2]

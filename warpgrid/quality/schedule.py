@@ -177,15 +177,16 @@ def length_types(lengths, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     lengths = np.asarray(lengths, dtype=np.float64).reshape(-1)
     order = np.argsort(lengths, kind="stable")
     ordered = lengths[order]
-    labels = np.empty(len(lengths), dtype=np.int64)
-    nominal = []
-    start = 0
+    # where a type starting at each length would end, all at once; then the types' starts one by one
+    ends = np.searchsorted(ordered, ordered + 2.0 * tolerance + TOLERANCE_SLACK, side="right").tolist()
+    starts, start = [], 0
     while start < len(ordered):
-        end = int(np.searchsorted(ordered, ordered[start] + 2.0 * tolerance + TOLERANCE_SLACK, side="right"))
-        labels[order[start:end]] = len(nominal)
-        nominal.append(0.5 * (ordered[start] + ordered[end - 1]))
-        start = end
-    return labels, np.array(nominal, dtype=np.float64)
+        starts.append(start)
+        start = ends[start]
+    bounds = np.array([*starts, len(ordered)], dtype=np.int64)
+    labels = np.empty(len(lengths), dtype=np.int64)
+    labels[order] = np.repeat(np.arange(len(starts), dtype=np.int64), np.diff(bounds))
+    return labels, 0.5 * (ordered[bounds[:-1]] + ordered[bounds[1:] - 1])
 
 
 def rod_types(lengths, boundary_rods, tolerance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -367,8 +368,12 @@ def type_nominals(lengths, boundary_rods, tolerance: float, *, max_types: int | 
     -------
     (interior nominals, boundary nominals) : two sorted float64 arrays [m]
     """
-    lengths = np.asarray(lengths, dtype=np.float64)
-    rod_type, nominal, boundary = rod_types(lengths, np.asarray(boundary_rods, dtype=bool), tolerance)
+    grouping = rod_types(np.asarray(lengths, dtype=np.float64), np.asarray(boundary_rods, dtype=bool), tolerance)
+    return _kept_nominals(*grouping, max_types=max_types, min_count=min_count)
+
+
+def _kept_nominals(rod_type, nominal, boundary, *, max_types: int | None, min_count: int):
+    """:func:`type_nominals` of a grouping :func:`rod_types` made."""
     count = np.bincount(rod_type, minlength=len(nominal))
     keep = count >= min_count
     if max_types is not None:
@@ -415,17 +420,18 @@ def fit_rod_types(grid, surface, tolerance: float = 0.01, *, max_types: int | No
 
     (tolerance,) = checks.lengths([tolerance], "tolerance", "fit_rod_types")
     history = []
+    flags = np.asarray(grid.boundary_rods, dtype=bool)
+    grouping = rod_types(rod_lengths(grid.nodes, grid.rods), flags, tolerance)
     for _ in range(int(rounds)):
-        lengths = rod_lengths(grid.nodes, grid.rods)
-        flags = np.asarray(grid.boundary_rods, dtype=bool)
-        before_type, before_nominal, _ = rod_types(lengths, flags, tolerance)
-        aimed = type_nominals(lengths, flags, tolerance, max_types=max_types, min_count=min_count)
+        before_type, before_nominal, _ = grouping
+        aimed = _kept_nominals(*grouping, max_types=max_types, min_count=min_count)
         moved_grid, _ = space_boundary(grid, surface, tolerance=tolerance, types=aimed)
-        after_type, after_nominal, _ = rod_types(rod_lengths(moved_grid.nodes, moved_grid.rods), flags, tolerance)
+        after = rod_types(rod_lengths(moved_grid.nodes, moved_grid.rods), flags, tolerance)
+        after_type, after_nominal, _ = after
         if len(after_nominal) >= len(before_nominal):
             break
         moved = np.abs(after_nominal[after_type] - before_nominal[before_type]) > tolerance
         history.append({"types_before": len(before_nominal), "types_after": len(after_nominal),
                         "moved": int(moved.sum()), "aimed": int(len(aimed[0]) + len(aimed[1]))})
-        grid = moved_grid
+        grid, grouping = moved_grid, after  # the moved grid's grouping is the next round's
     return grid, history
