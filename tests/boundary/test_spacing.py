@@ -182,3 +182,36 @@ def test_a_run_is_placed_where_the_cheapest_of_all_placements_is():
         if types is None:
             for kind, skip in kinds.items():
                 assert min(itertools.product(*cands), key=lambda a, s=skip: total(a, s)) != best, kind
+
+
+def test_a_closed_run_picks_as_solving_it_twice_does():
+    """_pick_closed spares the second solve where the open chain must win it again: on small
+    integer costs (ties everywhere), with forbidden pairs and a gap the closing rod must keep, it
+    picks exactly as the two solves written plainly do, on instances that take either path."""
+    from types import SimpleNamespace
+
+    from warpgrid.boundary.spacing import _pick_closed
+
+    def plainly(run, arcs, unary, pair, closing, gap):
+        _, open_pick = _chain_cost(unary, pair)
+        c0 = open_pick[0]
+        first = np.full(len(unary[0]), np.inf)
+        first[c0] = unary[0][c0]
+        last = np.where(arcs[0, c0] + run.loop.length - arcs[-1] < gap, np.inf, unary[-1] + closing[:, c0])
+        return _chain_cost([first, *unary[1:-1], last], pair)[1], open_pick
+
+    spared = solved = 0
+    for seed in range(200):
+        rng = np.random.default_rng(seed)
+        K, S = int(rng.integers(3, 7)), int(rng.integers(2, 5))
+        unary = rng.integers(0, 3, (K, S)).astype(float)
+        pair = rng.integers(0, 3, (K - 1, S, S)).astype(float)
+        pair[rng.random(pair.shape) < 0.15] = np.inf
+        closing = rng.integers(0, 4, (S, S)).astype(float)
+        arcs = np.sort(rng.uniform(0.0, 10.0, (K, S)), axis=0)
+        run = SimpleNamespace(loop=SimpleNamespace(length=10.0 + rng.uniform(0.0, 2.0)))
+        expected, open_pick = plainly(run, arcs, list(unary), pair, closing, 1.0)
+        assert _pick_closed(run, arcs, list(unary), pair, closing, 1.0) == expected
+        spared += expected == open_pick
+        solved += expected != open_pick
+    assert spared > 20 and solved > 20

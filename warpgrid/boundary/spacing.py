@@ -141,21 +141,36 @@ class _Loop:
 
 def _chain_cost(unary, pair) -> tuple[float, list]:
     """Min-sum over a chain: ``unary[k]`` (S_k,) costs of node k's candidates, ``pair[k]``
-    (S_k, S_k+1) costs between nodes k and k + 1. Returns the total and the chosen candidates.
-    One buffer for the sums of each step while the counts stay the same (the padded runs)."""
-    total = np.array(unary[0], dtype=np.float64)
-    back, through = [], np.empty(0)
-    for k in range(1, len(unary)):
-        if through.shape != (len(total), len(unary[k])):
-            through, columns = np.empty((len(total), len(unary[k]))), np.arange(len(unary[k]))
-        np.add(total[:, None], pair[k - 1], out=through)
+    (S_k, S_k+1) costs between nodes k and k + 1. Returns the total and the chosen candidates."""
+    if len(unary) == 1:
+        return float(np.min(unary[0])), [int(np.argmin(unary[0]))]
+    reach, back = _forward(unary[:-1], pair)
+    total = reach + unary[-1]
+    return float(total.min()), _backtrack(int(np.argmin(total)), back)
+
+
+def _forward(head, pair) -> tuple[np.ndarray, list]:
+    """The chain program's sweep over the links from the nodes `head` (their costs) to the next:
+    the cheapest sum reaching each candidate of the last node (its own cost not added) and each
+    link's best predecessors. One buffer for the sums of each link while the counts stay the same."""
+    total, back, through = np.array(head[0], dtype=np.float64), [], np.empty(0)
+    for k in range(len(head)):
+        if k:
+            total += head[k]
+        if through.shape != pair[k].shape:
+            through, columns = np.empty(pair[k].shape), np.arange(pair[k].shape[1])
+        np.add(total[:, None], pair[k], out=through)
         back.append(through.argmin(axis=0))
         total = through[back[-1], columns]
-        total += unary[k]
-    pick = [int(np.argmin(total))]
+    return total, back
+
+
+def _backtrack(last: int, back: list) -> list:
+    """The chosen candidates of every node, from the last node's and each link's best predecessors."""
+    pick = [last]
     for b in reversed(back):
         pick.append(int(b[pick[-1]]))
-    return float(total.min()), pick[::-1]
+    return pick[::-1]
 
 
 @dataclasses.dataclass
@@ -332,13 +347,22 @@ def _distances(p: np.ndarray, q: np.ndarray) -> np.ndarray:
 def _pick_closed(run: _Run, arcs: np.ndarray, unary, pair, closing, gap: float) -> list:
     """A run round a whole loop: the chain solved open (without the closing rod, the last node
     to the first), then again with the first node held where the open chain put it and the
-    closing rod a cost on the last node."""
-    _, open_pick = _chain_cost(unary, pair)
+    closing rod a cost on the last node.
+
+    The second solve is spared where it must pick the open chain again: its sums are never below
+    the open one's (float sums are monotone) and equal along the open chain (which starts where it
+    holds the first node), so where the open chain's last candidate is already the first cheapest
+    with the closing rod added, every step of the second solve chooses as the open one did."""
+    reach, back = _forward(unary[:-1], pair)
+    open_pick = _backtrack(int(np.argmin(reach + unary[-1])), back)
     c0 = open_pick[0]
-    first = np.full(len(unary[0]), np.inf)
-    first[c0] = unary[0][c0]
     last = unary[-1] + closing[:, c0]
     last = np.where(arcs[0, c0] + run.loop.length - arcs[-1] < gap, np.inf, last)
+    closed = reach + last
+    if int(np.argmin(closed)) == open_pick[-1] and np.isfinite(closed[open_pick[-1]]):
+        return open_pick
+    first = np.full(len(unary[0]), np.inf)
+    first[c0] = unary[0][c0]
     return _chain_cost([first, *unary[1:-1], last], pair)[1]
 
 
