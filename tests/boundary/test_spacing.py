@@ -178,7 +178,7 @@ def test_a_run_is_placed_where_the_cheapest_of_all_placements_is():
             return cost
 
         best = min(itertools.product(*cands), key=total)
-        np.testing.assert_allclose(_place_run(run, cands, pricing, 0.02), best)
+        np.testing.assert_allclose(_place_run(run, np.array(cands), pricing, 0.02), best)
         if types is None:
             for kind, skip in kinds.items():
                 assert min(itertools.product(*cands), key=lambda a, s=skip: total(a, s)) != best, kind
@@ -215,3 +215,32 @@ def test_a_closed_run_picks_as_solving_it_twice_does():
         spared += expected == open_pick
         solved += expected != open_pick
     assert spared > 20 and solved > 20
+
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_candidates_are_each_nodes_grid_points_within_its_limits(closed):
+    """_candidates, all nodes at once, against filtering each node's grid by itself: the same
+    positions in the same order, NaN-padded to the longest row, and a node left none keeps its
+    centre (nodes near the run's ends lose candidates to the gap; the last one all of them)."""
+    from types import SimpleNamespace
+
+    from warpgrid.boundary.spacing import _candidates
+
+    rng = np.random.default_rng(7)
+    arc = np.sort(rng.uniform(1.0, 9.0, 12))
+    run = SimpleNamespace(arc=arc, lo=0.0, hi=float(arc[-1]) - 0.2, closed=closed)
+    centre = arc + rng.uniform(-0.2, 0.2, len(arc))
+    reach, step, limit, gap = 0.6, 0.07, 0.45, 0.3
+    offsets = np.arange(-np.floor(reach / step), np.floor(reach / step) + 1) * step
+    rows = []
+    for s, s0 in zip(centre, arc):
+        c = s + offsets
+        c = c[np.abs(c - s0) <= limit + 1e-12]
+        if not closed:
+            c = c[(c > run.lo + gap) & (c < run.hi - gap)]
+        rows.append(c if len(c) else np.array([s]))
+    expected = np.full((len(rows), max(len(c) for c in rows)), np.nan)
+    for k, c in enumerate(rows):
+        expected[k, :len(c)] = c
+    assert closed or len(rows[-1]) == 1
+    np.testing.assert_array_equal(_candidates(run, centre, reach, step, limit, gap), expected)

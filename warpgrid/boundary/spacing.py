@@ -52,6 +52,10 @@ ERROR_WEIGHT = 1e-3
 MOVE_WEIGHT = 1e-4
 """Plus this times a node's slide / R: of equal placements, the one nearest the trim's."""
 
+BLOCK = 1 << 15
+"""Entries of the pair costs computed at a time: the dozens of passes over a block stay in the
+cache (1.3x over one pass per array on the roof and the 30k cap)."""
+
 UNDO_ROUNDS = 8
 """Rounds of undoing the moves of nodes whose faces a placement folded."""
 
@@ -212,19 +216,21 @@ def _runs(loops: BoundaryLoops, x, ids: np.ndarray, fixed: np.ndarray) -> list[_
     return runs
 
 
-def _candidates(run: _Run, centre: np.ndarray, reach: float, step: float, limit: float, gap: float) -> list:
-    """Arc positions each node of the run may take: within `reach` of `centre` (K,) on a grid of
-    `step`, within `limit` of where trimming put it (``run.arc``), and at least `gap` inside the
-    fixed nodes around the run."""
+def _candidates(run: _Run, centre: np.ndarray, reach: float, step: float, limit: float, gap: float) -> np.ndarray:
+    """(K, S) arc positions each node of the run may take, a row per node, in increasing order and
+    padded with NaN to the longest row: within `reach` of `centre` (K,) on a grid of `step`, within
+    `limit` of where trimming put it (``run.arc``), and at least `gap` inside the fixed nodes around
+    the run (a node left none keeps its centre)."""
     offsets = np.arange(-np.floor(reach / step), np.floor(reach / step) + 1) * step
-    out = []
-    for s, s0 in zip(centre, run.arc, strict=True):
-        c = s + offsets
-        c = c[np.abs(c - s0) <= limit + 1e-12]
-        if not run.closed:
-            c = c[(c > run.lo + gap) & (c < run.hi - gap)]
-        out.append(c if len(c) else np.array([s]))
-    return out
+    cands = centre[:, None] + offsets
+    ok = np.abs(cands - run.arc[:, None]) <= limit + 1e-12
+    if not run.closed:
+        ok &= (cands > run.lo + gap) & (cands < run.hi - gap)
+    none = ~ok.any(axis=1)
+    cands[none, 0], ok[none, 0] = centre[none], True
+    order = np.argsort(~ok, axis=1, kind="stable")  # each row's candidates first, in their order
+    cands = np.where(np.take_along_axis(ok, order, axis=1), np.take_along_axis(cands, order, axis=1), np.nan)
+    return cands[:, :int(ok.sum(axis=1).max())]
 
 
 @dataclasses.dataclass
@@ -271,20 +277,11 @@ class _Pricing:
         np.add.at(unary, k, self.cost(length, e, tolerance))
 
 
-def _padded(cands: list) -> np.ndarray:
-    """(K, S) the candidates of each node in a row, padded with NaN to the longest row."""
-    out = np.full((len(cands), max(len(c) for c in cands)), np.nan)
-    for k, c in enumerate(cands):
-        out[k, :len(c)] = c
-    return out
-
-
-def _place_run(run: _Run, cands: list, pricing: _Pricing, tolerance: float) -> np.ndarray:
-    """(K,) the best arc positions among the candidates of the run's nodes, the others held; every
-    rod of the run priced over all its candidate pairs at once (candidates padded to one count,
-    the padding infinitely dear)."""
+def _place_run(run: _Run, arcs: np.ndarray, pricing: _Pricing, tolerance: float) -> np.ndarray:
+    """(K,) the best arc positions among the candidates `arcs` (K, S) of the run's nodes (NaN for
+    none), the others held; every rod of the run priced over all its candidate pairs at once (the
+    padding infinitely dear)."""
     R, gap = pricing.R, pricing.gap
-    arcs = _padded(cands)
     K, valid = len(arcs), ~np.isnan(arcs)
     points = run.loop.point(np.where(valid, arcs, run.arc[:, None]))
     unary = np.where(valid, MOVE_WEIGHT * np.abs(arcs - run.arc[:, None]) / R, np.inf)
@@ -328,8 +325,12 @@ def _place_in(nodes: np.ndarray, ids: np.ndarray) -> np.ndarray:
 
 def _pair_costs(p: np.ndarray, q: np.ndarray, e: np.ndarray, pricing: _Pricing, tolerance: float) -> np.ndarray:
     """(M, S, S) the costs of rods `e` (M,) between every candidate of their ends p (M, S, 3) and
-    q (M, S, 3)."""
-    return pricing.cost(_distances(p, q), e, tolerance)
+    q (M, S, 3), about ``BLOCK`` entries at a time (rows are independent)."""
+    rows = max(1, BLOCK // (p.shape[1] * q.shape[1]))
+    out = np.empty((len(e), p.shape[1], q.shape[1]))
+    for s in range(0, len(e), rows):
+        out[s:s + rows] = pricing.cost(_distances(p[s:s + rows], q[s:s + rows]), e[s:s + rows], tolerance)
+    return out
 
 
 def _distances(p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -374,8 +375,7 @@ def _space_run(run: _Run, pricing: _Pricing, tolerance: float, reach: float) -> 
     arc = run.arc
     for span, step, within in ((reach, coarse, tolerance + 0.5 * coarse),
                                (coarse, tolerance / SAMPLES_PER_TOLERANCE, tolerance)):
-        cands = _candidates(run, arc, span, step, reach, pricing.gap)
-        arc = _place_run(run, cands, pricing, within)
+        arc = _place_run(run, _candidates(run, arc, span, step, reach, pricing.gap), pricing, within)
     return run.loop.point(arc)
 
 
