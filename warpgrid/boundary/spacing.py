@@ -468,12 +468,15 @@ def undo_folds(moved: np.ndarray, before: np.ndarray, grid, surface) -> tuple[np
         faces.append(np.stack([p for p in panels if len(p) == size]))
     changed = np.any(moved != before, axis=1)  # only a face with a moved node can fold (or be undone)
     faces = [g for g in (f[changed[f].any(axis=1)] for f in faces) if len(g)]
-    reference = [surface_normals(surface, before[f].mean(axis=1)) for f in faces]
+    if not faces:
+        return moved, 0
+    centroids = [before[f].mean(axis=1) for f in faces]  # one query for all groups (each point's answer its own)
+    reference = np.split(surface_normals(surface, np.concatenate(centroids)), np.cumsum([len(f) for f in faces])[:-1])
     was = [_folded(before, f, r) for f, r in zip(faces, reference, strict=True)]
     undone = np.zeros(len(moved), dtype=bool)
     for _ in range(UNDO_ROUNDS):
         bad = [f[_folded(moved, f, r) & ~w] for f, r, w in zip(faces, reference, was, strict=True)]
-        ids = distinct(np.concatenate([b.ravel() for b in bad])) if bad else np.zeros(0, np.int64)
+        ids = distinct(np.concatenate([b.ravel() for b in bad]))
         ids = ids[np.any(moved[ids] != before[ids], axis=1)]
         if not len(ids):
             break
