@@ -21,7 +21,7 @@ from ..arrays import distinct
 from ..grid import rod_lengths
 from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, boundary_loops
 
-__all__ = ["off_types", "space_boundary", "undo_folds"]
+__all__ = ["off_types", "space_boundary", "spaced_nodes", "undo_folds"]
 
 REACH = 0.3
 """Times R: how far along the boundary a boundary node may slide from where trimming put it."""
@@ -410,13 +410,26 @@ def space_boundary(grid, surface, *, tolerance: float, reach: float = REACH, typ
         ``slid``: boundary nodes moved, ``undone``: moves undone because a face folded,
         ``on_target``: boundary-node rods within tolerance before and after.
     """
+    placed, info = spaced_nodes(grid, surface, tolerance=tolerance, reach=reach, types=types,
+                                corner_angle=corner_angle)
+    if placed is None:
+        return grid, info
+    return dataclasses.replace(grid, nodes=placed, meta=dict(grid.meta)), info
+
+
+def spaced_nodes(grid, surface, *, tolerance: float, reach: float = REACH, types=None,
+                 corner_angle: float = CORNER_ANGLE, nodes=None) -> tuple[np.ndarray | None, dict]:
+    """:func:`space_boundary`'s positions (N, 3), from `nodes` (default ``grid.nodes``; the rest of
+    `grid` as it is), without making a grid of them (rounds that place again need none); None
+    where there is nothing to space. Returns them and the same dict."""
     surface = getattr(surface, "core", surface)
-    R, x = float(grid.R), np.asarray(grid.nodes, dtype=np.float64)
+    R = float(grid.R)
+    x = np.asarray(grid.nodes if nodes is None else nodes, dtype=np.float64)
     rods, rests = np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2), np.asarray(grid.rod_rest, dtype=np.float64)
     on_boundary = np.zeros(len(x), dtype=bool)
     on_boundary[rods[np.asarray(grid.boundary_rods, dtype=bool)].ravel()] = True
     if not surface.boundary_loops or not on_boundary.any():
-        return grid, {"slid": 0, "undone": 0, "on_target": [0, 0]}
+        return None, {"slid": 0, "undone": 0, "on_target": [0, 0]}
     loops = boundary_loops(surface, corner_angle, CORNER_WINDOW * R)
     ids = np.flatnonzero(on_boundary)
     fixed = np.zeros(len(x), dtype=bool)
@@ -433,8 +446,7 @@ def space_boundary(grid, surface, *, tolerance: float, reach: float = REACH, typ
     before = int(np.count_nonzero(np.abs(rod_lengths(x, rods) - rests)[touching] <= tolerance))
     after = int(np.count_nonzero(np.abs(rod_lengths(placed, rods) - rests)[touching] <= tolerance))
     slid = int(np.count_nonzero(np.any(placed != x, axis=1)))
-    return (dataclasses.replace(grid, nodes=placed, meta=dict(grid.meta)),
-            {"slid": slid, "undone": undone, "on_target": [before, after]})
+    return placed, {"slid": slid, "undone": undone, "on_target": [before, after]}
 
 
 def _at_corner(loops: BoundaryLoops, points, R: float) -> np.ndarray:

@@ -11,7 +11,7 @@ target (issue 12): the boundary nodes are moved so that rods join the types the 
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -416,22 +416,26 @@ def fit_rod_types(grid, surface, tolerance: float = 0.01, *, max_types: int | No
         Per round kept: ``types_before``, ``types_after``, ``moved`` (rods now of another type:
         their type's nominal changed by more than the tolerance), ``aimed`` (types aimed at).
     """
-    from ..boundary.spacing import space_boundary
+    from ..boundary.spacing import spaced_nodes
 
     (tolerance,) = checks.lengths([tolerance], "tolerance", "fit_rod_types")
     history = []
     flags = np.asarray(grid.boundary_rods, dtype=bool)
-    grouping = rod_types(rod_lengths(grid.nodes, grid.rods), flags, tolerance)
+    x = np.asarray(grid.nodes, dtype=np.float64)
+    grouping = rod_types(rod_lengths(x, grid.rods), flags, tolerance)
     for _ in range(int(rounds)):
         before_type, before_nominal, _ = grouping
         aimed = _kept_nominals(*grouping, max_types=max_types, min_count=min_count)
-        moved_grid, _ = space_boundary(grid, surface, tolerance=tolerance, types=aimed)
-        after = rod_types(rod_lengths(moved_grid.nodes, moved_grid.rods), flags, tolerance)
+        moved, _ = spaced_nodes(grid, surface, tolerance=tolerance, types=aimed, nodes=x)
+        moved = x if moved is None else moved
+        after = rod_types(rod_lengths(moved, grid.rods), flags, tolerance)
         after_type, after_nominal, _ = after
         if len(after_nominal) >= len(before_nominal):
             break
-        moved = np.abs(after_nominal[after_type] - before_nominal[before_type]) > tolerance
+        changed = np.abs(after_nominal[after_type] - before_nominal[before_type]) > tolerance
         history.append({"types_before": len(before_nominal), "types_after": len(after_nominal),
-                        "moved": int(moved.sum()), "aimed": int(len(aimed[0]) + len(aimed[1]))})
-        grid, grouping = moved_grid, after  # the moved grid's grouping is the next round's
-    return grid, history
+                        "moved": int(changed.sum()), "aimed": int(len(aimed[0]) + len(aimed[1]))})
+        x, grouping = moved, after  # the moved nodes' grouping is the next round's
+    if not history:
+        return grid, history
+    return replace(grid, nodes=x, meta=dict(grid.meta)), history  # one grid, made at the end
