@@ -244,3 +244,39 @@ def test_candidates_are_each_nodes_grid_points_within_its_limits(closed):
         expected[k, :len(c)] = c
     assert closed or len(rows[-1]) == 1
     np.testing.assert_array_equal(_candidates(run, centre, reach, step, limit, gap), expected)
+
+
+def test_fitting_rod_types_keeps_the_plain_rounds_grids_and_history():
+    """fit_rod_types groups each grid once, measures again only the rods of moved nodes and makes
+    one grid at the end: the same nodes, bit for bit, and the same history as the rounds written
+    plainly (every rod measured, grouped and placed afresh each round)."""
+    from warpgrid.quality.schedule import rod_types, type_nominals
+
+    def plainly(grid, surface, tolerance, rounds=3):
+        history = []
+        for _ in range(rounds):
+            lengths, flags = rod_lengths(grid.nodes, grid.rods), grid.boundary_rods
+            before_type, before_nominal, _ = rod_types(lengths, flags, tolerance)
+            aimed = type_nominals(lengths, flags, tolerance)
+            moved_grid, _ = space_boundary(grid, surface, tolerance=tolerance, types=aimed)
+            after_type, after_nominal, _ = rod_types(rod_lengths(moved_grid.nodes, moved_grid.rods), flags, tolerance)
+            if len(after_nominal) >= len(before_nominal):
+                break
+            moved = np.abs(after_nominal[after_type] - before_nominal[before_type]) > tolerance
+            history.append({"types_before": len(before_nominal), "types_after": len(after_nominal),
+                            "moved": int(moved.sum()), "aimed": int(len(aimed[0]) + len(aimed[1]))})
+            grid = moved_grid
+        return grid, history
+
+    rounds_seen = 0
+    for name in ("disc", "holed"):
+        surface = SURFACES[name]()
+        grid = wg.pbpm(surface, 1.0, center=[-3.3, 0.2, 0.0], rod_tolerance=None, objective="squared")
+        grid, _ = space_boundary(grid, surface, tolerance=0.01)
+        for tolerance in (0.01, 0.03):
+            typed, history = fit_rod_types(grid, surface, tolerance)
+            expected, expected_history = plainly(grid, surface, tolerance)
+            np.testing.assert_array_equal(typed.nodes, expected.nodes)
+            assert history == expected_history
+            rounds_seen += len(history)
+    assert rounds_seen >= 2

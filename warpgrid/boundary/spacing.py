@@ -443,8 +443,8 @@ def spaced_nodes(grid, surface, *, tolerance: float, reach: float = REACH, types
     for run in _runs(loops, x, ids, fixed):
         placed[run.nodes] = _space_run(run, pricing, tolerance, reach * R)
     placed, undone = undo_folds(placed, x, grid, surface)
-    before = int(np.count_nonzero(np.abs(rod_lengths(x, rods) - rests)[touching] <= tolerance))
-    after = int(np.count_nonzero(np.abs(rod_lengths(placed, rods) - rests)[touching] <= tolerance))
+    before = int(np.count_nonzero(np.abs(rod_lengths(x, pricing.rods) - pricing.rests) <= tolerance))
+    after = int(np.count_nonzero(np.abs(rod_lengths(placed, pricing.rods) - pricing.rests) <= tolerance))
     slid = int(np.count_nonzero(np.any(placed != x, axis=1)))
     return placed, {"slid": slid, "undone": undone, "on_target": [before, after]}
 

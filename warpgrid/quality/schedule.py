@@ -175,7 +175,7 @@ def length_types(lengths, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     [0, 1, 1, 0]
     """
     lengths = np.asarray(lengths, dtype=np.float64).reshape(-1)
-    order = np.argsort(lengths, kind="stable")
+    order = np.argsort(lengths)  # any order of equal lengths: a type takes all or none of them
     ordered = lengths[order]
     # where a type starting at each length would end, all at once; then the types' starts one by one
     ends = np.searchsorted(ordered, ordered + 2.0 * tolerance + TOLERANCE_SLACK, side="right").tolist()
@@ -421,21 +421,25 @@ def fit_rod_types(grid, surface, tolerance: float = 0.01, *, max_types: int | No
     (tolerance,) = checks.lengths([tolerance], "tolerance", "fit_rod_types")
     history = []
     flags = np.asarray(grid.boundary_rods, dtype=bool)
-    x = np.asarray(grid.nodes, dtype=np.float64)
-    grouping = rod_types(rod_lengths(x, grid.rods), flags, tolerance)
+    x, rods = np.asarray(grid.nodes, dtype=np.float64), np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2)
+    lengths = rod_lengths(x, rods)
+    grouping = rod_types(lengths, flags, tolerance)
     for _ in range(int(rounds)):
         before_type, before_nominal, _ = grouping
         aimed = _kept_nominals(*grouping, max_types=max_types, min_count=min_count)
         moved, _ = spaced_nodes(grid, surface, tolerance=tolerance, types=aimed, nodes=x)
         moved = x if moved is None else moved
-        after = rod_types(rod_lengths(moved, grid.rods), flags, tolerance)
+        at = np.any(moved[rods] != x[rods], axis=(1, 2))  # the rods of moved nodes: the others keep their lengths
+        moved_lengths = lengths.copy()
+        moved_lengths[at] = rod_lengths(moved, rods[at])
+        after = rod_types(moved_lengths, flags, tolerance)
         after_type, after_nominal, _ = after
         if len(after_nominal) >= len(before_nominal):
             break
         changed = np.abs(after_nominal[after_type] - before_nominal[before_type]) > tolerance
         history.append({"types_before": len(before_nominal), "types_after": len(after_nominal),
                         "moved": int(changed.sum()), "aimed": int(len(aimed[0]) + len(aimed[1]))})
-        x, grouping = moved, after  # the moved nodes' grouping is the next round's
+        x, lengths, grouping = moved, moved_lengths, after  # the moved nodes' grouping is the next round's
     if not history:
         return grid, history
     return replace(grid, nodes=x, meta=dict(grid.meta)), history  # one grid, made at the end
