@@ -185,9 +185,11 @@ def test_a_run_is_placed_where_the_cheapest_of_all_placements_is():
 
 
 def test_a_closed_run_picks_as_solving_it_twice_does():
-    """_pick_closed spares the second solve where the open chain must win it again: on small
-    integer costs (ties everywhere), with forbidden pairs and a gap the closing rod must keep, it
-    picks exactly as the two solves written plainly do, on instances that take either path."""
+    """_pick_closed spares the second solve where the open one answers it: on small integer costs
+    (ties everywhere), with forbidden pairs and a gap the closing rod must keep, it picks exactly
+    as the two solves written plainly do, on instances of every kind: the open chain wins again,
+    every open path starts at the held candidate (the closing rod picks another last one), and
+    neither (the second solve runs)."""
     from types import SimpleNamespace
 
     from warpgrid.boundary.spacing import _pick_closed
@@ -200,8 +202,18 @@ def test_a_closed_run_picks_as_solving_it_twice_does():
         last = np.where(arcs[0, c0] + run.loop.length - arcs[-1] < gap, np.inf, unary[-1] + closing[:, c0])
         return _chain_cost([first, *unary[1:-1], last], pair)[1], open_pick
 
-    spared = solved = 0
-    for seed in range(200):
+    def coalesced(unary, pair, c0):  # every best open path to the last node starts at c0
+        starts = [{a} for a in range(len(unary[0]))]
+        total = np.array(unary[0])
+        for k in range(1, len(unary)):
+            through = total[:, None] + pair[k - 1]
+            best = through.argmin(axis=0)
+            starts = [starts[best[j]] for j in range(len(best))]
+            total = through.min(axis=0) + unary[k]
+        return all(s == {c0} for s in starts)
+
+    kinds = {"open wins": 0, "coalesced": 0, "solved": 0}
+    for seed in range(300):
         rng = np.random.default_rng(seed)
         K, S = int(rng.integers(3, 7)), int(rng.integers(2, 5))
         unary = rng.integers(0, 3, (K, S)).astype(float)
@@ -212,9 +224,10 @@ def test_a_closed_run_picks_as_solving_it_twice_does():
         run = SimpleNamespace(loop=SimpleNamespace(length=10.0 + rng.uniform(0.0, 2.0)))
         expected, open_pick = plainly(run, arcs, list(unary), pair, closing, 1.0)
         assert _pick_closed(run, arcs, list(unary), pair, closing, 1.0) == expected
-        spared += expected == open_pick
-        solved += expected != open_pick
-    assert spared > 20 and solved > 20
+        kind = ("open wins" if expected == open_pick else
+                "coalesced" if coalesced(unary, pair, open_pick[0]) else "solved")
+        kinds[kind] += 1
+    assert min(kinds.values()) > 10, kinds
 
 
 @pytest.mark.parametrize("closed", [False, True])

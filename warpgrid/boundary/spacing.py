@@ -350,21 +350,32 @@ def _pick_closed(run: _Run, arcs: np.ndarray, unary, pair, closing, gap: float) 
     to the first), then again with the first node held where the open chain put it and the
     closing rod a cost on the last node.
 
-    The second solve is spared where it must pick the open chain again: its sums are never below
-    the open one's (float sums are monotone) and equal along the open chain (which starts where it
-    holds the first node), so where the open chain's last candidate is already the first cheapest
-    with the closing rod added, every step of the second solve chooses as the open one did."""
+    The second solve is spared where the open one already answers it. Its sums are never below the
+    open one's (float sums are monotone) and equal along every open path from the held candidate,
+    where it chooses as the open one did. So where every open path to the last node starts there,
+    or the open chain's last candidate is already the first cheapest with the closing rod added,
+    it would make the open solve's choices: the last candidate the closing rod makes cheapest,
+    and back from it."""
     reach, back = _forward(unary[:-1], pair)
     open_pick = _backtrack(int(np.argmin(reach + unary[-1])), back)
     c0 = open_pick[0]
     last = unary[-1] + closing[:, c0]
     last = np.where(arcs[0, c0] + run.loop.length - arcs[-1] < gap, np.inf, last)
     closed = reach + last
-    if int(np.argmin(closed)) == open_pick[-1] and np.isfinite(closed[open_pick[-1]]):
-        return open_pick
+    pick = int(np.argmin(closed))
+    if (pick == open_pick[-1] and np.isfinite(closed[pick])) or np.all(_path_starts(back, len(unary[0])) == c0):
+        return _backtrack(pick, back)
     first = np.full(len(unary[0]), np.inf)
     first[c0] = unary[0][c0]
     return _chain_cost([first, *unary[1:-1], last], pair)[1]
+
+
+def _path_starts(back: list, first: int) -> np.ndarray:
+    """The candidate of the first node (of `first`) each best path to the last node's starts from."""
+    start = np.arange(first)
+    for b in back:
+        start = start[b]
+    return start
 
 
 def _space_run(run: _Run, pricing: _Pricing, tolerance: float, reach: float) -> np.ndarray:
