@@ -23,6 +23,30 @@ def test_a_rod_costs_one_off_the_tolerance_a_quarter_off_each_wider_one_and_its_
     np.testing.assert_allclose(typed - cost, [1, 1, 1, 1, 0, 1])
 
 
+@pytest.mark.parametrize("tolerance", [0.0, 0.01, 0.0333])
+def test_a_rods_cost_adds_its_steps_at_once_as_one_by_one(tolerance):
+    """rod_cost adds the cost of the widest tolerance a rod is outside at once: bit for bit the
+    sum of 1 and each quarter added one by one, on random lengths and on every switch point and
+    its float neighbours (with and without types)."""
+    from warpgrid.boundary.spacing import ERROR_WEIGHT, WIDER, WIDER_WEIGHT
+
+    R, rest = 2.0, 2.0
+    rng = np.random.default_rng(3)
+    switches = rest + np.outer([-1, 1], [tolerance * w for w in (1.0, *WIDER)]).ravel()
+    length = np.concatenate([rng.uniform(0.5, 3.5, 4000), switches, np.nextafter(switches, 0.0),
+                             np.nextafter(switches, 9.0), [rest, np.inf, 3.0 * R, 0.0]])
+    types = np.array([1.93, 2.2])
+    for typed in (None, types):
+        error = np.abs(length - rest)
+        plain = (error > tolerance) + ERROR_WEIGHT * np.minimum(error / R, 1.0)
+        for wider in WIDER:
+            plain = plain + WIDER_WEIGHT * (error > wider * tolerance)
+        if typed is not None:
+            plain = plain + (nearest_gap(length, typed) > tolerance)
+        np.testing.assert_array_equal(rod_cost(length, rest, tolerance, R, typed), plain)
+        np.testing.assert_array_equal(rod_cost(length.reshape(-1, 2), rest, tolerance, R, typed), plain.reshape(-1, 2))
+
+
 def test_nearest_gap_is_the_distance_to_the_nearest_nominal():
     nominal = np.array([1.0, 1.5, 2.0])
     length = np.array([0.2, 1.2, 1.3, 1.75, 2.6])

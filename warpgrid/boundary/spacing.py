@@ -102,24 +102,31 @@ def off_types(length: np.ndarray, nominal: np.ndarray, tolerance: float) -> np.n
     return out
 
 
+STEP_COSTS = np.array([0.0, *(1.0 + WIDER_WEIGHT * np.arange(len(WIDER) + 1))])
+"""What a rod outside none, the tolerance, and each of the ``WIDER`` ones costs (0, 1, 1.25, ...)."""
+
+
 def rod_cost(length: np.ndarray, rest, tolerance: float, R: float, types=None) -> np.ndarray:
     """The cost of rods of `length` [m] with target `rest`: 1 for each outside `tolerance` of it,
     ``WIDER_WEIGHT`` for each outside each of the ``WIDER`` tolerances, plus
     ``ERROR_WEIGHT * min(|error| / R, 1)``; with `types` (sorted nominal lengths [m]), plus 1 for
     each outside `tolerance` of every type's nominal (a rod of a type is one more rod of a kind
-    already made; off the target and every type it is a type of its own). Summed in place, in that
-    order: a step adds its weight where it applies (adding 0 elsewhere changes nothing, costs being
-    >= +0), a fraction of the passes over the (rods, candidates, candidates) arrays."""
+    already made; off the target and every type it is a type of its own).
+
+    The tolerances are nested, so the steps are one of ``STEP_COSTS``, added at once: the same sum
+    as adding 1, then each quarter (the error part is below 1e-3, so 1 plus it lies in [1, 2),
+    where adding quarters is exact and rounds as adding them all at once does)."""
     error = np.asarray(np.subtract(length, rest), dtype=np.float64)
     np.abs(error, out=error)
     cost = np.divide(error, R)
     np.minimum(cost, 1.0, out=cost)
     np.multiply(cost, ERROR_WEIGHT, out=cost)
-    np.add(cost, error > tolerance, out=cost)
+    level = np.asarray(error > tolerance).view(np.uint8)
     for wider in WIDER:
-        np.add(cost, WIDER_WEIGHT, out=cost, where=error > wider * tolerance)
+        level += error > wider * tolerance
+    cost += STEP_COSTS[level]
     if types is not None:
-        np.add(cost, 1.0, out=cost, where=nearest_gap(length, types) > tolerance)
+        cost += nearest_gap(length, types) > tolerance
     return cost
 
 
@@ -261,7 +268,7 @@ class _Pricing:
             for k, nominal in enumerate(self.types):
                 rows = kind == k
                 if rows.all():  # one kind (the rods along a run): no copies of the rows
-                    np.add(cost, 1.0, out=cost, where=off_types(length, nominal, tolerance))
+                    cost += off_types(length, nominal, tolerance)
                 elif rows.any():
                     cost[rows] += off_types(length[rows], nominal, tolerance)
         np.copyto(cost, np.inf, where=length < self.floor[e][per_row])
