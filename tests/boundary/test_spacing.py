@@ -25,7 +25,7 @@ def test_a_rod_costs_one_off_the_tolerance_a_quarter_off_each_wider_one_and_its_
 
 @pytest.mark.parametrize("tolerance", [0.0, 0.01, 0.0333])
 def test_a_rods_cost_adds_its_steps_at_once_as_one_by_one(tolerance):
-    """rod_cost adds the cost of the widest tolerance a rod is outside at once: bit for bit the
+    """rod_cost adds the quarters of the wider tolerances a rod is outside at once: bit for bit the
     sum of 1 and each quarter added one by one, on random lengths and on every switch point and
     its float neighbours (with and without types)."""
     from warpgrid.boundary.spacing import ERROR_WEIGHT, WIDER, WIDER_WEIGHT

@@ -84,26 +84,23 @@ def off_types(length: np.ndarray, nominal: np.ndarray, tolerance: float) -> np.n
         return nearest_gap(length, nominal) > tolerance
     width = tolerance / BINS_PER_TOLERANCE
     low, high = float(length.min()), float(length.max())
-    if not np.isfinite(high - low) or (high - low) / width > min(1 << 20, length.size):
+    span = (high - low) * (1.0 / width)  # in bins; the lengths' bins are found by the same product
+    if not np.isfinite(span) or span > min(1 << 20, length.size):
         return nearest_gap(length, nominal) > tolerance  # a table of more bins than lengths does not pay
-    bins = int((high - low) / width) + 1
+    bins = int(span) + 1
     edges = low + width * np.arange(bins + 1)
-    room = 1e-9 * (1.0 + abs(high)) + 1e-6 * width
+    room = 1e-9 * (1.0 + abs(high)) + 1e-6 * width  # far above the product's rounding at the edges
     switches = np.sort(np.concatenate([nominal - tolerance, nominal + tolerance]))
     sure = np.searchsorted(switches, edges[:-1] - room) == np.searchsorted(switches, edges[1:] + room, side="right")
     answer = nearest_gap(0.5 * (edges[:-1] + edges[1:]), nominal) > tolerance
     code = answer.astype(np.uint8) | (~sure).astype(np.uint8) << 1  # bit 0 the answer, bit 1 unsure
-    which = np.subtract(length, low)  # the bin: below bins for every length <= high (as (high - low) / width)
-    which /= width
+    which = np.subtract(length, low)  # the bin: below bins for every length <= high (as span)
+    which *= 1.0 / width
     code = code[which.astype(np.intp)]
     out = code == 1
     unsure = np.flatnonzero(code >= 2)
     out.reshape(-1)[unsure] = nearest_gap(length.reshape(-1)[unsure], nominal) > tolerance
     return out
-
-
-STEP_COSTS = np.array([0.0, *(1.0 + WIDER_WEIGHT * np.arange(len(WIDER) + 1))])
-"""What a rod outside none, the tolerance, and each of the ``WIDER`` ones costs (0, 1, 1.25, ...)."""
 
 
 def rod_cost(length: np.ndarray, rest, tolerance: float, R: float, types=None) -> np.ndarray:
@@ -113,18 +110,19 @@ def rod_cost(length: np.ndarray, rest, tolerance: float, R: float, types=None) -
     each outside `tolerance` of every type's nominal (a rod of a type is one more rod of a kind
     already made; off the target and every type it is a type of its own).
 
-    The tolerances are nested, so the steps are one of ``STEP_COSTS``, added at once: the same sum
-    as adding 1, then each quarter (the error part is below 1e-3, so 1 plus it lies in [1, 2),
-    where adding quarters is exact and rounds as adding them all at once does)."""
+    The wider tolerances' quarters are added at once, counted: the same sum as one by one (a rod
+    outside one is outside the tolerance, and 1 plus the error part, below 1e-3, lies in [1, 2),
+    where quarters add exactly)."""
     error = np.asarray(np.subtract(length, rest), dtype=np.float64)
     np.abs(error, out=error)
     cost = np.divide(error, R)
     np.minimum(cost, 1.0, out=cost)
     np.multiply(cost, ERROR_WEIGHT, out=cost)
-    level = np.asarray(error > tolerance).view(np.uint8)
-    for wider in WIDER:
-        level += error > wider * tolerance
-    cost += STEP_COSTS[level]
+    cost += error > tolerance
+    wider = np.asarray(error > WIDER[0] * tolerance).view(np.uint8)
+    for times in WIDER[1:]:
+        wider += error > times * tolerance
+    cost += WIDER_WEIGHT * wider
     if types is not None:
         cost += nearest_gap(length, types) > tolerance
     return cost
