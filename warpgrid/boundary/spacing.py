@@ -303,17 +303,18 @@ def _place_run(run: _Run, arcs: np.ndarray, pricing: _Pricing, tolerance: float)
     lo, along = np.minimum(a, b)[chain], e[chain]
     order = np.argsort(lo, kind="stable")
     lo, along = lo[order], along[order]
-    pair = _pair_costs(points[lo], points[lo + 1], along, pricing, tolerance)
+    n = int(closing_rod.sum())  # rods from the last node to the first, priced with the others (rows apart)
+    costs = _pair_costs(np.concatenate([points[lo], np.repeat(points[-1:], n, axis=0)]),
+                        np.concatenate([points[lo + 1], np.repeat(points[:1], n, axis=0)]),
+                        np.concatenate([along, e[closing_rod]]), pricing, tolerance)
+    pair, closing = costs[:len(lo)], costs[len(lo):].sum(axis=0)
     if not np.array_equal(lo, np.arange(K - 1)):  # a link without a rod, or with two: sum them (0 + cost = cost)
-        pair, costs = np.zeros((K - 1, arcs.shape[1], arcs.shape[1])), pair
-        np.add.at(pair, lo, costs)
+        pair, links = np.zeros((K - 1, arcs.shape[1], arcs.shape[1])), pair
+        np.add.at(pair, lo, links)
     np.copyto(pair, np.inf, where=arcs[1:, None, :] - arcs[:-1, :, None] < gap)  # in order, the gap apart
     if not run.closed or K < 3:
         pick = _chain_cost(unary, pair)[1]
     else:
-        n = int(closing_rod.sum())  # rods from the last node to the first
-        closing = _pair_costs(np.repeat(points[-1:], n, axis=0), np.repeat(points[:1], n, axis=0), e[closing_rod],
-                              pricing, tolerance).sum(axis=0)
         pick = _pick_closed(run, arcs, unary, pair, closing, gap)
     return arcs[np.arange(K), pick]
 
