@@ -178,11 +178,11 @@ def length_types(lengths, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     order = np.argsort(lengths)  # any order of equal lengths: a type takes all or none of them
     ordered = lengths[order]
     # where a type starting at each length would end, all at once; then the types' starts one by one
-    ends = np.searchsorted(ordered, ordered + 2.0 * tolerance + TOLERANCE_SLACK, side="right").tolist()
+    ends = np.searchsorted(ordered, ordered + 2.0 * tolerance + TOLERANCE_SLACK, side="right")
     starts, start = [], 0
     while start < len(ordered):
         starts.append(start)
-        start = ends[start]
+        start = int(ends[start])
     bounds = np.array([*starts, len(ordered)], dtype=np.int64)
     labels = np.empty(len(lengths), dtype=np.int64)
     labels[order] = np.repeat(np.arange(len(starts), dtype=np.int64), np.diff(bounds))
