@@ -255,12 +255,20 @@ class _Pricing:
     def __post_init__(self):
         # the shortest length each rod may take [m]: the gap, or its own length if shorter
         self.floor = np.minimum(self.gap, rod_lengths(self.x, self.rods))
+        # one target, one floor for every rod (the usual case): one number, not a broadcast row each
+        self.one = {name: float(v[0]) if len(v) and v.min() == v.max() else None
+                    for name, v in (("rests", self.rests), ("floor", self.floor))}
+
+    def _per_row(self, name: str, e: np.ndarray, ndim: int):
+        """The rods' `e` ``rests`` or ``floor``, one a row of an ndim array (or the one number)."""
+        if self.one[name] is not None:
+            return self.one[name]
+        return getattr(self, name)[e][(slice(None),) + (None,) * (ndim - 1)]
 
     def cost(self, length: np.ndarray, e: np.ndarray, tolerance: float) -> np.ndarray:
         """The costs of rods `e` (M,) at `length` [m] (M, ...), each row one rod's lengths:
         :func:`rod_cost`, infinite below the rod's floor (the gap, or its own length if shorter)."""
-        per_row = (slice(None),) + (None,) * (length.ndim - 1)
-        cost = rod_cost(length, self.rests[e][per_row], tolerance, self.R)
+        cost = rod_cost(length, self._per_row("rests", e, length.ndim), tolerance, self.R)
         if self.types is not None:
             kind = self.kinds[e]
             for k, nominal in enumerate(self.types):
@@ -269,7 +277,7 @@ class _Pricing:
                     cost += off_types(length, nominal, tolerance)
                 elif rows.any():
                     cost[rows] += off_types(length[rows], nominal, tolerance)
-        np.copyto(cost, np.inf, where=length < self.floor[e][per_row])
+        np.copyto(cost, np.inf, where=length < self._per_row("floor", e, length.ndim))
         return cost
 
     def add_held(self, unary: np.ndarray, points: np.ndarray, e: np.ndarray, k: np.ndarray, other: np.ndarray,
