@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from ..kernels.closest import face_turn_kernel, on_edge_kernel, project_kernel
+from ..kernels.closest import closest_point_kernel, face_turn_kernel, on_edge_kernel, project_kernel
 from .nodes import NODE_UNBORN
 
 __all__ = ["project_front", "find_folds", "meeting", "pinned_at_boundary", "surface_normals"]
@@ -25,22 +25,23 @@ MEET_STEPS = 3
 different parts of the front (nearer ones, crowding in a shrinking ring, are a fold)."""
 
 
-def project_front(mesh: wp.Mesh, face_sides: wp.array, points: np.ndarray, R: float,
+def project_front(mesh: wp.Mesh, face_sides: wp.array, points, R: float,
                   device) -> tuple[np.ndarray, np.ndarray]:
-    """Pull predicted points (local frame, (M, 3)) onto the surface.
+    """Pull predicted points (local frame: (M, 3) on the host, or (M,) vec3 on the device, as
+    ``Growth.predict`` leaves them) onto the surface.
 
     Returns the projected points (M, 3) and an (M,) bool mask of those that landed on it: a point
     whose closest surface point lies on a boundary side of the mesh, off the face normal (or none
     within 3 R), is off. ``face_sides``: the mesh's boundary sides (``surface.mesh.boundary_sides``).
     """
-    points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    if not isinstance(points, wp.array):
+        points = wp.array(np.asarray(points, dtype=np.float32).reshape(-1, 3), dtype=wp.vec3, device=device)
     if not len(points):
-        return points.astype(np.float64), np.zeros(0, dtype=bool)
-    projected = wp.zeros(len(points), dtype=wp.vec3, device=device)
-    off = wp.zeros(len(points), dtype=wp.int32, device=device)
+        return np.zeros((0, 3)), np.zeros(0, dtype=bool)
+    projected = wp.empty(len(points), dtype=wp.vec3, device=device)
+    off = wp.empty(len(points), dtype=wp.int32, device=device)
     wp.launch(project_kernel, dim=len(points), device=device,
-              inputs=[mesh.id, face_sides, wp.array(points, dtype=wp.vec3, device=device), 3.0 * R, 1e-4 * R],
-              outputs=[projected, off])
+              inputs=[mesh.id, face_sides, points, 3.0 * R, 1e-4 * R], outputs=[projected, off])
     return projected.numpy().astype(np.float64), off.numpy() == 0
 
 
@@ -81,8 +82,19 @@ def meeting(growth, ids: np.ndarray, context: np.ndarray, R: float, relaxer) -> 
 
 
 def surface_normals(surface, points: np.ndarray) -> np.ndarray:
-    """(M, 3) unit normals of the surface faces closest to `points` (world, (M, 3))."""
-    _, _, face = surface.closest_point(points)
+    """(M, 3) unit normals of the surface faces closest to `points` (world, (M, 3)); face 0's
+    where none is within the surface's diagonal. The faces are ``surface.closest_point``'s, from
+    the same query without its closest points and barycentric weights."""
+    local = surface.to_local(np.asarray(points, dtype=np.float64).reshape(-1, 3)).astype(np.float32)
+    face = np.zeros(len(local), dtype=np.int32)
+    if len(local):
+        mesh = surface.wp_mesh()
+        out_p = wp.empty(len(local), dtype=wp.vec3, device=mesh.device)
+        out_f = wp.empty(len(local), dtype=wp.int32, device=mesh.device)
+        wp.launch(closest_point_kernel, dim=len(local), device=mesh.device,
+                  inputs=[mesh.id, wp.array(local, dtype=wp.vec3, device=mesh.device), float(surface.diagonal)],
+                  outputs=[out_p, out_f])
+        face = out_f.numpy()
     return surface.mesh.face_normals[np.maximum(face, 0)]
 
 
@@ -110,9 +122,10 @@ def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
 
 
 def _flipped_faces(run, ids) -> int:
-    """How many faces touching nodes `ids` turn against the surface normal."""
+    """How many faces of the cells at nodes `ids` (``Growth.face_anchors``) turn against the
+    surface normal."""
     growth = run.growth
-    members = growth.placed(growth.lattice.cell_faces(growth.face_anchors(ids)))  # each face once
+    members = growth.placed(growth.lattice.cell_faces(growth.coords[growth.face_anchors(ids)]))  # each face once
     faces = members[(members >= 0).all(axis=1)]
     if not len(faces):
         return 0

@@ -15,7 +15,7 @@ from ..grid import Grid
 from ..kernels import buffers
 from ..kernels.buffers import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
 from ..kernels.mirror import mirror_predict_kernel
-from .lattice import LatticeIndex, coord_keys, unique_coords
+from .lattice import LatticeIndex, unique_coords
 
 __all__ = ["Growth", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
 
@@ -51,6 +51,9 @@ class Growth:
         self.lattice = lattice
         self.device = device
         self.links_per_node = len(lattice.directions)
+        dirs = lattice.directions
+        self._stencil_offsets = np.concatenate([dirs, dirs + np.roll(dirs, -1, axis=0), 2 * dirs])  # see stencils
+        self._corner_offsets = unique_coords(lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))  # of a cell's faces
         self.count = 0
         self.alive_count = 0  # placed nodes (not unborn)
         self.index = LatticeIndex()
@@ -109,30 +112,37 @@ class Growth:
         if n1 > self.capacity:
             self._allocate(max(2 * self.capacity, n1))
         ids = np.arange(n0, n1)
-        taken = self.index.get(coords) >= 0
-        if taken.any() or len(distinct(coord_keys(coords))) < len(coords):
-            first = coords[np.argmax(taken)] if taken.any() else coords[0]
-            raise ValueError(f"lattice node {tuple(first.tolist())} exists already")
-        self.index.set(coords, ids)
+        self._index_new(coords, ids)
         self.coords[n0:n1] = coords
         self.rounds[n0:n1] = round_index
         self.count = n1
         m = self.links_per_node
-        older = []
-        for k, step in enumerate(self.lattice.directions):
-            j = self.index.get(coords + step)
-            has = j >= 0
-            i, j = ids[has], j[has]
-            back = (k + m // 2) % m
-            self.link[i, k], self.link[j, back] = j, i
-            if rod_rest is not None:
-                value = np.asarray(rod_rest(self.coords[i], self.coords[j]), dtype=np.float64)
-            else:  # to an older node the new node's rest length, inside the batch the mean of both
-                value = np.where(j < n0, rest[i - n0], 0.5 * (rest[i - n0] + rest[np.maximum(j - n0, 0)]))
-            self.rest[i, k] = self.rest[j, back] = value
-            older.append(j[j < n0])
-        self._upload_links(np.union1d(ids, np.concatenate(older)).astype(np.int32))
+        neighbour = self.index.get(coords[:, None, :] + self.lattice.directions[None])  # (M, m)
+        row, k = np.nonzero(neighbour >= 0)
+        i, j = ids[row], neighbour[row, k]
+        if rod_rest is not None:
+            value = np.asarray(rod_rest(self.coords[i], self.coords[j]), dtype=np.float64)
+        else:  # to an older node the new node's rest length, inside the batch the mean of both
+            value = np.where(j < n0, rest[row], 0.5 * (rest[row] + rest[np.maximum(j - n0, 0)]))
+        self.link[i, k], self.rest[i, k] = j, value  # a rod inside the batch is also set from its other end
+        older = j < n0
+        back = (k[older] + m // 2) % m
+        self.link[j[older], back], self.rest[j[older], back] = i[older], value[older]
+        self._upload_links(np.concatenate([distinct(j[older]), ids]).astype(np.int32))
         return ids
+
+    def _index_new(self, coords: np.ndarray, ids: np.ndarray):
+        """Enter new nodes `ids` at `coords` in the index; an error (the index unchanged) where a
+        coordinate exists already or twice among `coords` (then a later id overwrote an earlier)."""
+        taken = self.index.get(coords) >= 0
+        if not taken.any():
+            self.index.set(coords, ids)
+            twice = self.index.get(coords) != ids
+            if not twice.any():
+                return
+            self.index.set(coords, -1)
+        first = coords[np.argmax(taken)] if taken.any() else coords[np.argmax(twice)]
+        raise ValueError(f"lattice node {tuple(first.tolist())} exists already")
 
     def _upload_links(self, ids: np.ndarray):
         if not len(ids):
@@ -197,14 +207,13 @@ class Growth:
         A = D + 2 s. Used slots come first, in direction order; unused slots have A = -1.
         """
         coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
-        dirs = self.lattice.directions
-        m = len(dirs)
-        b = self.placed(coords[:, None, :] + dirs[None])  # (M, m): neighbour in direction k
-        c = np.roll(b, -1, axis=1)  # neighbour in direction k + 1
-        a = self.placed(coords[:, None, :] + (dirs + np.roll(dirs, -1, axis=0))[None])
+        m = self.links_per_node
+        near = self.placed(coords[:, None, :] + self._stencil_offsets[None])  # D + s_k, D + s_k + s_k+1, D + 2 s_k
+        b, a, beyond = near[:, :m], near[:, m:2 * m], near[:, 2 * m:]
+        c = b[:, (np.arange(m) + 1) % m]  # neighbour in direction k + 1
         rhombus = np.stack([a, b, c], axis=2)
         use = (a >= 0) & (b >= 0) & (c >= 0)
-        line = np.stack([self.placed(coords[:, None, :] + 2 * dirs[None]), b, np.full_like(b, -1)], axis=2)
+        line = np.stack([beyond, b, np.full_like(b, -1)], axis=2)
         none = ~use.any(axis=1)
         use_line = none[:, None] & (line[:, :, 0] >= 0) & (b >= 0)
         choice = np.where(none[:, None, None], line, rhombus)
@@ -223,33 +232,25 @@ class Growth:
     def placed(self, coords: np.ndarray) -> np.ndarray:
         """Ids of the placed nodes at `coords` (..., 2), -1 where none is (or it was dropped)."""
         ids = self.index.get(coords)
-        ok = ids >= 0
-        ids[ok] = np.where(self.state[ids[ok]] == NODE_UNBORN, -1, ids[ok])
+        ids[self.state[ids] == NODE_UNBORN] = -1  # a -1 reads some slot's state and stays -1
         return ids
 
     def face_anchors(self, ids: np.ndarray) -> np.ndarray:
-        """(M', 2) each lattice cell whose faces (``lattice.cell_faces``) have a corner at a node
-        of `ids`, once (in no particular order). An anchor reached from several nodes is kept from
-        the first offset that reaches it, found by lattice look-ups instead of a sort."""
-        ids = distinct(np.asarray(ids, dtype=np.int64))
-        offsets = unique_coords(self.lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))  # corners of a cell's faces
-        anchors = self.coords[ids][:, None, :] - offsets[None]  # (M, K, 2)
-        in_ids = np.zeros(self.count, dtype=bool)
-        in_ids[ids] = True
-        first = np.ones(anchors.shape[:2], dtype=bool)
-        for k in range(1, len(offsets)):
-            for earlier in offsets[:k]:  # the anchor is also reached from a node of ids at anchor + earlier
-                other = self.index.get(anchors[:, k] + earlier)
-                first[:, k] &= ~((other >= 0) & in_ids[np.maximum(other, 0)])
-        return anchors[first]
+        """(A,) the placed nodes anchoring a lattice cell whose faces (``lattice.cell_faces``) have a
+        corner at a node of `ids`, sorted, each once: every face at those nodes is a face of one of
+        them (a face's first corner is its cell's anchor, so a cell anchored where no node is placed
+        has no face)."""
+        anchors = self.placed(self.coords[np.asarray(ids, dtype=np.int64)][:, None, :] - self._corner_offsets[None])
+        return distinct(anchors[anchors >= 0])
 
-    def predict(self, stencils: np.ndarray) -> np.ndarray:
-        """(M, 3) predicted positions (local frame) from stencils."""
+    def predict(self, stencils: np.ndarray) -> wp.array:
+        """(M,) vec3 predicted positions (local frame) from stencils, left on the device for the
+        pull-back (``fronts.project_front``)."""
         out = wp.zeros(len(stencils), dtype=wp.vec3, device=self.device)
         wp.launch(mirror_predict_kernel, dim=len(stencils),
                   inputs=[self.node_x, wp.array(stencils, dtype=wp.int32, device=self.device)],
                   outputs=[out], device=self.device)
-        return out.numpy().astype(np.float64)
+        return out
 
     # ---- reading back ------------------------------------------------------------------------
 
@@ -265,11 +266,16 @@ class Growth:
         ids = np.asarray(ids, dtype=np.int64)
         if not ids.size:
             return np.zeros(ids.shape + (3,))
-        out = wp.empty(ids.size, dtype=wp.vec3, device=self.device)
-        wp.launch(gather_points_kernel, dim=ids.size, device=self.device,
-                  inputs=[self.node_x, wp.array(ids.reshape(-1).astype(np.int32), dtype=wp.int32, device=self.device)],
-                  outputs=[out])
-        return out.numpy().astype(np.float64).reshape(ids.shape + (3,))
+        return self.gather(ids.reshape(-1)).numpy().astype(np.float64).reshape(ids.shape + (3,))
+
+    def gather(self, ids: np.ndarray) -> wp.array:
+        """(M,) vec3 positions of nodes `ids` (M,), copied on the device."""
+        out = wp.empty(len(ids), dtype=wp.vec3, device=self.device)
+        if len(ids):
+            wp.launch(gather_points_kernel, dim=len(ids), device=self.device,
+                      inputs=[self.node_x, wp.array(np.asarray(ids, dtype=np.int32), dtype=wp.int32,
+                                                    device=self.device)], outputs=[out])
+        return out
 
     def topology(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(alive ids, rods, rod rest lengths, faces) of the placed nodes, with rods and faces

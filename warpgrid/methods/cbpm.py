@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..arrays import difference, distinct
 from ..checks import boolean, choice, integer, optional_integer, positive
 from ..curve import Curve, crossing
 from ..errors import GridError, GrowthWarning
@@ -406,7 +407,7 @@ class _Fronts:
         growth.set_state(ids, NODE_FIXED)
         ids = self._stop_meeting(ids, context, k)
         dropped = self._stop_branches(ids, k)
-        growth.set_state(np.array(dropped, dtype=np.int64), NODE_UNBORN)
+        growth.set_state(dropped, NODE_UNBORN)
         info = {"ring": k, "nodes": int(len(ids) - len(dropped)), "dropped": int((~on).sum() + len(dropped)),
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
                 "converged": result.converged,
@@ -431,25 +432,24 @@ class _Fronts:
         met = meeting(growth, ids, context, run.R, run.relaxer)
         if len(patch.others):
             near = near_any(growth.positions(ids), patch.others_x, PATCH_MEET * run.R)
-            met = np.union1d(met, ids[near])
+            met = distinct(np.concatenate([met, ids[near]]))
         if not len(met):
             return ids
         self.sites.append(run.surface.to_world(growth.positions(met)))
         self._stop(met, k, "seam")
         growth.set_state(met, NODE_UNBORN)
-        return np.setdiff1d(ids, met)
+        return difference(ids, met)
 
-    def _stop_branches(self, ids: np.ndarray, k: int) -> list[int]:
+    def _stop_branches(self, ids: np.ndarray, k: int) -> np.ndarray:
         """Nodes of front k whose quad folds, or that are held on the growth surface's edge: their
         branches stop there (listed in ``stops``)."""
         run = self.run
-        folded = _folded(run.growth, run.surface, ids, self.sign0, self.fold_angle, self.patch.offset)
-        for i, angle in folded:
+        folded, angles = _folded(run.growth, run.surface, ids, self.sign0, self.fold_angle, self.patch.offset)
+        for i, angle in zip(folded.tolist(), angles.tolist()):
             self._stop(np.array([i]), k, "fold", angle=angle)
         pinned = pinned_at_boundary(run, ids, error=1e-3 * run.R)
         self._stop(pinned, k, "off_surface")
-        folded = folded + [(int(i), 0.0) for i in pinned if int(i) not in {j for j, _ in folded}]
-        return [i for i, _ in folded]
+        return np.concatenate([folded, pinned[~np.isin(pinned, folded)]])
 
 
 class _Factors:
@@ -557,14 +557,13 @@ def _orientation(b1, b2, s1, s2, surface, origin) -> float:
     return 1.0 if turn >= 0 else -1.0
 
 
-def _folded(growth, surface, ids, sign0, fold_angle, offset) -> list[tuple[int, float]]:
+def _folded(growth, surface, ids, sign0, fold_angle, offset) -> tuple[np.ndarray, np.ndarray]:
     """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over (their patch's
-    lattice coordinates start at ``offset``)."""
+    lattice coordinates start at ``offset``), and their quads' smallest angles [degrees]."""
     c = growth.coords[ids]
     s = np.sign(c - offset)
-    step_i, step_j = s * [1, 0], s * [0, 1]
-    index = growth.index
-    quads = np.stack([index.get(c - s), index.get(c - step_i), ids, index.get(c - step_j)], axis=1)
+    lower = growth.index.get(np.stack([c - s, c - s * [1, 0], c - s * [0, 1]], axis=1))  # A, B, C
+    quads = np.stack([lower[:, 0], lower[:, 1], ids, lower[:, 2]], axis=1)
     p = growth.positions(quads)  # A, B, D, C around the quad
     angles = np.empty((len(ids), 4))
     for corner in range(4):
@@ -575,8 +574,9 @@ def _folded(growth, surface, ids, sign0, fold_angle, offset) -> list[tuple[int, 
     normal = surface_normals(surface, surface.to_world(p[:, 2]))
     turn = np.einsum("ij,ij->i", np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]), normal)
     expected = -s[:, 0] * s[:, 1] * sign0
-    bad = (angles.min(axis=1) < fold_angle) | (turn * expected <= 0)
-    return [(int(i), float(a)) for i, a, b in zip(ids, angles.min(axis=1), bad) if b]
+    smallest = angles.min(axis=1)
+    bad = (smallest < fold_angle) | (turn * expected <= 0)
+    return np.asarray(ids, dtype=np.int64)[bad], smallest[bad]
 
 
 def _triangulate(grid, diagonal: str, R: float):

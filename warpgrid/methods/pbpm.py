@@ -14,7 +14,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import warp as wp
 
+from ..arrays import difference
 from ..boundary import inside
 from ..boundary.band import node_bounds
 from ..boundary.classify import Tolerances
@@ -214,7 +216,7 @@ class _Rings:
     sites: list = field(default_factory=list)  # (M, 3) world positions of nodes stopped where fronts met
     stop_reason: str = "max_rings"
     older: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # the older rings moving with ring k
-    older_x: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))  # their places before (local frame)
+    older_x: wp.array | None = None  # their places before (local frame, (M,) vec3 on the device)
 
     def start(self, center_world: np.ndarray, alpha: float):
         """Place the fixed centre node and the tangent frame ring 1 is laid out in."""
@@ -271,8 +273,8 @@ class _Rings:
 
         older = np.concatenate(self.ids[-keep:]) if keep and k > 1 else np.zeros(0, np.int64)
         older = older[older != self.ids[0][0]]
-        movers = np.concatenate([older, ids])
-        self.older, self.older_x = older, growth.positions(older)  # where they were, should ring k fold
+        movers = np.concatenate([older, ids])  # sorted: a ring's ids follow the older rings'
+        self.older, self.older_x = older, growth.gather(older)  # where they were, should ring k fold
         growth.set_state(older, NODE_FREE)
         context = np.concatenate(self.ids[-(keep + 2):] + [ids])
         result = run.relax(movers, context, round_index=k, label=f"ring {k}")
@@ -281,8 +283,8 @@ class _Rings:
         # grid towards the edge. On an extended surface that edge is never the true boundary.
         pinned = pinned_at_boundary(run, ids, error=0.0 if surface is not run.truth else 0.01 * R)
         growth.set_state(pinned, NODE_UNBORN)
-        ids = np.setdiff1d(ids, pinned)
-        ids, result = self._stop_meeting(ids, np.setdiff1d(movers, pinned), context, result)
+        ids = difference(ids, pinned)
+        ids, result = self._stop_meeting(ids, difference(movers, pinned), context, result)
         self.ids.append(ids)
 
         fold = find_folds(run, ids)
@@ -306,15 +308,16 @@ class _Rings:
                 break
             self.sites.append(run.surface.to_world(growth.positions(met)))
             growth.set_state(met, NODE_UNBORN)
-            ids, movers = np.setdiff1d(ids, met), np.setdiff1d(movers, met)
+            ids, movers = difference(ids, met), difference(movers, met)
             growth.set_state(movers, NODE_FREE)
             result = run.relax(movers, context, round_index=self.k, label=f"ring {self.k}, stopped where it met")
             growth.set_state(movers, NODE_FIXED)
         return ids, result
 
-    def _predict(self, k: int, rest: float) -> tuple[np.ndarray, np.ndarray]:
+    def _predict(self, k: int, rest: float) -> tuple[np.ndarray, np.ndarray | wp.array]:
         """Lattice coordinates of ring k and their predicted positions (local frame): ring 1 laid
-        out in the tangent frame, later rings mirrored from the fixed ones (Fig. 4b)."""
+        out in the tangent frame ((M, 3) on the host), later rings mirrored from the fixed ones
+        (Fig. 4b; on the device, for the pull-back)."""
         growth, surface = self.run.growth, self.run.surface
         coords = HexLattice.ring_coords(k)
         if k == 1:
@@ -347,7 +350,7 @@ class _Rings:
         warnings.warn(message, GrowthWarning, stacklevel=4)
         if self.on_fold == "stop":
             # the older rings moved with ring k: put them back where they were, unfolded
-            self.run.growth.place(self.older, self.older_x, NODE_FIXED)
+            self.run.growth.place(self.older, self.older_x.numpy(), NODE_FIXED)
             self.run.growth.set_state(ids, NODE_UNBORN)
             self.ids.pop()
             self.stop_reason = "fold"
