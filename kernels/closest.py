@@ -136,25 +136,3 @@ def on_edge_kernel(
         if on_boundary_side(face_sides[q.face], q.u, q.v):
             flag = 1
     on_edge[t] = flag
-
-
-@wp.kernel
-def face_turn_kernel(
-    mesh: wp.uint64,
-    node_x: wp.array(dtype=wp.vec3),
-    faces: wp.array2d(dtype=wp.int32),
-    max_dist: float,
-    # outputs
-    turned: wp.array(dtype=wp.int32),
-):
-    """1 for each triangle (node ids, counter-clockwise) whose normal turns against the normal of
-    the surface face nearest its centroid, else 0."""
-    t = wp.tid()
-    a, b, c = node_x[faces[t, 0]], node_x[faces[t, 1]], node_x[faces[t, 2]]
-    n = wp.cross(b - a, c - a)
-    q = wp.mesh_query_point_no_sign(mesh, (a + b + c) / 3.0, max_dist)
-    flag = int(0)
-    if q.result:
-        if wp.dot(n, wp.mesh_eval_face_normal(mesh, q.face)) <= 0.0:
-            flag = 1
-    turned[t] = flag

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["difference", "distinct"]
+__all__ = ["ascending", "difference", "distinct"]
 
 
 def distinct(values) -> np.ndarray:
@@ -19,7 +19,11 @@ def difference(a, b) -> np.ndarray:
     """``np.setdiff1d(a, b)``: the sorted distinct values of `a` (1-D) not in `b`. `a` is sorted
     only where it is not sorted and distinct already (a front's node ids are), so a front's
     bookkeeping costs a look-up, not two sorts (4x faster on a ring of 600 ids)."""
-    a = np.asarray(a)
-    if len(a) > 1 and not (a[1:] > a[:-1]).all():
-        a = distinct(a)
+    a = ascending(a)
     return a[~np.isin(a, b)] if len(b) else a
+
+
+def ascending(values) -> np.ndarray:
+    """``np.unique(values)`` of a 1-D array, sorted only where it is not strictly ascending already."""
+    values = np.asarray(values)
+    return values if len(values) < 2 or (values[1:] > values[:-1]).all() else distinct(values)

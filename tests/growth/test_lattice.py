@@ -1,12 +1,11 @@
-"""Lattice bookkeeping (warpgrid.growth.lattice, Growth.face_anchors): the coordinate index, 1-D
-coordinate keys and the cells of the faces at a set of nodes, against plain numpy on small random
-inputs."""
+"""Lattice bookkeeping (warpgrid.growth.lattice): the coordinate index, 1-D coordinate keys and
+the cells as link steps, against plain numpy on small random inputs."""
 
 import numpy as np
 import pytest
 
-from warpgrid.growth import NODE_FIXED, NODE_UNBORN, Growth, HexLattice, QuadLattice
-from warpgrid.growth.lattice import LatticeIndex, coord_keys, unique_coords
+from warpgrid.growth import HexLattice, QuadLattice
+from warpgrid.growth.lattice import LatticeIndex, cell_steps, coord_keys, unique_coords
 
 
 def test_unique_coords_is_numpys_row_unique_and_keys_sort_as_rows():
@@ -34,29 +33,17 @@ def test_lattice_index_grows_to_hold_any_coordinate_and_answers_minus_one_elsewh
     np.testing.assert_array_equal(index.get(queries.reshape(40, 50, 2)), want.reshape(40, 50))
 
 
-@pytest.mark.parametrize("lattice", [HexLattice, QuadLattice])
-def test_face_anchors_are_the_placed_cells_of_the_faces_at_the_nodes(lattice):
-    """Growth.face_anchors against numpy's row-unique of every (node - corner offset) pair, kept
-    where a placed node is, on a random patch of nodes (some dropped) and a random subset of them;
-    the faces of those cells with every corner placed are the faces at the nodes, each once."""
-    rng = np.random.default_rng(5)
-    growth = Growth(lattice, device="cpu", capacity=8)
-    coords = unique_coords(rng.integers(-6, 7, size=(120, 2)))
-    ids = growth.add(coords, 0, 1.0)
-    growth.place(ids, rng.normal(size=(len(ids), 3)), NODE_FIXED)
-    growth.set_state(rng.choice(ids, 15, replace=False), NODE_UNBORN)
-    offsets = np.unique(lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)).reshape(-1, 2), axis=0)
-    for pick in (ids, rng.choice(ids, 25, replace=False), np.concatenate([ids[:5], ids[:5]])):
-        cells = np.unique((growth.coords[pick][:, None] - offsets[None]).reshape(-1, 2), axis=0)
-        want = growth.placed(cells)
-        got = growth.face_anchors(pick)
-        np.testing.assert_array_equal(got, np.sort(want[want >= 0]))
-        members = growth.placed(lattice.cell_faces(growth.coords[got]))
-        faces = {tuple(f) for f in members[(members >= 0).all(axis=1)].tolist()}
-        every = growth.placed(lattice.cell_faces(cells))  # the old way: every cell, placed or not
-        assert faces == {tuple(f) for f in every[(every >= 0).all(axis=1)].tolist()}
-        at = set(pick.tolist())
-        assert faces >= {tuple(f) for f in every.tolist() if min(f) >= 0 and at & set(f)}
+def test_cell_steps_walk_the_links_to_the_cells_and_faces_at_a_node():
+    """lattice.cell_steps against the offsets it names: from a node to the anchor node - o_k, from
+    the anchor to corner o_k and to each face's corners (cell_faces); none for the quad lattice."""
+    to_anchor, to_corner, faces = cell_steps(HexLattice)
+    vector = np.vstack([HexLattice.directions, [[0, 0]]])  # direction -1: the node itself
+    offsets = unique_coords(HexLattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))
+    np.testing.assert_array_equal(vector[to_anchor], -offsets)
+    np.testing.assert_array_equal(vector[to_corner], offsets)
+    np.testing.assert_array_equal(vector[faces], HexLattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))
+    with pytest.raises(ValueError, match="QuadLattice"):
+        cell_steps(QuadLattice)
 
 
 @pytest.mark.parametrize("k", [1, 2, 5, 37])

@@ -1,8 +1,8 @@
-"""Closest-point kernels against plain numpy: nodes held on the mesh's edge, faces turned over."""
+"""Closest-point kernels against plain numpy: nodes held on the mesh's edge."""
 
 import numpy as np
 import warp as wp
-from warpgrid.kernels.closest import face_turn_kernel, on_edge_kernel
+from warpgrid.kernels.closest import on_edge_kernel
 
 from warpgrid.surface.mesh import boundary_sides
 
@@ -37,18 +37,3 @@ def test_on_edge_flags_the_nodes_whose_closest_point_is_on_the_boundary(device):
     expected = np.any((clamped == 0.0) | (clamped == 4.0), axis=1)
     np.testing.assert_array_equal(out.numpy() > 0, expected)
     assert expected.sum() == 6
-
-
-def test_face_turn_flags_triangles_against_the_surface_normal(device):
-    mesh, _ = square(device)
-    rng = np.random.default_rng(1)
-    x = np.concatenate([rng.uniform(0.5, 3.5, (30, 2)), rng.uniform(-0.05, 0.05, (30, 1))], axis=1).astype(np.float32)
-    tris = np.array([rng.choice(30, 3, replace=False) for _ in range(40)], dtype=np.int32)
-    out = wp.zeros(len(tris), dtype=wp.int32, device=device)
-    wp.launch(face_turn_kernel, dim=len(tris), device=device,
-              inputs=[mesh.id, wp.array(x, dtype=wp.vec3, device=device), wp.array(tris, dtype=wp.int32, device=device),
-                      10.0], outputs=[out])
-    p = x[tris].astype(np.float64)
-    normal_z = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2]  # the surface normal is +z
-    np.testing.assert_array_equal(out.numpy() > 0, normal_z <= 0.0)
-    assert 0 < (normal_z <= 0).sum() < len(tris)

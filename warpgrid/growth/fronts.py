@@ -8,7 +8,9 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from ..kernels.closest import closest_point_kernel, face_turn_kernel, on_edge_kernel, project_kernel
+from ..arrays import ascending
+from ..kernels.closest import closest_point_kernel, on_edge_kernel, project_kernel
+from ..kernels.folds import flipped_cells_kernel
 from .nodes import NODE_UNBORN
 
 __all__ = ["project_front", "find_folds", "meeting", "pinned_at_boundary", "surface_normals"]
@@ -122,15 +124,14 @@ def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
 
 
 def _flipped_faces(run, ids) -> int:
-    """How many faces of the cells at nodes `ids` (``Growth.face_anchors``) turn against the
-    surface normal."""
+    """How many faces of the lattice cells with a corner at nodes `ids` turn against the surface
+    normal (counted on the device, ``kernels.folds``)."""
     growth = run.growth
-    members = growth.placed(growth.lattice.cell_faces(growth.coords[growth.face_anchors(ids)]))  # each face once
-    faces = members[(members >= 0).all(axis=1)]
-    if not len(faces):
-        return 0
-    turned = wp.zeros(len(faces), dtype=wp.int32, device=run.device)
-    wp.launch(face_turn_kernel, dim=len(faces), device=run.device,
-              inputs=[run.mesh.id, growth.node_x, wp.array(faces.astype(np.int32), dtype=wp.int32, device=run.device),
-                      run.R], outputs=[turned])
-    return int(turned.numpy().sum())
+    ids = ascending(ids)
+    to_anchor, to_corner, faces = growth.cell_steps()
+    count = wp.zeros(1, dtype=wp.int32, device=run.device)
+    wp.launch(flipped_cells_kernel, dim=(len(ids), len(to_anchor)), device=run.device,
+              inputs=[run.mesh.id, growth.node_x, growth.node_link, growth.node_state,
+                      wp.array(ids.astype(np.int32), dtype=wp.int32, device=run.device), to_anchor, to_corner,
+                      faces, run.R], outputs=[count])
+    return int(count.numpy()[0])

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..arrays import distinct
 
-__all__ = ["HexLattice", "LatticeIndex", "QuadLattice", "coord_keys", "unique_coords"]
+__all__ = ["HexLattice", "LatticeIndex", "QuadLattice", "cell_steps", "coord_keys", "unique_coords"]
 
 _KEY_OFFSET, _KEY_SPAN = 1 << 30, 1 << 31  # lattice coordinates within +-2^30 map to keys below 2^62
 
@@ -29,6 +29,26 @@ def unique_coords(coords: np.ndarray) -> np.ndarray:
     """The distinct rows of lattice coordinates (M, 2), sorted: ``np.unique(coords, axis=0)``."""
     keys = distinct(coord_keys(coords))
     return np.stack([keys // _KEY_SPAN - _KEY_OFFSET, keys % _KEY_SPAN - _KEY_OFFSET], axis=1)
+
+
+def cell_steps(lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A lattice's cells as link directions (-1: the node itself), for a walk along the links on
+    the device (``kernels.folds``). With o_k the corner offsets of a cell's faces (sorted, as
+    ``unique_coords`` gives them): ``to_anchor`` (K,) the direction from a node to the anchor of the
+    cell whose corner k it is (node - o_k), ``to_corner`` (K,) from an anchor to its corner k, and
+    ``faces`` (F, C) from an anchor to the corners of each face of its cell (``cell_faces``).
+    Only for lattices whose cell corners are all neighbours of the anchor (the hexagonal one; a
+    quad's far corner is not): a ValueError otherwise."""
+    direction = {tuple(d): k for k, d in enumerate(lattice.directions.tolist())}
+    direction[(0, 0)] = -1
+    faces = lattice.cell_faces(np.zeros((1, 2), dtype=np.int64))
+    offsets = unique_coords(faces).tolist()
+    try:
+        return (np.array([direction[(-a, -b)] for a, b in offsets], dtype=np.int32),
+                np.array([direction[(a, b)] for a, b in offsets], dtype=np.int32),
+                np.array([[direction[tuple(c)] for c in face] for face in faces.tolist()], dtype=np.int32))
+    except KeyError:
+        raise ValueError(f"{lattice.__name__}: a cell corner is no neighbour of its anchor") from None
 
 
 class HexLattice:

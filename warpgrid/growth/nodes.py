@@ -15,7 +15,7 @@ from ..grid import Grid
 from ..kernels import buffers
 from ..kernels.buffers import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
 from ..kernels.mirror import mirror_predict_kernel
-from .lattice import LatticeIndex, unique_coords
+from .lattice import LatticeIndex, cell_steps
 
 __all__ = ["Growth", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
 
@@ -53,7 +53,7 @@ class Growth:
         self.links_per_node = len(lattice.directions)
         dirs = lattice.directions
         self._stencil_offsets = np.concatenate([dirs, dirs + np.roll(dirs, -1, axis=0), 2 * dirs])  # see stencils
-        self._corner_offsets = unique_coords(lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))  # of a cell's faces
+        self._cell_steps = None  # lattice.cell_steps on the device, made when first asked
         self.count = 0
         self.alive_count = 0  # placed nodes (not unborn)
         self.index = LatticeIndex()
@@ -235,13 +235,11 @@ class Growth:
         ids[self.state[ids] == NODE_UNBORN] = -1  # a -1 reads some slot's state and stays -1
         return ids
 
-    def face_anchors(self, ids: np.ndarray) -> np.ndarray:
-        """(A,) the placed nodes anchoring a lattice cell whose faces (``lattice.cell_faces``) have a
-        corner at a node of `ids`, sorted, each once: every face at those nodes is a face of one of
-        them (a face's first corner is its cell's anchor, so a cell anchored where no node is placed
-        has no face)."""
-        anchors = self.placed(self.coords[np.asarray(ids, dtype=np.int64)][:, None, :] - self._corner_offsets[None])
-        return distinct(anchors[anchors >= 0])
+    def cell_steps(self) -> tuple[wp.array, wp.array, wp.array]:
+        """``lattice.cell_steps`` as int32 arrays on the device, made once."""
+        if self._cell_steps is None:
+            self._cell_steps = tuple(wp.array(a, dtype=wp.int32, device=self.device) for a in cell_steps(self.lattice))
+        return self._cell_steps
 
     def predict(self, stencils: np.ndarray) -> wp.array:
         """(M,) vec3 predicted positions (local frame) from stencils, left on the device for the

@@ -1,0 +1,81 @@
+"""Per-front checks (warpgrid.growth.fronts) against plain numpy on small random inputs: the fold
+count of the cells at a ring (``kernels.folds`` on the device), the pull-back of predictions left
+on the device, the surface normals."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import warp as wp
+from meshes import plane_mesh
+
+from warpgrid.growth import NODE_FIXED, NODE_UNBORN, Growth, HexLattice, project_front, surface_normals
+from warpgrid.growth.fronts import _flipped_faces
+from warpgrid.growth.lattice import unique_coords
+from warpgrid.scenes import builders
+from warpgrid.surface.mesh import boundary_sides
+
+
+def hex_patch(device, rng, flips: int, drops: int):
+    """A random hexagonal patch on z = 0 (planar lattice positions, jittered), `flips` nodes moved
+    far enough to turn faces over, `drops` nodes dropped."""
+    growth = Growth(HexLattice, device=device, capacity=8)
+    coords = unique_coords(rng.integers(-6, 7, size=(140, 2)))
+    ids = growth.add(coords, 0, 1.0)
+    x = np.c_[HexLattice.planar(coords) + rng.uniform(-0.1, 0.1, (len(ids), 2)), rng.uniform(-0.05, 0.05, len(ids))]
+    moved = rng.choice(len(ids), flips, replace=False)
+    x[moved, :2] += rng.choice([-1.0, 1.0], (flips, 2)) * rng.uniform(0.9, 1.6, (flips, 2))
+    growth.place(ids, x, NODE_FIXED)
+    growth.set_state(rng.choice(ids, drops, replace=False), NODE_UNBORN)
+    return growth, ids
+
+
+def plain_flipped(growth, pick) -> int:
+    """The count as the host found it: every cell at the nodes (node - corner offset, each once),
+    its faces with every corner placed, turned where the face normal is not along +z (the plane's)."""
+    offsets = unique_coords(HexLattice.cell_faces(np.zeros((1, 2), dtype=np.int64)))
+    cells = unique_coords((growth.coords[pick][:, None] - offsets[None]).reshape(-1, 2))
+    members = growth.placed(HexLattice.cell_faces(cells))
+    faces = members[(members >= 0).all(axis=1)]
+    p = growth.positions(faces)
+    return int((np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 2] <= 0.0).sum())
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_flipped_faces_on_the_device_count_as_the_plain_host_path(device, seed):
+    rng = np.random.default_rng(seed)
+    growth, ids = hex_patch(device, rng, flips=12, drops=15)
+    run = SimpleNamespace(growth=growth, device=device, mesh=plane_mesh(device), R=10.0)
+    picks = [ids, np.sort(rng.choice(ids, 30, replace=False)), rng.choice(ids, 30), ids[:1], ids[:0]]
+    counts = [(plain_flipped(growth, pick), _flipped_faces(run, pick)) for pick in picks]
+    for want, got in counts:
+        assert got == want
+    assert counts[0][0] > 0  # some faces are turned over
+
+
+def test_a_patch_without_flips_has_none(device):
+    growth, ids = hex_patch(device, np.random.default_rng(3), flips=0, drops=10)
+    run = SimpleNamespace(growth=growth, device=device, mesh=plane_mesh(device), R=10.0)
+    assert _flipped_faces(run, ids) == 0 == plain_flipped(growth, ids)
+
+
+def test_project_front_takes_predictions_on_the_device_as_on_the_host(device):
+    mesh = plane_mesh(device, size=4.0)
+    sides = wp.array(boundary_sides(np.array([[0, 1, 2], [0, 2, 3]])), dtype=wp.int32, device=device)
+    rng = np.random.default_rng(4)
+    points = np.c_[rng.uniform(-5.0, 5.0, (40, 2)), rng.uniform(-0.5, 0.5, 40)]
+    host = project_front(mesh, sides, points, 1.0, device)
+    on_device = project_front(mesh, sides, wp.array(points.astype(np.float32), dtype=wp.vec3, device=device), 1.0,
+                              device)
+    for a, b in zip(host, on_device):
+        np.testing.assert_array_equal(a, b)
+    assert 0 < host[1].sum() < len(points)
+
+
+def test_surface_normals_are_the_normals_of_the_closest_faces(device):
+    surface = builders.roof().on(device)
+    rng = np.random.default_rng(5)
+    lo, hi = surface.bounds
+    points = rng.uniform(lo - 1.0, hi + 1.0, (200, 3))
+    _, _, face = surface.closest_point(points)
+    np.testing.assert_array_equal(surface_normals(surface, points), surface.mesh.face_normals[face])
