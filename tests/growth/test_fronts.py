@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import warp as wp
 from meshes import plane_mesh
+from warpgrid.scenes import builders
 
 from warpgrid.growth import NODE_FIXED, NODE_UNBORN, Growth, HexLattice, project_front, surface_normals
 from warpgrid.growth.fronts import _flipped_faces
 from warpgrid.growth.lattice import unique_coords
-from warpgrid.scenes import builders
 from warpgrid.surface.mesh import boundary_sides
 
 

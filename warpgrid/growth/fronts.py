@@ -116,10 +116,9 @@ def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
     if not on_edge.any():
         return np.zeros(0, dtype=np.int64)
     ids = ids[on_edge]
-    x = growth.positions(ids)
     link = growth.link[ids]
-    ends = np.where(link >= 0, link, ids[:, None])
-    off = np.abs(np.linalg.norm(growth.positions(ends) - x[:, None], axis=2) - growth.rest[ids]) * (link >= 0)
+    p = growth.positions(np.concatenate([ids[:, None], np.where(link >= 0, link, ids[:, None])], axis=1))
+    off = np.abs(np.linalg.norm(p[:, 1:] - p[:, :1], axis=2) - growth.rest[ids]) * (link >= 0)
     return ids[off.max(axis=1) > error]
 
 

@@ -133,7 +133,10 @@ class LatticeIndex:
 
     def __init__(self, lo=(-8, -8), hi=(8, 8)):
         self.lo = np.asarray(lo, dtype=np.int64)
-        self.table = np.full(tuple(np.asarray(hi, dtype=np.int64) - self.lo + 1), -1, dtype=np.int64)
+        self._set_table(np.full(tuple(np.asarray(hi, dtype=np.int64) - self.lo + 1), -1, dtype=np.int64))
+
+    def _set_table(self, table: np.ndarray):
+        self.table, self._shape = table, np.asarray(table.shape, dtype=np.uint64)
 
     @classmethod
     def of(cls, coords: np.ndarray, ids: np.ndarray) -> LatticeIndex:
@@ -147,14 +150,14 @@ class LatticeIndex:
         """Ids at `coords` (..., 2): shape (...), -1 where there is no node."""
         c = np.asarray(coords, dtype=np.int64)
         flat = c.reshape(-1, 2) - self.lo
-        i, j = flat[:, 0], flat[:, 1]
-        rows, cols = self.table.shape
-        ok = (i >= 0) & (i < rows) & (j >= 0) & (j < cols)
+        cols = self.table.shape[1]
         table = self.table.reshape(-1)
-        if ok.all():  # the common case: every query within the table
-            return table[i * cols + j].reshape(c.shape[:-1])
+        within = flat.view(np.uint64) < self._shape  # a negative offset wraps to a huge one
+        if within.all():  # the common case: every query within the table
+            return table[flat[:, 0] * cols + flat[:, 1]].reshape(c.shape[:-1])
+        ok = within.all(axis=1)
         out = np.full(len(flat), -1, dtype=np.int64)
-        out[ok] = table[i[ok] * cols + j[ok]]
+        out[ok] = table[flat[ok, 0] * cols + flat[ok, 1]]
         return out.reshape(c.shape[:-1])
 
     def set(self, coords: np.ndarray, ids: np.ndarray):
@@ -171,6 +174,7 @@ class LatticeIndex:
             table = np.full(tuple(new_hi - new_lo + 1), -1, dtype=np.int64)
             at = self.lo - new_lo
             table[at[0]:at[0] + span[0], at[1]:at[1] + span[1]] = self.table
-            self.lo, self.table = new_lo, table
+            self.lo = new_lo
+            self._set_table(table)
         flat = coords - self.lo
         self.table[flat[:, 0], flat[:, 1]] = ids

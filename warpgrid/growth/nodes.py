@@ -187,7 +187,7 @@ class Growth:
         """Set the host state of `ids` and keep `alive_count` in step."""
         before = np.count_nonzero(self.state[ids] != NODE_UNBORN)
         self.state[ids] = state
-        self.alive_count += np.count_nonzero(self.state[ids] != NODE_UNBORN) - before
+        self.alive_count += (len(ids) if state != NODE_UNBORN else 0) - before
 
     def anchor_here(self, ids: np.ndarray):
         """Re-centre the motion limit of nodes `ids` on where they are now."""
