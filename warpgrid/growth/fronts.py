@@ -5,6 +5,8 @@ down, paper 4.2.2)."""
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import warp as wp
 
@@ -97,7 +99,20 @@ def surface_normals(surface, points: np.ndarray) -> np.ndarray:
                   inputs=[mesh.id, wp.array(local, dtype=wp.vec3, device=mesh.device), float(surface.diagonal)],
                   outputs=[out_p, out_f])
         face = out_f.numpy()
-    return surface.mesh.face_normals[np.maximum(face, 0)]
+    return _face_normals(surface.mesh)[np.maximum(face, 0)]
+
+
+_FACE_NORMALS: dict[int, np.ndarray] = {}  # id of a surface's trimesh -> its face normals
+
+
+def _face_normals(mesh) -> np.ndarray:
+    """``mesh.face_normals``, read once per mesh: trimesh verifies its cache on every read, which
+    on an extended surface hashes the whole mesh (0.2 ms a front on the benchmark cap's)."""
+    key = id(mesh)
+    if key not in _FACE_NORMALS:
+        _FACE_NORMALS[key] = mesh.face_normals
+        weakref.finalize(mesh, _FACE_NORMALS.pop, key, None)
+    return _FACE_NORMALS[key]
 
 
 def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
