@@ -84,3 +84,64 @@ def flipped_cells_kernel(
                 flipped += turns_against(mesh, node_x[a], node_x[b], node_x[c], max_dist)
     if flipped > 0:
         wp.atomic_add(count, 0, flipped)
+
+
+@wp.kernel
+def quad_suspects_kernel(
+    mesh: wp.uint64,
+    node_x: wp.array(dtype=wp.vec3),
+    quads: wp.array2d(dtype=wp.int32),
+    expected: wp.array(dtype=wp.int32),
+    origin: wp.vec3d,
+    max_dist: float,
+    face_normals: wp.array(dtype=wp.vec3d),
+    cos_fold: wp.float64,
+    margin: wp.float64,
+    # outputs
+    suspect: wp.array(dtype=wp.int32),
+):
+    """0 for each quad (A, B, D, C: node ids round it) that is sure not to fold, else 1: all its
+    angles over the fold angle (cos under ``cos_fold - margin``) and its normal along `expected`
+    (+1 or -1) times the normal of the surface face nearest D by more than ``margin`` (relative).
+    In float64 from the float32 positions; the face is found from D as the host would ask for it
+    (world and back, in float64, then float32), its normal is the host's (``face_normals``). The
+    margin covers the rounding, so the host's exact test can only fold the suspects."""
+    t = wp.tid()
+    p0 = wp.vec3d(node_x[quads[t, 0]])
+    p1 = wp.vec3d(node_x[quads[t, 1]])
+    p2 = wp.vec3d(node_x[quads[t, 2]])
+    p3 = wp.vec3d(node_x[quads[t, 3]])
+    sure = True
+    for corner in range(4):
+        here = p0
+        before = p3
+        after = p1
+        if corner == 1:
+            here = p1
+            before = p0
+            after = p2
+        elif corner == 2:
+            here = p2
+            before = p1
+            after = p3
+        elif corner == 3:
+            here = p3
+            before = p2
+            after = p0
+        u = before - here
+        v = after - here
+        if not (wp.dot(u, v) < (cos_fold - margin) * wp.length(u) * wp.length(v)):
+            sure = False
+    q = wp.mesh_query_point_no_sign(mesh, wp.vec3((p2 + origin) - origin), max_dist)
+    face = int(0)
+    if q.result:
+        face = q.face
+    diagonal_a = p2 - p0
+    diagonal_b = p3 - p1
+    turn = wp.dot(wp.cross(diagonal_a, diagonal_b), face_normals[face]) * wp.float64(expected[t])
+    if not (turn > margin * wp.length(diagonal_a) * wp.length(diagonal_b)):
+        sure = False
+    flag = int(1)
+    if sure:
+        flag = 0
+    suspect[t] = flag

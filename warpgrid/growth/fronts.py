@@ -15,7 +15,7 @@ from ..kernels.closest import closest_point_kernel, on_edge_kernel, project_kern
 from ..kernels.folds import flipped_cells_kernel
 from .nodes import NODE_UNBORN
 
-__all__ = ["project_front", "find_folds", "meeting", "pinned_at_boundary", "surface_normals"]
+__all__ = ["face_normals", "find_folds", "meeting", "pinned_at_boundary", "project_front", "surface_normals"]
 
 # Closer than this (times R) and not linked: two nodes overlap.
 OVERLAP_FRACTION = 0.5
@@ -99,15 +99,17 @@ def surface_normals(surface, points: np.ndarray) -> np.ndarray:
                   inputs=[mesh.id, wp.array(local, dtype=wp.vec3, device=mesh.device), float(surface.diagonal)],
                   outputs=[out_p, out_f])
         face = out_f.numpy()
-    return _face_normals(surface.mesh)[np.maximum(face, 0)]
+    return face_normals(surface)[np.maximum(face, 0)]
 
 
 _FACE_NORMALS: dict[int, np.ndarray] = {}  # id of a surface's trimesh -> its face normals
 
 
-def _face_normals(mesh) -> np.ndarray:
-    """``mesh.face_normals``, read once per mesh: trimesh verifies its cache on every read, which
-    on an extended surface hashes the whole mesh (0.2 ms a front on the benchmark cap's)."""
+def face_normals(surface) -> np.ndarray:
+    """(F, 3) ``surface.mesh.face_normals``, read once per mesh: trimesh verifies its cache on
+    every read, which on an extended surface hashes the whole mesh (0.2 ms a CBPM front on the
+    benchmark cap's)."""
+    mesh = surface.mesh
     key = id(mesh)
     if key not in _FACE_NORMALS:
         _FACE_NORMALS[key] = mesh.face_normals

@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+import warp as wp
 
 from ..arrays import difference, distinct
 from ..checks import boolean, choice, integer, optional_integer, positive
@@ -32,6 +33,8 @@ from ..growth import (
     pinned_at_boundary,
     surface_normals,
 )
+from ..growth.fronts import face_normals
+from ..kernels.folds import quad_suspects_kernel
 from ..surface import Surface
 from .defaults import default_curves
 from .entry import (
@@ -51,6 +54,10 @@ from .run import MERGE, GrowthRun, check_surface_and_R, growth_surface
 __all__ = ["cbpm", "DIAGONALS", "SETTINGS"]
 
 DIAGONALS = ("consistent", "shorter")
+
+FOLD_MARGIN = 1e-9
+"""How far (relative) inside the fold angle and the turn test a quad must be for the device to
+clear it without the host's float64 test: orders of magnitude above float64 rounding."""
 
 SETTINGS = RelaxSettings(tolerance=1e-5, still=1e-6)
 """CBPM's relaxation defaults: a front's nodes each meet only their two lower neighbours, so they
@@ -257,6 +264,7 @@ class _Fronts:
     sites: list = field(default_factory=list)  # (M, 3) world positions of nodes stopped where fronts met
     patch_starts: list = field(default_factory=list)  # the first node id of each patch
     patch_offsets: list = field(default_factory=list)  # the lattice offset of each patch
+    normals: wp.array | None = None  # the growth surface's face normals on the device (vec3d), for _folded
 
     def rod_rest(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Rest lengths of the rods between lattice nodes a and b of the patch, both (P, 2) (eq. 17):
@@ -444,7 +452,9 @@ class _Fronts:
         """Nodes of front k whose quad folds, or that are held on the growth surface's edge: their
         branches stop there (listed in ``stops``)."""
         run = self.run
-        folded, angles = _folded(run.growth, run.surface, ids, self.sign0, self.fold_angle, self.patch.offset)
+        if self.normals is None:
+            self.normals = wp.array(face_normals(run.surface), dtype=wp.vec3d, device=run.device)
+        folded, angles = _folded(run, ids, self.sign0, self.fold_angle, self.patch.offset, self.normals)
         for i, angle in zip(folded.tolist(), angles.tolist()):
             self._stop(np.array([i]), k, "fold", angle=angle)
         pinned = pinned_at_boundary(run, ids, error=1e-3 * run.R)
@@ -557,13 +567,27 @@ def _orientation(b1, b2, s1, s2, surface, origin) -> float:
     return 1.0 if turn >= 0 else -1.0
 
 
-def _folded(growth, surface, ids, sign0, fold_angle, offset) -> tuple[np.ndarray, np.ndarray]:
+def _folded(run, ids, sign0, fold_angle, offset, normals: wp.array) -> tuple[np.ndarray, np.ndarray]:
     """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over (their patch's
-    lattice coordinates start at ``offset``), and their quads' smallest angles [degrees]."""
+    lattice coordinates start at ``offset``), and their quads' smallest angles [degrees]. The
+    device clears the quads sure not to fold (``kernels.folds.quad_suspects_kernel``; `normals`:
+    the growth surface's face normals there, float64); the rest are decided here in float64."""
+    growth, surface = run.growth, run.surface
     c = growth.coords[ids]
     s = np.sign(c - offset)
     lower = growth.index.get(np.stack([c - s, c - s * [1, 0], c - s * [0, 1]], axis=1))  # A, B, C
     quads = np.stack([lower[:, 0], lower[:, 1], ids, lower[:, 2]], axis=1)
+    expected = -s[:, 0] * s[:, 1] * sign0
+    suspect = wp.zeros(len(ids), dtype=wp.int32, device=run.device)
+    wp.launch(quad_suspects_kernel, dim=len(ids), device=run.device,
+              inputs=[run.mesh.id, growth.node_x, wp.array(quads.astype(np.int32), dtype=wp.int32, device=run.device),
+                      wp.array(expected.astype(np.int32), dtype=wp.int32, device=run.device),
+                      wp.vec3d(*surface.origin), float(surface.diagonal), normals,
+                      float(np.cos(np.radians(fold_angle))), FOLD_MARGIN], outputs=[suspect])
+    ask = suspect.numpy() > 0
+    ids, quads, expected = np.asarray(ids, dtype=np.int64)[ask], quads[ask], expected[ask]
+    if not len(ids):
+        return ids, np.zeros(0)
     p = growth.positions(quads)  # A, B, D, C around the quad
     angles = np.empty((len(ids), 4))
     for corner in range(4):
@@ -573,10 +597,9 @@ def _folded(growth, surface, ids, sign0, fold_angle, offset) -> tuple[np.ndarray
         angles[:, corner] = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
     normal = surface_normals(surface, surface.to_world(p[:, 2]))
     turn = np.einsum("ij,ij->i", np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]), normal)
-    expected = -s[:, 0] * s[:, 1] * sign0
     smallest = angles.min(axis=1)
     bad = (smallest < fold_angle) | (turn * expected <= 0)
-    return np.asarray(ids, dtype=np.int64)[bad], smallest[bad]
+    return ids[bad], smallest[bad]
 
 
 def _triangulate(grid, diagonal: str, R: float):
