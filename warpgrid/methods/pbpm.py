@@ -273,7 +273,7 @@ class _Rings:
 
         older = np.concatenate(self.ids[-keep:]) if keep and k > 1 else np.zeros(0, np.int64)
         older = older[older != self.ids[0][0]]
-        movers = np.concatenate([older, ids])  # sorted: a ring's ids follow the older rings'
+        movers = np.concatenate([older, ids])  # ascending (a ring's ids follow the older rings'): no sort below
         self.older, self.older_x = older, growth.gather(older)  # where they were, should ring k fold
         growth.set_state(older, NODE_FREE)
         context = np.concatenate(self.ids[-(keep + 2):] + [ids])
