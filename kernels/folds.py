@@ -34,15 +34,28 @@ def holds(sorted_ids: wp.array(dtype=wp.int32), value: int) -> bool:
 
 
 @wp.func
-def turns_against(mesh: wp.uint64, a: wp.vec3, b: wp.vec3, c: wp.vec3, max_dist: float) -> int:
+def turns_against(mesh: wp.uint64, a: wp.vec3, b: wp.vec3, c: wp.vec3, max_dist: float, axis: wp.vec3d,
+                  lean: wp.float64) -> int:
     """1 if triangle a, b, c (counter-clockwise) turns against the normal of the surface face
-    nearest its centroid, else 0."""
+    nearest its centroid, else 0. A triangle whose normal leans less than the surface's normals
+    allow off their cone's `axis` (``dot(n, axis) > lean |n|``, :func:`face_normals_kernel`) meets
+    every face normal at under 90 degrees, the float32 test included: 0 without the query."""
     n = wp.cross(b - a, c - a)
+    wide = wp.vec3d(n)
+    if wp.dot(wide, axis) > lean * wp.length(wide):
+        return 0
     q = wp.mesh_query_point_no_sign(mesh, (a + b + c) / 3.0, max_dist)
     if q.result:
         if wp.dot(n, wp.mesh_eval_face_normal(mesh, q.face)) <= 0.0:
             return 1
     return 0
+
+
+@wp.kernel
+def face_normals_kernel(mesh: wp.uint64, normals: wp.array(dtype=wp.vec3)):
+    """The normal of every mesh face, as the queries see them (for their cone: ``lean``)."""
+    f = wp.tid()
+    normals[f] = wp.mesh_eval_face_normal(mesh, f)
 
 
 @wp.kernel
@@ -56,13 +69,16 @@ def flipped_cells_kernel(
     to_corner: wp.array(dtype=wp.int32),
     face_corners: wp.array2d(dtype=wp.int32),
     max_dist: float,
+    axis: wp.vec3d,
+    lean: wp.float64,
     # outputs
     count: wp.array(dtype=wp.int32),
 ):
     """Add to count[0] the faces turned against the surface of every cell with a corner at a node
     of `ids` (ascending, distinct), each cell once: thread (t, k) takes the cell whose corner k
     is node ids[t] unless an earlier corner of it is a node of `ids`. A face counts where its
-    corners are all placed. The tables are ``lattice.cell_steps``."""
+    corners are all placed. The tables are ``lattice.cell_steps``; `axis` and `lean` skip the
+    query where no face can turn (:func:`turns_against`)."""
     t, k = wp.tid()
     anchor = step(node_link, ids[t], to_anchor[k])
     if anchor < 0:
@@ -81,7 +97,7 @@ def flipped_cells_kernel(
         c = step(node_link, anchor, face_corners[f, 2])
         if a >= 0 and b >= 0 and c >= 0:
             if node_state[a] != NODE_UNBORN and node_state[b] != NODE_UNBORN and node_state[c] != NODE_UNBORN:
-                flipped += turns_against(mesh, node_x[a], node_x[b], node_x[c], max_dist)
+                flipped += turns_against(mesh, node_x[a], node_x[b], node_x[c], max_dist, axis, lean)
     if flipped > 0:
         wp.atomic_add(count, 0, flipped)
 

@@ -12,10 +12,11 @@ import warp as wp
 
 from ..arrays import ascending
 from ..kernels.closest import closest_point_kernel, on_edge_kernel, project_kernel
-from ..kernels.folds import flipped_cells_kernel
+from ..kernels.folds import face_normals_kernel, flipped_cells_kernel
 from .nodes import NODE_UNBORN
 
-__all__ = ["face_normals", "find_folds", "meeting", "pinned_at_boundary", "project_front", "surface_normals"]
+__all__ = ["face_normals", "find_folds", "meeting", "normal_cone", "pinned_at_boundary", "project_front",
+           "surface_normals"]
 
 # Closer than this (times R) and not linked: two nodes overlap.
 OVERLAP_FRACTION = 0.5
@@ -27,6 +28,10 @@ of the front (at most the overlap radius plus half the skin, which the neighbour
 MEET_STEPS = 3
 """Lattice steps: nodes at least this far apart in the lattice but close on the surface belong to
 different parts of the front (nearer ones, crowding in a shrinking ring, are a fold)."""
+
+CONE_MARGIN = 1e-4
+"""Radians a triangle's normal must stay inside 90 degrees of every face normal of the surface
+(:func:`normal_cone`) for the fold check to skip its query: the float32 test errs by under 2e-7."""
 
 
 def project_front(mesh: wp.Mesh, face_sides: wp.array, points, R: float,
@@ -145,9 +150,37 @@ def _flipped_faces(run, ids) -> int:
     growth = run.growth
     ids = ascending(ids)
     to_anchor, to_corner, faces = growth.cell_steps()
+    axis, lean = normal_cone(run.mesh)
     count = wp.zeros(1, dtype=wp.int32, device=run.device)
     wp.launch(flipped_cells_kernel, dim=(len(ids), len(to_anchor)), device=run.device,
               inputs=[run.mesh.id, growth.node_x, growth.node_link, growth.node_state,
                       wp.array(ids.astype(np.int32), dtype=wp.int32, device=run.device), to_anchor, to_corner,
-                      faces, run.R], outputs=[count])
+                      faces, run.R, axis, lean], outputs=[count])
     return int(count.numpy()[0])
+
+
+_NORMAL_CONES: dict[int, tuple[wp.vec3d, float]] = {}  # id of a wp.Mesh -> normal_cone(mesh)
+
+
+def normal_cone(mesh: wp.Mesh) -> tuple[wp.vec3d, float]:
+    """(axis, lean) of the face normals of `mesh` as its queries see them: a unit vector whose dot
+    with `axis` exceeds `lean` is within 90 degrees less ``CONE_MARGIN`` of every one of them, so
+    no triangle so turned can face against the surface (``kernels.folds.turns_against``). Made
+    once per mesh; lean 2 (no vector) where the normals span 90 degrees or more off their mean, or
+    a face has none."""
+    key = id(mesh)
+    if key not in _NORMAL_CONES:
+        normals = wp.empty(mesh.indices.shape[0] // 3, dtype=wp.vec3, device=mesh.device)
+        wp.launch(face_normals_kernel, dim=len(normals), inputs=[mesh.id], outputs=[normals], device=mesh.device)
+        normals = normals.numpy().astype(np.float64)
+        length = np.linalg.norm(normals, axis=1)
+        mean = normals.sum(axis=0)
+        axis, lean = np.zeros(3), 2.0  # no vector passes
+        if len(normals) and np.isfinite(normals).all() and (length > 0).all() and np.linalg.norm(mean) > 0:
+            mean /= np.linalg.norm(mean)
+            spread = float(np.arccos(np.clip(normals @ mean / length, -1.0, 1.0)).max())
+            if spread + CONE_MARGIN < np.pi / 2:
+                axis, lean = mean, float(np.sin(spread + CONE_MARGIN))
+        _NORMAL_CONES[key] = (wp.vec3d(*axis), lean)
+        weakref.finalize(mesh, _NORMAL_CONES.pop, key, None)
+    return _NORMAL_CONES[key]
