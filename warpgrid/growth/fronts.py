@@ -5,13 +5,18 @@ down, paper 4.2.2)."""
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import warp as wp
 
-from ..kernels.closest import face_turn_kernel, on_edge_kernel, project_kernel
+from ..arrays import ascending
+from ..kernels.closest import closest_point_kernel, on_edge_kernel, project_kernel
+from ..kernels.folds import face_normals_kernel, flipped_cells_kernel
 from .nodes import NODE_UNBORN
 
-__all__ = ["project_front", "find_folds", "meeting", "pinned_at_boundary", "surface_normals"]
+__all__ = ["face_normals", "find_folds", "meeting", "normal_cone", "pinned_at_boundary", "project_front",
+           "surface_normals"]
 
 # Closer than this (times R) and not linked: two nodes overlap.
 OVERLAP_FRACTION = 0.5
@@ -24,23 +29,28 @@ MEET_STEPS = 3
 """Lattice steps: nodes at least this far apart in the lattice but close on the surface belong to
 different parts of the front (nearer ones, crowding in a shrinking ring, are a fold)."""
 
+CONE_MARGIN = 1e-4
+"""Radians a triangle's normal must stay inside 90 degrees of every face normal of the surface
+(:func:`normal_cone`) for the fold check to skip its query: the float32 test errs by under 2e-7."""
 
-def project_front(mesh: wp.Mesh, face_sides: wp.array, points: np.ndarray, R: float,
+
+def project_front(mesh: wp.Mesh, face_sides: wp.array, points, R: float,
                   device) -> tuple[np.ndarray, np.ndarray]:
-    """Pull predicted points (local frame, (M, 3)) onto the surface.
+    """Pull predicted points (local frame: (M, 3) on the host, or (M,) vec3 on the device, as
+    ``Growth.predict`` leaves them) onto the surface.
 
     Returns the projected points (M, 3) and an (M,) bool mask of those that landed on it: a point
     whose closest surface point lies on a boundary side of the mesh, off the face normal (or none
     within 3 R), is off. ``face_sides``: the mesh's boundary sides (``surface.mesh.boundary_sides``).
     """
-    points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    if not isinstance(points, wp.array):
+        points = wp.array(np.asarray(points, dtype=np.float32).reshape(-1, 3), dtype=wp.vec3, device=device)
     if not len(points):
-        return points.astype(np.float64), np.zeros(0, dtype=bool)
-    projected = wp.zeros(len(points), dtype=wp.vec3, device=device)
-    off = wp.zeros(len(points), dtype=wp.int32, device=device)
+        return np.zeros((0, 3)), np.zeros(0, dtype=bool)
+    projected = wp.empty(len(points), dtype=wp.vec3, device=device)
+    off = wp.empty(len(points), dtype=wp.int32, device=device)
     wp.launch(project_kernel, dim=len(points), device=device,
-              inputs=[mesh.id, face_sides, wp.array(points, dtype=wp.vec3, device=device), 3.0 * R, 1e-4 * R],
-              outputs=[projected, off])
+              inputs=[mesh.id, face_sides, points, 3.0 * R, 1e-4 * R], outputs=[projected, off])
     return projected.numpy().astype(np.float64), off.numpy() == 0
 
 
@@ -81,9 +91,35 @@ def meeting(growth, ids: np.ndarray, context: np.ndarray, R: float, relaxer) -> 
 
 
 def surface_normals(surface, points: np.ndarray) -> np.ndarray:
-    """(M, 3) unit normals of the surface faces closest to `points` (world, (M, 3))."""
-    _, _, face = surface.closest_point(points)
-    return surface.mesh.face_normals[np.maximum(face, 0)]
+    """(M, 3) unit normals of the surface faces closest to `points` (world, (M, 3)); face 0's
+    where none is within the surface's diagonal. The faces are ``surface.closest_point``'s, from
+    the same query without its closest points and barycentric weights."""
+    local = surface.to_local(np.asarray(points, dtype=np.float64).reshape(-1, 3)).astype(np.float32)
+    face = np.zeros(len(local), dtype=np.int32)
+    if len(local):
+        mesh = surface.wp_mesh()
+        out_p = wp.empty(len(local), dtype=wp.vec3, device=mesh.device)
+        out_f = wp.empty(len(local), dtype=wp.int32, device=mesh.device)
+        wp.launch(closest_point_kernel, dim=len(local), device=mesh.device,
+                  inputs=[mesh.id, wp.array(local, dtype=wp.vec3, device=mesh.device), float(surface.diagonal)],
+                  outputs=[out_p, out_f])
+        face = out_f.numpy()
+    return face_normals(surface)[np.maximum(face, 0)]
+
+
+_FACE_NORMALS: dict[int, np.ndarray] = {}  # id of a surface's trimesh -> its face normals
+
+
+def face_normals(surface) -> np.ndarray:
+    """(F, 3) ``surface.mesh.face_normals``, read once per mesh: trimesh verifies its cache on
+    every read, which on an extended surface hashes the whole mesh (0.2 ms a CBPM front on the
+    benchmark cap's)."""
+    mesh = surface.mesh
+    key = id(mesh)
+    if key not in _FACE_NORMALS:
+        _FACE_NORMALS[key] = mesh.face_normals
+        weakref.finalize(mesh, _FACE_NORMALS.pop, key, None)
+    return _FACE_NORMALS[key]
 
 
 def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
@@ -102,22 +138,49 @@ def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
     if not on_edge.any():
         return np.zeros(0, dtype=np.int64)
     ids = ids[on_edge]
-    x = growth.positions(ids)
     link = growth.link[ids]
-    ends = np.where(link >= 0, link, ids[:, None])
-    off = np.abs(np.linalg.norm(growth.positions(ends) - x[:, None], axis=2) - growth.rest[ids]) * (link >= 0)
+    p = growth.positions(np.concatenate([ids[:, None], np.where(link >= 0, link, ids[:, None])], axis=1))
+    off = np.abs(np.linalg.norm(p[:, 1:] - p[:, :1], axis=2) - growth.rest[ids]) * (link >= 0)
     return ids[off.max(axis=1) > error]
 
 
 def _flipped_faces(run, ids) -> int:
-    """How many faces touching nodes `ids` turn against the surface normal."""
+    """How many faces of the lattice cells with a corner at nodes `ids` turn against the surface
+    normal (counted on the device, ``kernels.folds``)."""
     growth = run.growth
-    members = growth.placed(growth.lattice.cell_faces(growth.face_anchors(ids)))  # each face once
-    faces = members[(members >= 0).all(axis=1)]
-    if not len(faces):
-        return 0
-    turned = wp.zeros(len(faces), dtype=wp.int32, device=run.device)
-    wp.launch(face_turn_kernel, dim=len(faces), device=run.device,
-              inputs=[run.mesh.id, growth.node_x, wp.array(faces.astype(np.int32), dtype=wp.int32, device=run.device),
-                      run.R], outputs=[turned])
-    return int(turned.numpy().sum())
+    ids = ascending(ids)
+    to_anchor, to_corner, faces = growth.cell_steps()
+    axis, lean = normal_cone(run.mesh)
+    count = wp.zeros(1, dtype=wp.int32, device=run.device)
+    wp.launch(flipped_cells_kernel, dim=(len(ids), len(to_anchor)), device=run.device,
+              inputs=[run.mesh.id, growth.node_x, growth.node_link, growth.node_state,
+                      wp.array(ids.astype(np.int32), dtype=wp.int32, device=run.device), to_anchor, to_corner,
+                      faces, run.R, axis, lean], outputs=[count])
+    return int(count.numpy()[0])
+
+
+_NORMAL_CONES: dict[int, tuple[wp.vec3d, float]] = {}  # id of a wp.Mesh -> normal_cone(mesh)
+
+
+def normal_cone(mesh: wp.Mesh) -> tuple[wp.vec3d, float]:
+    """(axis, lean) of the face normals of `mesh` as its queries see them: a unit vector whose dot
+    with `axis` exceeds `lean` is within 90 degrees less ``CONE_MARGIN`` of every one of them, so
+    no triangle so turned can face against the surface (``kernels.folds.turns_against``). Made
+    once per mesh; lean 2 (no vector) where the normals span 90 degrees or more off their mean, or
+    a face has none."""
+    key = id(mesh)
+    if key not in _NORMAL_CONES:
+        normals = wp.empty(mesh.indices.shape[0] // 3, dtype=wp.vec3, device=mesh.device)
+        wp.launch(face_normals_kernel, dim=len(normals), inputs=[mesh.id], outputs=[normals], device=mesh.device)
+        normals = normals.numpy().astype(np.float64)
+        length = np.linalg.norm(normals, axis=1)
+        mean = normals.sum(axis=0)
+        axis, lean = np.zeros(3), 2.0  # no vector passes
+        if len(normals) and np.isfinite(normals).all() and (length > 0).all() and np.linalg.norm(mean) > 0:
+            mean /= np.linalg.norm(mean)
+            spread = float(np.arccos(np.clip(normals @ mean / length, -1.0, 1.0)).max())
+            if spread + CONE_MARGIN < np.pi / 2:
+                axis, lean = mean, float(np.sin(spread + CONE_MARGIN))
+        _NORMAL_CONES[key] = (wp.vec3d(*axis), lean)
+        weakref.finalize(mesh, _NORMAL_CONES.pop, key, None)
+    return _NORMAL_CONES[key]

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..arrays import distinct
 
-__all__ = ["HexLattice", "LatticeIndex", "QuadLattice", "coord_keys", "unique_coords"]
+__all__ = ["HexLattice", "LatticeIndex", "QuadLattice", "cell_steps", "coord_keys", "unique_coords"]
 
 _KEY_OFFSET, _KEY_SPAN = 1 << 30, 1 << 31  # lattice coordinates within +-2^30 map to keys below 2^62
 
@@ -29,6 +29,26 @@ def unique_coords(coords: np.ndarray) -> np.ndarray:
     """The distinct rows of lattice coordinates (M, 2), sorted: ``np.unique(coords, axis=0)``."""
     keys = distinct(coord_keys(coords))
     return np.stack([keys // _KEY_SPAN - _KEY_OFFSET, keys % _KEY_SPAN - _KEY_OFFSET], axis=1)
+
+
+def cell_steps(lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A lattice's cells as link directions (-1: the node itself), for a walk along the links on
+    the device (``kernels.folds``). With o_k the corner offsets of a cell's faces (sorted, as
+    ``unique_coords`` gives them): ``to_anchor`` (K,) the direction from a node to the anchor of the
+    cell whose corner k it is (node - o_k), ``to_corner`` (K,) from an anchor to its corner k, and
+    ``faces`` (F, C) from an anchor to the corners of each face of its cell (``cell_faces``).
+    Only for lattices whose cell corners are all neighbours of the anchor (the hexagonal one; a
+    quad's far corner is not): a ValueError otherwise."""
+    direction = {tuple(d): k for k, d in enumerate(lattice.directions.tolist())}
+    direction[(0, 0)] = -1
+    faces = lattice.cell_faces(np.zeros((1, 2), dtype=np.int64))
+    offsets = unique_coords(faces).tolist()
+    try:
+        return (np.array([direction[(-a, -b)] for a, b in offsets], dtype=np.int32),
+                np.array([direction[(a, b)] for a, b in offsets], dtype=np.int32),
+                np.array([[direction[tuple(c)] for c in face] for face in faces.tolist()], dtype=np.int32))
+    except KeyError:
+        raise ValueError(f"{lattice.__name__}: a cell corner is no neighbour of its anchor") from None
 
 
 class HexLattice:
@@ -113,7 +133,10 @@ class LatticeIndex:
 
     def __init__(self, lo=(-8, -8), hi=(8, 8)):
         self.lo = np.asarray(lo, dtype=np.int64)
-        self.table = np.full(tuple(np.asarray(hi, dtype=np.int64) - self.lo + 1), -1, dtype=np.int64)
+        self._set_table(np.full(tuple(np.asarray(hi, dtype=np.int64) - self.lo + 1), -1, dtype=np.int64))
+
+    def _set_table(self, table: np.ndarray):
+        self.table, self._shape = table, np.asarray(table.shape, dtype=np.uint64)
 
     @classmethod
     def of(cls, coords: np.ndarray, ids: np.ndarray) -> LatticeIndex:
@@ -127,14 +150,14 @@ class LatticeIndex:
         """Ids at `coords` (..., 2): shape (...), -1 where there is no node."""
         c = np.asarray(coords, dtype=np.int64)
         flat = c.reshape(-1, 2) - self.lo
-        i, j = flat[:, 0], flat[:, 1]
-        rows, cols = self.table.shape
-        ok = (i >= 0) & (i < rows) & (j >= 0) & (j < cols)
+        cols = self.table.shape[1]
         table = self.table.reshape(-1)
-        if ok.all():  # the common case: every query within the table
-            return table[i * cols + j].reshape(c.shape[:-1])
+        within = flat.view(np.uint64) < self._shape  # a negative offset wraps to a huge one
+        if within.all():  # the common case: every query within the table
+            return table[flat[:, 0] * cols + flat[:, 1]].reshape(c.shape[:-1])
+        ok = within.all(axis=1)
         out = np.full(len(flat), -1, dtype=np.int64)
-        out[ok] = table[i[ok] * cols + j[ok]]
+        out[ok] = table[flat[ok, 0] * cols + flat[ok, 1]]
         return out.reshape(c.shape[:-1])
 
     def set(self, coords: np.ndarray, ids: np.ndarray):
@@ -151,6 +174,7 @@ class LatticeIndex:
             table = np.full(tuple(new_hi - new_lo + 1), -1, dtype=np.int64)
             at = self.lo - new_lo
             table[at[0]:at[0] + span[0], at[1]:at[1] + span[1]] = self.table
-            self.lo, self.table = new_lo, table
+            self.lo = new_lo
+            self._set_table(table)
         flat = coords - self.lo
         self.table[flat[:, 0], flat[:, 1]] = ids
