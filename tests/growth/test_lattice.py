@@ -31,6 +31,11 @@ def test_lattice_index_grows_to_hold_any_coordinate_and_answers_minus_one_elsewh
     want = np.array([truth.get(tuple(q), -1) for q in queries.tolist()])
     np.testing.assert_array_equal(index.get(queries), want)
     np.testing.assert_array_equal(index.get(queries.reshape(40, 50, 2)), want.reshape(40, 50))
+    held = np.array(list(truth), dtype=np.int64)  # every query within the table
+    np.testing.assert_array_equal(index.get(held[::-1]), np.array(list(truth.values()))[::-1])
+    for at in (queries, held):  # around: the queries at offsets from each row, within the table and not
+        offsets = rng.integers(-3, 4, size=(7, 2))
+        np.testing.assert_array_equal(index.around(at, offsets), index.get(at[:, None, :] + offsets[None]))
 
 
 def test_cell_steps_walk_the_links_to_the_cells_and_faces_at_a_node():

@@ -136,7 +136,8 @@ class LatticeIndex:
         self._set_table(np.full(tuple(np.asarray(hi, dtype=np.int64) - self.lo + 1), -1, dtype=np.int64))
 
     def _set_table(self, table: np.ndarray):
-        self.table, self._shape = table, np.asarray(table.shape, dtype=np.uint64)
+        self.table = table
+        self._lo, self._shape = tuple(int(v) for v in self.lo), table.shape
 
     @classmethod
     def of(cls, coords: np.ndarray, ids: np.ndarray) -> LatticeIndex:
@@ -149,16 +150,26 @@ class LatticeIndex:
     def get(self, coords: np.ndarray) -> np.ndarray:
         """Ids at `coords` (..., 2): shape (...), -1 where there is no node."""
         c = np.asarray(coords, dtype=np.int64)
-        flat = c.reshape(-1, 2) - self.lo
-        cols = self.table.shape[1]
+        return np.asarray(self._lookup(c[..., 0] - self._lo[0], c[..., 1] - self._lo[1]))  # one coordinate: 0-d
+
+    def around(self, coords: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+        """(M, K) ids at ``coords[:, None] + offsets[None]`` (coords (M, 2), offsets (K, 2)), as
+        :meth:`get` gives them, without making that (M, K, 2) array: numpy broadcasts over a
+        trailing axis of 2 element by element (2x the whole look-up on a ring's stencils)."""
+        c, o = np.asarray(coords, dtype=np.int64).reshape(-1, 2), np.asarray(offsets, dtype=np.int64)
+        return self._lookup((c[:, 0] - self._lo[0])[:, None] + o[:, 0], (c[:, 1] - self._lo[1])[:, None] + o[:, 1])
+
+    def _lookup(self, q: np.ndarray, r: np.ndarray) -> np.ndarray:
+        """Ids at table rows `q` and columns `r` (one shape), -1 outside the table. The two are
+        kept apart for the same reason as in :meth:`around` (5x faster than one (..., 2) array)."""
+        rows, cols = self._shape
+        within = (q.view(np.uint64) < rows) & (r.view(np.uint64) < cols)  # a negative offset wraps to a huge one
         table = self.table.reshape(-1)
-        within = flat.view(np.uint64) < self._shape  # a negative offset wraps to a huge one
         if within.all():  # the common case: every query within the table
-            return table[flat[:, 0] * cols + flat[:, 1]].reshape(c.shape[:-1])
-        ok = within.all(axis=1)
-        out = np.full(len(flat), -1, dtype=np.int64)
-        out[ok] = table[flat[ok, 0] * cols + flat[ok, 1]]
-        return out.reshape(c.shape[:-1])
+            return table[q * cols + r]
+        out = np.full(q.shape, -1, dtype=np.int64)
+        out[within] = table[q[within] * cols + r[within]]
+        return out
 
     def set(self, coords: np.ndarray, ids: np.ndarray):
         """Store `ids` (M,) at `coords` (M, 2), growing the table (doubling) to hold them."""
@@ -176,5 +187,4 @@ class LatticeIndex:
             table[at[0]:at[0] + span[0], at[1]:at[1] + span[1]] = self.table
             self.lo = new_lo
             self._set_table(table)
-        flat = coords - self.lo
-        self.table[flat[:, 0], flat[:, 1]] = ids
+        self.table[coords[:, 0] - self._lo[0], coords[:, 1] - self._lo[1]] = ids

@@ -117,7 +117,7 @@ class Growth:
         self.rounds[n0:n1] = round_index
         self.count = n1
         m = self.links_per_node
-        neighbour = self.index.get(coords[:, None, :] + self.lattice.directions[None])  # (M, m)
+        neighbour = self.index.around(coords, self.lattice.directions)  # (M, m)
         row, k = np.nonzero(neighbour >= 0)
         i, j = ids[row], neighbour[row, k]
         if rod_rest is not None:
@@ -208,7 +208,7 @@ class Growth:
         """
         coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
         m = self.links_per_node
-        near = self.placed(coords[:, None, :] + self._stencil_offsets[None])  # D + s_k, D + s_k + s_k+1, D + 2 s_k
+        near = self.placed(coords, self._stencil_offsets)  # D + s_k, D + s_k + s_k+1, D + 2 s_k
         b, a, beyond = near[:, :m], near[:, m:2 * m], near[:, 2 * m:]
         c = b[:, (np.arange(m) + 1) % m]  # neighbour in direction k + 1
         rhombus = np.stack([a, b, c], axis=2)
@@ -229,9 +229,10 @@ class Growth:
         colour = self.lattice.colour(self.coords[movers])
         return [movers[colour == c] for c in range(self.lattice.colours)]
 
-    def placed(self, coords: np.ndarray) -> np.ndarray:
-        """Ids of the placed nodes at `coords` (..., 2), -1 where none is (or it was dropped)."""
-        ids = self.index.get(coords)
+    def placed(self, coords: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarray:
+        """Ids of the placed nodes at `coords` (..., 2), -1 where none is (or it was dropped); with
+        `offsets` (K, 2), at ``coords[:, None] + offsets[None]`` ((M, K), ``LatticeIndex.around``)."""
+        ids = self.index.get(coords) if offsets is None else self.index.around(coords, offsets)
         ids[self.state[ids] == NODE_UNBORN] = -1  # a -1 reads some slot's state and stays -1
         return ids
 
