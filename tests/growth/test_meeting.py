@@ -1,11 +1,14 @@
 """Where a front meets another part of the grid (growth.fronts.meeting): two rows of a quad lattice
 far apart in the lattice but close on the surface, relaxed by the real kernels."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from meshes import plane_mesh
 
-from warpgrid.growth import NODE_FIXED, NODE_FREE, Growth, QuadLattice, Relaxer, RelaxSettings, meeting
+from warpgrid.growth import NODE_FIXED, NODE_FREE, Growth, HexLattice, QuadLattice, Relaxer, RelaxSettings, meeting
+from warpgrid.growth.fronts import OVERLAP_FRACTION, find_folds, near_others
 
 R = 1.0
 
@@ -71,3 +74,42 @@ def test_only_the_nodes_that_came_close_meet(device):
     met = meeting(growth, b, np.concatenate([a, b]), R, relaxer)
     assert 1 <= len(met) <= 3 and set(met.tolist()) <= set(b[:3].tolist())
     assert b[0] in met
+
+
+def jittered_rings(device, seed: int, settings: RelaxSettings):
+    """Hexagonal rings 0-2 fixed and ring 3 new, folded in over ring 2 (at 0.6-0.8 of its radius,
+    jittered by up to 0.2 R: unlinked pairs come within half a rod), ring 3 relaxed; a run as
+    find_folds reads it."""
+    rng = np.random.default_rng(seed)
+    growth = Growth(HexLattice, device=device, capacity=64)
+    rings = []
+    for k in range(4):
+        coords = HexLattice.ring_coords(k)
+        ids = growth.add(coords, k, R)
+        x = np.zeros((len(ids), 3))
+        x[:, :2] = HexLattice.planar(coords) * R * (rng.uniform(0.6, 0.8) if k == 3 else 1.0)
+        x[:, :2] += rng.uniform(-0.2, 0.2, (len(ids), 2)) * R
+        growth.place(ids, x, NODE_FREE if k == 3 else NODE_FIXED)
+        rings.append(ids)
+    mesh = plane_mesh(device)
+    relaxer = Relaxer(growth, mesh, R, np.array([[-20, -20, -1], [20, 20, 1.0]]), settings, seed=seed)
+    relaxer.relax(rings[3], np.concatenate(rings), round_index=3)
+    growth.set_state(rings[3], NODE_FIXED)
+    return SimpleNamespace(growth=growth, relaxer=relaxer, R=R, mesh=mesh, device=growth.device), rings[3]
+
+
+def test_find_folds_asks_only_the_nodes_near_others_and_decides_as_asking_all(device):
+    """find_folds given near_others (the meeting's flags) reports what asking every node does: with
+    the default meeting radius (0.7 R) the overlaps (0.5 R) are among them; with a meeting radius
+    below half a rod (0.4 R) it asks every node again (there the flags miss some overlaps)."""
+    missed = found = 0
+    for overlap in (0.6, 0.3):
+        for seed in range(6):
+            run, ids = jittered_rings(device, seed, RelaxSettings(overlap=overlap, skin=0.2))
+            near = near_others(ids, R, run.relaxer)
+            assert find_folds(run, ids, near) == find_folds(run, ids)
+            overlaps = ids[run.relaxer.overlapping(ids, OVERLAP_FRACTION * R)]
+            found += len(overlaps) > 0
+            missed += len(np.setdiff1d(overlaps, near)) > 0
+            assert overlap < 0.5 or not len(np.setdiff1d(overlaps, near))
+    assert found and missed  # both cases arose

@@ -15,8 +15,8 @@ from ..kernels.closest import closest_point_kernel, on_edge_kernel, project_kern
 from ..kernels.folds import face_normals_kernel, flipped_cells_kernel
 from .nodes import NODE_UNBORN
 
-__all__ = ["face_normals", "find_folds", "meeting", "normal_cone", "pinned_at_boundary", "project_front",
-           "surface_normals"]
+__all__ = ["face_normals", "find_folds", "meet_radius", "meeting", "near_others", "normal_cone",
+           "pinned_at_boundary", "project_front", "surface_normals"]
 
 # Closer than this (times R) and not linked: two nodes overlap.
 OVERLAP_FRACTION = 0.5
@@ -54,31 +54,49 @@ def project_front(mesh: wp.Mesh, face_sides: wp.array, points, R: float,
     return projected.numpy().astype(np.float64), off.numpy() == 0
 
 
-def find_folds(run, ids: np.ndarray) -> dict | None:
+def find_folds(run, ids: np.ndarray, near: np.ndarray | None = None) -> dict | None:
     """Faces of the new nodes `ids` turned against the surface normal, and new nodes closer than
     half a rod to an unlinked node they met in their last relaxation (the run's neighbour lists).
-    Returns None when there is neither."""
+    `near`: :func:`near_others` of `ids` after the run's last relaxation, where known; with a meeting
+    radius not below half a rod, the overlapping nodes are among them (none to ask where it is
+    empty, the usual case). Returns None when there is neither."""
     ids = np.asarray(ids, dtype=np.int64)
     if not len(ids):
         return None
     flipped = _flipped_faces(run, ids)
-    overlaps = ids[run.relaxer.overlapping(ids, OVERLAP_FRACTION * run.R)]
+    radius = OVERLAP_FRACTION * run.R
+    among = ids if near is None or radius > meet_radius(run.relaxer.settings, run.R) else near
+    overlaps = among[run.relaxer.overlapping(among, radius)] if len(among) else among
     if not flipped and not len(overlaps):
         return None
     return {"flipped": int(flipped), "overlaps": int(len(overlaps)), "nodes": overlaps.tolist()[:20]}
 
 
-def meeting(growth, ids: np.ndarray, context: np.ndarray, R: float, relaxer) -> np.ndarray:
+def meet_radius(settings, R: float) -> float:
+    """[m] How near an unlinked node must come to meet a new one: ``MEET_FRACTION R``, at most the
+    overlap radius plus half the skin (what the neighbour lists hold)."""
+    return min(MEET_FRACTION, settings.overlap + 0.5 * settings.skin) * R
+
+
+def near_others(ids: np.ndarray, R: float, relaxer) -> np.ndarray:
+    """The new nodes of `ids` (movers of `relaxer`'s last round) with a placed, unlinked neighbour
+    within :func:`meet_radius`: the only ones that can have met another part of the grid."""
+    ids = np.asarray(ids, dtype=np.int64)
+    return ids[relaxer.overlapping(ids, meet_radius(relaxer.settings, R))] if len(ids) else ids
+
+
+def meeting(growth, ids: np.ndarray, context: np.ndarray, R: float, relaxer,
+            near: np.ndarray | None = None) -> np.ndarray:
     """The new nodes of `ids` (movers of `relaxer`'s last round) where the front met another part
-    of the grid: each has, among the placed `context` nodes, one closer than ``MEET_FRACTION R``
-    that is ``MEET_STEPS`` or more lattice steps away; of two new nodes that meet, both.
+    of the grid: each has, among the placed `context` nodes, one closer than :func:`meet_radius`
+    that is ``MEET_STEPS`` or more lattice steps away; of two new nodes that meet, both. `near`:
+    :func:`near_others` of `ids`, if the caller has it.
 
     These nodes are stopped before they fold; the gap they leave is closed by a seam. Returns
     their ids (sorted)."""
     ids = np.asarray(ids, dtype=np.int64)
-    s = relaxer.settings
-    radius = min(MEET_FRACTION, s.overlap + 0.5 * s.skin) * R
-    flagged = ids[relaxer.overlapping(ids, radius)] if len(ids) else ids
+    radius = meet_radius(relaxer.settings, R)
+    flagged = near_others(ids, R, relaxer) if near is None else near
     if not len(flagged):
         return np.zeros(0, dtype=np.int64)
     context = np.asarray(context, dtype=np.int64)

@@ -34,6 +34,7 @@ from ..growth import (
     meeting,
     pinned_at_boundary,
 )
+from ..growth.fronts import near_others
 from ..surface import Surface
 from .defaults import default_centre
 from .entry import MAX_NODES, check_budget, check_options, check_schedule, name_fold_nodes, near_hole, round_cap
@@ -284,10 +285,10 @@ class _Rings:
         pinned = pinned_at_boundary(run, ids, error=0.0 if surface is not run.truth else 0.01 * R)
         growth.set_state(pinned, NODE_UNBORN)
         ids = difference(ids, pinned)
-        ids, result = self._stop_meeting(ids, difference(movers, pinned), context, result)
+        ids, result, near = self._stop_meeting(ids, difference(movers, pinned), context, result)
         self.ids.append(ids)
 
-        fold = find_folds(run, ids)
+        fold = find_folds(run, ids, near)
         info = {"ring": k, "nodes": int(len(ids)), "dropped": int((~on).sum() + len(pinned)), "rest": rest,
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
                 "converged": result.converged,
@@ -300,19 +301,21 @@ class _Rings:
     def _stop_meeting(self, ids: np.ndarray, movers: np.ndarray, context: np.ndarray, result):
         """Stop the new nodes that met another part of the grid (a ring wrapping round a hole meets
         itself) and relax the rest again without them; their places are the seam's sites. Returns
-        the ring's remaining ids and the last relaxation's result."""
+        the ring's remaining ids, the last relaxation's result and the ids near others after it
+        (``fronts.near_others``; None where the passes ran out before asking again)."""
         run, growth = self.run, self.run.growth
         for _ in range(MEET_PASSES):
-            met = meeting(growth, ids, context, run.R, run.relaxer)
+            near = near_others(ids, run.R, run.relaxer)
+            met = meeting(growth, ids, context, run.R, run.relaxer, near)
             if not len(met):
-                break
+                return ids, result, near
             self.sites.append(run.surface.to_world(growth.positions(met)))
             growth.set_state(met, NODE_UNBORN)
             ids, movers = difference(ids, met), difference(movers, met)
             growth.set_state(movers, NODE_FREE)
             result = run.relax(movers, context, round_index=self.k, label=f"ring {self.k}, stopped where it met")
             growth.set_state(movers, NODE_FIXED)
-        return ids, result
+        return ids, result, None
 
     def _predict(self, k: int, rest: float) -> tuple[np.ndarray, np.ndarray | wp.array]:
         """Lattice coordinates of ring k and their predicted positions (local frame): ring 1 laid
