@@ -211,17 +211,16 @@ class Growth:
         near = self.placed(coords, self._stencil_offsets)  # D + s_k, D + s_k + s_k+1, D + 2 s_k
         b, a, beyond = near[:, :m], near[:, m:2 * m], near[:, 2 * m:]
         c = b[:, (np.arange(m) + 1) % m]  # neighbour in direction k + 1
-        rhombus = np.stack([a, b, c], axis=2)
         use = (a >= 0) & (b >= 0) & (c >= 0)
-        line = np.stack([beyond, b, np.full_like(b, -1)], axis=2)
         none = ~use.any(axis=1)
-        use_line = none[:, None] & (line[:, :, 0] >= 0) & (b >= 0)
-        choice = np.where(none[:, None, None], line, rhombus)
-        valid = np.where(none[:, None], use_line, use)
+        valid = np.where(none[:, None], (beyond >= 0) & (b >= 0), use)
         out = np.full((len(coords), m, 3), -1, dtype=np.int32)
         row, k = np.nonzero(valid)
         slot = np.cumsum(valid, axis=1)[row, k] - 1  # used stencils first, in direction order
-        out[row, slot] = choice[row, k]
+        line = none[row]  # rows without a rhombus continue their lines: (beyond, B, -1)
+        out[row, slot, 0] = np.where(line, beyond[row, k], a[row, k])
+        out[row, slot, 1] = b[row, k]
+        out[row, slot, 2] = np.where(line, -1, c[row, k])
         return out
 
     def colour_classes(self, movers: np.ndarray) -> list[np.ndarray]:
