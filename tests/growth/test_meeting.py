@@ -7,8 +7,18 @@ import numpy as np
 import pytest
 from meshes import plane_mesh
 
-from warpgrid.growth import NODE_FIXED, NODE_FREE, Growth, HexLattice, QuadLattice, Relaxer, RelaxSettings, meeting
-from warpgrid.growth.fronts import OVERLAP_FRACTION, find_folds, near_others
+from warpgrid.growth import (
+    NODE_FIXED,
+    NODE_FREE,
+    NODE_UNBORN,
+    Growth,
+    HexLattice,
+    QuadLattice,
+    Relaxer,
+    RelaxSettings,
+    meeting,
+)
+from warpgrid.growth.fronts import OVERLAP_FRACTION, close_pairs, find_folds, near_others
 
 R = 1.0
 
@@ -113,3 +123,42 @@ def test_find_folds_asks_only_the_nodes_near_others_and_decides_as_asking_all(de
             missed += len(np.setdiff1d(overlaps, near)) > 0
             assert overlap < 0.5 or not len(np.setdiff1d(overlaps, near))
     assert found and missed  # both cases arose
+
+
+def test_close_pairs_hold_every_pair_closer_than_the_radius_once():
+    rng = np.random.default_rng(5)
+    for scale in (1.0, 5.0):
+        x, y = rng.uniform(-scale, scale, (40, 3)), rng.uniform(-scale, scale, (300, 3))
+        i, j = close_pairs(x, y, 0.7)
+        pairs = set(zip(i.tolist(), j.tolist()))
+        assert len(pairs) == len(i)  # no pair twice
+        near = np.argwhere(np.linalg.norm(x[:, None] - y[None], axis=2) < 0.7)
+        assert len(near) and {tuple(p) for p in near.tolist()} <= pairs
+    assert close_pairs(x[:0], y, 0.7)[0].shape == (0,)
+
+
+def test_meeting_is_the_plain_test_of_every_flagged_node_against_every_context_node():
+    """meeting (cells around the flagged nodes) against the dense distance and step matrices of
+    the flagged and context nodes written plainly, on nodes of a hexagonal patch scattered over a
+    few rods (many close pairs, near and far in the lattice)."""
+    rng = np.random.default_rng(11)
+    relaxer = SimpleNamespace(settings=RelaxSettings())
+    radius = min(0.7, 0.6 + 0.5 * 0.2) * R
+    hits = 0
+    for _ in range(8):
+        growth = Growth(HexLattice, device="cpu", capacity=128)
+        coords = np.concatenate([HexLattice.ring_coords(k) for k in range(5)])
+        ids = growth.add(coords, 0, R)
+        growth.place(ids, rng.uniform(-3, 3, (len(ids), 3)) * [R, R, 0.2 * R], NODE_FIXED)
+        growth.set_state(ids[rng.random(len(ids)) < 0.1], NODE_UNBORN)
+        new = ids[-24:]  # ring 4
+        flagged = np.sort(rng.choice(new, 10, replace=False))
+        context = ids[growth.state[ids] != NODE_UNBORN]
+        gap = np.linalg.norm(growth.positions(flagged)[:, None] - growth.positions(context)[None], axis=2)
+        far = HexLattice.steps(growth.coords[flagged][:, None], growth.coords[context][None]) >= 3
+        met = (gap < radius) & far
+        want = np.union1d(flagged[met.any(axis=1)], np.intersect1d(context[met.any(axis=0)], new))
+        got = meeting(growth, new, ids, R, relaxer, flagged)
+        np.testing.assert_array_equal(got, want)
+        hits += len(want)
+    assert hits

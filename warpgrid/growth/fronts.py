@@ -101,11 +101,36 @@ def meeting(growth, ids: np.ndarray, context: np.ndarray, R: float, relaxer,
         return np.zeros(0, dtype=np.int64)
     context = np.asarray(context, dtype=np.int64)
     context = context[growth.state[context] != NODE_UNBORN]
-    gap = np.linalg.norm(growth.positions(flagged)[:, None] - growth.positions(context)[None], axis=2)
-    far = growth.lattice.steps(growth.coords[flagged][:, None], growth.coords[context][None]) >= MEET_STEPS
+    x, y = growth.positions(flagged), growth.positions(context)
+    i, j = close_pairs(x, y, radius)
+    gap = np.linalg.norm(x[i] - y[j], axis=1)
+    far = growth.lattice.steps(growth.coords[flagged[i]], growth.coords[context[j]]) >= MEET_STEPS
     met = (gap < radius) & far
-    partners = context[met.any(axis=0)]
-    return np.union1d(flagged[met.any(axis=1)], np.intersect1d(partners, ids))
+    return np.union1d(flagged[i[met]], np.intersect1d(context[j[met]], ids))
+
+
+def close_pairs(x: np.ndarray, y: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """(i, j) index pairs of points x (F, 3) and y (C, 3) in neighbouring cells of side 2 radius:
+    every pair closer than `radius` (and some farther), each once; a front's meeting costs its
+    flagged nodes' neighbourhoods, not every flagged node against every context node."""
+    if not len(x) or not len(y):
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    lo = np.minimum(x.min(axis=0), y.min(axis=0))
+    cx, cy = (np.floor((p - lo) / (2.0 * radius)).astype(np.int64) + 1 for p in (x, y))  # cells from 1
+    span = np.maximum(cx.max(axis=0), cy.max(axis=0)) + 2
+
+    def key(c):
+        return (c[..., 0] * span[1] + c[..., 1]) * span[2] + c[..., 2]
+
+    order = np.argsort(key(cy), kind="stable")
+    keys = key(cy)[order]
+    steps = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    wanted = key(cx[:, None] + steps[None]).ravel()  # (F * 27,) the cells around each x
+    start = np.searchsorted(keys, wanted, side="left")
+    count = np.searchsorted(keys, wanted, side="right") - start
+    first = np.repeat(np.cumsum(count) - count, count)  # where each cell's run of pairs begins
+    i = np.repeat(np.arange(len(x)).repeat(len(steps)), count)
+    return i, order[np.repeat(start, count) + np.arange(len(first)) - first]
 
 
 def surface_normals(surface, points: np.ndarray) -> np.ndarray:
