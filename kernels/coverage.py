@@ -4,7 +4,9 @@ The grid's faces (triangles; quads split in two) are a :class:`warp.Mesh` in a r
 frame, float32, metres. For each sample point of the surface the kernel finds the closest point
 of the grid mesh and splits the offset (sample - closest) into its part along that triangle's
 normal and the rest, in the triangle's plane: a sample over a face has no in-plane part, a
-sample beyond the grid's edge has one.
+sample beyond the grid's edge has one. A second kernel tells which points have a grid node
+within a radius (a hash grid over the nodes), so that the patch search queries the mesh only for
+the places no node is near.
 """
 
 import warp as wp
@@ -41,3 +43,26 @@ def grid_offset_kernel(
         normal_offset[tid] = max_dist
         plane_offset[tid] = max_dist
         face[tid] = -1
+
+
+@wp.kernel
+def near_node_kernel(
+    grid: wp.uint64,
+    nodes: wp.array(dtype=wp.vec3),
+    points: wp.array(dtype=wp.vec3),
+    radius: float,
+    # outputs
+    near: wp.array(dtype=wp.int32),
+):
+    """1 where a node (of the hash grid built over ``nodes``) lies within ``radius`` of the point,
+    else 0; the search stops at the first such node."""
+    tid = wp.tid()
+    p = points[tid]
+    found = int(0)
+    j = int(0)
+    query = wp.hash_grid_query(grid, p, radius)
+    while wp.hash_grid_query_next(query, j):
+        if wp.length(nodes[j] - p) <= radius:
+            found = 1
+            break
+    near[tid] = found

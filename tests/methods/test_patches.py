@@ -47,6 +47,30 @@ def test_no_crossing_where_the_gap_is_narrow_or_tried():
     assert again is None or np.linalg.norm(again - first) >= PATCH_CLEARANCE * R
 
 
+@pytest.mark.parametrize("x1, tried", [(8.0, []), (8.0, [np.array([14.0, 5.0, 0.0])]), (16.0, []), (20.0, [])])
+def test_the_next_crossing_is_the_one_of_measuring_every_place(x1, tried):
+    """next_crossing queries the grid's mesh only at the places no quad corner is near: the same
+    crossing (or None) as measuring the room of every place, written plainly here."""
+    from warpgrid.methods.patches import SEARCH, _places
+    from warpgrid.quality.coverage import grid_offsets
+
+    surface = plate()
+    nodes, faces = patch(0.0, x1)
+    nodes = np.concatenate([nodes, [[19.0, 5.0, 0.0]]])  # a node in no quad covers nothing
+    x = _places(surface, R)
+    tris = np.concatenate([faces[:, [0, 1, 2]], faces[:, [0, 2, 3]]])
+    room = np.hypot(*grid_offsets(x, nodes, tris, SEARCH * R, surface.device)[:2])
+    for point in tried:
+        room = np.minimum(room, np.linalg.norm(x - point, axis=1))
+    room = np.minimum(room, surface.distance_to_boundary(x))
+    best = int(np.argmax(room))
+    got = next_crossing(surface, nodes, faces, R, tried)
+    if room[best] >= PATCH_CLEARANCE * R:
+        np.testing.assert_array_equal(got, x[best])
+    else:
+        assert got is None
+
+
 def test_gap_sites_lie_between_two_patches_only():
     surface = plate()
     a, b = patch(0.0, 8.0), patch(10.0, 20.0)  # a gap 2 m wide at x in (8, 10)

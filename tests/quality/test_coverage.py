@@ -11,7 +11,7 @@ from warpgrid.kernels import coverage as coverage_kernels  # noqa: F401  (the mo
 from warpgrid.boundary import trim
 from warpgrid.grid import Grid
 from warpgrid.quality import coverage, evaluate
-from warpgrid.quality.coverage import grid_offsets
+from warpgrid.quality.coverage import grid_offsets, near_nodes
 
 
 def test_coverage_of_half_a_square():
@@ -93,3 +93,20 @@ def test_grid_offset_kernel_matches_numpy():
     assert wp.get_device("cpu").is_cpu
 
 
+
+
+def test_near_nodes_matches_numpy(device):
+    """near_nodes against all pairs, on random points and nodes (pairs within float32 rounding of
+    the radius left out), a miss far away, and no nodes."""
+    rng = np.random.default_rng(3)
+    nodes = rng.uniform(-5.0, 5.0, (200, 3)) + 1e3
+    points = rng.uniform(-6.0, 6.0, (2000, 3)) + 1e3
+    radius = 0.9
+    dist = np.linalg.norm(points[:, None] - nodes[None], axis=-1)
+    clear = (np.abs(dist - radius) > 1e-4).all(axis=1)
+    got = near_nodes(points, nodes, radius, device)
+    want = (dist <= radius).any(axis=1)
+    assert 0.2 < want.mean() < 0.8
+    np.testing.assert_array_equal(got[clear], want[clear])
+    assert not near_nodes(np.array([[50.0, 0.0, 0.0]]), nodes, radius, device)[0]
+    assert not near_nodes(points, np.zeros((0, 3)), radius, device).any()

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..growth import NODE_UNBORN
 from ..growth.seams import SEAM_WIDTH
-from ..quality.coverage import area_samples, grid_offsets
+from ..quality.coverage import area_samples, grid_offsets, near_nodes
 
 __all__ = ["MAX_PATCHES", "PATCH_CLEARANCE", "PATCH_MEET", "gap_sites", "next_crossing", "patch_frontier"]
 
@@ -41,6 +41,11 @@ SAMPLES_PER_R2 = 4.0
 """Places of the true surface looked at, per R^2 of its area (drawn uniformly by area)."""
 
 MAX_SAMPLES = 200_000
+
+CORNER_NEAR = 0.9
+"""Share of ``PATCH_CLEARANCE R``: a place with a quad's corner this near is nearer the grid than
+``PATCH_CLEARANCE R`` and cannot be the next crossing, so the grid's mesh is queried only for the
+other places (none on a covered surface); the 10% margin dwarfs the float32 rounding."""
 
 SEARCH = 20.0
 """Times R: how far the distance to the grid is measured (farther counts as this far)."""
@@ -65,6 +70,12 @@ def next_crossing(truth, nodes: np.ndarray, faces: np.ndarray, R: float, tried: 
         Crossings already grown from.
     """
     x = _places(truth, R)
+    if len(faces):
+        corners = np.zeros(len(nodes), dtype=bool)
+        corners[faces.ravel()] = True
+        x = x[~near_nodes(x, nodes[corners], CORNER_NEAR * PATCH_CLEARANCE * R, truth.device)]
+        if not len(x):
+            return None
     room = np.full(len(x), np.inf)
     if len(faces):
         tris = np.concatenate([faces[:, [0, 1, 2]], faces[:, [0, 2, 3]]])

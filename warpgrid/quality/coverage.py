@@ -11,7 +11,7 @@ from .. import checks
 from ..geometry.polygons import triangulate_polygons
 from ..kernels import coverage as _coverage_kernels
 
-__all__ = ["area_samples", "coverage", "grid_offsets", "grid_triangles"]
+__all__ = ["area_samples", "coverage", "grid_offsets", "grid_triangles", "near_nodes"]
 
 # Multiples of R in the coverage test (see :func:`coverage`, Notes).
 # Faces farther than this from the surface lie beyond its boundary (an untrimmed grid) and say
@@ -84,6 +84,39 @@ def grid_offsets(points, nodes, triangles, max_dist: float, device=None):
               inputs=[mesh.id, query, float(max_dist)], outputs=[normal, plane, face], device=device)
     return (normal.numpy().astype(np.float64), plane.numpy().astype(np.float64),
             face.numpy().astype(np.int64))
+
+
+def near_nodes(points, nodes, radius: float, device=None) -> np.ndarray:
+    """(P,) bool: whether some node lies within ``radius`` of each point (float32 in a frame
+    centred on the nodes, a ``wp.HashGrid`` of cell ``radius``), in Warp. A point with a grid
+    node that near is at most that far from the grid's faces, without building their mesh.
+
+    Parameters
+    ----------
+    points : (P, 3) float
+        Query points [m].
+    nodes : (N, 3) float
+        The nodes [m].
+    radius : float
+        Search radius [m], > 0.
+    device : str or wp.Device, optional
+        Warp device of the query.
+    """
+    device = wp.get_device(device)
+    nodes = np.asarray(nodes, dtype=np.float64).reshape(-1, 3)
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if not len(nodes) or not len(points):
+        return np.zeros(len(points), dtype=bool)
+    origin = 0.5 * (nodes.min(axis=0) + nodes.max(axis=0))
+    grid_nodes = wp.array((nodes - origin).astype(np.float32), dtype=wp.vec3, device=device)
+    dims = np.clip(np.ceil((nodes.max(axis=0) - nodes.min(axis=0)) / radius).astype(int) + 1, 1, 128)
+    grid = wp.HashGrid(int(dims[0]), int(dims[1]), int(dims[2]), device=device)
+    grid.build(grid_nodes, float(radius))
+    query = wp.array((points - origin).astype(np.float32), dtype=wp.vec3, device=device)
+    near = wp.empty(len(points), dtype=wp.int32, device=device)
+    wp.launch(_coverage_kernels.near_node_kernel, dim=len(points), inputs=[grid.id, grid_nodes, query, float(radius)],
+              outputs=[near], device=device)
+    return near.numpy().astype(bool)
 
 
 def area_samples(surface, count: int, *, seed: int = 0) -> np.ndarray:
