@@ -150,3 +150,25 @@ def test_a_curve_pulled_onto_a_surface_is_kept_for_the_next_run():
     for k in range(PULLED_KEPT):
         Curve(line.points + [0.0, 0.01 * (k + 1), 0.0]).on_surface(roof)
     assert line.on_surface(roof) is not pulled
+
+
+@pytest.mark.parametrize("heading", [0.0, 37.0, 60.0])
+def test_boundary_exits_are_the_one_at_a_time_bisection(heading):
+    """_boundary_exits pulls several bisection levels per query: the same exits, bit for bit, as
+    halving the brackets one query at a time (written plainly here), on a hemisphere's rim."""
+    from warpgrid.curve.curve import _EXIT_BISECTIONS, _pull
+
+    surface = builders.sphere_cap(radius=10.0, footprint_radius=6.0, chord_tol=0.01)
+    d = np.array([math.cos(math.radians(heading)), math.sin(math.radians(heading)), 0.0])
+    line = Curve(np.stack([(0.3, 0.2, 2.0) - 9 * d, (0.3, 0.2, 2.0) + 9 * d]))
+    s = np.linspace(0.0, line.length, 200)
+    interior = _pull(surface, line.point_at(s))[1]
+    start, stop = np.flatnonzero(interior)[[0, -1]]
+    outside, inside = s[[start - 1, stop + 1]], s[[start, stop]]
+    got = line._boundary_exits(surface, outside.copy(), inside.copy())
+    for _ in range(_EXIT_BISECTIONS):
+        mid = 0.5 * (outside + inside)
+        inner = _pull(surface, line.point_at(mid))[1]
+        inside, outside = np.where(inner, mid, inside), np.where(inner, outside, mid)
+    np.testing.assert_array_equal(got, _pull(surface, line.point_at(outside))[0])
+    assert surface.distance_to_boundary(got).max() < 1e-5 * surface.diagonal

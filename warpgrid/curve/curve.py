@@ -34,6 +34,7 @@ _ARC_REL = 1e-9  # arc-length slack of point_at / split_at, as a fraction of the
 PULLED_KEPT = 16  # curves pulled onto one surface kept for its next runs (a CBPM run pulls four)
 _BOUNDARY_REL = 1e-6  # pulled points this close to the boundary (fraction of the diagonal) are on it
 _EXIT_BISECTIONS = 30  # bisections locating where a pulled curve reaches the boundary
+_EXIT_LEVELS = 6  # bisections per surface query: the 63 midpoints of 6 levels pulled at once
 _MAX_DIVISIONS = 1_000_000
 
 
@@ -429,11 +430,22 @@ class Curve:
     def _boundary_exits(self, surface, outside: np.ndarray, inside: np.ndarray) -> np.ndarray:
         """Where the pulled curve reaches the boundary between arc lengths `inside` (pulled into the
         interior) and `outside` (pulled onto the boundary), by bisection, all exits at once:
-        (E, 3) [m] for E pairs of arc lengths."""
-        for _ in range(_EXIT_BISECTIONS):
-            mid = 0.5 * (outside + inside)
-            interior = _pull(surface, self.point_at(mid))[1]
-            inside, outside = np.where(interior, mid, inside), np.where(interior, outside, mid)
+        (E, 3) [m] for E pairs of arc lengths. Each surface query pulls the midpoints of
+        ``_EXIT_LEVELS`` levels of the bisection tree below the brackets, then follows the path
+        through them: the same midpoints and brackets as halving once per query."""
+        exits = np.arange(len(outside))
+        for done in range(0, _EXIT_BISECTIONS, _EXIT_LEVELS):
+            o, i, mids = outside[None], inside[None], []
+            for _ in range(min(_EXIT_LEVELS, _EXIT_BISECTIONS - done)):  # level l: (2^l, E) brackets
+                mids.append(0.5 * (o + i))  # the bracket b's children: 2b (mid inside), 2b + 1
+                o = np.stack([o, mids[-1]], axis=1).reshape(-1, len(exits))
+                i = np.stack([mids[-1], i], axis=1).reshape(-1, len(exits))
+            interior = _pull(surface, self.point_at(np.concatenate(mids).ravel()))[1].reshape(-1, len(exits))
+            b = np.zeros(len(exits), dtype=np.int64)
+            for level, mid in enumerate(mids):
+                inner, mid = interior[2**level - 1 + b, exits], mid[b, exits]
+                inside, outside = np.where(inner, mid, inside), np.where(inner, outside, mid)
+                b = 2 * b + ~inner
         return _pull(surface, self.point_at(outside))[0]
 
     def _resampled_arc(self, spacing: float) -> np.ndarray:
