@@ -35,10 +35,9 @@ def merge_close(points, tol: float) -> np.ndarray:
     """
     v = np.asarray(points, dtype=np.float64)
     n = len(v)
-    groups = [
-        np.unique(np.floor(v / tol + off).astype(np.int64), axis=0, return_inverse=True)[1].ravel()
-        for off in (0.0, 0.5)
-    ]
+    if not n:
+        return np.zeros(0, dtype=np.int64)
+    groups = [_equal_rows(np.floor(v / tol + off).astype(np.int64)) for off in (0.0, 0.5)]
     rep = np.arange(n)
     while True:
         prev = rep
@@ -49,6 +48,16 @@ def merge_close(points, tol: float) -> np.ndarray:
         rep = rep[rep]
         if np.array_equal(rep, prev):
             return rep
+
+
+def _equal_rows(keys: np.ndarray) -> np.ndarray:
+    """(N,) int64 group of each row of (N, D) int keys, one group per distinct row: the partition
+    of ``np.unique(keys, axis=0, return_inverse=True)``, by a lexsort (several times faster)."""
+    order = np.lexsort(keys.T[::-1])
+    ordered = keys[order]
+    group = np.empty(len(keys), dtype=np.int64)
+    group[order] = np.cumsum(np.r_[True, (ordered[1:] != ordered[:-1]).any(axis=1)]) - 1
+    return group
 
 
 def connected_components(n: int, edges) -> np.ndarray:
