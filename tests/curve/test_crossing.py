@@ -83,3 +83,48 @@ def test_crossing_components_are_the_8_neighbourhood_ones(seed):
     shuffle = rng.permutation(len(i))
     i, j = i[shuffle], j[shuffle]
     np.testing.assert_array_equal(_components(i, j, int(n2)), _flood_labels(i, j))
+
+
+def _crossing_measuring_every_pair(c1, c2, tolerance, near=None):
+    """crossing written plainly: every segment pair measured, the pairs within tolerance grouped
+    by flood fill, each group's closest pair (ties to the first pair, i then j)."""
+    from warpgrid.geometry.distance import segment_pair_closest
+
+    p1, p2 = c1.points, c2.points
+    i, j = (x.ravel() for x in np.meshgrid(np.arange(len(p1) - 1), np.arange(len(p2) - 1), indexing="ij"))
+    u, v, d = segment_pair_closest(p1[i], p1[i + 1], p2[j], p2[j + 1])
+    within = d <= tolerance
+    if not within.any():
+        return None
+    i, j, u, v, d = i[within], j[within], u[within], v[within], d[within]
+    label = _flood_labels(i, j)
+    best = np.array([k[np.argmin(d[k])] for k in (np.flatnonzero(label == g) for g in np.unique(label))])
+    i, j, u, v = i[best], j[best], u[best], v[best]
+    points = 0.5 * (p1[i] + u[:, None] * (p1[i + 1] - p1[i]) + p2[j] + v[:, None] * (p2[j + 1] - p2[j]))
+    s1 = c1.arc[i] + u * (c1.arc[i + 1] - c1.arc[i])
+    s2 = c2.arc[j] + v * (c2.arc[j + 1] - c2.arc[j])
+    gap = np.linalg.norm(points - near, axis=1) if near is not None else np.abs(s1 - 0.5 * c1.length)
+    pick = np.argmin(gap)
+    return points[pick], float(s1[pick]), float(s2[pick])
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_crossing_is_the_one_of_measuring_every_pair(seed):
+    """crossing measures only the pairs that could be their crossing's closest (pairs whose
+    midpoints lie well within the tolerance are in unmeasured): bit for bit the crossing of
+    measuring every pair, on wiggly curves crossing several times, finely cut where they cross
+    (many pairs within the tolerance), at tolerances from a few to most segment lengths."""
+    rng = np.random.default_rng(seed)
+    t = np.sort(np.r_[np.linspace(0.0, 1.0, 150), 0.5 + rng.uniform(-1e-3, 1e-3, 120)])
+    c1 = Curve(np.c_[10 * t - 5, 0.6 * np.sin(9 * t + seed), rng.normal(0, 1e-3, len(t))])
+    c2 = Curve(np.c_[0.8 * np.sin(7 * t + seed), 8 * t - 4, rng.normal(0, 1e-3, len(t))])
+    near = rng.uniform(-3, 3, 3) if seed % 2 else None
+    for tolerance in (1e-3, 0.02, 0.3):
+        want = _crossing_measuring_every_pair(c1, c2, tolerance, near)
+        if want is None:
+            with pytest.raises(ValueError, match="do not cross"):
+                crossing(c1, c2, tolerance=tolerance, near=near)
+            continue
+        point, s1, s2 = crossing(c1, c2, tolerance=tolerance, near=near)
+        np.testing.assert_array_equal(point, want[0])
+        assert (s1, s2) == want[1:]

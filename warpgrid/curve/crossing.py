@@ -24,7 +24,11 @@ def crossing(c1: Curve, c2: Curve, *, tolerance: float, near=None) -> tuple[np.n
     All segment pairs are compared exactly (closest points of two segments),
     pruned with bounding boxes of 64 segments. Segment pairs closer than
     ``tolerance`` are grouped into crossings (runs of neighbouring segments
-    on both curves); each crossing is its closest pair.
+    on both curves); each crossing is its closest pair. A pair whose
+    midpoints are well within ``tolerance`` is in without its closest points,
+    which are measured only where they could be its crossing's closest (two
+    curves crossing where both are finely cut give 160k pairs, a few of them
+    measured).
 
     Parameters
     ----------
@@ -58,16 +62,21 @@ def crossing(c1: Curve, c2: Curve, *, tolerance: float, near=None) -> tuple[np.n
         near = finite_array(near, "near", who)
         if near.shape != (3,):
             raise GridError(f"{who}: near must have shape (3,), got {near.shape}")
-    i, j, d, u, v, closest = _close_pairs(c1.points, c2.points, tolerance)
+    p1, p2 = c1.points, c2.points
+    i, j, low, high, closest = _close_pairs(p1, p2, tolerance)
     if closest > tolerance:
         raise GridError(
             f"base curves do not cross: closest approach {closest:.4g} m > tolerance {tolerance:.4g} m"
         )
-    label = _components(i, j, len(c2.points) - 1)
+    label = _components(i, j, len(p2) - 1)
+    bound = np.full(len(i), np.inf)
+    np.minimum.at(bound, label, high)  # at least each crossing's closest distance
+    maybe = low <= bound[label] + _margin(p1, p2)  # the others lie farther than their crossing's closest
+    i, j, label = i[maybe], j[maybe], label[maybe]
+    u, v, d = segment_pair_closest(p1[i], p1[i + 1], p2[j], p2[j + 1])
     order = np.lexsort((d, label))
     best = order[np.r_[True, np.diff(label[order]) != 0]]  # the closest pair of each crossing
     i, j, u, v = i[best], j[best], u[best], v[best]
-    p1, p2 = c1.points, c2.points
     points = 0.5 * (p1[i] + u[:, None] * (p1[i + 1] - p1[i]) + p2[j] + v[:, None] * (p2[j + 1] - p2[j]))
     s1 = c1.arc[i] + u * (c1.arc[i + 1] - c1.arc[i])
     s2 = c2.arc[j] + v * (c2.arc[j + 1] - c2.arc[j])
@@ -88,15 +97,26 @@ def _block_boxes(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
+def _margin(p1: np.ndarray, p2: np.ndarray) -> float:
+    """A length far above the rounding of the distances of the curves' points [m]."""
+    return 1e-9 * (1.0 + max(float(np.abs(p1).max()), float(np.abs(p2).max())))
+
+
 def _close_pairs(p1: np.ndarray, p2: np.ndarray, tolerance: float):
-    """Segment pairs (i, j) within tolerance, with distance and parameters, and the closest distance.
+    """Segment pairs (i, j) within tolerance, with a lower and an upper bound of each one's
+    distance, and the closest distance (an upper bound of it where some pair is within).
 
     Block pairs are visited by increasing box distance: all with box distance
     <= tolerance, and, while no pair is within tolerance, on until the box
     distance exceeds the closest distance found. Within a block pair only the
-    segment pairs whose boxes come that close are measured (a box distance is
-    a lower bound of the distance of what it holds).
+    segment pairs whose boxes come that close are looked at (a box distance is
+    a lower bound of the distance of what it holds); a pair whose midpoints lie
+    within ``tolerance`` less a rounding margin is within (its bounds: the box
+    distance and the midpoints' distance), the others are measured (both bounds
+    their distance).
     """
+    sure = tolerance - _margin(p1, p2)
+    mid1, mid2 = 0.5 * (p1[:-1] + p1[1:]), 0.5 * (p2[:-1] + p2[1:])
     n1, n2 = len(p1) - 1, len(p2) - 1
     (lo1, hi1), (lo2, hi2) = _block_boxes(p1), _block_boxes(p2)
     gap = np.maximum(np.maximum(lo2[None] - hi1[:, None], lo1[:, None] - hi2[None]), 0.0)
@@ -118,21 +138,23 @@ def _close_pairs(p1: np.ndarray, p2: np.ndarray, tolerance: float):
         j = np.broadcast_to((b2[:, None] * _BLOCK + offsets)[:, None, :], (len(b1), _BLOCK, _BLOCK))
         valid = (i < n1) & (j < n2)
         i, j = i[valid], j[valid]
-        seg_gap = np.maximum(np.maximum(seg2[0][j] - seg1[1][i], seg1[0][i] - seg2[1][j]), 0.0)
-        close = np.linalg.norm(seg_gap, axis=1) <= limit
-        i, j = i[close], j[close]
+        low = np.linalg.norm(np.maximum(np.maximum(seg2[0][j] - seg1[1][i], seg1[0][i] - seg2[1][j]), 0.0), axis=1)
+        close = low <= limit
+        i, j, low = i[close], j[close], low[close]
         if not len(i):
             continue
-        u, v, d = segment_pair_closest(p1[i], p1[i + 1], p2[j], p2[j + 1])
-        closest = min(closest, float(d.min()))
-        near = d <= tolerance
+        high = np.linalg.norm(mid1[i] - mid2[j], axis=1)
+        ask = np.flatnonzero(high > sure)
+        low[ask] = high[ask] = segment_pair_closest(p1[i[ask]], p1[i[ask] + 1], p2[j[ask]], p2[j[ask] + 1])[2]
+        closest = min(closest, float(high.min()))
+        near = high <= tolerance
         if near.any():
-            found.append((i[near], j[near], d[near], u[near], v[near]))
+            found.append((i[near], j[near], low[near], high[near]))
     if not found:
         empty = np.zeros(0)
-        return empty.astype(int), empty.astype(int), empty, empty, empty, closest
-    i, j, d, u, v = (np.concatenate(x) for x in zip(*found, strict=True))
-    return i, j, d, u, v, closest
+        return empty.astype(int), empty.astype(int), empty, empty, closest
+    i, j, low, high = (np.concatenate(x) for x in zip(*found, strict=True))
+    return i, j, low, high, closest
 
 
 def _slack(bound: float) -> float:
