@@ -34,7 +34,7 @@ _ARC_REL = 1e-9  # arc-length slack of point_at / split_at, as a fraction of the
 PULLED_KEPT = 16  # curves pulled onto one surface kept for its next runs (a CBPM run pulls four)
 _BOUNDARY_REL = 1e-6  # pulled points this close to the boundary (fraction of the diagonal) are on it
 _EXIT_BISECTIONS = 30  # bisections locating where a pulled curve reaches the boundary
-_EXIT_LEVELS = 6  # bisections per surface query: the 63 midpoints of 6 levels pulled at once
+_EXIT_LEVELS = 5  # bisections per surface query: the 31 midpoints of 5 levels pulled at once
 _MAX_DIVISIONS = 1_000_000
 
 
