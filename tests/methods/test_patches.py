@@ -83,6 +83,32 @@ def test_gap_sites_lie_between_two_patches_only():
     assert len(gap_sites(surface, [a], R)) == 0  # one patch: nothing between patches
 
 
+GAPS = [((0.0, 8.0), (10.0, 20.0)), ((0.0, 8.0), (14.0, 20.0)), ((0.0, 20.0, 0.0, 4.0), (0.0, 20.0, 5.0, 10.0)),
+        ((0.0, 8.0), (8.5, 13.0), (15.0, 20.0))]
+
+
+@pytest.mark.parametrize("gaps", GAPS)
+def test_gap_sites_are_the_ones_of_measuring_every_place(gaps):
+    """gap_sites queries the patches' meshes only at the places no quad corner is near: the same
+    sites, in the same order, as measuring every place against every patch, written plainly here."""
+    from warpgrid.growth.seams import SEAM_WIDTH
+    from warpgrid.methods.patches import COVERED, _places
+    from warpgrid.quality.coverage import grid_offsets
+
+    surface = plate()
+    patches = [patch(*g) for g in gaps]
+    x = _places(surface, R)
+    near, uncovered = np.zeros(len(x), dtype=np.int64), np.ones(len(x), dtype=bool)
+    for nodes, faces in patches:
+        tris = np.concatenate([faces[:, [0, 1, 2]], faces[:, [0, 2, 3]]])
+        gap = np.hypot(*grid_offsets(x, nodes, tris, 2.0 * SEAM_WIDTH * R, surface.device)[:2])
+        uncovered &= gap > COVERED * R
+        near += gap < SEAM_WIDTH * R
+    sites = x[uncovered & (near >= 2)]
+    _, first = np.unique(np.floor(sites / R).astype(np.int64), axis=0, return_index=True)
+    np.testing.assert_array_equal(gap_sites(surface, patches, R), sites[np.sort(first)])
+
+
 def test_a_patch_frontier_is_its_edge_and_the_row_inside():
     growth = Growth(QuadLattice, device="cpu", capacity=64)
     i, j = np.meshgrid(np.arange(6), np.arange(5), indexing="ij")

@@ -43,9 +43,10 @@ SAMPLES_PER_R2 = 4.0
 MAX_SAMPLES = 200_000
 
 CORNER_NEAR = 0.9
-"""Share of ``PATCH_CLEARANCE R``: a place with a quad's corner this near is nearer the grid than
-``PATCH_CLEARANCE R`` and cannot be the next crossing, so the grid's mesh is queried only for the
-other places (none on a covered surface); the 10% margin dwarfs the float32 rounding."""
+"""Share of a distance d: a place with a quad's corner within this share of d is nearer than d to
+the quads (the 10% margin dwarfs the float32 rounding), so it cannot be the next crossing (d =
+``PATCH_CLEARANCE R``) or a gap site (d = ``COVERED R``); the quads' mesh is queried only for the
+other places (none on a covered surface)."""
 
 SEARCH = 20.0
 """Times R: how far the distance to the grid is measured (farther counts as this far)."""
@@ -71,9 +72,7 @@ def next_crossing(truth, nodes: np.ndarray, faces: np.ndarray, R: float, tried: 
     """
     x = _places(truth, R)
     if len(faces):
-        corners = np.zeros(len(nodes), dtype=bool)
-        corners[faces.ravel()] = True
-        x = x[~near_nodes(x, nodes[corners], CORNER_NEAR * PATCH_CLEARANCE * R, truth.device)]
+        x = x[~near_nodes(x, _quad_corners(nodes, faces), CORNER_NEAR * PATCH_CLEARANCE * R, truth.device)]
         if not len(x):
             return None
     room = np.full(len(x), np.inf)
@@ -121,6 +120,8 @@ def gap_sites(truth, patches: list, R: float) -> np.ndarray:
     R : float
     """
     x = _places(truth, R)
+    corners = np.concatenate([np.zeros((0, 3))] + [_quad_corners(nodes, faces) for nodes, faces in patches])
+    x = x[~near_nodes(x, corners, CORNER_NEAR * COVERED * R, truth.device)]  # the rest is covered
     near = np.zeros(len(x), dtype=np.int64)
     uncovered = np.ones(len(x), dtype=bool)
     for nodes, faces in patches:
@@ -149,9 +150,24 @@ def patch_frontier(growth, ids: np.ndarray) -> np.ndarray:
     return np.union1d(edge, neighbours[neighbours >= 0])
 
 
+def _quad_corners(nodes: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(K, 3) world [m]: the nodes at a corner of some quad (a node of none is no part of the
+    quads' mesh)."""
+    used = np.zeros(len(nodes), dtype=bool)
+    used[np.asarray(faces, dtype=np.int64).ravel()] = True
+    return np.asarray(nodes, dtype=np.float64)[used]
+
+
 def _places(truth, R: float) -> np.ndarray:
-    """(P, 3) world [m]: the places of the true surface the patch search looks at, its vertices
-    and ``SAMPLES_PER_R2`` per R^2 drawn uniformly by area (a coarse mesh of a flat part has few
-    vertices)."""
+    """(P, 3) world [m], read-only: the places of the true surface the patch search looks at, its
+    vertices and ``SAMPLES_PER_R2`` per R^2 drawn uniformly by area (a coarse mesh of a flat part
+    has few vertices). Drawn once per surface and count (``Surface.derived``): each patch and the
+    gap sites look at the same places."""
     count = int(min(MAX_SAMPLES, max(1.0, SAMPLES_PER_R2 * truth.area / R ** 2)))
-    return np.concatenate([truth.vertices, area_samples(truth, count)])
+
+    def draw():
+        x = np.concatenate([truth.vertices, area_samples(truth, count)])
+        x.flags.writeable = False
+        return x
+
+    return truth.derived(f"patch places {count}", draw)
