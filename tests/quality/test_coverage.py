@@ -110,3 +110,23 @@ def test_near_nodes_matches_numpy(device):
     np.testing.assert_array_equal(got[clear], want[clear])
     assert not near_nodes(np.array([[50.0, 0.0, 0.0]]), nodes, radius, device)[0]
     assert not near_nodes(points, np.zeros((0, 3)), radius, device).any()
+
+
+def test_area_samples_are_the_plain_draw():
+    """area_samples searches the drawn areas in sorted order: bit for bit the points of the plain
+    draw (written here), on a cap of unequal triangles."""
+    from warpgrid.scenes import builders
+
+    from warpgrid.quality.coverage import area_samples
+
+    surface = builders.sphere_cap(radius=10.0, footprint_radius=6.0, chord_tol=0.01)
+    v, f = np.asarray(surface.vertices, dtype=np.float64), np.asarray(surface.faces, dtype=np.int64)
+    corners = v[f]
+    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    rng = np.random.default_rng(4)
+    cdf = np.cumsum(area)
+    pick = np.minimum(np.searchsorted(cdf, rng.random(5000) * cdf[-1], side="right"), len(f) - 1)
+    r1, r2 = np.sqrt(rng.random(5000)), rng.random(5000)
+    want = ((1.0 - r1)[:, None] * corners[pick, 0] + (r1 * (1.0 - r2))[:, None] * corners[pick, 1]
+            + (r1 * r2)[:, None] * corners[pick, 2])
+    np.testing.assert_array_equal(area_samples(surface, 5000, seed=4), want)

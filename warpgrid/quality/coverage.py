@@ -128,10 +128,13 @@ def area_samples(surface, count: int, *, seed: int = 0) -> np.ndarray:
     area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
     rng = np.random.default_rng(seed)
     cdf = np.cumsum(area)
-    pick = np.minimum(np.searchsorted(cdf, rng.random(count) * cdf[-1], side="right"), len(f) - 1)
+    draw = rng.random(count) * cdf[-1]
+    order = np.argsort(draw)  # searched in order: the same faces in half the time
+    pick = np.empty(count, dtype=np.int64)
+    pick[order] = np.minimum(np.searchsorted(cdf, draw[order], side="right"), len(f) - 1)
     r1, r2 = np.sqrt(rng.random(count)), rng.random(count)
-    return ((1.0 - r1)[:, None] * corners[pick, 0] + (r1 * (1.0 - r2))[:, None] * corners[pick, 1]
-            + (r1 * r2)[:, None] * corners[pick, 2])
+    c = corners[pick]
+    return (1.0 - r1)[:, None] * c[:, 0] + (r1 * (1.0 - r2))[:, None] * c[:, 1] + (r1 * r2)[:, None] * c[:, 2]
 
 
 def coverage(grid, surface, *, samples: int = 20000, seed: int = 0, device=None) -> float:
