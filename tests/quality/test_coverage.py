@@ -11,7 +11,7 @@ from warpgrid.kernels import coverage as coverage_kernels  # noqa: F401  (the mo
 from warpgrid.boundary import trim
 from warpgrid.grid import Grid
 from warpgrid.quality import coverage, evaluate
-from warpgrid.quality.coverage import grid_offsets
+from warpgrid.quality.coverage import grid_offsets, near_nodes
 
 
 def test_coverage_of_half_a_square():
@@ -93,3 +93,40 @@ def test_grid_offset_kernel_matches_numpy():
     assert wp.get_device("cpu").is_cpu
 
 
+
+
+def test_near_nodes_matches_numpy(device):
+    """near_nodes against all pairs, on random points and nodes (pairs within float32 rounding of
+    the radius left out), a miss far away, and no nodes."""
+    rng = np.random.default_rng(3)
+    nodes = rng.uniform(-5.0, 5.0, (200, 3)) + 1e3
+    points = rng.uniform(-6.0, 6.0, (2000, 3)) + 1e3
+    radius = 0.9
+    dist = np.linalg.norm(points[:, None] - nodes[None], axis=-1)
+    clear = (np.abs(dist - radius) > 1e-4).all(axis=1)
+    got = near_nodes(points, nodes, radius, device)
+    want = (dist <= radius).any(axis=1)
+    assert 0.2 < want.mean() < 0.8
+    np.testing.assert_array_equal(got[clear], want[clear])
+    assert not near_nodes(np.array([[50.0, 0.0, 0.0]]), nodes, radius, device)[0]
+    assert not near_nodes(points, np.zeros((0, 3)), radius, device).any()
+
+
+def test_area_samples_are_the_plain_draw():
+    """area_samples searches the drawn areas in sorted order: bit for bit the points of the plain
+    draw (written here), on a cap of unequal triangles."""
+    from warpgrid.scenes import builders
+
+    from warpgrid.quality.coverage import area_samples
+
+    surface = builders.sphere_cap(radius=10.0, footprint_radius=6.0, chord_tol=0.01)
+    v, f = np.asarray(surface.vertices, dtype=np.float64), np.asarray(surface.faces, dtype=np.int64)
+    corners = v[f]
+    area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]), axis=1)
+    rng = np.random.default_rng(4)
+    cdf = np.cumsum(area)
+    pick = np.minimum(np.searchsorted(cdf, rng.random(5000) * cdf[-1], side="right"), len(f) - 1)
+    r1, r2 = np.sqrt(rng.random(5000)), rng.random(5000)
+    want = ((1.0 - r1)[:, None] * corners[pick, 0] + (r1 * (1.0 - r2))[:, None] * corners[pick, 1]
+            + (r1 * r2)[:, None] * corners[pick, 2])
+    np.testing.assert_array_equal(area_samples(surface, 5000, seed=4), want)
