@@ -97,17 +97,22 @@ def _edge_keys(ends, N: int) -> np.ndarray:
     return np.minimum(ends[:, 0], ends[:, 1]) * max(N, 1) + np.maximum(ends[:, 0], ends[:, 1])
 
 
-def _interleave(keys_a, keys_b):
-    """Positions of the items of two ascending key arrays with no key in both, merged in order."""
-    return (np.arange(len(keys_a)) + np.searchsorted(keys_b, keys_a),
-            np.arange(len(keys_b)) + np.searchsorted(keys_a, keys_b))
+def _rows(a, index):
+    """The rows ``index`` of ``a`` (``np.take`` along axis 0: several times faster than fancy
+    indexing on (K, W) arrays)."""
+    return np.take(a, index, axis=0)
 
 
-def _merged(pos_a, a, pos_b, b):
-    """The rows ``a`` and ``b`` at the positions ``pos_a`` and ``pos_b`` of one array."""
-    out = np.empty((len(a) + len(b),) + a.shape[1:], dtype=a.dtype)
-    out[pos_a], out[pos_b] = a, b
-    return out
+def _merge_order(keys_a, keys_b):
+    """(A + B,) the order that merges two ascending key arrays with no key in both: positions into
+    their concatenation (``a`` then ``b``), so that ``_rows(concatenate([a, b]), order)`` is the
+    merged array (1-D passes only: the few ``b`` found in ``a``, the ``a`` counted around them)."""
+    at_b = np.searchsorted(keys_a, keys_b) + np.arange(len(keys_b))
+    from_b = np.zeros(len(keys_a) + len(keys_b), dtype=bool)
+    from_b[at_b] = True
+    order = np.arange(len(from_b)) - np.cumsum(from_b)  # an a item: its position less the b before it
+    order[at_b] = len(keys_a) + np.arange(len(keys_b))
+    return order
 
 
 def assemble(grid: Grid, cut: CutGrid, inner: Interior, loops: BoundaryLoops, tol: Tolerances, merge: float,
@@ -178,33 +183,35 @@ def _all_rods(inner: Interior, new_index, lift, cut_rods, plain, index, rods, re
     k = int(np.count_nonzero(plain[first]))  # those first met among the uncut inside rods come first
     edge_key = _edge_keys(lift[cut_rods[index[first[:k]]]], len(g.nodes))
     far = inner.complement(inner.rods, len(g.rods))
-    key = _edge_keys(g.rods[far], len(g.nodes))
+    ends = _rows(g.rods, far)
+    key = _edge_keys(ends, len(g.nodes))
     order = np.argsort(key, kind="stable")
-    key, far = key[order], far[order]
+    key, far, ends = key[order], far[order], _rows(ends, order)
+    flag = g.boundary_rods[far]
     head = np.ones(len(key), dtype=bool)
     head[1:] = key[1:] != key[:-1]
-    flag = np.logical_or.reduceat(g.boundary_rods[far], np.flatnonzero(head)) if len(far) else np.zeros(0, bool)
-    far, key = far[head], key[head]
-    at_far, at_sub = _interleave(key, edge_key)
-    out = [_merged(at_far, x, at_sub, y) for x, y in ((new_index[g.rods[far]], sub_rods[:k]),
-                                                    (np.where(flag, R, g.rod_rest[far]), sub_rest[:k]),
-                                                    (flag, sub_flag[:k]))]
-    return (np.concatenate([out[0], sub_rods[k:]]), np.concatenate([out[1], sub_rest[k:]]),
-            np.concatenate([out[2], sub_flag[k:]]))
+    if not head.all():  # an edge with several rods: the first one's, a boundary rod if any is
+        starts = np.flatnonzero(head)
+        flag = np.logical_or.reduceat(flag, starts)
+        far, key, ends = far[starts], key[starts], _rows(ends, starts)
+    merged = np.concatenate([_merge_order(key, edge_key), len(far) + np.arange(k, len(sub_rods))])
+    return (_rows(np.concatenate([new_index[ends], sub_rods]), merged),
+            np.concatenate([np.where(flag, R, g.rod_rest[far]), sub_rest])[merged],
+            np.concatenate([flag, sub_flag])[merged])
 
 
 def _all_faces(inner: Interior, new_index, sub_faces, face_index, flip: bool, lattice_faces: int):
     """The output faces and seam triangles: the sub-grid's whole faces ``sub_faces`` (output ids,
-    wound as its edge table turned them; input faces ``face_index``) and the interior faces, in
-    input order."""
+    wound as its edge table turned them; input faces ``face_index``, ascending) and the interior
+    faces, in input order (so the seam triangles, input faces from ``lattice_faces`` on, last)."""
     g = inner.grid
     if flip:
         sub_faces = sub_faces[:, ::-1]
     far = inner.complement(inner.faces, len(g.faces))
-    at_far, at_sub = _interleave(far, face_index)
-    faces = _merged(at_far, new_index[g.faces[far]], at_sub, sub_faces.reshape(-1, g.faces.shape[1]))
-    seam = _merged(at_far, far, at_sub, face_index) >= lattice_faces
-    return faces[~seam], faces[seam][:, :3]
+    merged = _merge_order(far, face_index)
+    faces = _rows(np.concatenate([new_index[_rows(g.faces, far)], sub_faces.reshape(-1, g.faces.shape[1])]), merged)
+    seams = int(np.searchsorted(np.concatenate([far, face_index])[merged], lattice_faces))
+    return faces[:seams], faces[seams:, :3]
 
 
 def _node_ids(ids, used, N: int):
