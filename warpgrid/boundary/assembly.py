@@ -166,9 +166,10 @@ def assemble(grid: Grid, cut: CutGrid, inner: Interior, loops: BoundaryLoops, to
     }
     pos = np.concatenate([grid.nodes, nodes.pos[n:]])
     pos[inner.nodes] = nodes.pos[:n]  # merging moves input nodes of the sub-grid only
-    return Grid(nodes=pos[used_all], rods=out_rods, faces=out_faces, R=grid.R, rod_rest=out_rest,
-                lattice=np.concatenate([grid.lattice, nodes.lattice[n:]])[used_all],
-                rounds=np.concatenate([grid.rounds, nodes.rounds[n:]])[used_all], boundary_rods=out_flag,
+    kept = np.flatnonzero(used_all)
+    return Grid(nodes=_rows(pos, kept), rods=out_rods, faces=out_faces, R=grid.R, rod_rest=out_rest,
+                lattice=_rows(np.concatenate([grid.lattice, nodes.lattice[n:]]), kept),
+                rounds=np.concatenate([grid.rounds, nodes.rounds[n:]])[kept], boundary_rods=out_flag,
                 method=grid.method, meta=meta, boundary_faces=out_panels, seam_faces=out_seams,
                 node_ids=_node_ids(grid.node_ids, used_all, N))
 
