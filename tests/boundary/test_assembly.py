@@ -1,24 +1,10 @@
-"""The assembly's array helpers against their plain numpy forms."""
+"""The array helpers of the band and the assembly against their plain numpy forms (the splice
+itself is held to the whole-grid trim in tests/boundary/test_trim_band.py)."""
 
 import numpy as np
-import pytest
 
-from warpgrid.boundary.assembly import _merge_order, _rows
-
-
-@pytest.mark.parametrize("sizes", [(0, 0), (0, 5), (7, 0), (1, 1), (40, 3), (3, 40), (200, 200)])
-def test_merge_order_is_the_sort_of_both(sizes):
-    # two ascending key arrays without a shared key: the merged order is that of a stable sort of
-    # their concatenation
-    rng = np.random.default_rng(sum(sizes))
-    keys = rng.choice(10 * sum(sizes) + 1, sum(sizes), replace=False)
-    pick = rng.permutation(len(keys))
-    a, b = np.sort(keys[pick[: sizes[0]]]), np.sort(keys[pick[sizes[0]:]])
-    order = _merge_order(a, b)
-    np.testing.assert_array_equal(order, np.argsort(np.concatenate([a, b]), kind="stable"))
-    # runs of either side, ends included
-    a, b = np.array([0, 1, 2, 10, 11, 20]), np.array([3, 4, 12, 30, 31])
-    np.testing.assert_array_equal(np.concatenate([a, b])[_merge_order(a, b)], np.sort(np.concatenate([a, b])))
+from warpgrid.boundary.assembly import _edge_keys, _rows
+from warpgrid.boundary.band import _distances
 
 
 def test_rows_is_fancy_indexing():
@@ -28,3 +14,18 @@ def test_rows_is_fancy_indexing():
         index = rng.integers(0, 50, 80)
         np.testing.assert_array_equal(_rows(a, index), a[index])
         np.testing.assert_array_equal(_rows(a, np.zeros(0, np.int64)), a[:0])
+
+
+def test_edge_keys_are_min_times_count_plus_max():
+    ends = np.random.default_rng(4).integers(0, 1000, (200, 2))
+    np.testing.assert_array_equal(_edge_keys(ends, 1000), ends.min(axis=1) * 1000 + ends.max(axis=1))
+    assert _edge_keys(ends[:0], 1000).shape == (0,)
+
+
+def test_distances_are_the_norm_bit_for_bit():
+    # the same squares added in the same order: equal to the last bit, at every scale
+    rng = np.random.default_rng(5)
+    for scale in (1e-6, 1.0, 1e3, 1e9):
+        a = rng.normal(size=(1000, 3)) * scale * rng.lognormal(size=(1000, 3))
+        b = rng.normal(size=(1000, 3)) * scale
+        assert np.array_equal(_distances(a, b), np.linalg.norm(a - b, axis=1))

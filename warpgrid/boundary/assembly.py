@@ -85,34 +85,19 @@ class Interior:
         """The sub-grid is the whole grid."""
         return cls(grid, np.arange(len(grid.nodes)), np.arange(len(grid.rods)), np.arange(len(grid.faces)))
 
-    def complement(self, index, count: int) -> np.ndarray:
-        """The indices below ``count`` not in the ascending ``index``."""
-        keep = np.ones(count, dtype=bool)
-        keep[index] = False
-        return np.flatnonzero(keep)
-
 
 def _edge_keys(ends, N: int) -> np.ndarray:
     """(K,) int64 ``min * N + max`` of node pairs (K, 2): the order of the edge table."""
-    return np.minimum(ends[:, 0], ends[:, 1]) * max(N, 1) + np.maximum(ends[:, 0], ends[:, 1])
+    key = np.minimum(ends[:, 0], ends[:, 1])
+    key *= max(N, 1)
+    key += np.maximum(ends[:, 0], ends[:, 1])
+    return key
 
 
 def _rows(a, index):
     """The rows ``index`` of ``a`` (``np.take`` along axis 0: several times faster than fancy
     indexing on (K, W) arrays)."""
     return np.take(a, index, axis=0)
-
-
-def _merge_order(keys_a, keys_b):
-    """(A + B,) the order that merges two ascending key arrays with no key in both: positions into
-    their concatenation (``a`` then ``b``), so that ``_rows(concatenate([a, b]), order)`` is the
-    merged array (1-D passes only: the few ``b`` found in ``a``, the ``a`` counted around them)."""
-    at_b = np.searchsorted(keys_a, keys_b) + np.arange(len(keys_b))
-    from_b = np.zeros(len(keys_a) + len(keys_b), dtype=bool)
-    from_b[at_b] = True
-    order = np.arange(len(from_b)) - np.cumsum(from_b)  # an a item: its position less the b before it
-    order[at_b] = len(keys_a) + np.arange(len(keys_b))
-    return order
 
 
 def assemble(grid: Grid, cut: CutGrid, inner: Interior, loops: BoundaryLoops, tol: Tolerances, merge: float,
@@ -178,27 +163,36 @@ def _all_rods(inner: Interior, new_index, lift, cut_rods, plain, index, rods, re
     """The output rods: the sub-grid's final ``rods`` (sub-grid ids; ``index`` into ``cut_rods``,
     ``plain`` where that is an uncut inside rod) merged once each, and the interior rods (each edge
     once: the first rod's ends and rest, a boundary rod if any is) in their places among the uncut
-    inside rods."""
+    inside rods.
+
+    The interior is most of a large grid: its rods are found by one stable sort of all the keys (the
+    sub-grid's last) and gathered once each, straight into the output (few large temporaries)."""
     g = inner.grid
     sub_rods, sub_rest, sub_flag, first = _unique_rods(new_index[lift][rods], rests, flags, R, len(new_index))
     k = int(np.count_nonzero(plain[first]))  # those first met among the uncut inside rods come first
     edge_key = _edge_keys(lift[cut_rods[index[first[:k]]]], len(g.nodes))
-    far = inner.complement(inner.rods, len(g.rods))
-    ends = _rows(g.rods, far)
-    key = _edge_keys(ends, len(g.nodes))
-    order = np.argsort(key, kind="stable")
-    key, far, ends = key[order], far[order], _rows(ends, order)
+    key = _edge_keys(g.rods, len(g.nodes))
+    key[inner.rods] = np.iinfo(np.int64).max
+    far = np.argsort(key, kind="stable")[: len(g.rods) - len(inner.rods)]  # interior rods in edge order
+    key = key[far]
     flag = g.boundary_rods[far]
     head = np.ones(len(key), dtype=bool)
     head[1:] = key[1:] != key[:-1]
     if not head.all():  # an edge with several rods: the first one's, a boundary rod if any is
         starts = np.flatnonzero(head)
         flag = np.logical_or.reduceat(flag, starts)
-        far, key, ends = far[starts], key[starts], _rows(ends, starts)
-    merged = np.concatenate([_merge_order(key, edge_key), len(far) + np.arange(k, len(sub_rods))])
-    return (_rows(np.concatenate([new_index[ends], sub_rods]), merged),
-            np.concatenate([np.where(flag, R, g.rod_rest[far]), sub_rest])[merged],
-            np.concatenate([flag, sub_flag])[merged])
+        far, key = far[starts], key[starts]
+    at_sub = np.concatenate([np.searchsorted(key, edge_key) + np.arange(k), len(far) + np.arange(k, len(sub_rods))])
+    is_far = np.ones(len(far) + len(sub_rods), dtype=bool)
+    is_far[at_sub] = False
+    source = np.zeros(len(is_far), dtype=np.int64)  # the input rod of each output rod (0 for a sub-grid one)
+    source[is_far] = far
+    out_flag = np.zeros(len(is_far), dtype=bool)
+    out_flag[is_far] = flag
+    out_rods = new_index[_rows(g.rods, source)]
+    out_rest = np.where(out_flag, R, g.rod_rest[source])
+    out_rods[at_sub], out_rest[at_sub], out_flag[at_sub] = sub_rods, sub_rest, sub_flag
+    return out_rods, out_rest, out_flag
 
 
 def _all_faces(inner: Interior, new_index, sub_faces, face_index, flip: bool, lattice_faces: int):
@@ -208,10 +202,13 @@ def _all_faces(inner: Interior, new_index, sub_faces, face_index, flip: bool, la
     g = inner.grid
     if flip:
         sub_faces = sub_faces[:, ::-1]
-    far = inner.complement(inner.faces, len(g.faces))
-    merged = _merge_order(far, face_index)
-    faces = _rows(np.concatenate([new_index[_rows(g.faces, far)], sub_faces.reshape(-1, g.faces.shape[1])]), merged)
-    seams = int(np.searchsorted(np.concatenate([far, face_index])[merged], lattice_faces))
+    kept = np.ones(len(g.faces), dtype=bool)
+    kept[inner.faces] = False
+    kept[face_index] = True
+    source = np.flatnonzero(kept)  # the input face of each output face
+    faces = new_index[_rows(g.faces, source)]
+    faces[np.searchsorted(source, face_index)] = sub_faces.reshape(-1, g.faces.shape[1])
+    seams = int(np.searchsorted(source, lattice_faces))
     return faces[:seams], faces[seams:, :3]
 
 

@@ -96,6 +96,16 @@ class _Cells:
         return (q[:, 0] * self.dims[1] + q[:, 1]) * self.dims[2] + q[:, 2]
 
 
+def _distances(a, b) -> np.ndarray:
+    """(N,) |a - b| of points (N, 3): the sums of ``np.linalg.norm(a - b, axis=1)`` (the squares
+    added in order), column by column, several times faster than its reduction along short rows."""
+    d = a - b
+    s = d[:, 0] * d[:, 0]
+    s += d[:, 1] * d[:, 1]
+    s += d[:, 2] * d[:, 2]
+    return np.sqrt(s, out=s)
+
+
 def _boundary_pieces(segments, loop, size: float):
     """Bounding boxes (lo, hi) (B, 3) of the boundary cut into pieces of at most ``size`` along it:
     the ``segments`` (S, 2, 3) of the loops ``loop`` (S,) split into parts of at most ``size / 2``,
@@ -129,7 +139,9 @@ def _cell_lower(cells: _Cells, segments, loop, reach: float, slack: float) -> np
     offsets = np.stack(np.meshgrid(*[np.arange(span)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
     piece = np.repeat(np.arange(len(lo)), len(offsets))
     q = (first[:, None, :] + offsets[None]).reshape(-1, 3)
-    ok = np.all((q <= last[piece]) & (q >= 0) & (q < cells.dims), axis=1)
+    ok = np.ones(len(q), dtype=bool)
+    for c in range(3):  # column by column: a reduction along the short rows of (K, 3) is slow
+        ok &= (q[:, c] <= last[piece, c]) & (q[:, c] >= 0) & (q[:, c] < cells.dims[c])
     piece, q = piece[ok], q[ok]
     slot = np.clip(np.searchsorted(cells.keys, cells.key(q)), 0, len(cells.keys) - 1)
     hit = cells.keys[slot] == cells.key(q)
@@ -157,7 +169,7 @@ def node_bounds(X, surface, R: float, tol) -> NodeBounds:
     slack = _SLACK * (1.0 + float(np.abs(X).max()) + (float(np.abs(segments).max()) if len(segments) else 0.0))
     lower = _cell_lower(cells, segments, loop, _REACH * CELL * R, slack)[cells.of]
     _, d_first, _ = surface.closest_point(X[cells.first])
-    upper = d_first[cells.of] + np.linalg.norm(X - X[cells.first][cells.of], axis=1) + slack
+    upper = d_first[cells.of] + _distances(X, np.take(X[cells.first], cells.of, axis=0)) + slack
     margin = PROOF_MARGIN * R + 100.0 * tol.eps
     proven = (upper + margin < lower) & (upper < 0.5 * float(surface.diagonal))
     return NodeBounds(lower=lower, proven=proven)
