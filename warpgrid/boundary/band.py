@@ -27,7 +27,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import warp as wp
 
+from ..kernels import sides as _kernels
 from .classify import SIDE_BAND
 from .cut import CANDIDATE_PAD, WINDING_BAND
 
@@ -209,27 +211,27 @@ def _any_of(mask, index) -> np.ndarray:
     return out
 
 
-def _long_elements(X, rods, faces, limit: float) -> np.ndarray:
+def _long_elements(X, rods, faces, limit: float, device) -> np.ndarray:
     """(N,) bool: the nodes of rods and faces that may have a side longer than ``limit`` [m]
-    (lengths in float32 about the nodes' minimum, less a rounding margin; column by column)."""
-    Xt = np.ascontiguousarray(X.T)  # column by column: reductions and gathers along a row are fast
-    lo = Xt.min(axis=1)
-    x = [(Xt[c] - lo[c]).astype(np.float32) for c in range(3)]
-    bound = max(0.0, limit - 1e-5 * float((Xt.max(axis=1) - lo).max())) ** 2
-    out = np.zeros(len(X), dtype=bool)
-    for index in (rods, faces):
-        if not len(index):
-            continue
-        W = index.shape[1]
-        col = [np.ascontiguousarray(index[:, k]) for k in range(W)]  # gathers by a strided index are slow
-        long = np.zeros(len(index), dtype=bool)
-        for k in range(W if W > 2 else 1):
-            long |= sum((xc[col[(k + 1) % W]] - xc[col[k]]) ** 2 for xc in x) > bound
-        out[index[long].ravel()] = True
-    return out
+    (float64 lengths on ``device``, against the limit less a margin far above their rounding)."""
+    extent = float(X.max() - X.min()) if len(X) else 0.0
+    bound = max(0.0, limit - 1e-5 * extent) ** 2
+    marked = wp.zeros(len(X), dtype=wp.uint8, device=device)
+    x = _on_device(X, np.float64, wp.vec3d, device)
+    for index, closed in ((rods, 0), (faces, 1)):
+        if len(index):
+            wp.launch(_kernels.long_sides_kernel, dim=len(index), device=device,
+                      inputs=[x, _on_device(index, np.int64, wp.int64, device), closed, bound], outputs=[marked])
+    return marked.numpy().view(bool)
 
 
-def select_band(X, rods, faces, bounds: NodeBounds, R: float, tol) -> Band:
+def _on_device(a, np_dtype, wp_dtype, device):
+    """The array ``a`` as a Warp array on ``device``: the host's memory itself on the CPU (no copy of
+    a million rows), a copy on a GPU."""
+    return wp.array(np.ascontiguousarray(a, dtype=np_dtype), dtype=wp_dtype, device=device, copy=not device.is_cpu)
+
+
+def select_band(X, rods, faces, bounds: NodeBounds, R: float, tol, device=None) -> Band:
     """The :class:`Band` of a grid of nodes ``X`` (N, 3) [m], ``rods`` (E, 2) and ``faces``
     (F, W) (seam triangles among them) with the nodes' ``bounds``.
 
@@ -237,7 +239,7 @@ def select_band(X, rods, faces, bounds: NodeBounds, R: float, tol) -> Band:
     boundary, or when it is on a rod or face with a side that could reach the boundary from beyond
     the band (longer than the band less the crossing search's slack, ``cut.distance_reach``)."""
     band = ~(bounds.proven & (bounds.lower > TRIM_BAND * R))
-    band |= _long_elements(X, rods, faces, TRIM_BAND * R - (CANDIDATE_PAD + 4.0) * tol.on)
+    band |= _long_elements(X, rods, faces, TRIM_BAND * R - (CANDIDATE_PAD + 4.0) * tol.on, wp.get_device(device))
     held = band.copy()
     held[rods[_any_of(band, rods)].ravel()] = True
     if len(faces):

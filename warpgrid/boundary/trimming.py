@@ -143,7 +143,7 @@ def _trim(grid, surface, merge, corner_angle: float, *, band: bool):
     tol = Tolerances.of(surface, R)
     if band:
         bounds = node_bounds(full.nodes, surface, R, tol)
-        part = select_band(full.nodes, full.rods, full.faces, bounds, R, tol)
+        part = select_band(full.nodes, full.rods, full.faces, bounds, R, tol, surface.device)
         inner, hints = Interior(full, part.nodes, part.rods, part.faces), part.bounds
     else:
         inner, hints = Interior.none(full), None
