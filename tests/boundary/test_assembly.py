@@ -4,7 +4,7 @@ itself is held to the whole-grid trim in tests/boundary/test_trim_band.py)."""
 import numpy as np
 
 from warpgrid.boundary.assembly import _edge_keys, _rows
-from warpgrid.boundary.band import _distances
+from warpgrid.boundary.band import _distances, _distinct
 
 
 def test_rows_is_fancy_indexing():
@@ -29,3 +29,16 @@ def test_distances_are_the_norm_bit_for_bit():
         a = rng.normal(size=(1000, 3)) * scale * rng.lognormal(size=(1000, 3))
         b = rng.normal(size=(1000, 3)) * scale
         assert np.array_equal(_distances(a, b), np.linalg.norm(a - b, axis=1))
+
+
+def test_distinct_is_unique_with_first_and_inverse():
+    # both ways, the table (keys dense in their range) and the sort (sparse), against np.unique
+    rng = np.random.default_rng(6)
+    for count, n in ((50, 400), (1000, 300), (10**9, 500), (7, 1)):
+        key = rng.integers(0, count, n)
+        keys, first, of = _distinct(key, count)
+        want = np.unique(key, return_index=True, return_inverse=True)
+        for got, ref in zip((keys, first, of), want, strict=True):
+            assert got.dtype == np.int64 and np.array_equal(got, ref.ravel())
+    keys, first, of = _distinct(np.zeros(0, np.int64), 10)
+    assert len(keys) == len(first) == len(of) == 0

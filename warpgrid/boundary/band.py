@@ -52,6 +52,7 @@ PROOF_MARGIN = 0.01
 prove a node inside; far above the float32 rounding of a closest-point query."""
 
 _REACH = 2.0  # times CELL: the boundary cells reach this far, past the cells' diagonal (sqrt 3)
+_DENSE = 4  # _distinct tabulates keys below this many times their number (else it sorts)
 _SLACK = 1e-9  # relative rounding margin of the cell arithmetic (times 1 + the coordinates' size)
 
 assert TRIM_BAND >= max(WINDING_BAND, SIDE_BAND), "the band must hold every node a step looks at"
@@ -86,8 +87,7 @@ class _Cells:
         self.size, self.origin = size, X.min(axis=0)
         q = self.index(X)
         self.dims = q.max(axis=0) + 1
-        self.keys, self.first, self.of = np.unique(self.key(q), return_index=True, return_inverse=True)
-        self.of = self.of.ravel()
+        self.keys, self.first, self.of = _distinct(self.key(q), int(np.prod(self.dims)))
 
     def index(self, x):
         """(M, 3) int64 cell indices of points (M, 3) (floor of the offset over the size)."""
@@ -106,6 +106,24 @@ def _distances(a, b) -> np.ndarray:
     s += d[:, 1] * d[:, 1]
     s += d[:, 2] * d[:, 2]
     return np.sqrt(s, out=s)
+
+
+def _distinct(key, count: int):
+    """``np.unique(key, return_index=True, return_inverse=True)`` of keys in [0, ``count``): the
+    distinct keys, the first position of each, the slot of each key. Where ``count`` is at most a
+    few times the keys, by a table of every key (no sort)."""
+    if count > _DENSE * len(key):
+        keys, first, of = np.unique(key, return_index=True, return_inverse=True)
+        return keys, first, of.ravel()
+    seen = np.zeros(count, dtype=bool)
+    seen[key] = True
+    keys = np.flatnonzero(seen)
+    slot = np.zeros(count, dtype=np.int64)
+    slot[keys] = np.arange(len(keys))
+    of = slot[key]
+    first = np.empty(len(keys), dtype=np.int64)
+    first[of[::-1]] = np.arange(len(key) - 1, -1, -1)  # written last, the first position of a key wins
+    return keys, first, of
 
 
 def _boundary_pieces(segments, loop, size: float):
@@ -168,7 +186,8 @@ def node_bounds(X, surface, R: float, tol) -> NodeBounds:
     cells = _Cells(X, CELL * R)
     segments = np.asarray(surface.boundary_segments, dtype=np.float64).reshape(-1, 2, 3)
     loop = np.repeat(np.arange(len(surface.boundary_loops)), [len(lp) for lp in surface.boundary_loops])
-    slack = _SLACK * (1.0 + float(np.abs(X).max()) + (float(np.abs(segments).max()) if len(segments) else 0.0))
+    slack = _SLACK * (1.0 + max(-float(X.min()), float(X.max()))
+                      + (float(np.abs(segments).max()) if len(segments) else 0.0))
     lower = _cell_lower(cells, segments, loop, _REACH * CELL * R, slack)[cells.of]
     _, d_first, _ = surface.closest_point(X[cells.first])
     upper = d_first[cells.of] + _distances(X, np.take(X[cells.first], cells.of, axis=0)) + slack
