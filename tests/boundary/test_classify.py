@@ -137,6 +137,10 @@ def test_distance_bound_is_a_lower_bound_and_overlapping_is_the_box_table():
         bound = b.distance_bound(x)
         assert np.all(bound <= dist) and np.all(bound >= 0.0)
         assert np.mean(bound > 0.5 * dist) > 0.5  # and not a useless one
+        # the distance to the nearest box of segments, to rounding, less the margin (1e-12 of the size)
+        gap = np.maximum(np.maximum(b._box_lo[None] - x[:, None], x[:, None] - b._box_hi[None]), 0.0)
+        boxes = np.sqrt((gap * gap).sum(axis=2).min(axis=1))
+        np.testing.assert_allclose(bound, boxes, rtol=1e-14, atol=1e-10)
         lo = rng.uniform(-9.0, 9.0, (200, 3)) * [1.0, 1.0, 0.0]
         hi = lo + rng.uniform(0.0, 2.0, (200, 3))
         table = np.all(b.lo[None] <= hi[:, None], axis=2) & np.all(b.hi[None] >= lo[:, None], axis=2)

@@ -86,10 +86,15 @@ def _distance_bound(x, box_lo, box_hi) -> np.ndarray:
         return out
     margin = 1e-12 * (1.0 + float(np.abs(box_lo).max()) + float(np.abs(box_hi).max()))
     step = max(1, _CHUNK // len(box_lo))
+    lo, hi = np.ascontiguousarray(box_lo.T), np.ascontiguousarray(box_hi.T)
     for s in range(0, len(x), step):
-        p = x[s : s + step, None, :]
-        gap = np.maximum(np.maximum(box_lo[None] - p, p - box_hi[None]), 0.0)
-        out[s : s + step] = np.sqrt(np.einsum("mbk,mbk->mb", gap, gap).min(axis=1))
+        square = None  # the squared gaps added axis by axis, in order (a (m, B) table per axis)
+        for c in range(3):
+            p = x[s : s + step, c, None]
+            gap = np.maximum(np.maximum(lo[c] - p, p - hi[c]), 0.0)
+            gap *= gap
+            square = gap if square is None else square + gap
+        out[s : s + step] = np.sqrt(square.min(axis=1))
     return np.maximum(out - margin, 0.0)
 
 
@@ -209,13 +214,17 @@ class BoundaryLoops:
         Runs of consecutive segments (64 runs at most) are tested first, so the cost is K times 64
         plus the pairs in overlapping runs."""
         lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
-        hit = np.all(self._box_lo[None] <= hi[:, None], axis=2) & np.all(self._box_hi[None] >= lo[:, None], axis=2)
+        hit = np.ones((len(lo), len(self._box_lo)), dtype=bool)
+        for c in range(3):  # axis by axis: reductions along a short last axis are slow
+            hit &= (self._box_lo[None, :, c] <= hi[:, c, None]) & (self._box_hi[None, :, c] >= lo[:, c, None])
         box, run = np.nonzero(hit)
         size = _run_length(len(self.P))
         seg = run[:, None] * size + np.arange(size)[None]
         valid = seg < len(self.P)
         i, j = np.broadcast_to(box[:, None], seg.shape)[valid], seg[valid]
-        keep = np.all(self.lo[j] <= hi[i], axis=1) & np.all(self.hi[j] >= lo[i], axis=1)
+        keep = np.ones(len(i), dtype=bool)
+        for c in range(3):
+            keep &= (self.lo[j, c] <= hi[i, c]) & (self.hi[j, c] >= lo[i, c])
         return i[keep], j[keep]
 
     def distance_bound(self, x) -> np.ndarray:
