@@ -256,7 +256,9 @@ def select_band(X, rods, faces, bounds: NodeBounds, R: float, tol, device=None) 
 
     A node is in the band unless proven inside and farther than :data:`TRIM_BAND` R from the
     boundary, or when it is on a rod or face with a side that could reach the boundary from beyond
-    the band (longer than the band less the crossing search's slack, ``cut.distance_reach``)."""
+    the band (longer than the band less the crossing search's slack, ``cut.distance_reach``);
+    those sides are measured on the Warp ``device`` (trimming's: the surface's; Warp's default
+    without one)."""
     band = ~(bounds.proven & (bounds.lower > TRIM_BAND * R))
     band |= _long_elements(X, rods, faces, TRIM_BAND * R - (CANDIDATE_PAD + 4.0) * tol.on, wp.get_device(device))
     held = band.copy()
