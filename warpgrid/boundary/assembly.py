@@ -174,6 +174,8 @@ def _all_rods(inner: Interior, new_index, lift, cut_rods, plain, index, rods, re
     key = _edge_keys(g.rods, len(g.nodes))
     key[inner.rods] = np.iinfo(np.int64).max
     far = np.argsort(key, kind="stable")[: len(g.rods) - len(inner.rods)]  # interior rods in edge order
+    if not len(far):  # no interior: the sub-grid's rods are all
+        return sub_rods, sub_rest, sub_flag
     key = key[far]
     flag = g.boundary_rods[far]
     head = np.ones(len(key), dtype=bool)
