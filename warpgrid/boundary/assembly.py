@@ -85,29 +85,19 @@ class Interior:
         """The sub-grid is the whole grid."""
         return cls(grid, np.arange(len(grid.nodes)), np.arange(len(grid.rods)), np.arange(len(grid.faces)))
 
-    def complement(self, index, count: int) -> np.ndarray:
-        """The indices below ``count`` not in the ascending ``index``."""
-        keep = np.ones(count, dtype=bool)
-        keep[index] = False
-        return np.flatnonzero(keep)
-
 
 def _edge_keys(ends, N: int) -> np.ndarray:
     """(K,) int64 ``min * N + max`` of node pairs (K, 2): the order of the edge table."""
-    return np.minimum(ends[:, 0], ends[:, 1]) * max(N, 1) + np.maximum(ends[:, 0], ends[:, 1])
+    key = np.minimum(ends[:, 0], ends[:, 1])
+    key *= max(N, 1)
+    key += np.maximum(ends[:, 0], ends[:, 1])
+    return key
 
 
-def _interleave(keys_a, keys_b):
-    """Positions of the items of two ascending key arrays with no key in both, merged in order."""
-    return (np.arange(len(keys_a)) + np.searchsorted(keys_b, keys_a),
-            np.arange(len(keys_b)) + np.searchsorted(keys_a, keys_b))
-
-
-def _merged(pos_a, a, pos_b, b):
-    """The rows ``a`` and ``b`` at the positions ``pos_a`` and ``pos_b`` of one array."""
-    out = np.empty((len(a) + len(b),) + a.shape[1:], dtype=a.dtype)
-    out[pos_a], out[pos_b] = a, b
-    return out
+def _rows(a, index):
+    """The rows ``index`` of ``a`` (``np.take`` along axis 0: several times faster than fancy
+    indexing on (K, W) arrays)."""
+    return np.take(a, index, axis=0)
 
 
 def assemble(grid: Grid, cut: CutGrid, inner: Interior, loops: BoundaryLoops, tol: Tolerances, merge: float,
@@ -161,9 +151,10 @@ def assemble(grid: Grid, cut: CutGrid, inner: Interior, loops: BoundaryLoops, to
     }
     pos = np.concatenate([grid.nodes, nodes.pos[n:]])
     pos[inner.nodes] = nodes.pos[:n]  # merging moves input nodes of the sub-grid only
-    return Grid(nodes=pos[used_all], rods=out_rods, faces=out_faces, R=grid.R, rod_rest=out_rest,
-                lattice=np.concatenate([grid.lattice, nodes.lattice[n:]])[used_all],
-                rounds=np.concatenate([grid.rounds, nodes.rounds[n:]])[used_all], boundary_rods=out_flag,
+    kept = np.flatnonzero(used_all)
+    return Grid(nodes=_rows(pos, kept), rods=out_rods, faces=out_faces, R=grid.R, rod_rest=out_rest,
+                lattice=_rows(np.concatenate([grid.lattice, nodes.lattice[n:]]), kept),
+                rounds=np.concatenate([grid.rounds, nodes.rounds[n:]])[kept], boundary_rods=out_flag,
                 method=grid.method, meta=meta, boundary_faces=out_panels, seam_faces=out_seams,
                 node_ids=_node_ids(grid.node_ids, used_all, N))
 
@@ -172,39 +163,55 @@ def _all_rods(inner: Interior, new_index, lift, cut_rods, plain, index, rods, re
     """The output rods: the sub-grid's final ``rods`` (sub-grid ids; ``index`` into ``cut_rods``,
     ``plain`` where that is an uncut inside rod) merged once each, and the interior rods (each edge
     once: the first rod's ends and rest, a boundary rod if any is) in their places among the uncut
-    inside rods."""
+    inside rods.
+
+    The interior is most of a large grid: its rods are found by one stable sort of all the keys (the
+    sub-grid's last) and gathered once each, straight into the output (few large temporaries)."""
     g = inner.grid
     sub_rods, sub_rest, sub_flag, first = _unique_rods(new_index[lift][rods], rests, flags, R, len(new_index))
     k = int(np.count_nonzero(plain[first]))  # those first met among the uncut inside rods come first
     edge_key = _edge_keys(lift[cut_rods[index[first[:k]]]], len(g.nodes))
-    far = inner.complement(inner.rods, len(g.rods))
-    key = _edge_keys(g.rods[far], len(g.nodes))
-    order = np.argsort(key, kind="stable")
-    key, far = key[order], far[order]
+    key = _edge_keys(g.rods, len(g.nodes))
+    key[inner.rods] = np.iinfo(np.int64).max
+    far = np.argsort(key, kind="stable")[: len(g.rods) - len(inner.rods)]  # interior rods in edge order
+    if not len(far):  # no interior: the sub-grid's rods are all
+        return sub_rods, sub_rest, sub_flag
+    key = key[far]
+    flag = g.boundary_rods[far]
     head = np.ones(len(key), dtype=bool)
     head[1:] = key[1:] != key[:-1]
-    flag = np.logical_or.reduceat(g.boundary_rods[far], np.flatnonzero(head)) if len(far) else np.zeros(0, bool)
-    far, key = far[head], key[head]
-    at_far, at_sub = _interleave(key, edge_key)
-    out = [_merged(at_far, x, at_sub, y) for x, y in ((new_index[g.rods[far]], sub_rods[:k]),
-                                                    (np.where(flag, R, g.rod_rest[far]), sub_rest[:k]),
-                                                    (flag, sub_flag[:k]))]
-    return (np.concatenate([out[0], sub_rods[k:]]), np.concatenate([out[1], sub_rest[k:]]),
-            np.concatenate([out[2], sub_flag[k:]]))
+    if not head.all():  # an edge with several rods: the first one's, a boundary rod if any is
+        starts = np.flatnonzero(head)
+        flag = np.logical_or.reduceat(flag, starts)
+        far, key = far[starts], key[starts]
+    at_sub = np.concatenate([np.searchsorted(key, edge_key) + np.arange(k), len(far) + np.arange(k, len(sub_rods))])
+    is_far = np.ones(len(far) + len(sub_rods), dtype=bool)
+    is_far[at_sub] = False
+    source = np.zeros(len(is_far), dtype=np.int64)  # the input rod of each output rod (0 for a sub-grid one)
+    source[is_far] = far
+    out_flag = np.zeros(len(is_far), dtype=bool)
+    out_flag[is_far] = flag
+    out_rods = new_index[_rows(g.rods, source)]
+    out_rest = np.where(out_flag, R, g.rod_rest[source])
+    out_rods[at_sub], out_rest[at_sub], out_flag[at_sub] = sub_rods, sub_rest, sub_flag
+    return out_rods, out_rest, out_flag
 
 
 def _all_faces(inner: Interior, new_index, sub_faces, face_index, flip: bool, lattice_faces: int):
     """The output faces and seam triangles: the sub-grid's whole faces ``sub_faces`` (output ids,
-    wound as its edge table turned them; input faces ``face_index``) and the interior faces, in
-    input order."""
+    wound as its edge table turned them; input faces ``face_index``, ascending) and the interior
+    faces, in input order (so the seam triangles, input faces from ``lattice_faces`` on, last)."""
     g = inner.grid
     if flip:
         sub_faces = sub_faces[:, ::-1]
-    far = inner.complement(inner.faces, len(g.faces))
-    at_far, at_sub = _interleave(far, face_index)
-    faces = _merged(at_far, new_index[g.faces[far]], at_sub, sub_faces.reshape(-1, g.faces.shape[1]))
-    seam = _merged(at_far, far, at_sub, face_index) >= lattice_faces
-    return faces[~seam], faces[seam][:, :3]
+    kept = np.ones(len(g.faces), dtype=bool)
+    kept[inner.faces] = False
+    kept[face_index] = True
+    source = np.flatnonzero(kept)  # the input face of each output face
+    faces = new_index[_rows(g.faces, source)]
+    faces[np.searchsorted(source, face_index)] = sub_faces.reshape(-1, g.faces.shape[1])
+    seams = int(np.searchsorted(source, lattice_faces))
+    return faces[:seams], faces[seams:, :3]
 
 
 def _node_ids(ids, used, N: int):

@@ -27,7 +27,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import warp as wp
 
+from ..kernels import sides as _kernels
 from .classify import SIDE_BAND
 from .cut import CANDIDATE_PAD, WINDING_BAND
 
@@ -50,6 +52,7 @@ PROOF_MARGIN = 0.01
 prove a node inside; far above the float32 rounding of a closest-point query."""
 
 _REACH = 2.0  # times CELL: the boundary cells reach this far, past the cells' diagonal (sqrt 3)
+_DENSE = 4  # _distinct tabulates keys below this many times their number (else it sorts)
 _SLACK = 1e-9  # relative rounding margin of the cell arithmetic (times 1 + the coordinates' size)
 
 assert TRIM_BAND >= max(WINDING_BAND, SIDE_BAND), "the band must hold every node a step looks at"
@@ -84,8 +87,7 @@ class _Cells:
         self.size, self.origin = size, X.min(axis=0)
         q = self.index(X)
         self.dims = q.max(axis=0) + 1
-        self.keys, self.first, self.of = np.unique(self.key(q), return_index=True, return_inverse=True)
-        self.of = self.of.ravel()
+        self.keys, self.first, self.of = _distinct(self.key(q), int(np.prod(self.dims)))
 
     def index(self, x):
         """(M, 3) int64 cell indices of points (M, 3) (floor of the offset over the size)."""
@@ -94,6 +96,34 @@ class _Cells:
     def key(self, q):
         """(M,) int64 keys of cell indices (M, 3) inside ``dims``."""
         return (q[:, 0] * self.dims[1] + q[:, 1]) * self.dims[2] + q[:, 2]
+
+
+def _distances(a, b) -> np.ndarray:
+    """(N,) |a - b| of points (N, 3): the sums of ``np.linalg.norm(a - b, axis=1)`` (the squares
+    added in order), column by column, several times faster than its reduction along short rows."""
+    d = a - b
+    s = d[:, 0] * d[:, 0]
+    s += d[:, 1] * d[:, 1]
+    s += d[:, 2] * d[:, 2]
+    return np.sqrt(s, out=s)
+
+
+def _distinct(key, count: int):
+    """``np.unique(key, return_index=True, return_inverse=True)`` of keys in [0, ``count``): the
+    distinct keys, the first position of each, the slot of each key. Where ``count`` is at most a
+    few times the keys, by a table of every key (no sort)."""
+    if count > _DENSE * len(key):
+        keys, first, of = np.unique(key, return_index=True, return_inverse=True)
+        return keys, first, of.ravel()
+    seen = np.zeros(count, dtype=bool)
+    seen[key] = True
+    keys = np.flatnonzero(seen)
+    slot = np.zeros(count, dtype=np.int64)
+    slot[keys] = np.arange(len(keys))
+    of = slot[key]
+    first = np.empty(len(keys), dtype=np.int64)
+    first[of[::-1]] = np.arange(len(key) - 1, -1, -1)  # written last, the first position of a key wins
+    return keys, first, of
 
 
 def _boundary_pieces(segments, loop, size: float):
@@ -129,7 +159,9 @@ def _cell_lower(cells: _Cells, segments, loop, reach: float, slack: float) -> np
     offsets = np.stack(np.meshgrid(*[np.arange(span)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
     piece = np.repeat(np.arange(len(lo)), len(offsets))
     q = (first[:, None, :] + offsets[None]).reshape(-1, 3)
-    ok = np.all((q <= last[piece]) & (q >= 0) & (q < cells.dims), axis=1)
+    ok = np.ones(len(q), dtype=bool)
+    for c in range(3):  # column by column: a reduction along the short rows of (K, 3) is slow
+        ok &= (q[:, c] <= last[piece, c]) & (q[:, c] >= 0) & (q[:, c] < cells.dims[c])
     piece, q = piece[ok], q[ok]
     slot = np.clip(np.searchsorted(cells.keys, cells.key(q)), 0, len(cells.keys) - 1)
     hit = cells.keys[slot] == cells.key(q)
@@ -154,10 +186,11 @@ def node_bounds(X, surface, R: float, tol) -> NodeBounds:
     cells = _Cells(X, CELL * R)
     segments = np.asarray(surface.boundary_segments, dtype=np.float64).reshape(-1, 2, 3)
     loop = np.repeat(np.arange(len(surface.boundary_loops)), [len(lp) for lp in surface.boundary_loops])
-    slack = _SLACK * (1.0 + float(np.abs(X).max()) + (float(np.abs(segments).max()) if len(segments) else 0.0))
+    slack = _SLACK * (1.0 + max(-float(X.min()), float(X.max()))
+                      + (float(np.abs(segments).max()) if len(segments) else 0.0))
     lower = _cell_lower(cells, segments, loop, _REACH * CELL * R, slack)[cells.of]
     _, d_first, _ = surface.closest_point(X[cells.first])
-    upper = d_first[cells.of] + np.linalg.norm(X - X[cells.first][cells.of], axis=1) + slack
+    upper = d_first[cells.of] + _distances(X, np.take(X[cells.first], cells.of, axis=0)) + slack
     margin = PROOF_MARGIN * R + 100.0 * tol.eps
     proven = (upper + margin < lower) & (upper < 0.5 * float(surface.diagonal))
     return NodeBounds(lower=lower, proven=proven)
@@ -197,35 +230,37 @@ def _any_of(mask, index) -> np.ndarray:
     return out
 
 
-def _long_elements(X, rods, faces, limit: float) -> np.ndarray:
+def _long_elements(X, rods, faces, limit: float, device) -> np.ndarray:
     """(N,) bool: the nodes of rods and faces that may have a side longer than ``limit`` [m]
-    (lengths in float32 about the nodes' minimum, less a rounding margin; column by column)."""
-    Xt = np.ascontiguousarray(X.T)  # column by column: reductions and gathers along a row are fast
-    lo = Xt.min(axis=1)
-    x = [(Xt[c] - lo[c]).astype(np.float32) for c in range(3)]
-    bound = max(0.0, limit - 1e-5 * float((Xt.max(axis=1) - lo).max())) ** 2
-    out = np.zeros(len(X), dtype=bool)
-    for index in (rods, faces):
-        if not len(index):
-            continue
-        W = index.shape[1]
-        col = [np.ascontiguousarray(index[:, k]) for k in range(W)]  # gathers by a strided index are slow
-        long = np.zeros(len(index), dtype=bool)
-        for k in range(W if W > 2 else 1):
-            long |= sum((xc[col[(k + 1) % W]] - xc[col[k]]) ** 2 for xc in x) > bound
-        out[index[long].ravel()] = True
-    return out
+    (float64 lengths on ``device``, against the limit less a margin far above their rounding)."""
+    extent = float(X.max() - X.min()) if len(X) else 0.0
+    bound = max(0.0, limit - 1e-5 * extent) ** 2
+    marked = wp.zeros(len(X), dtype=wp.uint8, device=device)
+    x = _on_device(X, np.float64, wp.vec3d, device)
+    for index, closed in ((rods, 0), (faces, 1)):
+        if len(index):
+            wp.launch(_kernels.long_sides_kernel, dim=len(index), device=device,
+                      inputs=[x, _on_device(index, np.int64, wp.int64, device), closed, bound], outputs=[marked])
+    return marked.numpy().view(bool)
 
 
-def select_band(X, rods, faces, bounds: NodeBounds, R: float, tol) -> Band:
+def _on_device(a, np_dtype, wp_dtype, device):
+    """The array ``a`` as a Warp array on ``device``: the host's memory itself on the CPU (no copy of
+    a million rows), a copy on a GPU."""
+    return wp.array(np.ascontiguousarray(a, dtype=np_dtype), dtype=wp_dtype, device=device, copy=not device.is_cpu)
+
+
+def select_band(X, rods, faces, bounds: NodeBounds, R: float, tol, device=None) -> Band:
     """The :class:`Band` of a grid of nodes ``X`` (N, 3) [m], ``rods`` (E, 2) and ``faces``
     (F, W) (seam triangles among them) with the nodes' ``bounds``.
 
     A node is in the band unless proven inside and farther than :data:`TRIM_BAND` R from the
     boundary, or when it is on a rod or face with a side that could reach the boundary from beyond
-    the band (longer than the band less the crossing search's slack, ``cut.distance_reach``)."""
+    the band (longer than the band less the crossing search's slack, ``cut.distance_reach``);
+    those sides are measured on the Warp ``device`` (trimming's: the surface's; Warp's default
+    without one)."""
     band = ~(bounds.proven & (bounds.lower > TRIM_BAND * R))
-    band |= _long_elements(X, rods, faces, TRIM_BAND * R - (CANDIDATE_PAD + 4.0) * tol.on)
+    band |= _long_elements(X, rods, faces, TRIM_BAND * R - (CANDIDATE_PAD + 4.0) * tol.on, wp.get_device(device))
     held = band.copy()
     held[rods[_any_of(band, rods)].ravel()] = True
     if len(faces):
