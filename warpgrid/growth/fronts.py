@@ -11,7 +11,7 @@ import numpy as np
 import warp as wp
 
 from ..arrays import ascending
-from ..kernels.closest import closest_point_kernel, on_edge_kernel, project_kernel
+from ..kernels.closest import on_edge_kernel, project_kernel
 from ..kernels.folds import face_normals_kernel, flipped_cells_kernel
 from .nodes import NODE_UNBORN
 
@@ -135,34 +135,15 @@ def close_pairs(x: np.ndarray, y: np.ndarray, radius: float) -> tuple[np.ndarray
 
 def surface_normals(surface, points: np.ndarray) -> np.ndarray:
     """(M, 3) unit normals of the surface faces closest to `points` (world, (M, 3)); face 0's
-    where none is within the surface's diagonal. The faces are ``surface.closest_point``'s, from
-    the same query without its closest points and barycentric weights."""
-    local = surface.to_local(np.asarray(points, dtype=np.float64).reshape(-1, 3)).astype(np.float32)
-    face = np.zeros(len(local), dtype=np.int32)
-    if len(local):
-        mesh = surface.wp_mesh()
-        out_p = wp.empty(len(local), dtype=wp.vec3, device=mesh.device)
-        out_f = wp.empty(len(local), dtype=wp.int32, device=mesh.device)
-        wp.launch(closest_point_kernel, dim=len(local), device=mesh.device,
-                  inputs=[mesh.id, wp.array(local, dtype=wp.vec3, device=mesh.device), float(surface.diagonal)],
-                  outputs=[out_p, out_f])
-        face = out_f.numpy()
-    return face_normals(surface)[np.maximum(face, 0)]
-
-
-_FACE_NORMALS: dict[int, np.ndarray] = {}  # id of a surface's trimesh -> its face normals
+    where none is within the surface's diagonal (``Surface.closest_face``)."""
+    return face_normals(surface)[np.maximum(surface.closest_face(points), 0)]
 
 
 def face_normals(surface) -> np.ndarray:
-    """(F, 3) ``surface.mesh.face_normals``, read once per mesh: trimesh verifies its cache on
-    every read, which on an extended surface hashes the whole mesh (0.2 ms a CBPM front on the
-    benchmark cap's)."""
-    mesh = surface.mesh
-    key = id(mesh)
-    if key not in _FACE_NORMALS:
-        _FACE_NORMALS[key] = mesh.face_normals
-        weakref.finalize(mesh, _FACE_NORMALS.pop, key, None)
-    return _FACE_NORMALS[key]
+    """(F, 3) ``surface.mesh.face_normals``, read once per surface (``Surface.derived``): trimesh
+    verifies its cache on every read, which on an extended surface hashes the whole mesh (0.2 ms
+    a CBPM front on the benchmark cap's)."""
+    return surface.derived("face normals", lambda: surface.mesh.face_normals)
 
 
 def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:

@@ -671,6 +671,24 @@ class Surface:
             )
         return self._shared.vertex_curvature
 
+    def closest_face(self, points) -> np.ndarray:
+        """(...) the face of the closest surface point to each point (..., 3) world [m], -1 for a
+        miss within the diagonal: :meth:`closest_point`'s faces, without its closest points."""
+        p = checked_points(points, "Surface.closest_face")
+        flat = self.to_local(p.reshape(-1, 3))
+        face = self._query(flat, self.diagonal)[1] if len(flat) else np.zeros(0, dtype=np.int32)
+        return face.reshape(p.shape[:-1])
+
+    def _query(self, flat, max_dist) -> tuple[wp.array, np.ndarray]:
+        """Warp closest-point query of local points (N, 3): (closest local (N,) vec3, face (N,))."""
+        mesh = self.wp_mesh()
+        out_p = wp.empty(len(flat), dtype=wp.vec3, device=mesh.device)
+        out_f = wp.empty(len(flat), dtype=wp.int32, device=mesh.device)
+        wp.launch(closest_point_kernel, dim=len(flat), device=mesh.device,
+                  inputs=[mesh.id, wp.array(flat.astype(np.float32), dtype=wp.vec3, device=mesh.device),
+                          float(max_dist)], outputs=[out_p, out_f])
+        return out_p, out_f.numpy()
+
     def _project(self, points, max_dist, who):
         """Warp closest-point query: (closest world (...,3), face (...), barycentric (...,3))."""
         p = checked_points(points, who)
@@ -681,18 +699,7 @@ class Surface:
         closest = np.full((n, 3), np.nan)
         bary = np.full((n, 3), np.nan)
         if n:
-            mesh = self.wp_mesh()
-            q = wp.array(flat.astype(np.float32), dtype=wp.vec3, device=mesh.device)
-            out_p = wp.empty(n, dtype=wp.vec3, device=mesh.device)
-            out_f = wp.empty(n, dtype=wp.int32, device=mesh.device)
-            wp.launch(
-                closest_point_kernel,
-                dim=n,
-                inputs=[mesh.id, q, float(max_dist)],
-                outputs=[out_p, out_f],
-                device=mesh.device,
-            )
-            face[:] = out_f.numpy()
+            out_p, face[:] = self._query(flat, max_dist)
             hit = face >= 0
             closest[hit] = out_p.numpy()[hit].astype(np.float64) + self.origin
             bary[hit] = barycentric(closest[hit], self.vertices[self.faces[face[hit]]])
