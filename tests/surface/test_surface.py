@@ -9,6 +9,7 @@ import warp as wp
 from meshes import grid_patch
 from warpgrid.kernels.closest import closest_point_kernel
 
+from warpgrid.boundary.classify import boundary_loops
 from warpgrid.surface import Surface
 
 
@@ -152,6 +153,17 @@ def test_centroid_point_and_curvature():
     assert c.mean_curvature([[0.0, 0.0, 2.0], [1.9, 0.0, 0.6], [1.91, 3.0, 0.59]]) == pytest.approx(
         0.25, rel=0.02
     )
+
+
+def test_each_view_queries_its_boundary_on_its_own_device(device):
+    """The boundary's segment index and loops are kept per device: the view asked first does not
+    decide where another view's queries run."""
+    v, f = grid_patch(6, 3.0, z=lambda x, y: 0.1 * x * y)
+    s = Surface(v, f, device="cpu")
+    there = s.on(device)
+    assert there.boundary_index.device.alias == device and s.boundary_index.device.alias == "cpu"
+    assert boundary_loops(there, 30.0, 0.5)._device.alias == device
+    assert boundary_loops(s, 30.0, 0.5)._device.alias == "cpu"
 
 
 def test_queries_run_on_the_surface_device_and_on_shares_everything(device):

@@ -489,6 +489,7 @@ def classify_points(points, surface, loops: BoundaryLoops, R: float, tol: Tolera
 
 def boundary_loops(surface, corner_angle: float, window: float) -> BoundaryLoops:
     """The :class:`BoundaryLoops` of `surface` at these corner settings, built once per surface
-    (``Surface.derived``): trimming and each round of boundary spacing ask for the same loops."""
-    return surface.derived(f"boundary loops {float(corner_angle)!r} {float(window)!r}",
+    (``Surface.derived``) and device (their segment index runs on it): trimming and each round of
+    boundary spacing ask for the same loops."""
+    return surface.derived(f"boundary loops {float(corner_angle)!r} {float(window)!r} {surface.device.alias}",
                            lambda: BoundaryLoops(surface, corner_angle, window))

@@ -49,7 +49,7 @@ class _Shared:
         self.extensions: dict[tuple[float, str, str], Surface] = {}
         self.vertex_curvature: np.ndarray | None = None
         self.mean_abs_curvature: float | None = None
-        self.segment_index: SegmentIndex | None = None
+        self.segment_index: dict[str, SegmentIndex] = {}  # by device alias
         self.derived: dict = {}
 
 
@@ -441,10 +441,12 @@ class Surface:
     @property
     def boundary_index(self) -> SegmentIndex:
         """:class:`~warpgrid.geometry.distance.SegmentIndex` of :attr:`boundary_segments`, built once, for
-        nearest boundary points (``boundary_index.nearest(points) -> (distance, segment, t)``)."""
-        if self._shared.segment_index is None:
-            self._shared.segment_index = SegmentIndex(self.boundary_segments, device=self._device)
-        return self._shared.segment_index
+        nearest boundary points (``boundary_index.nearest(points) -> (distance, segment, t)``), on
+        this view's device (one per device: the views share the answers, not where they run)."""
+        alias = self._device.alias
+        if alias not in self._shared.segment_index:
+            self._shared.segment_index[alias] = SegmentIndex(self.boundary_segments, device=self._device)
+        return self._shared.segment_index[alias]
 
     def mean_curvature(self, points) -> np.ndarray:
         """Approximate absolute mean curvature at the closest surface points.
