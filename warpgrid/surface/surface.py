@@ -158,11 +158,9 @@ class Surface:
         """Boundary polylines, each (K, 3) float64 world [m]; closed: the last
         point connects back to the first. Empty for a closed surface. Each runs with the surface
         on its left (seen from the normal)."""
-        self.boundary_segments: np.ndarray = frozen(
-            np.concatenate([np.stack([lp, np.roll(lp, -1, axis=0)], axis=1) for lp in self.boundary_loops])
-            if self.boundary_loops
-            else np.zeros((0, 2, 3))
-        )
+        self.boundary_segments: np.ndarray = frozen(np.concatenate(
+            [np.stack([lp, np.roll(lp, -1, axis=0)], axis=1) for lp in self.boundary_loops]
+        ) if self.boundary_loops else np.zeros((0, 2, 3)))
         """(S, 2, 3) float64: the segments of all boundary loops, loop after loop, segment k of a
         loop from its point k to point k + 1 [m]."""
         self.mesh = trimesh.Trimesh(vertices, faces, process=False, validate=False)
@@ -296,10 +294,8 @@ class Surface:
             poly = footprint_polygon(footprint, (x0, x1), (y0, y1), who)
             build = partial(clipped_grid, poly, (x0, x1), (y0, y1))
         xyz, faces, resolution = refine(fn, build, nx, ny, chord_tol, max_triangles, who)
-        generator = SurfaceGenerator(
-            "height_field", fn, (x0, x1), (y0, y1), resolution, chord_tol, int(max_triangles), height=f,
-            footprint=None if footprint is None else frozen(poly),
-        )
+        generator = SurfaceGenerator("height_field", fn, (x0, x1), (y0, y1), resolution, chord_tol, int(max_triangles),
+                                     height=f, footprint=None if footprint is None else frozen(poly))
         return cls.from_clean(*clean_oriented(xyz, faces), name=name, device=device, generator=generator)
 
     @classmethod
@@ -441,8 +437,7 @@ class Surface:
     @property
     def boundary_index(self) -> SegmentIndex:
         """:class:`~warpgrid.geometry.distance.SegmentIndex` of :attr:`boundary_segments`, built once, for
-        nearest boundary points (``boundary_index.nearest(points) -> (distance, segment, t)``), on
-        this view's device (one per device: the views share the answers, not where they run)."""
+        nearest boundary points (``boundary_index.nearest(points) -> (distance, segment, t)``), one per device."""
         alias = self._device.alias
         if alias not in self._shared.segment_index:
             self._shared.segment_index[alias] = SegmentIndex(self.boundary_segments, device=self._device)
@@ -657,10 +652,8 @@ class Surface:
         return ext.on(self._device)
 
     def __repr__(self) -> str:
-        return (
-            f"Surface(name={self.name!r}, vertices={len(self.vertices)}, faces={len(self.faces)}, "
-            f"area={self.area:.4g} m^2, boundary_loops={len(self.boundary_loops)})"
-        )
+        return (f"Surface(name={self.name!r}, vertices={len(self.vertices)}, faces={len(self.faces)}, "
+                f"area={self.area:.4g} m^2, boundary_loops={len(self.boundary_loops)})")
 
     # ------------------------------------------------------------------ internals
 
@@ -668,9 +661,8 @@ class Surface:
     def _vertex_curvature(self) -> np.ndarray:
         """|H| per vertex from a least-squares fit of the second fundamental form; computed once."""
         if self._shared.vertex_curvature is None:
-            self._shared.vertex_curvature = vertex_curvature(
-                self.vertices, self.vertex_normals, self.faces, self.boundary_vertex_loops
-            )
+            self._shared.vertex_curvature = vertex_curvature(self.vertices, self.vertex_normals, self.faces,
+                                                             self.boundary_vertex_loops)
         return self._shared.vertex_curvature
 
     def closest_face(self, points) -> np.ndarray:
@@ -697,9 +689,7 @@ class Surface:
         max_dist = self.diagonal if max_dist is None else positive(max_dist, "max_dist", who, allow_inf=True)
         flat = self.to_local(p.reshape(-1, 3))
         n = len(flat)
-        face = np.full(n, -1, dtype=np.int64)
-        closest = np.full((n, 3), np.nan)
-        bary = np.full((n, 3), np.nan)
+        face, closest, bary = np.full(n, -1, dtype=np.int64), np.full((n, 3), np.nan), np.full((n, 3), np.nan)
         if n:
             out_p, face[:] = self._query(flat, max_dist)
             hit = face >= 0
