@@ -1,5 +1,6 @@
 """The README's layout section names every room of the tree, so a newcomer finds things by it."""
 
+import ast
 import re
 from pathlib import Path
 
@@ -20,3 +21,17 @@ def test_the_layout_names_every_package_and_kernel_module():
     assert not missing, f"README layout does not mention: {missing}"
     for top in ("kernels/", "warpgrid/", "scenes/", "tests/", "benchmarks/"):
         assert top in block
+
+
+def test_modules_and_functions_stay_small():
+    """Small modules with one job each: at most 700 lines a module and 120 a function."""
+    too_long = []
+    for path in sorted([*(ROOT / "warpgrid").rglob("*.py"), *(ROOT / "kernels").rglob("*.py")]):
+        source = path.read_text()
+        if source.count("\n") > 700:
+            too_long.append(f"{path.relative_to(ROOT)}: {source.count(chr(10))} lines")
+        for node in ast.walk(ast.parse(source)):
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) and node.end_lineno - node.lineno >= 120:
+                too_long.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.name}: "
+                                f"{node.end_lineno - node.lineno + 1} lines")
+    assert not too_long, too_long
