@@ -71,15 +71,20 @@ def test_split_pinched_and_dedupe():
     assert split_pinched([1, 2], 5) == []
 
 
+def _random_frame(rng):
+    """A random unit normal and two unit vectors completing a right-handed frame with it."""
+    normal = rng.normal(size=3)
+    normal /= np.linalg.norm(normal)
+    e1 = np.cross(normal, rng.normal(size=3))
+    e1 /= np.linalg.norm(e1)
+    return normal, e1, np.cross(normal, e1)
+
+
 def _triangles_near(rng, bound, count):
     """Random triangles 100 m from the origin, 1 mm to 10 m across, seen from random unit normals,
     their areas a hair from ``bound`` [m^2] (after rounding their corners): (points, normal)."""
     for _ in range(count):
-        normal = rng.normal(size=3)
-        normal /= np.linalg.norm(normal)
-        e1 = np.cross(normal, rng.normal(size=3))
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(normal, e1)
+        normal, e1, e2 = _random_frame(rng)
         size = 10.0 ** rng.uniform(-3, 1)
         x1, y1, x2 = size * rng.uniform(0.3, 1.0), size * rng.uniform(-1.0, 1.0), size * rng.uniform(-1.0, 1.0)
         y2 = (2.0 * bound + y1 * x2) / x1  # x1 y2 - y1 x2 = 2 bound
@@ -116,11 +121,7 @@ def _quads(rng, count):
     """Random quadrilaterals 100 m from the origin, 1 mm to 10 m across, seen from random unit
     normals: convex, any, and thin convex ones (heights 1e-13 to 1e-2 of their length)."""
     for n in range(count):
-        normal = rng.normal(size=3)
-        normal /= np.linalg.norm(normal)
-        e1 = np.cross(normal, rng.normal(size=3))
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(normal, e1)
+        normal, e1, e2 = _random_frame(rng)
         if n % 3 == 0:  # convex: corners on an ellipse in order
             t = np.sort(rng.uniform(0.0, 2.0 * np.pi, 4))
             xy = np.column_stack([np.cos(t), rng.uniform(0.2, 1.0) * np.sin(t)])
