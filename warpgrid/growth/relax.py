@@ -216,12 +216,20 @@ class _Context:
         self.size = 0
 
     def upload(self, context: np.ndarray):
+        """The round's context ids into the buffers (grown to its launch size if they are smaller)."""
         self.size = _bucket(len(context))
         if self.size > self.buffer.shape[0]:
             self.buffer = wp.zeros(self.size, dtype=wp.int32, device=self.device)
             self.points_buffer = wp.zeros(self.size, dtype=wp.vec3, device=self.device)
         wp.copy(self.buffer, wp.array(context, dtype=wp.int32, device="cpu"), count=len(context))
-        self.ids, self.points = self.buffer[:self.size], self.points_buffer[:self.size]
+
+    @property
+    def ids(self):
+        return self.buffer[:self.size]
+
+    @property
+    def points(self):
+        return self.points_buffer[:self.size]
 
 
 class Relaxer:
