@@ -4,7 +4,7 @@ itself is held to the whole-grid trim in tests/boundary/test_trim_band.py)."""
 import numpy as np
 
 from warpgrid.boundary.assembly import _edge_keys, _rows
-from warpgrid.boundary.band import _distances, _distinct
+from warpgrid.boundary.band import _distinct
 
 
 def test_rows_is_fancy_indexing():
@@ -20,15 +20,6 @@ def test_edge_keys_are_min_times_count_plus_max():
     ends = np.random.default_rng(4).integers(0, 1000, (200, 2))
     np.testing.assert_array_equal(_edge_keys(ends, 1000), ends.min(axis=1) * 1000 + ends.max(axis=1))
     assert _edge_keys(ends[:0], 1000).shape == (0,)
-
-
-def test_distances_are_the_norm_bit_for_bit():
-    # the same squares added in the same order: equal to the last bit, at every scale
-    rng = np.random.default_rng(5)
-    for scale in (1e-6, 1.0, 1e3, 1e9):
-        a = rng.normal(size=(1000, 3)) * scale * rng.lognormal(size=(1000, 3))
-        b = rng.normal(size=(1000, 3)) * scale
-        assert np.array_equal(_distances(a, b), np.linalg.norm(a - b, axis=1))
 
 
 def test_distinct_is_unique_with_first_and_inverse():

@@ -7,7 +7,7 @@ import pytest
 from boundary_cases import signed_areas, squares, surface_named
 
 import warpgrid as wg
-from warpgrid.boundary.spacing import _chain_cost, nearest_gap, off_types, rod_cost, space_boundary
+from warpgrid.boundary.spacing import OffTypes, _chain_cost, nearest_gap, rod_cost, space_boundary
 from warpgrid.grid import Grid, rod_lengths
 from warpgrid.quality import fit_rod_types, rod_schedule
 
@@ -60,11 +60,11 @@ def test_the_chain_program_finds_the_cheapest_placement(seed):
     rng = np.random.default_rng(seed)
     sizes = rng.integers(2, 5, size=4)
     unary = [rng.random(n) for n in sizes]
-    pair = [rng.random((a, b)) for a, b in zip(sizes[:-1], sizes[1:])]
-    pair[1][0, :] = np.inf  # a forbidden pair of placements
+    pair = [rng.random((b, a)) for a, b in zip(sizes[:-1], sizes[1:])]  # a row per candidate of the later node
+    pair[1][:, 0] = np.inf  # a forbidden pair of placements
 
     def total(pick):
-        return sum(u[k] for u, k in zip(unary, pick)) + sum(p[a, b] for p, a, b in zip(pair, pick[:-1], pick[1:]))
+        return sum(u[k] for u, k in zip(unary, pick)) + sum(p[b, a] for p, a, b in zip(pair, pick[:-1], pick[1:]))
 
     best = min(itertools.product(*[range(n) for n in sizes]), key=total)
     cost, pick = _chain_cost(unary, pair)
@@ -152,15 +152,22 @@ def _is_corner(point, name):
 
 
 def test_off_types_answers_as_the_nearest_gap_does_even_on_the_switch_points():
+    """OffTypes against nearest_gap on random lengths, every switch point and its float neighbours;
+    one OffTypes asked again and again keeps and widens its table of bins (down and up, past its
+    size limit too) and still answers the same."""
     rng = np.random.default_rng(4)
     mu = 0.01
     nominal = np.sort(rng.uniform(1.5, 2.5, size=12))
     switches = np.concatenate([nominal - mu, nominal + mu])
     length = np.concatenate([rng.uniform(1.0, 3.0, size=20000), switches, np.nextafter(switches, 0.0),
                              np.nextafter(switches, 9.0), nominal])
-    for lengths in (length, length.reshape(-1, 2)[:, ::-1], length[:1], np.full(5, 2.0)):
-        np.testing.assert_array_equal(off_types(lengths, nominal, mu), nearest_gap(lengths, nominal) > mu)
-    assert off_types(length, np.zeros(0), mu).all()
+    kept = OffTypes(nominal, mu)
+    for lengths in (length, length.reshape(-1, 2)[:, ::-1], length[:1], np.full(5, 2.0), length[length > 2.2],
+                    np.concatenate([length, [0.0, 0.5]]), length * 20.0, np.array([np.inf, 2.0])):
+        expected = nearest_gap(lengths, nominal) > mu
+        np.testing.assert_array_equal(OffTypes(nominal, mu)(lengths), expected)
+        np.testing.assert_array_equal(kept(lengths), expected)
+    assert OffTypes(np.zeros(0), mu)(length).all()
 
 
 def test_a_run_is_placed_where_the_cheapest_of_all_placements_is():
@@ -169,7 +176,7 @@ def test_a_run_is_placed_where_the_cheapest_of_all_placements_is():
     a second rod between two nodes, and one across the run (priced with its far end held). Each
     kind of rod changes the best placement here, so dropping any kind would fail."""
     from warpgrid.boundary.classify import BoundaryLoops
-    from warpgrid.boundary.spacing import MOVE_WEIGHT, _place_run, _Pricing, _runs
+    from warpgrid.boundary.spacing import MOVE_WEIGHT, _place_run, _Pricing, _RunRods, _runs
 
     plate = squares(-5.0, 5.0, 10)
     plate = wg.Surface(plate.vertices * [1.0, 0.2, 1.0], plate.faces)
@@ -202,10 +209,62 @@ def test_a_run_is_placed_where_the_cheapest_of_all_placements_is():
             return cost
 
         best = min(itertools.product(*cands), key=total)
-        np.testing.assert_allclose(_place_run(run, np.array(cands), pricing, 0.02), best)
+        np.testing.assert_allclose(_place_run(run, _RunRods.of(run, rods), np.array(cands), pricing, 0.02), best)
         if types is None:
             for kind, skip in kinds.items():
                 assert min(itertools.product(*cands), key=lambda a, s=skip: total(a, s)) != best, kind
+
+
+def test_held_rods_add_to_their_nodes_in_order_as_np_add_at_does():
+    """_Pricing.add_held adds a node's rods to held nodes a round of distinct nodes at a time: bit
+    for bit np.add.at of the costs at the numpy norms (a node with one rod, two, five, none)."""
+    from types import SimpleNamespace
+
+    from warpgrid.boundary.spacing import _Pricing, _RunRods
+
+    rng = np.random.default_rng(8)
+    x = rng.uniform(-3.0, 3.0, (30, 3))
+    at = np.array([0, 1, 1, 3, 3, 3, 3, 3, 6, 1, 0])  # run nodes 0..6 (node k is grid node k)
+    rods = np.stack([at, 10 + np.arange(len(at))], axis=1)
+    rods[1::2] = rods[1::2, ::-1]  # either end may be the run's
+    run = SimpleNamespace(nodes=np.arange(7), closed=False)
+    for types in (None, [np.array([2.5, 4.0]), np.array([3.0])]):
+        pricing = _Pricing(x, rods, rng.uniform(1.0, 5.0, len(rods)), np.zeros(len(rods), dtype=np.int64), 2.0,
+                           0.3, types)
+        points = rng.uniform(-3.0, 3.0, (7, 5, 3))
+        unary = rng.random((7, 5))
+        expected = unary.copy()
+        length = np.linalg.norm(points[at] - x[10 + np.arange(len(at))][:, None], axis=2)
+        np.add.at(expected, at, pricing.cost(length, np.arange(len(at)), 0.05))
+        pricing.add_held(unary, points, _RunRods.of(run, rods), 0.05)
+        np.testing.assert_array_equal(unary, expected)
+
+
+def test_a_loop_point_is_the_plain_formula_bit_for_bit():
+    """_Loop.point takes np.mod only of positions outside the loop's length: the same points as
+    the formula written plainly, for positions inside, on vertices, at 0 and the length, below
+    and beyond."""
+    from warpgrid.boundary.spacing import _Loop
+
+    rng = np.random.default_rng(9)
+    P = np.cumsum(rng.normal(size=(20, 3)), axis=0)
+    D = np.roll(P, -1, axis=0) - P
+    loop = _Loop.__new__(_Loop)
+    loop.P, loop.D = P, D
+    loop.arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(D, axis=1))])
+    loop.length = float(loop.arc[-1])
+    s = np.concatenate([rng.uniform(-loop.length, 2.0 * loop.length, 500), loop.arc, -loop.arc, [0.0, -0.0]])
+
+    def plainly(s):
+        s = np.mod(s, loop.length)
+        k = np.clip(np.searchsorted(loop.arc, s, side="right") - 1, 0, len(P) - 1)
+        t = (s - loop.arc[k]) / np.maximum(loop.arc[k + 1] - loop.arc[k], 1e-300)
+        return P[k] + t[..., None] * D[k]
+
+    for positions in (s, s[(s > 0) & (s < loop.length)], s.reshape(-1, 2)):
+        got, want = loop.point(positions), plainly(positions)
+        assert got.shape == want.shape
+        assert got.tobytes() == want.tobytes()  # bit for bit, signed zeros too
 
 
 def test_a_closed_run_picks_as_solving_it_twice_does():
@@ -223,17 +282,17 @@ def test_a_closed_run_picks_as_solving_it_twice_does():
         c0 = open_pick[0]
         first = np.full(len(unary[0]), np.inf)
         first[c0] = unary[0][c0]
-        last = np.where(arcs[0, c0] + run.loop.length - arcs[-1] < gap, np.inf, unary[-1] + closing[:, c0])
+        last = np.where(arcs[0, c0] + run.loop.length - arcs[-1] < gap, np.inf, unary[-1] + closing[c0])
         return _chain_cost([first, *unary[1:-1], last], pair)[1], open_pick
 
     def coalesced(unary, pair, c0):  # every best open path to the last node starts at c0
         starts = [{a} for a in range(len(unary[0]))]
         total = np.array(unary[0])
         for k in range(1, len(unary)):
-            through = total[:, None] + pair[k - 1]
-            best = through.argmin(axis=0)
+            through = pair[k - 1] + total  # a row per candidate of node k
+            best = through.argmin(axis=1)
             starts = [starts[best[j]] for j in range(len(best))]
-            total = through.min(axis=0) + unary[k]
+            total = through.min(axis=1) + unary[k]
         return all(s == {c0} for s in starts)
 
     kinds = {"open wins": 0, "coalesced": 0, "solved": 0}
@@ -243,7 +302,7 @@ def test_a_closed_run_picks_as_solving_it_twice_does():
         unary = rng.integers(0, 3, (K, S)).astype(float)
         pair = rng.integers(0, 3, (K - 1, S, S)).astype(float)
         pair[rng.random(pair.shape) < 0.15] = np.inf
-        closing = rng.integers(0, 4, (S, S)).astype(float)
+        closing = rng.integers(0, 4, (S, S)).astype(float)  # a row per candidate of the first node
         arcs = np.sort(rng.uniform(0.0, 10.0, (K, S)), axis=0)
         run = SimpleNamespace(loop=SimpleNamespace(length=10.0 + rng.uniform(0.0, 2.0)))
         expected, open_pick = plainly(run, arcs, list(unary), pair, closing, 1.0)

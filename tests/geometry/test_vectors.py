@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from warpgrid.geometry.vectors import tangent_frame, unit
+from warpgrid.geometry.vectors import norms, tangent_frame, unit
 
 
 def test_unit_scales_to_length_one_and_keeps_zero():
@@ -24,3 +24,12 @@ def test_tangent_frame_is_right_handed_and_orthonormal_for_one_and_many():
     np.testing.assert_allclose(one[0], e1[7], atol=1e-15)
     np.testing.assert_allclose(one[1], e2[7], atol=1e-15)
     np.testing.assert_allclose(tangent_frame([0.0, 0.0, 1.0])[0], [0.0, 1.0, 0.0])  # z x x
+
+
+def test_norms_are_numpys_norms_bit_for_bit():
+    # the same squares added in the same order: equal to the last bit, at every scale and shape
+    rng = np.random.default_rng(2)
+    for scale in (1e-6, 1.0, 1e3, 1e9):
+        for shape in ((1000, 3), (7, 41, 3), (0, 3)):
+            a = rng.normal(size=shape) * scale * rng.lognormal(size=shape)
+            assert np.array_equal(norms(a), np.linalg.norm(a, axis=-1))

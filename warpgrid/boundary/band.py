@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from ..geometry.vectors import norms
 from ..kernels import sides as _kernels
 from .classify import SIDE_BAND
 from .cut import CANDIDATE_PAD, WINDING_BAND
@@ -96,16 +97,6 @@ class _Cells:
     def key(self, q):
         """(M,) int64 keys of cell indices (M, 3) inside ``dims``."""
         return (q[:, 0] * self.dims[1] + q[:, 1]) * self.dims[2] + q[:, 2]
-
-
-def _distances(a, b) -> np.ndarray:
-    """(N,) |a - b| of points (N, 3): the sums of ``np.linalg.norm(a - b, axis=1)`` (the squares
-    added in order), column by column, several times faster than its reduction along short rows."""
-    d = a - b
-    s = d[:, 0] * d[:, 0]
-    s += d[:, 1] * d[:, 1]
-    s += d[:, 2] * d[:, 2]
-    return np.sqrt(s, out=s)
 
 
 def _distinct(key, count: int):
@@ -190,7 +181,7 @@ def node_bounds(X, surface, R: float, tol) -> NodeBounds:
                       + (float(np.abs(segments).max()) if len(segments) else 0.0))
     lower = _cell_lower(cells, segments, loop, _REACH * CELL * R, slack)[cells.of]
     _, d_first, _ = surface.closest_point(X[cells.first])
-    upper = d_first[cells.of] + _distances(X, np.take(X[cells.first], cells.of, axis=0)) + slack
+    upper = d_first[cells.of] + norms(X - np.take(X[cells.first], cells.of, axis=0)) + slack
     margin = PROOF_MARGIN * R + 100.0 * tol.eps
     proven = (upper + margin < lower) & (upper < 0.5 * float(surface.diagonal))
     return NodeBounds(lower=lower, proven=proven)

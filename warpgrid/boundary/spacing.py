@@ -18,10 +18,11 @@ import dataclasses
 import numpy as np
 
 from ..arrays import distinct
+from ..geometry.vectors import norms
 from ..grid import rod_lengths
 from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, boundary_loops
 
-__all__ = ["off_types", "space_boundary", "spaced_nodes", "undo_folds"]
+__all__ = ["OffTypes", "space_boundary", "spaced_nodes", "undo_folds"]
 
 REACH = 0.3
 """Times R: how far along the boundary a boundary node may slide from where trimming put it."""
@@ -71,36 +72,80 @@ def nearest_gap(length: np.ndarray, nominal: np.ndarray) -> np.ndarray:
 
 
 BINS_PER_TOLERANCE = 16
-""":func:`off_types` sorts lengths into bins this many per tolerance wide."""
+""":class:`OffTypes` sorts lengths into bins this many per tolerance wide."""
+
+MAX_BINS = 1 << 16
+"""Bins an :class:`OffTypes` table holds at most; lengths spread wider are measured one by one."""
 
 
-def off_types(length: np.ndarray, nominal: np.ndarray, tolerance: float) -> np.ndarray:
-    """``nearest_gap(length, nominal) > tolerance``, elementwise, the same booleans at a fraction
-    of the cost: the lengths fall into bins a ``1 / BINS_PER_TOLERANCE`` tolerance wide, a bin
-    that no switch point (a nominal +- the tolerance, with rounding room) reaches takes the answer
-    of its middle, and only the lengths in the few other bins are measured."""
-    length = np.asarray(length, dtype=np.float64)
-    if not len(nominal) or not length.size:
-        return nearest_gap(length, nominal) > tolerance
-    width = tolerance / BINS_PER_TOLERANCE
-    low, high = float(length.min()), float(length.max())
-    span = (high - low) * (1.0 / width)  # in bins; the lengths' bins are found by the same product
-    if not np.isfinite(span) or span > min(1 << 20, length.size):
-        return nearest_gap(length, nominal) > tolerance  # a table of more bins than lengths does not pay
-    bins = int(span) + 1
-    edges = low + width * np.arange(bins + 1)
-    room = 1e-9 * (1.0 + abs(high)) + 1e-6 * width  # far above the product's rounding at the edges
-    switches = np.sort(np.concatenate([nominal - tolerance, nominal + tolerance]))
-    sure = np.searchsorted(switches, edges[:-1] - room) == np.searchsorted(switches, edges[1:] + room, side="right")
-    answer = nearest_gap(0.5 * (edges[:-1] + edges[1:]), nominal) > tolerance
-    code = answer.astype(np.uint8) | (~sure).astype(np.uint8) << 1  # bit 0 the answer, bit 1 unsure
-    which = np.subtract(length, low)  # the bin: below bins for every length <= high (as span)
-    which *= 1.0 / width
-    code = code[which.astype(np.intp)]
-    out = code == 1
-    unsure = np.flatnonzero(code >= 2)
-    out.reshape(-1)[unsure] = nearest_gap(length.reshape(-1)[unsure], nominal) > tolerance
-    return out
+class OffTypes:
+    """``nearest_gap(length, nominal) > tolerance`` for one sorted `nominal` and `tolerance`, the
+    same booleans at a fraction of the cost: lengths fall into bins a ``1 / BINS_PER_TOLERANCE``
+    tolerance wide (bin b from ``b`` widths on), a bin that no switch point (a nominal +- the
+    tolerance, with rounding room) reaches takes the answer of its middle, and only the lengths in
+    the few other bins are measured. The table of bins is kept between calls and widened when a
+    call's lengths reach beyond it (a placement asks about the same types block after block)."""
+
+    def __init__(self, nominal: np.ndarray, tolerance: float):
+        self.nominal, self.tolerance = nominal, tolerance
+        self.inverse = BINS_PER_TOLERANCE / tolerance if tolerance > 0 else np.inf
+        self.first, self.code = 0, np.zeros(0, dtype=np.uint8)
+
+    def __call__(self, length) -> np.ndarray:
+        length = np.asarray(length, dtype=np.float64)
+        if not len(self.nominal) or not length.size:
+            return nearest_gap(length, self.nominal) > self.tolerance
+        which = np.multiply(length, self.inverse)  # the bins: every length >= 0, so truncation is floor
+        low, high = float(which.min()), float(which.max())
+        if not (np.isfinite(low) and np.isfinite(high) and low >= 0.0 and self._cover(int(low), int(high))):
+            return nearest_gap(length, self.nominal) > self.tolerance
+        index = which.astype(np.intp)
+        index -= self.first
+        code = np.take(self.code, index)
+        out = code == 1
+        unsure = np.flatnonzero(code >= 2)
+        out.reshape(-1)[unsure] = nearest_gap(length.reshape(-1)[unsure], self.nominal) > self.tolerance
+        return out
+
+    def _cover(self, low: int, high: int) -> bool:
+        """Make the table hold bins `low` to `high`, widening it (by a quarter of the bins asked
+        for on either side, so that the next blocks seldom widen it again); False where it would
+        grow too big."""
+        if len(self.code) and self.first <= low and high < self.first + len(self.code):
+            return True
+        pad = (high - low) // 4
+        first = max(0, min(low - pad, self.first) if len(self.code) else low - pad)
+        last = max(high + pad, self.first + len(self.code) - 1)
+        if last - first + 1 > MAX_BINS:
+            return False
+        self.first, self.code = first, self._table(first, last - first + 1)
+        return True
+
+    def _table(self, first: int, bins: int) -> np.ndarray:
+        """(bins,) uint8 codes of bins `first` on: bit 1 where a switch point (a nominal +- the
+        tolerance) lies within rounding room of the bin (unsure: such lengths are measured), bit 0
+        the answer elsewhere (off every type), counted from the switch points, not measured."""
+        width = self.tolerance / BINS_PER_TOLERANCE
+        edges = width * np.arange(first, first + bins + 1)
+        room = 1e-9 * (1.0 + abs(float(edges[-1]))) + 1e-6 * width  # far above the rounding of bins and edges
+        starts, ends = self.nominal - self.tolerance, self.nominal + self.tolerance
+        switches = np.concatenate([starts, ends])
+        # bin b is unsure where a switch lies in [edge b - room, edge b+1 + room]
+        lowest = np.searchsorted(edges[1:] + room, switches)
+        highest = np.searchsorted(edges[:-1] - room, switches, side="right") - 1
+        unsure = _counted(lowest, highest + 1, bins) > 0
+        # a sure bin lies wholly above or below each switch: inside a type's range where more ranges
+        # started below it than ended
+        inside = _counted(np.searchsorted(edges, starts, side="right"), np.searchsorted(edges, ends, side="right"),
+                          bins) > 0
+        return (~inside).astype(np.uint8) | unsure.astype(np.uint8) << 1
+
+
+def _counted(begin: np.ndarray, end: np.ndarray, size: int) -> np.ndarray:
+    """(size,) int64: at each index, how many of the ranges [begin, end) hold it."""
+    delta = np.bincount(np.minimum(np.maximum(begin, 0), size), minlength=size + 1)
+    delta -= np.bincount(np.minimum(np.maximum(end, 0), size), minlength=size + 1)
+    return np.cumsum(delta[:-1])
 
 
 def rod_cost(length: np.ndarray, rest, tolerance: float, R: float, types=None) -> np.ndarray:
@@ -110,19 +155,19 @@ def rod_cost(length: np.ndarray, rest, tolerance: float, R: float, types=None) -
     each outside `tolerance` of every type's nominal (a rod of a type is one more rod of a kind
     already made; off the target and every type it is a type of its own).
 
-    The wider tolerances' quarters are added at once, counted: the same sum as one by one (a rod
-    outside one is outside the tolerance, and 1 plus the error part, below 1e-3, lies in [1, 2),
-    where quarters add exactly)."""
+    The 1 and the wider tolerances' quarters are added at once, counted: the same sum as one by one
+    (a rod outside a wider tolerance is outside the tolerance, so the steps are 0 or 1 plus
+    quarters; the error part lies in [0, 1e-3], and 1 plus it in [1, 2), where quarters add
+    exactly, so adding 1 and then the quarters rounds once, as adding their sum does)."""
     error = np.asarray(np.subtract(length, rest), dtype=np.float64)
     np.abs(error, out=error)
     cost = np.divide(error, R)
     np.minimum(cost, 1.0, out=cost)
     np.multiply(cost, ERROR_WEIGHT, out=cost)
-    cost += error > tolerance
-    wider = np.asarray(error > WIDER[0] * tolerance).view(np.uint8)
-    for times in WIDER[1:]:
-        wider += error > times * tolerance
-    cost += WIDER_WEIGHT * wider
+    quarters = np.asarray(error > tolerance).view(np.uint8) * np.uint8(round(1.0 / WIDER_WEIGHT))
+    for times in WIDER:
+        quarters += error > times * tolerance
+    cost += WIDER_WEIGHT * quarters
     if types is not None:
         cost += nearest_gap(length, types) > tolerance
     return cost
@@ -141,16 +186,24 @@ class _Loop:
         self.corners = self.arc[loops.corners_of[loop]]
 
     def point(self, s: np.ndarray) -> np.ndarray:
-        """(..., 3) the points at arc positions `s` [m] (taken modulo the loop's length)."""
-        s = np.mod(s, self.length)
-        k = np.clip(np.searchsorted(self.arc, s, side="right") - 1, 0, len(self.P) - 1)
-        t = (s - self.arc[k]) / np.maximum(self.arc[k + 1] - self.arc[k], 1e-300)
-        return self.P[k] + t[..., None] * self.D[k]
+        """(..., 3) the points at arc positions `s` [m] (taken modulo the loop's length; np.mod
+        leaves a position strictly inside the loop as it is, so only others ask it)."""
+        s = np.asarray(s, dtype=np.float64)
+        if not ((s > 0.0) & (s < self.length)).all():
+            s = np.mod(s, self.length)
+        k = np.searchsorted(self.arc, s, side="right")
+        k -= 1
+        np.maximum(k, 0, out=k)
+        np.minimum(k, len(self.P) - 1, out=k)
+        start = np.take(self.arc, k)
+        t = (s - start) / np.maximum(np.take(self.arc, k + 1) - start, 1e-300)
+        return np.take(self.P, k, axis=0) + t[..., None] * np.take(self.D, k, axis=0)
 
 
 def _chain_cost(unary, pair) -> tuple[float, list]:
     """Min-sum over a chain: ``unary[k]`` (S_k,) costs of node k's candidates, ``pair[k]``
-    (S_k, S_k+1) costs between nodes k and k + 1. Returns the total and the chosen candidates."""
+    (S_k+1, S_k) costs between nodes k + 1 and k (a row per candidate of the later node, so that
+    each link's minimum runs along contiguous rows). Returns the total and the chosen candidates."""
     if len(unary) == 1:
         return float(np.min(unary[0])), [int(np.argmin(unary[0]))]
     reach, back = _forward(unary[:-1], pair)
@@ -167,10 +220,10 @@ def _forward(head, pair) -> tuple[np.ndarray, list]:
         if k:
             total += head[k]
         if through.shape != pair[k].shape:
-            through, columns = np.empty(pair[k].shape), np.arange(pair[k].shape[1])
-        np.add(total[:, None], pair[k], out=through)
-        back.append(through.argmin(axis=0))
-        total = through[back[-1], columns]
+            through, rows = np.empty(pair[k].shape), np.arange(pair[k].shape[0])
+        np.add(pair[k], total, out=through)
+        back.append(through.argmin(axis=1))
+        total = through[rows, back[-1]]
     return total, back
 
 
@@ -258,6 +311,14 @@ class _Pricing:
         # one target, one floor for every rod (the usual case): one number, not a broadcast row each
         self.one = {name: float(v[0]) if len(v) and v.min() == v.max() else None
                     for name, v in (("rests", self.rests), ("floor", self.floor))}
+        self._off = {}  # (kind, tolerance) -> its OffTypes, kept for every block and pass
+
+    def off_types(self, kind: int, tolerance: float) -> OffTypes:
+        """The test of lengths off every type of rods of `kind` at `tolerance`, made once."""
+        key = (kind, tolerance)
+        if key not in self._off:
+            self._off[key] = OffTypes(self.types[kind], tolerance)
+        return self._off[key]
 
     def _per_row(self, name: str, e: np.ndarray, ndim: int):
         """The rods' `e` ``rests`` or ``floor``, one a row of an ndim array (or the one number)."""
@@ -271,55 +332,80 @@ class _Pricing:
         cost = rod_cost(length, self._per_row("rests", e, length.ndim), tolerance, self.R)
         if self.types is not None:
             kind = self.kinds[e]
-            for k, nominal in enumerate(self.types):
+            for k in range(len(self.types)):
                 rows = kind == k
                 if rows.all():  # one kind (the rods along a run): no copies of the rows
-                    cost += off_types(length, nominal, tolerance)
+                    cost += self.off_types(k, tolerance)(length)
                 elif rows.any():
-                    cost[rows] += off_types(length[rows], nominal, tolerance)
+                    cost[rows] += self.off_types(k, tolerance)(length[rows])
         np.copyto(cost, np.inf, where=length < self._per_row("floor", e, length.ndim))
         return cost
 
-    def add_held(self, unary: np.ndarray, points: np.ndarray, e: np.ndarray, k: np.ndarray, other: np.ndarray,
-                 tolerance: float) -> None:
-        """Add to ``unary[k]`` (K, S) the costs of the rods `e` from run node `k` to the held nodes
-        `other`, over all of node k's candidate points ``points[k]`` (K, S, 3) at once."""
-        if not len(e):
+    def add_held(self, unary: np.ndarray, points: np.ndarray, rods: _RunRods, tolerance: float) -> None:
+        """Add to `unary` (K, S) the costs of the run's rods to held nodes (``rods.held``), over all
+        candidate points `points` (K, S, 3) of their run nodes at once: each node's in their order,
+        as ``np.add.at`` sums them, a round of distinct nodes at a time."""
+        if not len(rods.held):
             return
-        length = np.linalg.norm(points[k] - self.x[other][:, None], axis=2)
-        np.add.at(unary, k, self.cost(length, e, tolerance))
+        cost = self.cost(norms(np.take(points, rods.at, axis=0) - self.x[rods.other][:, None]), rods.held, tolerance)
+        for rows in rods.rounds:
+            unary[rods.at[rows]] += cost[rows]
 
 
-def _place_run(run: _Run, arcs: np.ndarray, pricing: _Pricing, tolerance: float) -> np.ndarray:
+@dataclasses.dataclass
+class _RunRods:
+    """The rods at a run's nodes (indices into the pricing's rods), by what they join, found once
+    for both placements of the run."""
+
+    held: np.ndarray  # (H,) rods to a held node, then rods across the run (rare: priced with their far end held)
+    at: np.ndarray  # (H,) the run node of each, its position in the run
+    other: np.ndarray  # (H,) the held node of each, a grid node id
+    rounds: list  # lists of rows of `held` (each run node at most once a list), in order: the sums of np.add.at
+    along: np.ndarray  # (L,) rods between consecutive run nodes, by their first node
+    lo: np.ndarray  # (L,) the first node of each, its position in the run
+    closing: np.ndarray  # rods from the last node to the first (a run round a whole loop)
+
+    @classmethod
+    def of(cls, run: _Run, rods: np.ndarray) -> _RunRods:
+        """The rods `rods` (M, 2) of node ids at `run`'s nodes, sorted by what they join."""
+        K = len(run.nodes)
+        a, b = _place_in(run.nodes, rods[:, 0]), _place_in(run.nodes, rods[:, 1])
+        e = np.arange(len(a))
+        held = (a < 0) != (b < 0)  # a rod to a held node
+        chain = (a >= 0) & (b >= 0) & (np.abs(a - b) == 1)
+        closing = (a >= 0) & (b >= 0) & (np.abs(a - b) == K - 1) & run.closed & (K > 2) & ~chain
+        across = (a >= 0) & (b >= 0) & ~chain & ~closing  # rods across the run (rare): other end held
+        at = np.concatenate([np.where(a[held] >= 0, a[held], b[held]), a[across]])
+        other = np.concatenate([np.where(a[held] >= 0, rods[held, 1], rods[held, 0]), rods[across, 1]])
+        order = np.argsort(at, kind="stable")  # each node's rods in their order: its k-th in round k
+        first = np.searchsorted(at[order], at[order])
+        rank = np.empty(len(at), dtype=np.int64)
+        rank[order] = np.arange(len(at)) - first
+        lo = np.minimum(a, b)[chain]
+        by_lo = np.argsort(lo, kind="stable")
+        return cls(np.concatenate([e[held], e[across]]), at, other,
+                   [np.flatnonzero(rank == r) for r in range(int(rank.max()) + 1 if len(rank) else 0)],
+                   e[chain][by_lo], lo[by_lo], e[closing])
+
+
+def _place_run(run: _Run, rods: _RunRods, arcs: np.ndarray, pricing: _Pricing, tolerance: float) -> np.ndarray:
     """(K,) the best arc positions among the candidates `arcs` (K, S) of the run's nodes (NaN for
-    none), the others held; every rod of the run priced over all its candidate pairs at once (the
-    padding infinitely dear)."""
+    none), the others held; every rod of the run (`rods`) priced over all its candidate pairs at
+    once (the padding infinitely dear)."""
     R, gap = pricing.R, pricing.gap
     K, valid = len(arcs), ~np.isnan(arcs)
     points = run.loop.point(np.where(valid, arcs, run.arc[:, None]))
     unary = np.where(valid, MOVE_WEIGHT * np.abs(arcs - run.arc[:, None]) / R, np.inf)
-    a, b = _place_in(run.nodes, pricing.rods[:, 0]), _place_in(run.nodes, pricing.rods[:, 1])
-    e = np.arange(len(a))
-    held = (a < 0) != (b < 0)  # a rod to a held node
-    chain = (a >= 0) & (b >= 0) & (np.abs(a - b) == 1)
-    closing_rod = (a >= 0) & (b >= 0) & (np.abs(a - b) == K - 1) & run.closed & (K > 2) & ~chain
-    across = (a >= 0) & (b >= 0) & ~chain & ~closing_rod  # rods across the run (rare): other end held
-    k = np.concatenate([np.where(a[held] >= 0, a[held], b[held]), a[across]])
-    other = np.concatenate([np.where(a[held] >= 0, pricing.rods[held, 1], pricing.rods[held, 0]),
-                            pricing.rods[across, 1]])
-    pricing.add_held(unary, points, np.concatenate([e[held], e[across]]), k, other, tolerance)
-    lo, along = np.minimum(a, b)[chain], e[chain]
-    order = np.argsort(lo, kind="stable")
-    lo, along = lo[order], along[order]
-    n = int(closing_rod.sum())  # rods from the last node to the first, priced with the others (rows apart)
+    pricing.add_held(unary, points, rods, tolerance)
+    lo, n = rods.lo, len(rods.closing)  # rods from the last node to the first, priced with the others (rows apart)
     costs = _pair_costs(np.concatenate([points[lo], np.repeat(points[-1:], n, axis=0)]),
                         np.concatenate([points[lo + 1], np.repeat(points[:1], n, axis=0)]),
-                        np.concatenate([along, e[closing_rod]]), pricing, tolerance)
+                        np.concatenate([rods.along, rods.closing]), pricing, tolerance)
     pair, closing = costs[:len(lo)], costs[len(lo):].sum(axis=0)
     if not np.array_equal(lo, np.arange(K - 1)):  # a link without a rod, or with two: sum them (0 + cost = cost)
         pair, links = np.zeros((K - 1, arcs.shape[1], arcs.shape[1])), pair
         np.add.at(pair, lo, links)
-    np.copyto(pair, np.inf, where=arcs[1:, None, :] - arcs[:-1, :, None] < gap)  # in order, the gap apart
+    np.copyto(pair, np.inf, where=arcs[1:, :, None] - arcs[:-1, None, :] < gap)  # in order, the gap apart
     if not run.closed or K < 3:
         pick = _chain_cost(unary, pair)[1]
     else:
@@ -338,12 +424,14 @@ def _place_in(nodes: np.ndarray, ids: np.ndarray) -> np.ndarray:
 
 
 def _pair_costs(p: np.ndarray, q: np.ndarray, e: np.ndarray, pricing: _Pricing, tolerance: float) -> np.ndarray:
-    """(M, S, S) the costs of rods `e` (M,) between every candidate of their ends p (M, S, 3) and
-    q (M, S, 3), about ``BLOCK`` entries at a time (rows are independent)."""
+    """(M, B, A) the costs of rods `e` (M,) between every candidate of their ends p (M, A, 3) and
+    q (M, B, 3), a row per candidate of q (the chain program's layout), about ``BLOCK`` entries at
+    a time (rods are independent)."""
     rows = max(1, BLOCK // (p.shape[1] * q.shape[1]))
-    out = np.empty((len(e), p.shape[1], q.shape[1]))
+    out = np.empty((len(e), q.shape[1], p.shape[1]))
     for s in range(0, len(e), rows):
-        out[s:s + rows] = pricing.cost(_distances(p[s:s + rows], q[s:s + rows]), e[s:s + rows], tolerance)
+        cost = pricing.cost(_distances(p[s:s + rows], q[s:s + rows]), e[s:s + rows], tolerance)
+        out[s:s + rows] = cost.transpose(0, 2, 1)
     return out
 
 
@@ -373,7 +461,7 @@ def _pick_closed(run: _Run, arcs: np.ndarray, unary, pair, closing, gap: float) 
     reach, back = _forward(unary[:-1], pair)
     open_pick = _backtrack(int(np.argmin(reach + unary[-1])), back)
     c0 = open_pick[0]
-    last = unary[-1] + closing[:, c0]
+    last = unary[-1] + closing[c0]
     last = np.where(arcs[0, c0] + run.loop.length - arcs[-1] < gap, np.inf, last)
     closed = reach + last
     pick = int(np.argmin(closed))
@@ -397,10 +485,10 @@ def _space_run(run: _Run, pricing: _Pricing, tolerance: float, reach: float) -> 
     counting as on target within `tolerance` plus that step; then candidates half a tolerance
     apart within a coarse step of that placement, for the tolerance itself."""
     coarse = reach / COARSE
-    arc = run.arc
+    arc, rods = run.arc, _RunRods.of(run, pricing.rods)
     for span, step, within in ((reach, coarse, tolerance + 0.5 * coarse),
                                (coarse, tolerance / SAMPLES_PER_TOLERANCE, tolerance)):
-        arc = _place_run(run, _candidates(run, arc, span, step, reach, pricing.gap), pricing, within)
+        arc = _place_run(run, rods, _candidates(run, arc, span, step, reach, pricing.gap), pricing, within)
     return run.loop.point(arc)
 
 

@@ -30,7 +30,8 @@ __all__ = [
 _TINY = np.finfo(float).tiny
 _CHUNK = 1 << 22  # point-segment pairs evaluated at a time
 _BLOCK = 1024  # points per block in near_segment_distance
-_BRUTE_PAIRS = 1 << 15  # SegmentIndex: point-segment pairs below which all pairs are measured
+_BRUTE_PAIRS = 1 << 13  # SegmentIndex: point-segment pairs below which all pairs are measured (the kernel,
+# its launch and copies included, is as fast from about 30 points on 256 segments, on the CPU)
 _CANDIDATES = 8  # SegmentIndex: candidate segments the kernel keeps per point
 
 
@@ -215,7 +216,7 @@ class SegmentIndex:
     distance, skipping groups of consecutive segments whose bounding balls lie farther; the host
     measures those few pairs in float64 as :func:`_scan` does and keeps the least. Points with
     more than :data:`_CANDIDATES` such segments (near-ties, e.g. a circle's centre), and small
-    queries (under 32k pairs), measure all pairs on the host.
+    queries (under 8k pairs), measure all pairs on the host.
 
     Parameters
     ----------

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["tangent_frame", "unit"]
+__all__ = ["norms", "tangent_frame", "unit"]
 
 _TINY = np.finfo(float).tiny
 _X = np.array([1.0, 0.0, 0.0])
@@ -31,6 +31,25 @@ def unit(a) -> np.ndarray:
     """
     a = np.asarray(a, dtype=np.float64)
     return a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), _TINY)
+
+
+def norms(a) -> np.ndarray:
+    """``np.linalg.norm(a, axis=-1)`` of vectors ``a`` (..., 3), bit for bit (its squares added in
+    order, then the root), component by component: several times faster than numpy's reduction
+    along short rows.
+
+    Parameters
+    ----------
+    a : ndarray, shape (..., 3), float64
+
+    Returns
+    -------
+    ndarray, shape (...), float64
+    """
+    s = a[..., 0] * a[..., 0]
+    s += a[..., 1] * a[..., 1]
+    s += a[..., 2] * a[..., 2]
+    return np.sqrt(s, out=s)
 
 
 def tangent_frame(normal) -> tuple[np.ndarray, np.ndarray]:
