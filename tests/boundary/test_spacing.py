@@ -313,11 +313,12 @@ def test_a_closed_run_picks_as_solving_it_twice_does():
     assert min(kinds.values()) > 10, kinds
 
 
-@pytest.mark.parametrize("closed", [False, True])
-def test_candidates_are_each_nodes_grid_points_within_its_limits(closed):
+@pytest.mark.parametrize("closed, limit", [(False, 0.45), (True, 0.45), (True, 5.0)])
+def test_candidates_are_each_nodes_grid_points_within_its_limits(closed, limit):
     """_candidates, all nodes at once, against filtering each node's grid by itself: the same
     positions in the same order, NaN-padded to the longest row, and a node left none keeps its
-    centre (nodes near the run's ends lose candidates to the gap; the last one all of them)."""
+    centre (nodes near the run's ends lose candidates to the gap; the last one all of them); with
+    a limit none reaches, every node's whole grid."""
     from types import SimpleNamespace
 
     from warpgrid.boundary.spacing import _candidates
@@ -326,7 +327,7 @@ def test_candidates_are_each_nodes_grid_points_within_its_limits(closed):
     arc = np.sort(rng.uniform(1.0, 9.0, 12))
     run = SimpleNamespace(arc=arc, lo=0.0, hi=float(arc[-1]) - 0.2, closed=closed)
     centre = arc + rng.uniform(-0.2, 0.2, len(arc))
-    reach, step, limit, gap = 0.6, 0.07, 0.45, 0.3
+    reach, step, gap = 0.6, 0.07, 0.3
     offsets = np.arange(-np.floor(reach / step), np.floor(reach / step) + 1) * step
     rows = []
     for s, s0 in zip(centre, arc):

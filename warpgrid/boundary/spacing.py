@@ -22,7 +22,7 @@ from ..geometry.vectors import norms
 from ..grid import rod_lengths
 from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, boundary_loops
 
-__all__ = ["OffTypes", "space_boundary", "spaced_nodes", "undo_folds"]
+__all__ = ["BoundarySpacing", "OffTypes", "space_boundary", "undo_folds"]
 
 REACH = 0.3
 """Times R: how far along the boundary a boundary node may slide from where trimming put it."""
@@ -220,10 +220,11 @@ def _forward(head, pair) -> tuple[np.ndarray, list]:
         if k:
             total += head[k]
         if through.shape != pair[k].shape:
-            through, rows = np.empty(pair[k].shape), np.arange(pair[k].shape[0])
+            through = np.empty(pair[k].shape)
+            flat, row_starts = through.reshape(-1), np.arange(0, through.size, through.shape[1])
         np.add(pair[k], total, out=through)
         back.append(through.argmin(axis=1))
-        total = through[rows, back[-1]]
+        total = flat.take(row_starts + back[-1])
     return total, back
 
 
@@ -284,6 +285,8 @@ def _candidates(run: _Run, centre: np.ndarray, reach: float, step: float, limit:
     ok = np.abs(cands - run.arc[:, None]) <= limit + 1e-12
     if not run.closed:
         ok &= (cands > run.lo + gap) & (cands < run.hi - gap)
+    if ok.all():  # every node keeps its whole grid (the usual case): nothing to reorder or pad
+        return cands
     none = ~ok.any(axis=1)
     cands[none, 0], ok[none, 0] = centre[none], True
     order = np.argsort(~ok, axis=1, kind="stable")  # each row's candidates first, in their order
@@ -523,43 +526,56 @@ def space_boundary(grid, surface, *, tolerance: float, reach: float = REACH, typ
         ``slid``: boundary nodes moved, ``undone``: moves undone because a face folded,
         ``on_target``: boundary-node rods within tolerance before and after.
     """
-    placed, info = spaced_nodes(grid, surface, tolerance=tolerance, reach=reach, types=types,
-                                corner_angle=corner_angle)
+    spacing = BoundarySpacing(grid, surface, reach=reach, corner_angle=corner_angle)
+    x = np.asarray(grid.nodes, dtype=np.float64)
+    placed, undone = spacing.place(x, tolerance=tolerance, types=types)
     if placed is None:
-        return grid, info
-    return dataclasses.replace(grid, nodes=placed, meta=dict(grid.meta)), info
-
-
-def spaced_nodes(grid, surface, *, tolerance: float, reach: float = REACH, types=None,
-                 corner_angle: float = CORNER_ANGLE, nodes=None) -> tuple[np.ndarray | None, dict]:
-    """:func:`space_boundary`'s positions (N, 3), from `nodes` (default ``grid.nodes``; the rest of
-    `grid` as it is), without making a grid of them (rounds that place again need none); None
-    where there is nothing to space. Returns them and the same dict."""
-    surface = getattr(surface, "core", surface)
-    R = float(grid.R)
-    x = np.asarray(grid.nodes if nodes is None else nodes, dtype=np.float64)
-    rods, rests = np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2), np.asarray(grid.rod_rest, dtype=np.float64)
-    on_boundary = np.zeros(len(x), dtype=bool)
-    on_boundary[rods[np.asarray(grid.boundary_rods, dtype=bool)].ravel()] = True
-    if not surface.boundary_loops or not on_boundary.any():
-        return None, {"slid": 0, "undone": 0, "on_target": [0, 0]}
-    loops = boundary_loops(surface, corner_angle, CORNER_WINDOW * R)
-    ids = np.flatnonzero(on_boundary)
-    fixed = np.zeros(len(x), dtype=bool)
-    fixed[ids] = _at_corner(loops, x[ids], R)
-    placed = x.copy()
-    touching = on_boundary[rods].any(axis=1)
-    if types is not None:
-        types = [np.sort(np.asarray(t, dtype=np.float64).reshape(-1)) for t in types]
-    pricing = _Pricing(x, rods[touching], rests[touching], np.asarray(grid.boundary_rods, dtype=np.int64)[touching],
-                       R, float(grid.meta.get("trim", {}).get("merge", MIN_GAP)) * R, types)
-    for run in _runs(loops, x, ids, fixed):
-        placed[run.nodes] = _space_run(run, pricing, tolerance, reach * R)
-    placed, undone = undo_folds(placed, x, grid, surface)
-    before = int(np.count_nonzero(np.abs(rod_lengths(x, pricing.rods) - pricing.rests) <= tolerance))
-    after = int(np.count_nonzero(np.abs(rod_lengths(placed, pricing.rods) - pricing.rests) <= tolerance))
+        return grid, {"slid": 0, "undone": 0, "on_target": [0, 0]}
+    on_target = [int(np.count_nonzero(np.abs(rod_lengths(p, spacing.rods) - spacing.rests) <= tolerance))
+                 for p in (x, placed)]
     slid = int(np.count_nonzero(np.any(placed != x, axis=1)))
-    return placed, {"slid": slid, "undone": undone, "on_target": [before, after]}
+    return dataclasses.replace(grid, nodes=placed, meta=dict(grid.meta)), {"slid": slid, "undone": undone,
+                                                                            "on_target": on_target}
+
+
+class BoundarySpacing:
+    """A trimmed grid's boundary nodes and what placing them needs besides their positions (the
+    rods at them, the boundary loops, the faces that may fold), made once for the rounds that place
+    them again and again (:func:`warpgrid.quality.schedule.fit_rod_types`).
+
+    Parameters as for :func:`space_boundary` (`reach`, `corner_angle` keyword-only).
+    """
+
+    def __init__(self, grid, surface, *, reach: float = REACH, corner_angle: float = CORNER_ANGLE):
+        self.surface = getattr(surface, "core", surface)
+        self.R, self.reach = float(grid.R), float(reach)
+        rods = np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2)
+        flags = np.asarray(grid.boundary_rods, dtype=bool)
+        on_boundary = np.zeros(len(grid.nodes), dtype=bool)
+        on_boundary[rods[flags].ravel()] = True
+        self.ids = np.flatnonzero(on_boundary)
+        self.loops = (boundary_loops(self.surface, corner_angle, CORNER_WINDOW * self.R)
+                      if self.surface.boundary_loops and len(self.ids) else None)
+        touching = on_boundary[rods].any(axis=1)
+        self.rods, self.rests = rods[touching], np.asarray(grid.rod_rest, dtype=np.float64)[touching]
+        self.kinds = flags.astype(np.int64)[touching]
+        self.gap = float(grid.meta.get("trim", {}).get("merge", MIN_GAP)) * self.R
+        self.faces = _face_groups(grid)
+
+    def place(self, x: np.ndarray, *, tolerance: float, types=None) -> tuple[np.ndarray | None, int]:
+        """:func:`space_boundary`'s positions (N, 3) from the nodes at `x` (N, 3) (None where there
+        is nothing to space) and how many moves were undone because a face folded."""
+        if self.loops is None:
+            return None, 0
+        fixed = np.zeros(len(x), dtype=bool)
+        fixed[self.ids] = _at_corner(self.loops, x[self.ids], self.R)
+        if types is not None:
+            types = [np.sort(np.asarray(t, dtype=np.float64).reshape(-1)) for t in types]
+        pricing = _Pricing(x, self.rods, self.rests, self.kinds, self.R, self.gap, types)
+        placed = x.copy()
+        for run in _runs(self.loops, x, self.ids, fixed):
+            placed[run.nodes] = _space_run(run, pricing, tolerance, self.reach * self.R)
+        return undo_folds(placed, x, self.faces, self.surface)
 
 
 def _at_corner(loops: BoundaryLoops, points, R: float) -> np.ndarray:
@@ -578,19 +594,25 @@ def _folded(x, faces, reference) -> np.ndarray:
     return np.einsum("ij,ij->i", normal, reference) <= 0.0
 
 
-def undo_folds(moved: np.ndarray, before: np.ndarray, grid, surface) -> tuple[np.ndarray, int]:
-    """`moved` (N, 3) with the moves undone of the nodes of every face (``faces``, the
-    ``boundary_faces`` panels and ``seam_faces``) it turned against the surface normal, or flattened, where `before` did
-    not; round after round, since undoing a node can fold a neighbour's face. Returns the positions
+def _face_groups(grid) -> list[np.ndarray]:
+    """The grid's faces (``faces``, ``seam_faces``, and the ``boundary_faces`` panels grouped by
+    corner count), each group an (F, k) int64 array."""
+    faces = [np.asarray(f, dtype=np.int64) for f in (grid.faces, getattr(grid, "seam_faces", None))
+             if f is not None and len(f)]
+    panels = [np.asarray(p, dtype=np.int64) for p in grid.boundary_faces]
+    for size in sorted({len(p) for p in panels}):
+        faces.append(np.stack([p for p in panels if len(p) == size]))
+    return faces
+
+
+def undo_folds(moved: np.ndarray, before: np.ndarray, faces: list, surface) -> tuple[np.ndarray, int]:
+    """`moved` (N, 3) with the moves undone of the nodes of every face (of the groups `faces`, see
+    ``_face_groups``) it turned against the surface normal, or flattened, where `before` did not;
+    round after round, since undoing a node can fold a neighbour's face. Returns the positions
     and how many nodes went back."""
     from ..growth.fronts import surface_normals
 
     moved = np.array(moved, dtype=np.float64)
-    faces = [np.asarray(f, dtype=np.int64) for f in (grid.faces, getattr(grid, "seam_faces", None))
-             if f is not None and len(f)]
-    panels = [np.asarray(p, dtype=np.int64) for p in grid.boundary_faces]
-    for size in sorted({len(p) for p in panels}):  # boundary panels, polygons, grouped by corner count
-        faces.append(np.stack([p for p in panels if len(p) == size]))
     changed = np.any(moved != before, axis=1)  # only a face with a moved node can fold (or be undone)
     faces = [g for g in (f[changed[f].any(axis=1)] for f in faces) if len(g)]
     if not faces:

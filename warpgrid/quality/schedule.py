@@ -416,9 +416,10 @@ def fit_rod_types(grid, surface, tolerance: float = 0.01, *, max_types: int | No
         Per round kept: ``types_before``, ``types_after``, ``moved`` (rods now of another type:
         their type's nominal changed by more than the tolerance), ``aimed`` (types aimed at).
     """
-    from ..boundary.spacing import spaced_nodes
+    from ..boundary.spacing import BoundarySpacing
 
     (tolerance,) = checks.lengths([tolerance], "tolerance", "fit_rod_types")
+    spacing = BoundarySpacing(grid, surface)  # the grid's topology, once for every round
     history = []
     flags = np.asarray(grid.boundary_rods, dtype=bool)
     x, rods = np.asarray(grid.nodes, dtype=np.float64), np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2)
@@ -427,7 +428,7 @@ def fit_rod_types(grid, surface, tolerance: float = 0.01, *, max_types: int | No
     for _ in range(int(rounds)):
         before_type, before_nominal, _ = grouping
         aimed = _kept_nominals(*grouping, max_types=max_types, min_count=min_count)
-        moved, _ = spaced_nodes(grid, surface, tolerance=tolerance, types=aimed, nodes=x)
+        moved, _ = spacing.place(x, tolerance=tolerance, types=aimed)
         moved = x if moved is None else moved
         at = np.any(moved[rods] != x[rods], axis=(1, 2))  # the rods of moved nodes: the others keep their lengths
         moved_lengths = lengths.copy()
