@@ -12,6 +12,7 @@ from warpgrid.geometry.polygons import (
     ear_clip,
     is_simple,
     newell_normal,
+    newell_vectors,
     self_intersection,
     signed_area,
     to_plane,
@@ -198,3 +199,10 @@ def test_triangulate_polygons_covers_each_polygon_in_its_own_plane():
 def test_triangulate_polygons_falls_back_to_a_fan_for_a_folded_polygon():
     bowtie = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
     np.testing.assert_array_equal(triangulate_polygons(bowtie, [[0, 1, 2, 3]]), [[0, 1, 2], [0, 2, 3]])
+
+
+def test_newell_vectors_are_the_summed_cross_products_bit_for_bit():
+    rng = np.random.default_rng(12)
+    for shape in ((40, 3, 3), (40, 4, 3), (9, 11, 3), (6, 3), (13, 3)):  # 8 corners and more sum pairwise
+        p = rng.normal(size=shape) * 50.0
+        assert np.array_equal(newell_vectors(p), np.cross(p, np.roll(p, -1, axis=-2)).sum(axis=-2))

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from warpgrid.geometry.vectors import norms, tangent_frame, unit
+from warpgrid.geometry.vectors import cross, norms, tangent_frame, unit
 
 
 def test_unit_scales_to_length_one_and_keeps_zero():
@@ -33,3 +33,10 @@ def test_norms_are_numpys_norms_bit_for_bit():
         for shape in ((1000, 3), (7, 41, 3), (0, 3)):
             a = rng.normal(size=shape) * scale * rng.lognormal(size=shape)
             assert np.array_equal(norms(a), np.linalg.norm(a, axis=-1))
+
+
+def test_cross_is_numpys_cross_bit_for_bit():
+    rng = np.random.default_rng(3)
+    for shape_a, shape_b in (((500, 3), (500, 3)), ((20, 4, 3), (20, 4, 3)), ((7, 3), (3,)), ((0, 3), (0, 3))):
+        a, b = rng.normal(size=shape_a) * 1e3, rng.normal(size=shape_b)
+        assert np.array_equal(cross(a, b), np.cross(a, b))

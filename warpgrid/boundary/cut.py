@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.polygons import newell_vectors
+from ..geometry.vectors import cross
 from .classify import BoundaryLoops, NodeSides, Tolerances, classify_points
 
 __all__ = [
@@ -119,7 +121,7 @@ def _wound_clockwise(X, faces, distance, loops: BoundaryLoops, R: float) -> bool
     if not len(faces):
         return False
     pf = X[faces]
-    fn = np.cross(pf, np.roll(pf, -1, axis=1)).sum(axis=1)
+    fn = newell_vectors(pf)
     centroid = pf.mean(axis=1)
     close = distance[faces].min(axis=1) < WINDING_BAND * R
     if not close.any():
@@ -222,7 +224,7 @@ def _plane_hits(a, b, normal, L, loops: BoundaryLoops, tol: Tolerances):
     surface ``normal`` (K, 3) at it, within the rod's span (``SPAN_SLACK``): (rod row, t, segment,
     u, point, left) arrays, rows in order."""
     ab = b - a
-    m = np.cross(ab, normal)
+    m = cross(ab, normal)
     m /= np.maximum(np.linalg.norm(m, axis=1, keepdims=True), 1e-300)
     pad = (HIT_OFFSET * L + CANDIDATE_PAD * tol.on)[:, None]  # a kept hit lies within the padded box
     lo, hi = np.minimum(a, b) - pad, np.maximum(a, b) + pad
@@ -297,7 +299,7 @@ def _bisected(fb, edges: Edges, sides: NodeSides, surface, loops: BoundaryLoops,
     t_fb = 0.5 * (lo_t + hi_t)
     _, sg, u, xh = loops.nearest(A + t_fb[:, None] * (Bq - A))
     _, sg_mid, _, _ = loops.nearest(0.5 * (A + Bq))
-    m = np.cross(Bq - A, loops.n[sg_mid])
+    m = cross(Bq - A, loops.n[sg_mid])
     left = np.einsum("ij,ij->i", loops.D[sg], m) < 0
     return Crossings(fb, t_fb, sg, u, xh, left)
 
@@ -557,7 +559,7 @@ def _clip_face(ev, verts, cls, N: int, pieces: LoopPieces):
 def _newell_normals(pf) -> list:
     """The unit Newell normals of the polygons (F, W, 3), each as ``newell_normal`` gives it (the
     same sums and norm; the cross products at once)."""
-    n = np.cross(pf, np.roll(pf, -1, axis=1)).sum(axis=1)
+    n = newell_vectors(pf)
     out = []
     for row in n:
         row = row.copy()  # a fresh (3,) vector, as newell_normal's, for its norm's dot product

@@ -18,6 +18,7 @@ import dataclasses
 import numpy as np
 
 from ..arrays import distinct
+from ..geometry.polygons import newell_vectors
 from ..geometry.vectors import norms
 from ..grid import rod_lengths
 from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, boundary_loops
@@ -97,7 +98,8 @@ class OffTypes:
             return nearest_gap(length, self.nominal) > self.tolerance
         which = np.multiply(length, self.inverse)  # the bins: every length >= 0, so truncation is floor
         low, high = float(which.min()), float(which.max())
-        if not (np.isfinite(low) and np.isfinite(high) and low >= 0.0 and self._cover(int(low), int(high))):
+        if not (np.isfinite(low) and np.isfinite(high) and low >= 0.0
+                and self._cover(int(low), int(high), length.size)):
             return nearest_gap(length, self.nominal) > self.tolerance
         index = which.astype(np.intp)
         index -= self.first
@@ -107,16 +109,17 @@ class OffTypes:
         out.reshape(-1)[unsure] = nearest_gap(length.reshape(-1)[unsure], self.nominal) > self.tolerance
         return out
 
-    def _cover(self, low: int, high: int) -> bool:
+    def _cover(self, low: int, high: int, lengths: int) -> bool:
         """Make the table hold bins `low` to `high`, widening it (by a quarter of the bins asked
-        for on either side, so that the next blocks seldom widen it again); False where it would
-        grow too big."""
+        for on either side, so that the next blocks seldom widen it again) for a call of `lengths`
+        lengths; False where it would grow too big, or bigger than the call (a table of more bins
+        than lengths does not pay)."""
         if len(self.code) and self.first <= low and high < self.first + len(self.code):
             return True
         pad = (high - low) // 4
         first = max(0, min(low - pad, self.first) if len(self.code) else low - pad)
         last = max(high + pad, self.first + len(self.code) - 1)
-        if last - first + 1 > MAX_BINS:
+        if last - first + 1 > min(MAX_BINS, lengths):
             return False
         self.first, self.code = first, self._table(first, last - first + 1)
         return True
@@ -483,12 +486,12 @@ def _path_starts(back: list, first: int) -> np.ndarray:
     return start
 
 
-def _space_run(run: _Run, pricing: _Pricing, tolerance: float, reach: float) -> np.ndarray:
-    """(K, 3) the run's nodes placed coarse to fine: candidates ``reach / COARSE`` apart, a rod
+def _space_run(run: _Run, rods: _RunRods, pricing: _Pricing, tolerance: float, reach: float) -> np.ndarray:
+    """(K, 3) the run's nodes (its rods `rods`) placed coarse to fine: candidates ``reach / COARSE`` apart, a rod
     counting as on target within `tolerance` plus that step; then candidates half a tolerance
     apart within a coarse step of that placement, for the tolerance itself."""
     coarse = reach / COARSE
-    arc, rods = run.arc, _RunRods.of(run, pricing.rods)
+    arc = run.arc
     for span, step, within in ((reach, coarse, tolerance + 0.5 * coarse),
                                (coarse, tolerance / SAMPLES_PER_TOLERANCE, tolerance)):
         arc = _place_run(run, rods, _candidates(run, arc, span, step, reach, pricing.gap), pricing, within)
@@ -561,6 +564,7 @@ class BoundarySpacing:
         self.kinds = flags.astype(np.int64)[touching]
         self.gap = float(grid.meta.get("trim", {}).get("merge", MIN_GAP)) * self.R
         self.faces = _face_groups(grid)
+        self._run_rods = {}  # a run's nodes -> its _RunRods (the runs of later rounds are mostly the same)
 
     def place(self, x: np.ndarray, *, tolerance: float, types=None) -> tuple[np.ndarray | None, int]:
         """:func:`space_boundary`'s positions (N, 3) from the nodes at `x` (N, 3) (None where there
@@ -574,7 +578,10 @@ class BoundarySpacing:
         pricing = _Pricing(x, self.rods, self.rests, self.kinds, self.R, self.gap, types)
         placed = x.copy()
         for run in _runs(self.loops, x, self.ids, fixed):
-            placed[run.nodes] = _space_run(run, pricing, tolerance, self.reach * self.R)
+            key = (run.closed, run.nodes.tobytes())
+            if key not in self._run_rods:
+                self._run_rods[key] = _RunRods.of(run, self.rods)
+            placed[run.nodes] = _space_run(run, self._run_rods[key], pricing, tolerance, self.reach * self.R)
         return undo_folds(placed, x, self.faces, self.surface)
 
 
@@ -589,9 +596,7 @@ def _at_corner(loops: BoundaryLoops, points, R: float) -> np.ndarray:
 
 def _folded(x, faces, reference) -> np.ndarray:
     """(F,) bool: faces of nodes ``x`` whose Newell normal is not along `reference` (F, 3)."""
-    p = x[faces]
-    normal = np.cross(p, np.roll(p, -1, axis=1)).sum(axis=1)
-    return np.einsum("ij,ij->i", normal, reference) <= 0.0
+    return np.einsum("ij,ij->i", newell_vectors(x[faces]), reference) <= 0.0
 
 
 def _face_groups(grid) -> list[np.ndarray]:

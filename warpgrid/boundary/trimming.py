@@ -8,6 +8,7 @@ import dataclasses
 import numpy as np
 
 from ..errors import GridError
+from ..geometry.polygons import newell_vectors
 from ..grid import Grid
 from .assembly import CutGrid, Interior, assemble
 from .band import node_bounds, select_band
@@ -198,6 +199,5 @@ def _unit_face_normals(X, faces):
     """(F, 3) unit Newell normals of the faces, or None without faces."""
     if not len(faces):
         return None
-    pf = X[faces]
-    n = np.cross(pf, np.roll(pf, -1, axis=1)).sum(axis=1)
+    n = newell_vectors(X[faces])
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)

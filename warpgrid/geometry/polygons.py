@@ -27,6 +27,8 @@ import math
 
 import numpy as np
 
+from .vectors import cross
+
 __all__ = [
     "best_triangulation",
     "cross2",
@@ -34,6 +36,7 @@ __all__ = [
     "ear_clip",
     "is_simple",
     "newell_normal",
+    "newell_vectors",
     "self_intersection",
     "signed_area",
     "to_plane",
@@ -79,10 +82,19 @@ def to_plane(points, normal) -> np.ndarray:
     return (points - points[0]) @ _tangent_frame(normal).T
 
 
+def newell_vectors(points) -> np.ndarray:
+    """(..., 3) the Newell vectors of polygons (..., K, 3) (twice their vector areas): the sums of
+    the cross products of consecutive corners, bit for bit
+    ``np.cross(p, np.roll(p, -1, axis=-2)).sum(axis=-2)``."""
+    p = np.asarray(points, dtype=np.float64)
+    k = p.shape[-2]
+    return cross(p, np.take(p, (np.arange(k) + 1) % k, axis=-2)).sum(axis=-2)
+
+
 def newell_normal(points) -> np.ndarray:
     """Unit normal of a 3D polygon (K, 3) by Newell's method (exact for planar polygons, the mean
     plane of a warped one); (0, 0, 1) for a degenerate polygon of zero area."""
-    n = np.cross(points, np.roll(points, -1, axis=0)).sum(axis=0)
+    n = newell_vectors(points)
     norm = np.linalg.norm(n)
     return n / norm if norm > 0 else np.array([0.0, 0.0, 1.0])
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["norms", "tangent_frame", "unit"]
+__all__ = ["cross", "norms", "tangent_frame", "unit"]
 
 _TINY = np.finfo(float).tiny
 _X = np.array([1.0, 0.0, 0.0])
@@ -31,6 +31,31 @@ def unit(a) -> np.ndarray:
     """
     a = np.asarray(a, dtype=np.float64)
     return a / np.maximum(np.linalg.norm(a, axis=-1, keepdims=True), _TINY)
+
+
+def cross(a, b) -> np.ndarray:
+    """``np.cross(a, b)`` of vectors (..., 3), bit for bit (its products and differences, in its
+    order), without its axis moves and checks: twice as fast on the few hundred vectors of a
+    boundary.
+
+    Parameters
+    ----------
+    a, b : ndarray, shape (..., 3), float64
+        The leading shapes broadcast.
+
+    Returns
+    -------
+    ndarray, shape (..., 3), float64
+    """
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    a0, a1, a2, b0, b1, b2 = a[..., 0], a[..., 1], a[..., 2], b[..., 0], b[..., 1], b[..., 2]
+    np.multiply(a1, b2, out=out[..., 0])
+    out[..., 0] -= a2 * b1
+    np.multiply(a2, b0, out=out[..., 1])
+    out[..., 1] -= a0 * b2
+    np.multiply(a0, b1, out=out[..., 2])
+    out[..., 2] -= a1 * b0
+    return out
 
 
 def norms(a) -> np.ndarray:
