@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.vectors import norms
 from ..grid import Grid
 from .classify import BoundaryLoops, NodeSides, Tolerances
 from .cut import Edges
@@ -340,7 +341,7 @@ def _final_rods(merger: Merge, final, rests, chords, whole_faces, outlines, loop
     if len(along):
         ends = pos[rods[along]]
         gap = loops.nearest(ends.mean(axis=1))[0]
-        flags[along[gap <= ALONG_GAP * np.linalg.norm(ends[:, 1] - ends[:, 0], axis=1) + tol.on]] = True
+        flags[along[gap <= ALONG_GAP * norms(ends[:, 1] - ends[:, 0]) + tol.on]] = True
     return rods, rests, flags, int(np.count_nonzero(gone)), index
 
 
@@ -349,7 +350,7 @@ def _short_rods(rods, nodes, limit: float) -> int:
     M = len(nodes)
     key = np.minimum(rods[:, 0], rods[:, 1]) * M + np.maximum(rods[:, 0], rods[:, 1])
     _, once = np.unique(key, return_index=True)
-    length = np.linalg.norm(nodes.pos[rods[once, 1]] - nodes.pos[rods[once, 0]], axis=1)
+    length = norms(nodes.pos[rods[once, 1]] - nodes.pos[rods[once, 0]])
     return int(np.count_nonzero((length < limit) & (nodes.bnd[rods[once, 0]] | nodes.bnd[rods[once, 1]])))
 
 

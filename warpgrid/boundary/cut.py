@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry.polygons import newell_vectors
-from ..geometry.vectors import cross
+from ..geometry.vectors import cross, norms
 from .classify import BoundaryLoops, NodeSides, Tolerances, classify_points
 
 __all__ = [
@@ -236,7 +236,7 @@ def _plane_hits(a, b, normal, L, loops: BoundaryLoops, tol: Tolerances):
     u = np.clip(sp / (sp - sq), 0.0, 1.0)
     xh = loops.P[j] + u[:, None] * loops.D[j]
     t = np.einsum("ij,ij->i", xh - a[i], ab[i]) / np.einsum("ij,ij->i", ab[i], ab[i])
-    h = np.linalg.norm(xh - (a[i] + t[:, None] * ab[i]), axis=1)
+    h = norms(xh - (a[i] + t[:, None] * ab[i]))
     keep = (t >= -SPAN_SLACK) & (t <= 1.0 + SPAN_SLACK) & (h <= HIT_OFFSET * L[i])
     return i[keep], t[keep], j[keep], u[keep], xh[keep], sq[keep] < sp[keep]
 
@@ -246,7 +246,7 @@ def _candidate_hits(edges: Edges, sides: NodeSides, need, loops: BoundaryLoops, 
     of it, or ends of different classes), unsorted, with those just past an end."""
     ea, eb = edges.ends[:, 0], edges.ends[:, 1]
     A, Bq = sides.topo[ea], sides.topo[eb]
-    L = np.linalg.norm(Bq - A, axis=1)
+    L = norms(Bq - A)
     cand = np.flatnonzero((np.minimum(sides.distance[ea], sides.distance[eb]) <= L + CANDIDATE_PAD * tol.on) | need)
     cand = cand[L[cand] > 0]
     parts = []

@@ -13,6 +13,7 @@ import numpy as np
 
 # the tangent frame of to_plane, kept per normal (the same arithmetic, or the projections move by rounding)
 from ..geometry.polygons import _tangent_frame, crossings, signed_area, to_plane, triangulate
+from ..geometry.vectors import norms
 
 __all__ = [
     "AREA_ROUNDING",
@@ -263,17 +264,17 @@ def sliver_chord(ids, pos, *, loose: bool = False):
     """
     pts = pos[ids]
     k = len(ids)
-    perimeter = float(np.linalg.norm(pts - np.roll(pts, -1, axis=0), axis=1).sum())
+    perimeter = float(norms(pts - np.roll(pts, -1, axis=0)).sum())
     keep = _distinct_corners(pts, perimeter)
     if len(keep) < 3:
         return -1 if loose else None
     q = pts[keep]
-    close = np.linalg.norm(q[:, None] - q[None], axis=2) <= _PINCH * perimeter
+    close = norms(q[:, None] - q[None]) <= _PINCH * perimeter
     if close.sum() > len(keep):  # pinched: two corners about to merge split it
         return -1 if loose else None
     prev, nxt = np.roll(q, 1, axis=0) - q, np.roll(q, -1, axis=0) - q
     cos = np.einsum("ij,ij->i", prev, nxt) / np.maximum(
-        np.linalg.norm(prev, axis=1) * np.linalg.norm(nxt, axis=1), 1e-300)
+        norms(prev) * norms(nxt), 1e-300)
     sharp = np.flatnonzero(cos > 0.0)
     if len(sharp) != 2:
         return None
@@ -292,7 +293,7 @@ def sliver_chord(ids, pos, *, loose: bool = False):
 def is_thin(ids, pos, area: float) -> bool:
     """The polygon ``ids`` of signed ``area`` [m^2] is a sliver (:data:`SLIVER_QUOTIENT`)."""
     pts = pos[ids]
-    perimeter = float(np.linalg.norm(pts - np.roll(pts, -1, axis=0), axis=1).sum())
+    perimeter = float(norms(pts - np.roll(pts, -1, axis=0)).sum())
     return 4.0 * math.pi * abs(area) < SLIVER_QUOTIENT * perimeter * perimeter
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.vectors import norms
 from .classify import BoundaryLoops
 from .cut import FacePolygons, Nodes
 from .faces import (
@@ -186,7 +187,7 @@ class Merge:
         pos, bnd, polys, regular = self.nodes.pos, self.nodes.bnd, self.faces.polys, self.faces.regular
         r = self.union.roots()[self.rods[~self.removed]]
         r = r[r[:, 0] != r[:, 1]]
-        length = np.linalg.norm(pos[r[:, 1]] - pos[r[:, 0]], axis=1)
+        length = norms(pos[r[:, 1]] - pos[r[:, 0]])
         short = (length < self.threshold) & (bnd[r[:, 0]] | bnd[r[:, 1]])
         out = list(zip(length[short].tolist(), r[short, 0].tolist(), r[short, 1].tolist(), strict=True))
         by_size = {}
@@ -197,7 +198,7 @@ class Merge:
         for k, group in by_size.items():  # polygons of k corners at once
             ids = np.array(group, dtype=np.int64)
             pts = pos[ids]
-            d = np.linalg.norm(pts[:, :, None] - pts[:, None, :], axis=3)
+            d = norms(pts[:, :, None] - pts[:, None, :])
             i, j = np.triu_indices(k, 2)  # corners that are no neighbours along the outline
             keep = ~((i == 0) & (j == k - 1))
             i, j = i[keep], j[keep]

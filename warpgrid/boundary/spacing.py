@@ -590,7 +590,7 @@ def _at_corner(loops: BoundaryLoops, points, R: float) -> np.ndarray:
     corners = loops.P[loops.corner]
     if not len(corners):
         return np.zeros(len(points), dtype=bool)
-    d = np.linalg.norm(points[:, None] - corners[None], axis=2).min(axis=1)
+    d = norms(points[:, None] - corners[None]).min(axis=1)
     return d <= 1e-6 * R
 
 
