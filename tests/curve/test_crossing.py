@@ -128,3 +128,74 @@ def test_crossing_is_the_one_of_measuring_every_pair(seed):
         point, s1, s2 = crossing(c1, c2, tolerance=tolerance, near=near)
         np.testing.assert_array_equal(point, want[0])
         assert (s1, s2) == want[1:]
+
+
+def _close_pairs_plainly(p1, p2, tolerance):
+    """_close_pairs as it was: every segment pair of each visited block pair looked at, whatever
+    was found in it."""
+    import math
+
+    from warpgrid.curve.crossing import _BATCH, _BLOCK, _block_boxes, _margin, _slack
+    from warpgrid.geometry.distance import segment_pair_closest
+
+    sure = tolerance - _margin(p1, p2)
+    mid1, mid2 = 0.5 * (p1[:-1] + p1[1:]), 0.5 * (p2[:-1] + p2[1:])
+    n1, n2 = len(p1) - 1, len(p2) - 1
+    (lo1, hi1), (lo2, hi2) = _block_boxes(p1), _block_boxes(p2)
+    box = np.linalg.norm(np.maximum(np.maximum(lo2[None] - hi1[:, None], lo1[:, None] - hi2[None]), 0.0),
+                         axis=2).ravel()
+    order = np.argsort(box, kind="stable")
+    seg1 = np.minimum(p1[:-1], p1[1:]), np.maximum(p1[:-1], p1[1:])
+    seg2 = np.minimum(p2[:-1], p2[1:]), np.maximum(p2[:-1], p2[1:])
+    offsets = np.arange(_BLOCK)
+    found, closest, start = [], math.inf, 0
+    while start < order.size:
+        limit = _slack(tolerance if found else closest)
+        if box[order[start]] > limit:
+            break
+        batch = order[start : start + (_BATCH if math.isfinite(closest) else 1)]
+        start += len(batch)
+        batch = batch[box[batch] <= limit]
+        b1, b2 = np.divmod(batch, len(lo2))
+        i = np.broadcast_to((b1[:, None] * _BLOCK + offsets)[:, :, None], (len(b1), _BLOCK, _BLOCK))
+        j = np.broadcast_to((b2[:, None] * _BLOCK + offsets)[:, None, :], (len(b1), _BLOCK, _BLOCK))
+        valid = (i < n1) & (j < n2)
+        i, j = i[valid], j[valid]
+        low = np.linalg.norm(np.maximum(np.maximum(seg2[0][j] - seg1[1][i], seg1[0][i] - seg2[1][j]), 0.0), axis=1)
+        close = low <= limit
+        i, j, low = i[close], j[close], low[close]
+        if not len(i):
+            continue
+        high = np.linalg.norm(mid1[i] - mid2[j], axis=1)
+        ask = np.flatnonzero(high > sure)
+        low[ask] = high[ask] = segment_pair_closest(p1[i[ask]], p1[i[ask] + 1], p2[j[ask]], p2[j[ask] + 1])[2]
+        closest = min(closest, float(high.min()))
+        near = high <= tolerance
+        if near.any():
+            found.append((i[near], j[near], low[near], high[near]))
+    if not found:
+        return None, closest
+    return [np.concatenate(x) for x in zip(*found, strict=True)], closest
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_close_pairs_are_those_of_looking_at_every_pair_of_a_block_pair(seed):
+    """_close_pairs finds a block pair's segment pairs through the boxes of its parts, and while none
+    is within the tolerance looks at those within it first: bit for bit the pairs, bounds and
+    closest distance of looking at all of them, on long curves crossing once (the nearest block pair
+    then holds pairs within the tolerance and many far off), several times, and not at all."""
+    from warpgrid.curve.crossing import _close_pairs
+
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 1.0, 700 + 97 * seed)
+    p1 = np.c_[30 * t - 15, 2.0 * np.sin(6 * t + seed), rng.normal(0, 1e-3, len(t))]
+    p2 = np.c_[1.5 * np.sin(5 * t + seed), 25 * t - 12, rng.normal(0, 1e-3, len(t)) + (3.0 if seed == 3 else 0.0)]
+    for tolerance in (1e-3, 0.05, 0.4):
+        (i, j, low, high, closest), (want, want_closest) = _close_pairs(p1, p2, tolerance), \
+            _close_pairs_plainly(p1, p2, tolerance)
+        assert closest == want_closest
+        if want is None:
+            assert len(i) == 0 and closest > tolerance
+            continue
+        for got, expected in zip((i, j, low, high), want, strict=True):
+            np.testing.assert_array_equal(got, expected)

@@ -10,11 +10,13 @@ from ..checks import finite_array, positive
 from ..errors import GridError
 from ..geometry.distance import segment_pair_closest
 from ..geometry.merging import connected_components
+from ..geometry.vectors import norms
 from .curve import Curve
 
 __all__ = ["crossing"]
 
 _BLOCK = 64  # segments per bounding box
+_PART = 8  # segments per part of a block: a block pair's parts are tested before its segments
 _BATCH = 256  # block pairs evaluated at a time
 
 
@@ -89,12 +91,28 @@ def crossing(c1: Curve, c2: Curve, *, tolerance: float, near=None) -> tuple[np.n
 
 
 
-def _block_boxes(pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Bounding boxes (lo, hi), each (B, 3), of consecutive blocks of _BLOCK segments."""
-    starts = np.arange(0, len(pts) - 1, _BLOCK)
+def _block_boxes(pts: np.ndarray, size: int = _BLOCK) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding boxes (lo, hi), each (B, 3), of consecutive blocks of `size` segments."""
+    starts = np.arange(0, len(pts) - 1, size)
     lo = np.minimum.reduceat(np.minimum(pts[:-1], pts[1:]), starts, axis=0)
     hi = np.maximum.reduceat(np.maximum(pts[:-1], pts[1:]), starts, axis=0)
     return lo, hi
+
+
+def _part_boxes(pts: np.ndarray, blocks: int) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding boxes (lo, hi), each (blocks * _BLOCK / _PART, 3), of consecutive parts of _PART
+    segments, the parts past the last segment empty (lo +inf, hi -inf: no distance reaches them)."""
+    lo, hi = _block_boxes(pts, _PART)
+    count = blocks * (_BLOCK // _PART)
+    return (np.concatenate([lo, np.full((count - len(lo), 3), np.inf)]),
+            np.concatenate([hi, np.full((count - len(hi), 3), -np.inf)]))
+
+
+def _box_distance(lo1, hi1, lo2, hi2) -> np.ndarray:
+    """The distances [m] between boxes (lo1, hi1) and (lo2, hi2) (..., 3): a lower bound of the
+    distance of what they hold, never above that of boxes they hold (every step rounds up with its
+    inputs)."""
+    return norms(np.maximum(np.maximum(lo2 - hi1, lo1 - hi2), 0.0))
 
 
 def _margin(p1: np.ndarray, p2: np.ndarray) -> float:
@@ -110,21 +128,25 @@ def _close_pairs(p1: np.ndarray, p2: np.ndarray, tolerance: float):
     <= tolerance, and, while no pair is within tolerance, on until the box
     distance exceeds the closest distance found. Within a block pair only the
     segment pairs whose boxes come that close are looked at (a box distance is
-    a lower bound of the distance of what it holds); a pair whose midpoints lie
-    within ``tolerance`` less a rounding margin is within (its bounds: the box
-    distance and the midpoints' distance), the others are measured (both bounds
-    their distance).
+    a lower bound of the distance of what it holds), found through the boxes of
+    parts of 8 segments; a pair whose midpoints lie within ``tolerance`` less a
+    rounding margin is within (its bounds: the box distance and the midpoints'
+    distance), the others are measured (both bounds their distance). While none
+    is within, a block pair's segment pairs whose boxes come within the
+    tolerance go first: where one of them is within, the others are farther
+    than it and not looked at.
     """
     sure = tolerance - _margin(p1, p2)
     mid1, mid2 = 0.5 * (p1[:-1] + p1[1:]), 0.5 * (p2[:-1] + p2[1:])
     n1, n2 = len(p1) - 1, len(p2) - 1
     (lo1, hi1), (lo2, hi2) = _block_boxes(p1), _block_boxes(p2)
-    gap = np.maximum(np.maximum(lo2[None] - hi1[:, None], lo1[:, None] - hi2[None]), 0.0)
-    box = np.linalg.norm(gap, axis=2).ravel()
+    box = np.linalg.norm(np.maximum(np.maximum(lo2[None] - hi1[:, None], lo1[:, None] - hi2[None]), 0.0),
+                         axis=2).ravel()
     order = np.argsort(box, kind="stable")
+    part1, part2 = _part_boxes(p1, len(lo1)), _part_boxes(p2, len(lo2))
     seg1 = np.minimum(p1[:-1], p1[1:]), np.maximum(p1[:-1], p1[1:])
     seg2 = np.minimum(p2[:-1], p2[1:]), np.maximum(p2[:-1], p2[1:])
-    offsets = np.arange(_BLOCK)
+    parts = np.arange(_BLOCK // _PART)
     found, closest, start = [], math.inf, 0
     while start < order.size:
         limit = _slack(tolerance if found else closest)
@@ -134,27 +156,50 @@ def _close_pairs(p1: np.ndarray, p2: np.ndarray, tolerance: float):
         start += len(batch)
         batch = batch[box[batch] <= limit]
         b1, b2 = np.divmod(batch, len(lo2))
-        i = np.broadcast_to((b1[:, None] * _BLOCK + offsets)[:, :, None], (len(b1), _BLOCK, _BLOCK))
-        j = np.broadcast_to((b2[:, None] * _BLOCK + offsets)[:, None, :], (len(b1), _BLOCK, _BLOCK))
-        valid = (i < n1) & (j < n2)
-        i, j = i[valid], j[valid]
-        low = np.linalg.norm(np.maximum(np.maximum(seg2[0][j] - seg1[1][i], seg1[0][i] - seg2[1][j]), 0.0), axis=1)
-        close = low <= limit
-        i, j, low = i[close], j[close], low[close]
-        if not len(i):
-            continue
-        high = np.linalg.norm(mid1[i] - mid2[j], axis=1)
-        ask = np.flatnonzero(high > sure)
-        low[ask] = high[ask] = segment_pair_closest(p1[i[ask]], p1[i[ask] + 1], p2[j[ask]], p2[j[ask] + 1])[2]
-        closest = min(closest, float(high.min()))
-        near = high <= tolerance
-        if near.any():
-            found.append((i[near], j[near], low[near], high[near]))
+        # while none is within: the pairs whose boxes come within the tolerance first; where one of
+        # them is within, the others (farther than it) can be neither within nor the closest
+        for bound, beyond in ([(limit, -1.0)] if found else [(tolerance, -1.0), (limit, tolerance)]):
+            i, j = _near_parts(b1, b2, part1, part2, parts, bound)
+            keep = (i < n1) & (j < n2)
+            i, j = i[keep], j[keep]
+            low = _box_distance(*(np.take(end, k, axis=0) for end, k in ((seg1[0], i), (seg1[1], i),
+                                                                             (seg2[0], j), (seg2[1], j))))
+            keep = (low <= bound) & (low > beyond)
+            i, j, low = i[keep], j[keep], low[keep]
+            if not len(i):
+                continue
+            high, low = _bounds(i, j, low, p1, p2, mid1, mid2, sure)
+            closest = min(closest, float(high.min()))
+            near = high <= tolerance
+            if near.any():
+                found.append((i[near], j[near], low[near], high[near]))
+                break
     if not found:
         empty = np.zeros(0)
         return empty.astype(int), empty.astype(int), empty, empty, closest
     i, j, low, high = (np.concatenate(x) for x in zip(*found, strict=True))
     return i, j, low, high, closest
+
+
+def _bounds(i, j, low, p1, p2, mid1, mid2, sure: float) -> tuple[np.ndarray, np.ndarray]:
+    """(high, low) bounds of the distances of segment pairs (i, j) with box distances `low`: the
+    midpoints' distance and the box distance where the midpoints lie within `sure`, both the
+    measured distance elsewhere (`low` changed in place)."""
+    high = norms(np.take(mid1, i, axis=0) - np.take(mid2, j, axis=0))
+    ask = np.flatnonzero(high > sure)
+    low[ask] = high[ask] = segment_pair_closest(p1[i[ask]], p1[i[ask] + 1], p2[j[ask]], p2[j[ask] + 1])[2]
+    return high, low
+
+
+def _near_parts(b1, b2, part1, part2, parts, limit: float) -> tuple[np.ndarray, np.ndarray]:
+    """The segment pairs (i, j) of the block pairs (b1, b2) whose parts' boxes come within `limit`,
+    in the order of all the block pairs' segment pairs (block pair, i, j): every pair whose own
+    boxes do (a part's box holds its segments'), few others."""
+    k1, k2 = b1[:, None] * len(parts) + parts, b2[:, None] * len(parts) + parts  # (n, P) part indices
+    near = _box_distance(part1[0][k1][:, :, None], part1[1][k1][:, :, None],
+                         part2[0][k2][:, None], part2[1][k2][:, None]) <= limit  # (n, P, P)
+    pair, a, b = np.nonzero(np.repeat(np.repeat(near, _PART, axis=1), _PART, axis=2))
+    return b1[pair] * _BLOCK + a, b2[pair] * _BLOCK + b
 
 
 def _slack(bound: float) -> float:
