@@ -300,9 +300,9 @@ def is_thin(ids, pos, area: float) -> bool:
 def split_pinched(ids, s):
     """A cyclic vertex list in which ``s`` may now occur more than once (two of its corners were
     merged): the loops it pinches into, those of at least 3 vertices."""
-    occ = [i for i, w in enumerate(ids) if w == s]
-    if len(occ) <= 1:
+    if ids.count(s) <= 1:  # the usual case, told without walking the list in Python
         return [ids] if len(ids) >= 3 else []
+    occ = [i for i, w in enumerate(ids) if w == s]
     k = len(ids)
     loops = [dedupe([ids[m % k] for m in range(a, b)]) for a, b in zip(occ, occ[1:] + [occ[0] + k], strict=True)]
     return [lp for lp in loops if len(lp) >= 3]
