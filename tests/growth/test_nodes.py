@@ -4,7 +4,7 @@ lattices: the links and rest lengths of new nodes, the mirror stencils, the ids 
 import numpy as np
 import pytest
 
-from warpgrid.growth import NODE_FIXED, NODE_UNBORN, Growth, HexLattice, QuadLattice
+from warpgrid.growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth, HexLattice, QuadLattice
 from warpgrid.growth.lattice import unique_coords
 
 
@@ -123,3 +123,18 @@ def test_placed_is_minus_one_where_no_node_is_or_it_was_dropped():
     growth.set_state(ids[1:2], NODE_UNBORN)
     got = growth.placed(np.array([[[0, 0], [0, 1]], [[3, 3], [9, 9]], [[5, 5], [-9, 0]]]))
     np.testing.assert_array_equal(got, [[0, -1], [15, -1], [-1, -1]])
+
+
+def test_the_device_knows_which_nodes_are_placed_after_any_state_changes(device):
+    """set_state writes the device only where a node is dropped or placed; the kernels' one
+    question, placed or not, has the host's answer after any sequence of fixing, freeing and
+    dropping (repeated ids included)."""
+    rng = np.random.default_rng(3)
+    growth = Growth(HexLattice, device=device, capacity=16)
+    ids = growth.add(unique_coords(rng.integers(-5, 6, size=(80, 2))), 0, 1.0)
+    growth.place(ids[: len(ids) // 2], rng.normal(size=(len(ids) // 2, 3)), NODE_FREE)
+    for _ in range(30):
+        growth.set_state(rng.choice(ids, rng.integers(1, 12)), int(rng.choice([NODE_UNBORN, NODE_FIXED, NODE_FREE])))
+        placed = growth.node_state.numpy()[: growth.count] != NODE_UNBORN
+        np.testing.assert_array_equal(placed, growth.state[: growth.count] != NODE_UNBORN)
+    assert growth.alive_count == np.count_nonzero(growth.state != NODE_UNBORN)

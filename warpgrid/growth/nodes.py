@@ -37,13 +37,14 @@ class Growth:
     # device buffers, one row per node slot (capacity rows); what the kernels read and write
     node_x: wp.array  # (capacity,) vec3: positions [m], the surface's local frame
     node_anchor: wp.array  # (capacity,) vec3: centre of each node's motion limit (eq. 15) [m]
-    node_state: wp.array  # (capacity,) int32: NODE_UNBORN, NODE_FIXED or NODE_FREE
+    node_state: wp.array  # (capacity,) int32: NODE_UNBORN or placed (a placed node's FIXED or FREE may
+    # lag the host's `state`: no kernel asks which, see set_state)
     node_link: wp.array  # (capacity, links_per_node) int32: lattice neighbour per direction, -1 none
     node_rest: wp.array  # (capacity, links_per_node) float32: rest length R_ij of each link [m]
     # host bookkeeping, the same rows
     coords: np.ndarray  # (capacity, 2) int64: lattice coordinates
     rounds: np.ndarray  # (capacity,) int64: the ring or front that created the node, -1 unused
-    state: np.ndarray  # (capacity,) int32: as node_state
+    state: np.ndarray  # (capacity,) int32: NODE_UNBORN, NODE_FIXED or NODE_FREE
     link: np.ndarray  # (capacity, links_per_node) int32: as node_link
     rest: np.ndarray  # (capacity, links_per_node) float64: as node_rest, exact
 
@@ -174,14 +175,18 @@ class Growth:
         )
 
     def set_state(self, ids: np.ndarray, state: int):
-        """Fix, free or drop nodes `ids`."""
+        """Fix, free or drop nodes `ids`. The kernels ask only whether a node is placed, so only
+        the nodes dropped or placed by it are written on the device (fixing or freeing a ring
+        costs no launch)."""
         ids = np.asarray(ids, dtype=np.int32)
         if not len(ids):
             return
+        changed = ids[(self.state[ids] != NODE_UNBORN) != (state != NODE_UNBORN)]
         self._count_alive(ids, state)
-        wp.launch(buffers.set_state_kernel, dim=len(ids),
-                  inputs=[wp.array(ids, dtype=wp.int32, device=self.device), state],
-                  outputs=[self.node_state], device=self.device)
+        if len(changed):
+            wp.launch(buffers.set_state_kernel, dim=len(changed),
+                      inputs=[wp.array(changed, dtype=wp.int32, device=self.device), state],
+                      outputs=[self.node_state], device=self.device)
 
     def _count_alive(self, ids: np.ndarray, state: int):
         """Set the host state of `ids` and keep `alive_count` in step."""

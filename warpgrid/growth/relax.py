@@ -44,8 +44,10 @@ NEAR_SLOTS = 16
 """Unlinked neighbours listed per node. A regular grid has none within the overlap radius plus
 skin (its nearest unlinked nodes are sqrt(3) R or sqrt(2) R away); only a fold crowds more in."""
 
-MIN_BUCKET = 32
-"""Smallest launch size: rounds of up to this many movers share one graph."""
+MIN_BUCKET = 256
+"""Smallest launch size: rounds of up to this many movers share one graph. A thread past a round's
+count returns at once (about 0.1 ns on the CPU) while a capture costs about 1.3 ms there: the roof's
+rings at R = 2 m (up to 162 movers) share one graph, not three."""
 
 
 @dataclass(frozen=True)
