@@ -196,6 +196,7 @@ class _RoundBuffers:
         self.energy = wp.zeros(class_width, dtype=float, device=device)
         self.accepted = wp.zeros(class_width, dtype=wp.int32, device=device)
         self.graph = None
+        self.commands = None  # (key, launches) of the prologue, see Relaxer._commands
 
     @property
     def colours(self) -> list:
@@ -217,13 +218,14 @@ class _Context:
         self.points_buffer = wp.zeros(0, dtype=wp.vec3, device=device)
         self.size = 0
 
-    def upload(self, context: np.ndarray):
-        """The round's context ids into the buffers (grown to its launch size if they are smaller)."""
-        self.size = _bucket(len(context))
+    def upload(self, host: wp.array, offset: int, count: int):
+        """The round's `count` context ids, at `offset` in the host array `host`, into the buffers
+        (grown to its launch size if they are smaller)."""
+        self.size = _bucket(count)
         if self.size > self.buffer.shape[0]:
             self.buffer = wp.zeros(self.size, dtype=wp.int32, device=self.device)
             self.points_buffer = wp.zeros(self.size, dtype=wp.vec3, device=self.device)
-        wp.copy(self.buffer, wp.array(context, dtype=wp.int32, device="cpu"), count=len(context))
+        wp.copy(self.buffer, host, src_offset=offset, count=count)
 
     @property
     def ids(self):
@@ -391,31 +393,33 @@ class Relaxer:
         return RelaxResult(int(iterations), e_start, e_end, bool(converged), int(node_iterations))
 
     def _upload(self, movers: np.ndarray, context: np.ndarray, round_index: int) -> _RoundBuffers:
-        """The round's ids into the buffers of its launch-size key (one copy), and its counts.
-        Movers move by colour class; one at a time, each is a class of its own."""
+        """The round's ids into the buffers of its launch-size key, its counts and its context, all
+        from one host array. Movers move by colour class; one at a time, each is a class of its own."""
         if self.settings.one_at_a_time:
             classes = [movers[t:t + 1] for t in range(len(movers))]
         else:
             classes = self.growth.colour_classes(movers)
+        if self.counts.shape[0] < COUNT_SLOTS + len(classes):
+            self.counts = wp.zeros(COUNT_SLOTS + len(classes), dtype=wp.int32, device=self.device)
+            self._rounds.clear()  # their graphs and recorded launches hold the old counts
         width = _bucket(len(movers))
         key = (width, len(classes))
         bufs = self._rounds.get(key)
         if bufs is None:
             class_width = MIN_BUCKET if self.settings.one_at_a_time else width
             bufs = self._rounds[key] = _RoundBuffers(width, class_width, len(classes), self.device)
-        packed = np.zeros(bufs.ids.shape[0], dtype=np.int32)
+        ids, counts = bufs.ids.shape[0], COUNT_SLOTS + len(classes)
+        host = np.zeros(ids + counts + len(context), dtype=np.int32)  # [packed ids | counts | context]
         for part, offset in zip(classes + [movers], bufs.offsets, strict=True):
-            packed[offset:offset + len(part)] = part
-        counts = np.zeros(COUNT_SLOTS + len(classes), dtype=np.int32)
-        counts[COUNT_SLOTS:] = [len(c) for c in classes]
-        counts[int(SLOT_ALL)], counts[int(SLOT_CONTEXT)] = len(movers), len(context)
-        counts[int(SLOT_ROUND)] = round_index
-        wp.copy(bufs.ids, wp.array(packed, dtype=wp.int32, device="cpu"))
-        self._context.upload(context)
-        if self.counts.shape[0] < len(counts):
-            self.counts = wp.zeros(len(counts), dtype=wp.int32, device=self.device)
-            self._rounds = {k: b for k, b in self._rounds.items() if b.graph is None}  # graphs hold the old one
-        wp.copy(self.counts, wp.array(counts, dtype=wp.int32, device="cpu"), count=len(counts))
+            host[offset:offset + len(part)] = part
+        host[ids + COUNT_SLOTS:ids + counts] = [len(c) for c in classes]
+        host[ids + int(SLOT_ALL)], host[ids + int(SLOT_CONTEXT)] = len(movers), len(context)
+        host[ids + int(SLOT_ROUND)] = round_index
+        host[ids + counts:] = context
+        host = wp.array(host, dtype=wp.int32, device="cpu")
+        wp.copy(bufs.ids, host, count=ids)
+        wp.copy(self.counts, host, src_offset=ids, count=counts)
+        self._context.upload(host, ids + counts, len(context))
         floor = len(movers) * (1e-5 * self.overlap_radius) ** 2  # float32 round-off
         wp.copy(self.floor, wp.array([floor], dtype=wp.float64, device="cpu"))
         return bufs
@@ -423,18 +427,47 @@ class Relaxer:
     def _prologue(self, bufs: _RoundBuffers):
         """Mark the movers as just moved (the context as never), list their neighbours and take
         the starting energy."""
-        d, all_movers, context = self.device, bufs.width, self._context
-        wp.launch(buffers.fill_ids_kernel, dim=context.size, device=d,
-                  inputs=[context.ids, self.counts, int(SLOT_CONTEXT), int(NEVER_MOVED)], outputs=[self.node_moved_at])
-        wp.launch(buffers.fill_ids_kernel, dim=all_movers, device=d,
-                  inputs=[bufs.movers, self.counts, int(SLOT_ALL), 0], outputs=[self.node_moved_at])
+        run = self._commands(bufs)
+        run["never"].launch()
+        run["moved"].launch()
         self._neighbour_lists(bufs)
-        wp.launch(energy_kernel, dim=all_movers, device=d,
-                  inputs=[self.growth.node_x, self.nodes, bufs.movers, self.counts, int(SLOT_ALL), self.step],
-                  outputs=[self.node_energy])
-        self._energy_sum(bufs)
-        wp.launch(start_kernel, dim=1, device=d, inputs=[self.total, self.floor, self.R * self.R],
-                  outputs=[self.iteration, self.history, self.status, self.keep_going, self.active])
+        run["energy"].launch()
+        run["energy_sum"].launch()
+        run["start"].launch()
+
+    def _commands(self, bufs: _RoundBuffers) -> dict:
+        """The launches of the prologue and the neighbour lists of rounds of this launch size and
+        context launch size, recorded once (``record_cmd``): a recorded launch costs about a fifth
+        of a ``wp.launch`` (~5 against ~25 us on the CPU), and a round makes seven of them outside
+        its graph. Recorded again when the context's launch size or buffers change."""
+        context = self._context
+        key = (context.size, context.buffer.ptr)
+        if bufs.commands is not None and bufs.commands[0] == key:
+            return bufs.commands[1]
+        g, d, movers, n = self.growth, self.device, bufs.movers, bufs.width
+
+        def record(kernel, dim, inputs, outputs):
+            return wp.launch(kernel, dim=dim, device=d, inputs=inputs, outputs=outputs, record_cmd=True)
+
+        run = {
+            "never": record(buffers.fill_ids_kernel, context.size,
+                            [context.ids, self.counts, int(SLOT_CONTEXT), int(NEVER_MOVED)], [self.node_moved_at]),
+            "moved": record(buffers.fill_ids_kernel, n, [movers, self.counts, int(SLOT_ALL), 0], [self.node_moved_at]),
+            "gather": record(gather_context_kernel, context.size, [g.node_x, context.ids, self.counts,
+                                                                   int(SLOT_CONTEXT)], [context.points]),
+            "lists": record(neighbour_list_kernel, n,
+                            [self.hash_grid.id, g.node_x, g.node_link, g.node_state, context.ids, movers, self.counts,
+                             int(SLOT_CONTEXT), int(SLOT_ALL), self.list_radius],
+                            [self.node_near, self.node_near_count, self.node_x_built, self.overflow]),
+            "energy": record(energy_kernel, n, [g.node_x, self.nodes, movers, self.counts, int(SLOT_ALL), self.step],
+                             [self.node_energy]),
+            "energy_sum": record(energy_sum_kernel, n, [self.node_energy, movers, self.counts, int(SLOT_ALL),
+                                                        1.0 / (self.R * self.R)], [self.total]),
+            "start": record(start_kernel, 1, [self.total, self.floor, self.R * self.R],
+                            [self.iteration, self.history, self.status, self.keep_going, self.active]),
+        }
+        bufs.commands = (key, run)
+        return run
 
     def _iteration(self, bufs: _RoundBuffers):
         """One sweep: a Monte Carlo move and its commit per colour class, the energy sum and the
@@ -450,7 +483,7 @@ class Relaxer:
                       inputs=[ids, self.counts, COUNT_SLOTS + c, bufs.candidate, bufs.energy, bufs.accepted,
                               self.iteration, self.node_x_built, s.still * self.R, 0.5 * s.skin * self.R],
                       outputs=[g.node_x, self.node_energy, self.node_moved_at, self.rebuild])
-        self._energy_sum(bufs)
+        self._commands(bufs)["energy_sum"].launch()
         wp.launch(plateau_kernel, dim=1, device=d,
                   inputs=[self.total, self.active, self.rebuild, self.floor, self.R * self.R, s.check_every,
                           s.tolerance, s.max_iterations],
@@ -458,17 +491,8 @@ class Relaxer:
 
     def _neighbour_lists(self, bufs: _RoundBuffers):
         """Hash grid over the context, then each mover's unlinked neighbours within r_o + skin."""
-        g, d, context = self.growth, self.device, self._context
-        wp.launch(gather_context_kernel, dim=context.size, device=d,
-                  inputs=[g.node_x, context.ids, self.counts, int(SLOT_CONTEXT)], outputs=[context.points])
-        self.hash_grid.build(context.points, self.cell)
-        wp.launch(neighbour_list_kernel, dim=bufs.width, device=d,
-                  inputs=[self.hash_grid.id, g.node_x, g.node_link, g.node_state, context.ids, bufs.movers,
-                          self.counts, int(SLOT_CONTEXT), int(SLOT_ALL), self.list_radius],
-                  outputs=[self.node_near, self.node_near_count, self.node_x_built, self.overflow])
+        run = self._commands(bufs)
+        run["gather"].launch()
+        self.hash_grid.build(self._context.points, self.cell)
+        run["lists"].launch()
         self.rebuild.zero_()
-
-    def _energy_sum(self, bufs: _RoundBuffers):
-        wp.launch(energy_sum_kernel, dim=bufs.width, device=self.device,
-                  inputs=[self.node_energy, bufs.movers, self.counts, int(SLOT_ALL), 1.0 / (self.R * self.R)],
-                  outputs=[self.total])
