@@ -287,19 +287,24 @@ def near_hole(surface: Surface, points: np.ndarray, reach: float) -> Hole | None
 
 def _check_pieces(surface: Surface, where: str):
     """GridError for a surface of several pieces (a grid grows on one); debris is only warned of."""
-    faces = surface.faces.astype(np.int64)
-    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
-    component = connected_components(len(surface.vertices), edges)[faces[:, 0]]
-    roots, area = np.unique(component, return_inverse=True)
-    if len(roots) < 2:
+    areas = surface.derived("piece areas", lambda: _piece_areas(surface))  # 1.2 ms on the roof: once
+    if len(areas) < 2:
         return
-    areas = np.sort(np.bincount(area, weights=surface.face_areas))[::-1]
     if areas[1] >= DEBRIS * surface.area:
         shown = ", ".join(f"{a:.4g}" for a in areas[:4]) + (", ..." if len(areas) > 4 else "")
         raise GridError(f"{where}: the surface has {len(areas)} separate pieces ({shown} m^2); a grid grows on one "
                         "piece: split the mesh (trimesh's mesh.split()) and grid each piece on its own")
     warnings.warn(f"{where}: the surface has {len(areas) - 1} tiny loose pieces ({areas[1:].sum():.3g} m^2 in all) "
                   "that the grid ignores", GrowthWarning, stacklevel=4)
+
+
+def _piece_areas(surface: Surface) -> np.ndarray:
+    """The areas [m^2] of the surface's connected pieces, largest first."""
+    faces = surface.faces.astype(np.int64)
+    edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]]])
+    component = connected_components(len(surface.vertices), edges)[faces[:, 0]]
+    _, piece = np.unique(component, return_inverse=True)
+    return np.sort(np.bincount(piece, weights=surface.face_areas))[::-1]
 
 
 def _looks_like_mm(surface: Surface, R: float) -> bool:
