@@ -1,9 +1,12 @@
-"""When a front is in equilibrium: a deterministic energy sum and the plateau test, on the device.
+"""When a front is in equilibrium: a deterministic energy total and the plateau test, on the device.
 
-The movers' energies are summed as 64-bit fixed point (integer atomics add in any order to the
-same total, unlike float atomics on a GPU), so the same seed gives the same iterations and the
-same grid on a device. One thread then compares the total with the one `lag` iterations earlier
-and ends the loop (``keep_going[0] = 0``) at a plateau, when no mover is active, or at the cap.
+The movers' total energy is kept as a 64-bit fixed-point sum (:func:`fixed_energy`; integer atomics
+add in any order to the same total, unlike float atomics on a GPU), so the same seed gives the same
+iterations and the same grid on a device. A round's energy kernel adds every mover's, and each
+commit the change of the movers it settles, so after every iteration the total is the sum of the
+movers' energies without a pass over them. One thread then compares the total with the one `lag`
+iterations earlier and ends the loop (``keep_going[0] = 0``) at a plateau, when no mover is active,
+or at the cap.
 """
 
 import warp as wp
@@ -15,22 +18,10 @@ FIXED_ONE = wp.constant(1099511627776.0)  # 2^40: fixed-point units per R^2 of e
 FIXED_CAP = wp.constant(1.0e6)  # per-node energies are clamped here [R^2] so the int64 sum cannot overflow
 
 
-@wp.kernel
-def energy_sum_kernel(
-    node_energy: wp.array(dtype=float),
-    movers: wp.array(dtype=wp.int32),
-    counts: wp.array(dtype=wp.int32),
-    slot: int,
-    inv_r2: float,
-    # outputs
-    total: wp.array(dtype=wp.int64),
-):
-    """total[0] += sum of the movers' energies, in fixed point of R^2 / 2^40."""
-    t = wp.tid()
-    if t >= counts[slot]:
-        return
-    e = wp.min(node_energy[movers[t]] * inv_r2, FIXED_CAP)
-    wp.atomic_add(total, 0, wp.int64(e * FIXED_ONE))
+@wp.func
+def fixed_energy(e: float, inv_r2: float) -> wp.int64:
+    """A node's energy e [m^2] in the total's fixed point: units of R^2 / 2^40, clamped at FIXED_CAP."""
+    return wp.int64(wp.min(e * inv_r2, FIXED_CAP) * FIXED_ONE)
 
 
 @wp.kernel
@@ -45,10 +36,9 @@ def start_kernel(
     keep_going: wp.array(dtype=wp.int32),
     active: wp.array(dtype=wp.int32),
 ):
-    """Start a round: iteration 0, the starting energy [m^2] in history and status; a round
-    already below the energy floor [m^2] is done before it starts."""
+    """Start a round: iteration 0, the starting energy [m^2] (the movers' total) in history and
+    status; a round already below the energy floor [m^2] is done before it starts."""
     e = wp.float64(total[0]) / wp.float64(FIXED_ONE) * wp.float64(r2)
-    total[0] = wp.int64(0)
     iteration[0] = 0
     active[0] = 0
     history[0] = e
@@ -86,7 +76,6 @@ def plateau_kernel(
     no mover was active, or at `max_iterations` (``status[5] = 1``: finished); else pause when a
     node asked for new neighbour lists (``rebuild[0]``), for the host to build them."""
     e = wp.float64(total[0]) / wp.float64(FIXED_ONE) * wp.float64(r2)
-    total[0] = wp.int64(0)
     it = iteration[0] + 1
     iteration[0] = it
     history[it % HISTORY] = e

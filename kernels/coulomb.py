@@ -28,6 +28,7 @@ import warp as wp
 
 from .buffers import NODE_UNBORN, SLOT_ROUND, Interactions
 from .closest import limit_motion, pull_back
+from .convergence import fixed_energy
 
 wp.set_module_options({"enable_backward": False})
 
@@ -249,21 +250,25 @@ def commit_kernel(
     node_x_built: wp.array(dtype=wp.vec3),
     still: float,
     half_skin: float,
+    inv_r2: float,
     # outputs
     node_x: wp.array(dtype=wp.vec3),
     node_energy: wp.array(dtype=float),
     node_moved_at: wp.array(dtype=wp.int32),
     rebuild: wp.array(dtype=wp.int32),
+    total: wp.array(dtype=wp.int64),
 ):
-    """Write each accepted candidate back, and the energy of every active mover; a move longer than
-    `still` [m] marks the node as moved in this iteration, one farther than half the skin from
-    where the neighbour lists were built asks for new lists."""
+    """Write each accepted candidate back, and the energy of every active mover (its change into
+    the movers' fixed-point `total`, ``convergence.fixed_energy`` of 1 / R^2 = `inv_r2`); a move
+    longer than `still` [m] marks the node as moved in this iteration, one farther than half the
+    skin from where the neighbour lists were built asks for new lists."""
     t = wp.tid()
     if t >= counts[slot]:
         return
     if accepted[t] == 0:
         return
     i = movers[t]
+    wp.atomic_add(total, 0, fixed_energy(energy[t], inv_r2) - fixed_energy(node_energy[i], inv_r2))
     node_energy[i] = energy[t]
     if accepted[t] != 1:
         return
@@ -283,13 +288,17 @@ def energy_kernel(
     counts: wp.array(dtype=wp.int32),
     slot: int,
     step: MoveParameters,
+    inv_r2: float,
     # outputs
     node_energy: wp.array(dtype=float),
+    total: wp.array(dtype=wp.int64),
 ):
-    """E_s of each mover at its current position."""
+    """E_s of each mover at its current position, also added to the movers' fixed-point `total`
+    (``convergence.fixed_energy`` of 1 / R^2 = `inv_r2`)."""
     t = wp.tid()
     if t >= counts[slot]:
         return
     i = movers[t]
     e, _d = neighbour_terms(i, node_x[i], node_x, nodes, step, False)
     node_energy[i] = e
+    wp.atomic_add(total, 0, fixed_energy(e, inv_r2))

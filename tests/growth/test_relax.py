@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import warp as wp
+from warpgrid.kernels.convergence import FIXED_ONE
 
 from warpgrid.growth import NODE_FIXED, NODE_FREE, Growth, HexLattice, Relaxer, RelaxSettings
 
@@ -54,6 +55,16 @@ def test_a_jittered_patch_relaxes_back_to_equal_rods(device):
     assert result.energy_end < 1e-3 * result.energy_start
     assert rod_errors(growth).max() < 0.01
     assert 0 < result.node_iterations <= result.iterations * 48  # 48 free nodes, some at rest early
+
+
+def test_the_energy_total_kept_by_the_commits_is_the_sum_of_the_movers_energies(device):
+    """The plateau test reads a total the commits keep up to date; after a round of a few hundred
+    commits it is still the fixed-point sum of the movers' energies, as summing them afresh gives."""
+    growth, result, relaxer, _ = relax(device)
+    free = np.flatnonzero(growth.rounds[:growth.count] > 1)  # the movers: the jittered rings 2..4 (R = 1)
+    energies = np.minimum(relaxer.node_energy.numpy()[free], np.float32(1e6))
+    assert relaxer.total.numpy()[0] == int(np.sum((energies * np.float32(FIXED_ONE)).astype(np.int64)))
+    assert result.iterations > 10
 
 
 def test_the_graph_and_the_step_by_step_paths_give_the_same_grid(device):

@@ -1,10 +1,19 @@
-"""The device-side equilibrium test: a fixed-point energy sum and the plateau rule, against numpy."""
+"""The device-side equilibrium test: a fixed-point energy total and the plateau rule, against numpy."""
 
 import numpy as np
 import pytest
 import warp as wp
 from warpgrid.kernels.buffers import COUNT_SLOTS, SLOT_ALL
-from warpgrid.kernels.convergence import FIXED_ONE, HISTORY, energy_sum_kernel, plateau_kernel, start_kernel
+from warpgrid.kernels.convergence import FIXED_ONE, HISTORY, fixed_energy, plateau_kernel, start_kernel
+
+
+@wp.kernel
+def _sum_kernel(node_energy: wp.array(dtype=float), movers: wp.array(dtype=wp.int32),
+                counts: wp.array(dtype=wp.int32), inv_r2: float, total: wp.array(dtype=wp.int64)):
+    """The movers' energies into the fixed-point total, as the energy and commit kernels add them."""
+    t = wp.tid()
+    if t < counts[SLOT_ALL]:
+        wp.atomic_add(total, 0, fixed_energy(node_energy[movers[t]], inv_r2))
 
 
 def energy_sum(device, energies, movers, r2):
@@ -12,14 +21,14 @@ def energy_sum(device, energies, movers, r2):
     counts[int(SLOT_ALL)] = len(movers)
     total = wp.zeros(1, dtype=wp.int64, device=device)
     padded = np.concatenate([movers, np.zeros(5, np.int32)])
-    wp.launch(energy_sum_kernel, dim=len(padded), device=device,
+    wp.launch(_sum_kernel, dim=len(padded), device=device,
               inputs=[wp.array(energies, dtype=float, device=device), wp.array(padded, dtype=wp.int32, device=device),
-                      wp.array(counts, dtype=wp.int32, device=device), int(SLOT_ALL), 1.0 / r2],
+                      wp.array(counts, dtype=wp.int32, device=device), 1.0 / r2],
               outputs=[total])
     return total
 
 
-def test_energy_sum_is_the_numpy_sum_in_fixed_point(device):
+def test_the_fixed_point_total_is_the_numpy_sum(device):
     rng = np.random.default_rng(0)
     energies = (rng.random(500) ** 4 * 0.3).astype(np.float32)
     movers = rng.choice(500, 200, replace=False).astype(np.int32)
@@ -30,7 +39,7 @@ def test_energy_sum_is_the_numpy_sum_in_fixed_point(device):
     np.testing.assert_allclose(total / float(FIXED_ONE) * r2, energies[movers].astype(np.float64).sum(), rtol=1e-6)
 
 
-def test_energy_sum_does_not_depend_on_the_order(device):
+def test_the_fixed_point_total_does_not_depend_on_the_order(device):
     rng = np.random.default_rng(1)
     energies = rng.random(300).astype(np.float32)
     movers = np.arange(300, dtype=np.int32)

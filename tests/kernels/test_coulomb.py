@@ -13,6 +13,7 @@ from warpgrid.kernels.buffers import (
     Interactions,
 )
 from warpgrid.kernels.closest import project_kernel
+from warpgrid.kernels.convergence import FIXED_ONE
 from warpgrid.kernels.coulomb import (
     LOSS_SQUARED,
     LOSS_TOLERANCE,
@@ -249,13 +250,16 @@ def test_energy_kernel_matches_numpy(seed, case, device):
     objective, weighted = CASES[case]
     s = System(seed, device, r_o=1.2)
     weights = random_weights(seed, len(s.x)) if weighted else None
+    total = wp.zeros(1, dtype=wp.int64, device=device)
     wp.launch(energy_kernel, dim=len(s.movers) + 8, device=device,
               inputs=[s.node_x, s.nodes, s.movers_dev, s.counts, int(SLOT_ALL),
-                      s.step(objective=objective, weights=weights)],
-              outputs=[s.node_energy])
+                      s.step(objective=objective, weights=weights), 0.25],
+              outputs=[s.node_energy, total])
     expected = [energy_reference(i, s.x[i], s.x, s.link, s.rest, s.state, s.near[int(i)], s.r_o, objective, weights)
                 for i in s.movers]
-    np.testing.assert_allclose(s.node_energy.numpy()[s.movers], expected, rtol=1e-5, atol=1e-6)
+    got = s.node_energy.numpy()[s.movers]
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-6)
+    assert total.numpy()[0] == fixed_total(got, 0.25)  # the movers' energies, each once
     assert any(s.near[int(i)] for i in s.movers)  # the overlap terms were exercised
 
 
@@ -366,6 +370,12 @@ def test_a_node_at_rest_among_resting_neighbours_does_not_try(device):
     assert active == expected.sum()
 
 
+def fixed_total(energies, inv_r2):
+    """The fixed-point total of float32 energies, as ``convergence.fixed_energy`` rounds each."""
+    e = np.minimum(np.asarray(energies, np.float32) * np.float32(inv_r2), np.float32(1e6))
+    return int(np.sum((e * np.float32(FIXED_ONE)).astype(np.int64)))
+
+
 def test_commit_writes_accepted_moves_marks_movement_and_asks_for_new_lists(device):
     x = np.arange(30, dtype=np.float32).reshape(10, 3)
     node_x = wp.array(x, dtype=wp.vec3, device=device)
@@ -375,20 +385,23 @@ def test_commit_writes_accepted_moves_marks_movement_and_asks_for_new_lists(devi
     energy = np.array([0.1, 0.2, 0.3, 0.4], dtype=np.float32)
     counts = np.zeros(COUNT_SLOTS + 2, dtype=np.int32)
     counts[COUNT_SLOTS + 1] = 4  # colour class 1
-    node_energy = wp.zeros(10, dtype=float, device=device)
+    before = np.full(10, 0.05, dtype=np.float32)
+    node_energy = wp.array(before, dtype=float, device=device)
     moved_at = wp.full(10, -1, dtype=wp.int32, device=device)
     rebuild = wp.zeros(1, dtype=wp.int32, device=device)
+    total = wp.array([fixed_total(before[movers], 0.5)], dtype=wp.int64, device=device)
     wp.launch(commit_kernel, dim=4, device=device,
               inputs=[wp.array(movers, dtype=wp.int32, device=device), wp.array(counts, dtype=wp.int32, device=device),
                       COUNT_SLOTS + 1, wp.array(cand, dtype=wp.vec3, device=device),
                       wp.array(energy, dtype=float, device=device),
                       wp.array(accepted, dtype=wp.int32, device=device), wp.array([4], dtype=wp.int32, device=device),
-                      wp.array(x, dtype=wp.vec3, device=device), 1e-3, 0.25],
-              outputs=[node_x, node_energy, moved_at, rebuild])
+                      wp.array(x, dtype=wp.vec3, device=device), 1e-3, 0.25, 0.5],
+              outputs=[node_x, node_energy, moved_at, rebuild, total])
     expected = x.copy()
     expected[[7, 2]] = cand[:2]
     np.testing.assert_array_equal(node_x.numpy(), expected)
-    np.testing.assert_allclose(node_energy.numpy()[[7, 2, 5, 1]], [0.1, 0.2, 0.0, 0.4])
+    np.testing.assert_allclose(node_energy.numpy()[[7, 2, 5, 1]], [0.1, 0.2, 0.05, 0.4])  # 5 inactive: kept
+    assert total.numpy()[0] == fixed_total(node_energy.numpy()[movers], 0.5)  # the total follows the energies
     np.testing.assert_array_equal(moved_at.numpy()[[7, 2, 5, 1]], [4, -1, -1, -1])  # only the long move
     assert rebuild.numpy()[0] == 1  # 0.5 m > half the skin
 
@@ -399,8 +412,8 @@ def test_commit_writes_accepted_moves_marks_movement_and_asks_for_new_lists(devi
                       wp.array(energy, dtype=float, device=device),
                       wp.array(np.array([1, 0, 0, 0], np.int32), dtype=wp.int32, device=device),
                       wp.array([5], dtype=wp.int32, device=device), wp.array(x, dtype=wp.vec3, device=device),
-                      1e-3, 0.25],
-              outputs=[node_x, node_energy, moved_at, rebuild])
+                      1e-3, 0.25, 0.5],
+              outputs=[node_x, node_energy, moved_at, rebuild, total])
     assert rebuild.numpy()[0] == 0  # back where its lists were built
 
 

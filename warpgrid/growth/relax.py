@@ -2,14 +2,13 @@
 
 A round (a ring or front) is a prologue (neighbour lists, starting energy) and a captured graph:
 a device-side loop (``wp.capture_while``) of iterations, each a move and a commit per colour
-class, an energy sum and the plateau test. The loop pauses when a node has moved more than half
-the skin since the neighbour lists were built; the host rebuilds them (a hash-grid build is no
-graph operation on CUDA) and launches the loop again, a few times per round, mostly early. The
-host uploads the round's movers and context and reads back six numbers per launch. Graphs are
-cached by the movers' launch size (a power of two), so rounds of similar size share one. With a per-iteration
-callback (recording) the same kernels run eagerly, one iteration at a time, and give the same
-result.
-"""
+class (the commits keep the movers' energy total) and the plateau test. The loop pauses when a
+node has moved more than half the skin since the neighbour lists were built; the host rebuilds
+them (a hash-grid build is no graph operation on CUDA) and launches the loop again, a few times
+per round, mostly early. The host uploads the round's movers and context and reads back six
+numbers per launch. Graphs are cached by the movers' launch size (a power of two), so rounds of
+similar size share one. With a per-iteration callback (recording) the same kernels run eagerly,
+one iteration at a time, and give the same result."""
 
 from __future__ import annotations
 
@@ -24,7 +23,7 @@ import warp as wp
 from ..errors import GridError
 from ..kernels import buffers
 from ..kernels.buffers import COUNT_SLOTS, SLOT_ALL, SLOT_CONTEXT, SLOT_ROUND, Interactions
-from ..kernels.convergence import HISTORY, energy_sum_kernel, plateau_kernel, start_kernel
+from ..kernels.convergence import HISTORY, plateau_kernel, start_kernel
 from ..kernels.coulomb import (
     LOSS_SQUARED,
     LOSS_TOLERANCE,
@@ -431,14 +430,14 @@ class Relaxer:
         run["never"].launch()
         run["moved"].launch()
         self._neighbour_lists(bufs)
+        self.total.zero_()
         run["energy"].launch()
-        run["energy_sum"].launch()
         run["start"].launch()
 
     def _commands(self, bufs: _RoundBuffers) -> dict:
         """The launches of the prologue and the neighbour lists of rounds of this launch size and
         context launch size, recorded once (``record_cmd``): a recorded launch costs about a fifth
-        of a ``wp.launch`` (~5 against ~25 us on the CPU), and a round makes seven of them outside
+        of a ``wp.launch`` (~5 against ~25 us on the CPU), and a round makes six of them outside
         its graph. Recorded again when the context's launch size or buffers change."""
         context = self._context
         key = (context.size, context.buffer.ptr)
@@ -459,10 +458,8 @@ class Relaxer:
                             [self.hash_grid.id, g.node_x, g.node_link, g.node_state, context.ids, movers, self.counts,
                              int(SLOT_CONTEXT), int(SLOT_ALL), self.list_radius],
                             [self.node_near, self.node_near_count, self.node_x_built, self.overflow]),
-            "energy": record(energy_kernel, n, [g.node_x, self.nodes, movers, self.counts, int(SLOT_ALL), self.step],
-                             [self.node_energy]),
-            "energy_sum": record(energy_sum_kernel, n, [self.node_energy, movers, self.counts, int(SLOT_ALL),
-                                                        1.0 / (self.R * self.R)], [self.total]),
+            "energy": record(energy_kernel, n, [g.node_x, self.nodes, movers, self.counts, int(SLOT_ALL), self.step,
+                                                1.0 / (self.R * self.R)], [self.node_energy, self.total]),
             "start": record(start_kernel, 1, [self.total, self.floor, self.R * self.R],
                             [self.iteration, self.history, self.status, self.keep_going, self.active]),
         }
@@ -470,8 +467,8 @@ class Relaxer:
         return run
 
     def _iteration(self, bufs: _RoundBuffers):
-        """One sweep: a Monte Carlo move and its commit per colour class, the energy sum and the
-        plateau test, which also pauses the loop when the neighbour lists are due (they are built
+        """One sweep: a Monte Carlo move and its commit per colour class (which updates the energy
+        total) and the plateau test, which also pauses the loop when the neighbour lists are due (they are built
         between graph launches: a hash-grid build is no graph operation on CUDA)."""
         s, g, d = self.settings, self.growth, self.device
         for c, ids in enumerate(bufs.colours):
@@ -481,9 +478,9 @@ class Relaxer:
                       outputs=[bufs.candidate, bufs.energy, bufs.accepted, self.active])
             wp.launch(commit_kernel, dim=bufs.class_width, device=d,
                       inputs=[ids, self.counts, COUNT_SLOTS + c, bufs.candidate, bufs.energy, bufs.accepted,
-                              self.iteration, self.node_x_built, s.still * self.R, 0.5 * s.skin * self.R],
-                      outputs=[g.node_x, self.node_energy, self.node_moved_at, self.rebuild])
-        self._commands(bufs)["energy_sum"].launch()
+                              self.iteration, self.node_x_built, s.still * self.R, 0.5 * s.skin * self.R,
+                              1.0 / (self.R * self.R)],
+                      outputs=[g.node_x, self.node_energy, self.node_moved_at, self.rebuild, self.total])
         wp.launch(plateau_kernel, dim=1, device=d,
                   inputs=[self.total, self.active, self.rebuild, self.floor, self.R * self.R, s.check_every,
                           s.tolerance, s.max_iterations],
