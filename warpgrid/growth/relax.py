@@ -330,7 +330,7 @@ class Relaxer:
         weights[ids] = weight
         self._weights = weights
         self.step.weight = wp.array(weights, dtype=float, device=self.device)
-        self._rounds.clear()  # captured graphs hold the old parameters
+        self._rounds.clear()  # captured graphs and recorded launches hold the old parameters
 
     def overlapping(self, ids: np.ndarray, radius: float) -> np.ndarray:
         """(M,) bool: which nodes of `ids` (movers of this relaxer's last round) have a placed,
@@ -467,9 +467,9 @@ class Relaxer:
         return run
 
     def _iteration(self, bufs: _RoundBuffers):
-        """One sweep: a Monte Carlo move and its commit per colour class (which updates the energy
-        total) and the plateau test, which also pauses the loop when the neighbour lists are due (they are built
-        between graph launches: a hash-grid build is no graph operation on CUDA)."""
+        """One sweep: a Monte Carlo move and its commit per colour class (the commits keep the
+        energy total) and the plateau test, which also pauses the loop when the neighbour lists are
+        due (they are built between graph launches: a hash-grid build is no graph operation on CUDA)."""
         s, g, d = self.settings, self.growth, self.device
         for c, ids in enumerate(bufs.colours):
             wp.launch(coulomb_move_kernel, dim=bufs.class_width, device=d,
