@@ -48,7 +48,7 @@ def scatter_links_kernel(
 def scatter_nodes_kernel(
     ids: wp.array(dtype=wp.int32),
     x: wp.array(dtype=wp.vec3),
-    state: wp.array(dtype=wp.int32),
+    state: wp.int32,
     # outputs
     node_x: wp.array(dtype=wp.vec3),
     node_anchor: wp.array(dtype=wp.vec3),
@@ -59,7 +59,7 @@ def scatter_nodes_kernel(
     i = ids[t]
     node_x[i] = x[t]
     node_anchor[i] = x[t]
-    node_state[i] = state[t]
+    node_state[i] = state
 
 
 @wp.kernel

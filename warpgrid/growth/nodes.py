@@ -168,8 +168,7 @@ class Growth:
             buffers.scatter_nodes_kernel,
             dim=len(ids),
             inputs=[wp.array(ids, dtype=wp.int32, device=self.device),
-                    wp.array(np.asarray(x, dtype=np.float32), dtype=wp.vec3, device=self.device),
-                    wp.array(np.full(len(ids), state, dtype=np.int32), dtype=wp.int32, device=self.device)],
+                    wp.array(np.asarray(x, dtype=np.float32), dtype=wp.vec3, device=self.device), state],
             outputs=[self.node_x, self.node_anchor, self.node_state],
             device=self.device,
         )
