@@ -111,6 +111,33 @@ def test_rounds_of_any_split_within_one_launch_size_share_a_graph_and_match_the_
     np.testing.assert_array_equal(grids[0], grids[1])
 
 
+def test_a_relaxer_follows_its_context_past_a_launch_size_as_a_new_one_does(device):
+    """Rounds of one launch size whose context outgrows the context buffers (past 256 nodes): the
+    recorded prologue launches follow the new buffers, so the round lists the same neighbours
+    (lists long enough to hold the second ring of each node) and ends where it ends on a fresh
+    relaxer."""
+    settings = RelaxSettings(overlap=0.9, skin=1.0)
+    results = []
+    for fresh in (False, True):
+        growth, fixed, free = jittered_patch(device, rings=10)
+        make = lambda growth=growth: Relaxer(growth, plane_mesh(device), 1.0,  # noqa: E731
+                                             np.array([[-20, -20, -1], [20, 20, 1.0]]), settings, seed=0)
+        relaxer = make()
+        rounds = growth.rounds[:growth.count]
+        ring9, near = np.flatnonzero(rounds == 9), np.flatnonzero(rounds >= 8)
+        relaxer.relax(ring9, near, round_index=0)
+        everyone = np.concatenate([fixed, free])
+        assert len(everyone) > 256 >= len(near)
+        relaxer = make() if fresh else relaxer
+        relaxer.relax(ring9, everyone, round_index=1)
+        count = relaxer.node_near_count.numpy()[ring9]
+        lists = [sorted(row[:c]) for row, c in zip(relaxer.node_near.numpy()[ring9], count, strict=True)]
+        results.append((growth.positions(), lists))
+    assert sum(len(row) for row in results[1][1]) > len(ring9)  # the lists hold nodes
+    np.testing.assert_array_equal(results[0][0], results[1][0])
+    assert results[0][1] == results[1][1]
+
+
 @pytest.mark.parametrize("bad", [{"eta": 0.6}, {"check_every": 0}, {"check_every": 64}, {"patience": 0},
                                  {"skin": 0.0}, {"still": -1.0}, {"rod_tolerance": 0.0}, {"scale": 0.0},
                                  {"band": -0.1}, {"spread": -1.0}, {"cut_weight": 1.5}, {"cut_weight": -0.1}])
