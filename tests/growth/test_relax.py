@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import warp as wp
+from warpgrid.kernels.convergence import FIXED_ONE
 
 from warpgrid.growth import NODE_FIXED, NODE_FREE, Growth, HexLattice, Relaxer, RelaxSettings
 
@@ -56,6 +57,16 @@ def test_a_jittered_patch_relaxes_back_to_equal_rods(device):
     assert 0 < result.node_iterations <= result.iterations * 48  # 48 free nodes, some at rest early
 
 
+def test_the_energy_total_kept_by_the_commits_is_the_sum_of_the_movers_energies(device):
+    """The plateau test reads a total the commits keep up to date; after a round of a few hundred
+    commits it is still the fixed-point sum of the movers' energies, as summing them afresh gives."""
+    growth, result, relaxer, _ = relax(device)
+    free = np.flatnonzero(growth.rounds[:growth.count] > 1)  # the movers: the jittered rings 2..4 (R = 1)
+    energies = np.minimum(relaxer.node_energy.numpy()[free], np.float32(1e6))
+    assert relaxer.total.numpy()[0] == int(np.sum((energies * np.float32(FIXED_ONE)).astype(np.int64)))
+    assert result.iterations > 10
+
+
 def test_the_graph_and_the_step_by_step_paths_give_the_same_grid(device):
     a, ra, _, _ = relax(device)
     b, rb, _, seen = relax(device, record=True)
@@ -98,6 +109,33 @@ def test_rounds_of_any_split_within_one_launch_size_share_a_graph_and_match_the_
         if not eager:
             assert len(relaxer._rounds) == 1 and relaxer.graph_launches >= 3
     np.testing.assert_array_equal(grids[0], grids[1])
+
+
+def test_a_relaxer_follows_its_context_past_a_launch_size_as_a_new_one_does(device):
+    """Rounds of one launch size whose context outgrows the context buffers (past 256 nodes): the
+    recorded prologue launches follow the new buffers, so the round lists the same neighbours
+    (lists long enough to hold the second ring of each node) and ends where it ends on a fresh
+    relaxer."""
+    settings = RelaxSettings(overlap=0.9, skin=1.0)
+    results = []
+    for fresh in (False, True):
+        growth, fixed, free = jittered_patch(device, rings=10)
+        make = lambda growth=growth: Relaxer(growth, plane_mesh(device), 1.0,  # noqa: E731
+                                             np.array([[-20, -20, -1], [20, 20, 1.0]]), settings, seed=0)
+        relaxer = make()
+        rounds = growth.rounds[:growth.count]
+        ring9, near = np.flatnonzero(rounds == 9), np.flatnonzero(rounds >= 8)
+        relaxer.relax(ring9, near, round_index=0)
+        everyone = np.concatenate([fixed, free])
+        assert len(everyone) > 256 >= len(near)
+        relaxer = make() if fresh else relaxer
+        relaxer.relax(ring9, everyone, round_index=1)
+        count = relaxer.node_near_count.numpy()[ring9]
+        lists = [sorted(row[:c]) for row, c in zip(relaxer.node_near.numpy()[ring9], count, strict=True)]
+        results.append((growth.positions(), lists))
+    assert sum(len(row) for row in results[1][1]) > len(ring9)  # the lists hold nodes
+    np.testing.assert_array_equal(results[0][0], results[1][0])
+    assert results[0][1] == results[1][1]
 
 
 @pytest.mark.parametrize("bad", [{"eta": 0.6}, {"check_every": 0}, {"check_every": 64}, {"patience": 0},
