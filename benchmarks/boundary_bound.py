@@ -28,8 +28,8 @@ the loop), and which cut rods exist (dropping off-tolerance cut rods where the b
 another, then placing the boundary again without them; counted, not built).
 
 This script reads spacing's private pieces (``_Pricing``, ``_runs``, ``_candidates``,
-``_place_run``, ``_at_corner``) and schedule's ``_kept_nominals``: it measures that programme, not a
-copy of it.
+``_place_run``, ``_RunRods``, ``_face_groups``, ``_at_corner``, ``BoundarySpacing``) and schedule's
+``_kept_nominals``: it measures that programme, not a copy of it.
 """
 
 from __future__ import annotations
@@ -154,15 +154,19 @@ class Frame:
 @contextlib.contextmanager
 def priced(count_only=True):
     """Spacing's rod cost as the count of rods off the tolerance (its wider tolerances weigh
-    nothing); with ``count_only=False`` the target weighs nothing either (rod types alone)."""
-    old_weight, old_cost = sp.WIDER_WEIGHT, sp.rod_cost
-    sp.WIDER_WEIGHT = 0.0
-    if not count_only:
-        sp.rod_cost = lambda length, rest, tolerance, R, types=None: np.zeros(np.shape(length))
+    nothing; its error term kept); with ``count_only=False`` the target weighs nothing either (rod
+    types alone)."""
+    old_cost = sp.rod_cost
+
+    def counted(length, rest, tolerance, R, types=None):
+        error = np.abs(np.subtract(length, rest, dtype=np.float64))
+        return (error > tolerance) + sp.ERROR_WEIGHT * np.minimum(error / R, 1.0)
+
+    sp.rod_cost = counted if count_only else (lambda length, rest, tolerance, R, types=None: np.zeros(np.shape(length)))
     try:
         yield
     finally:
-        sp.WIDER_WEIGHT, sp.rod_cost = old_weight, old_cost
+        sp.rod_cost = old_cost
 
 
 # ---- the held-inside bound ---------------------------------------------------------------------
@@ -176,8 +180,9 @@ def optimum(frame: Frame, nodes=None, rods_mask=None, types=None, count_only=Tru
     placed = x.copy()
     with priced(count_only):
         for run in frame.runs(frame.x):
-            placed[run.nodes] = run.loop.point(sp._place_run(run, frame.arcs(run, pricing, step=step), pricing, TOL))
-    return sp.undo_folds(placed, x, frame.grid, frame.surface)[0]
+            placed[run.nodes] = run.loop.point(sp._place_run(run, sp._RunRods.of(run, pricing.rods),
+                                                       frame.arcs(run, pricing, step=step), pricing, TOL))
+    return sp.undo_folds(placed, x, sp._face_groups(frame.grid), frame.surface)[0]
 
 
 def upper_bound(frame: Frame, reach=REACH, step=STEP) -> int:
@@ -202,7 +207,8 @@ def upper_bound(frame: Frame, reach=REACH, step=STEP) -> int:
             pricing = frame.pricing(x, chain | held, slack=step)
             opened = dataclasses.replace(run, closed=False, lo=-np.inf, hi=np.inf) if run.closed else run
             placed = x.copy()
-            placed[run.nodes] = run.loop.point(sp._place_run(opened, frame.arcs(opened, pricing, reach, step),
+            placed[run.nodes] = run.loop.point(sp._place_run(opened, sp._RunRods.of(opened, pricing.rods),
+                                                             frame.arcs(opened, pricing, reach, step),
                                                              pricing, TOL + step))
             bound += frame.within(placed, chain | held, TOL + step)
     untouched = frame.touching & ~moved[frame.rods].any(axis=1)  # rods of corners and inside nodes only
@@ -219,13 +225,13 @@ def types(grid, nodes) -> int:
 @contextlib.contextmanager
 def widened(reach=REACH):
     """fit_rod_types' placements through the widened programme: `reach`, candidates finer."""
-    old = sp.spaced_nodes, sp.COARSE, sp.SAMPLES_PER_TOLERANCE
-    sp.spaced_nodes = functools.partial(old[0], reach=reach)
+    old = sp.BoundarySpacing, sp.COARSE, sp.SAMPLES_PER_TOLERANCE
+    sp.BoundarySpacing = functools.partial(old[0], reach=reach)
     sp.COARSE, sp.SAMPLES_PER_TOLERANCE = 50, 4
     try:
         yield
     finally:
-        sp.spaced_nodes, sp.COARSE, sp.SAMPLES_PER_TOLERANCE = old
+        sp.BoundarySpacing, sp.COARSE, sp.SAMPLES_PER_TOLERANCE = old
 
 
 def fitted_types(spaced, surface) -> tuple[int, str]:
@@ -295,7 +301,7 @@ def free_inside(frame: Frame, nodes, depth: int, radius: float, rounds=4) -> np.
                 cost = (error > TOL).sum(axis=1) + 1e-3 * np.minimum(error / frame.R, 1.0).sum(axis=1)
                 if cost.min() < cost[0] - 1e-12:
                     x[v] = cand[int(np.argmin(cost))]
-    return sp.undo_folds(x, nodes, frame.grid, frame.surface)[0]
+    return sp.undo_folds(x, nodes, sp._face_groups(frame.grid), frame.surface)[0]
 
 
 def droppable(frame: Frame, nodes) -> np.ndarray:
