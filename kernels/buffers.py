@@ -4,6 +4,8 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})
 
+# On the device a node's state says only placed (not NODE_UNBORN) or not: Growth.set_state writes it
+# only where a node is dropped or placed, so a kernel must not tell NODE_FIXED from NODE_FREE.
 NODE_UNBORN = wp.constant(0)  # never placed, or dropped off the surface
 NODE_FIXED = wp.constant(1)
 NODE_FREE = wp.constant(2)

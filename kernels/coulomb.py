@@ -192,8 +192,10 @@ def pull_back_near(mesh: wp.uint64, p: wp.vec3, reach: float, attraction: float,
     and a BVH query opens only the boxes within its bound (PBPM on the roof 4 % faster, 8 % under
     the tolerance objective).
 
-    Why the same: the query walks the BVH nearer child first, an order its bound does not change, so
-    a shorter bound only cuts off subtrees beyond `reach`. Their faces lie beyond `reach` less a
+    Why the same (read in Warp 1.20.1's ``mesh_query_point_no_sign``;
+    tests/kernels/test_pull_back_near.py guards it on every device and Warp upgrade): the query
+    walks the BVH nearer child first, an order its bound does not change, so a shorter bound only
+    cuts off subtrees beyond `reach`. Their faces lie beyond `reach` less a
     rounding of the computed distances (about 1e-6 m on the roof), and change the walk only through
     boxes within roundings of the cut-off. A closest point nearer than `reach` less ``8 ROUNDING
     (|p| + reach)``, hundreds of roundings, is thus the one the query to `max_dist` finds, a tie

@@ -45,7 +45,9 @@ WIDER = (3.0, 5.0, 8.0)
 so a rod that cannot come within the tolerance should come within as small a multiple as it can."""
 
 WIDER_WEIGHT = 0.25
-"""What being outside each wider tolerance costs, against 1 for being outside the tolerance."""
+"""What being outside each wider tolerance costs, against 1 for being outside the tolerance: one
+over a whole number (``rod_cost`` counts the 1 as that many of them)."""
+assert (1.0 / WIDER_WEIGHT).is_integer() and 1.0 / WIDER_WEIGHT <= 255, "rod_cost counts 1 in WIDER_WEIGHTs"
 
 ERROR_WEIGHT = 1e-3
 """The cost of a rod is 1 when it is off the tolerance, plus this times its error / R (capped at

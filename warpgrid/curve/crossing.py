@@ -140,8 +140,7 @@ def _close_pairs(p1: np.ndarray, p2: np.ndarray, tolerance: float):
     mid1, mid2 = 0.5 * (p1[:-1] + p1[1:]), 0.5 * (p2[:-1] + p2[1:])
     n1, n2 = len(p1) - 1, len(p2) - 1
     (lo1, hi1), (lo2, hi2) = _block_boxes(p1), _block_boxes(p2)
-    box = np.linalg.norm(np.maximum(np.maximum(lo2[None] - hi1[:, None], lo1[:, None] - hi2[None]), 0.0),
-                         axis=2).ravel()
+    box = _box_distance(lo1[:, None], hi1[:, None], lo2[None], hi2[None]).ravel()
     order = np.argsort(box, kind="stable")
     part1, part2 = _part_boxes(p1, len(lo1)), _part_boxes(p2, len(lo2))
     seg1 = np.minimum(p1[:-1], p1[1:]), np.maximum(p1[:-1], p1[1:])
@@ -158,7 +157,7 @@ def _close_pairs(p1: np.ndarray, p2: np.ndarray, tolerance: float):
         b1, b2 = np.divmod(batch, len(lo2))
         # while none is within: the pairs whose boxes come within the tolerance first; where one of
         # them is within, the others (farther than it) can be neither within nor the closest
-        for bound, beyond in ([(limit, -1.0)] if found else [(tolerance, -1.0), (limit, tolerance)]):
+        for bound, beyond in ([(limit, -1.0)] if found else [(_slack(tolerance), -1.0), (limit, _slack(tolerance))]):
             i, j = _near_parts(b1, b2, part1, part2, parts, bound)
             keep = (i < n1) & (j < n2)
             i, j = i[keep], j[keep]

@@ -405,7 +405,7 @@ class Relaxer:
         key = (width, len(classes))
         bufs = self._rounds.get(key)
         if bufs is None:
-            class_width = MIN_BUCKET if self.settings.one_at_a_time else width
+            class_width = 1 if self.settings.one_at_a_time else width  # the serial reference: one thread a launch
             bufs = self._rounds[key] = _RoundBuffers(width, class_width, len(classes), self.device)
         ids, counts = bufs.ids.shape[0], COUNT_SLOTS + len(classes)
         host = np.zeros(ids + counts + len(context), dtype=np.int32)  # [packed ids | counts | context]
