@@ -28,7 +28,7 @@ the loop), and which cut rods exist (dropping off-tolerance cut rods where the b
 another, then placing the boundary again without them; counted, not built).
 
 This script reads spacing's private pieces (``_Pricing``, ``_runs``, ``_candidates``,
-``_place_run``, ``_RunRods``, ``_face_groups``, ``_at_corner``, ``BoundarySpacing``) and schedule's
+``_place_run``, ``_RunRods``, ``_at_corner``, ``BoundarySpacing``) and schedule's
 ``_kept_nominals``: it measures that programme, not a copy of it.
 """
 
@@ -47,7 +47,6 @@ from warpgrid.scenes import builders
 
 import warpgrid as wg
 from warpgrid.boundary import spacing as sp
-from warpgrid.boundary.classify import CORNER_ANGLE, CORNER_WINDOW, boundary_loops
 from warpgrid.grid import rod_lengths
 from warpgrid.growth.fronts import surface_normals
 from warpgrid.methods import run as method_run
@@ -115,19 +114,17 @@ class Frame:
     x: np.ndarray  # the trim's positions (the reach is measured from them)
 
     def __post_init__(self):
-        self.surface = getattr(self.surface, "core", self.surface)
-        self.R = float(self.grid.R)
+        spacing = sp.BoundarySpacing(self.grid, self.surface)  # the boundary as the fit sees it
+        self.surface, self.R, self.loops, self.ids = spacing.surface, spacing.R, spacing.loops, spacing.ids
+        self.gap, self.faces = spacing.gap, spacing.faces
         self.rods = np.asarray(self.grid.rods, dtype=np.int64).reshape(-1, 2)
         self.rests = np.asarray(self.grid.rod_rest, dtype=np.float64)
         self.along = np.asarray(self.grid.boundary_rods, dtype=bool)
         self.on = np.zeros(len(self.x), dtype=bool)
-        self.on[self.rods[self.along].ravel()] = True
+        self.on[self.ids] = True
         self.touching = self.on[self.rods].any(axis=1)
-        self.loops = boundary_loops(self.surface, CORNER_ANGLE, CORNER_WINDOW * self.R)
-        self.ids = np.flatnonzero(self.on)
         self.fixed = np.zeros(len(self.x), dtype=bool)
         self.fixed[self.ids] = sp._at_corner(self.loops, self.x[self.ids], self.R)
-        self.gap = float(self.grid.meta.get("trim", {}).get("merge", sp.MIN_GAP)) * self.R
 
     def within(self, nodes, mask=None, tol=TOL) -> int:
         ok = np.abs(rod_lengths(nodes, self.rods) - self.rests) <= tol + 1e-12
@@ -182,7 +179,7 @@ def optimum(frame: Frame, nodes=None, rods_mask=None, types=None, count_only=Tru
         for run in frame.runs(frame.x):
             placed[run.nodes] = run.loop.point(sp._place_run(run, sp._RunRods.of(run, pricing.rods),
                                                        frame.arcs(run, pricing, step=step), pricing, TOL))
-    return sp.undo_folds(placed, x, sp._face_groups(frame.grid), frame.surface)[0]
+    return sp.undo_folds(placed, x, frame.faces, frame.surface)[0]
 
 
 def upper_bound(frame: Frame, reach=REACH, step=STEP) -> int:
@@ -301,7 +298,7 @@ def free_inside(frame: Frame, nodes, depth: int, radius: float, rounds=4) -> np.
                 cost = (error > TOL).sum(axis=1) + 1e-3 * np.minimum(error / frame.R, 1.0).sum(axis=1)
                 if cost.min() < cost[0] - 1e-12:
                     x[v] = cand[int(np.argmin(cost))]
-    return sp.undo_folds(x, nodes, sp._face_groups(frame.grid), frame.surface)[0]
+    return sp.undo_folds(x, nodes, frame.faces, frame.surface)[0]
 
 
 def droppable(frame: Frame, nodes) -> np.ndarray:
