@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 import warp as wp
-from warpgrid.kernels.convergence import FIXED_ONE
+from energies import fixed_total
 
 from warpgrid.growth import NODE_FIXED, NODE_FREE, Growth, HexLattice, Relaxer, RelaxSettings
 
@@ -62,8 +62,7 @@ def test_the_energy_total_kept_by_the_commits_is_the_sum_of_the_movers_energies(
     commits it is still the fixed-point sum of the movers' energies, as summing them afresh gives."""
     growth, result, relaxer, _ = relax(device)
     free = np.flatnonzero(growth.rounds[:growth.count] > 1)  # the movers: the jittered rings 2..4 (R = 1)
-    energies = np.minimum(relaxer.node_energy.numpy()[free], np.float32(1e6))
-    assert relaxer.total.numpy()[0] == int(np.sum((energies * np.float32(FIXED_ONE)).astype(np.int64)))
+    assert relaxer.total.numpy()[0] == fixed_total(relaxer.node_energy.numpy()[free], 1.0)  # R = 1
     assert result.iterations > 10
 
 

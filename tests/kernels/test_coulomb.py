@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import warp as wp
+from energies import fixed_total
 from warpgrid.kernels.buffers import (
     COUNT_SLOTS,
     NODE_FREE,
@@ -13,7 +14,6 @@ from warpgrid.kernels.buffers import (
     Interactions,
 )
 from warpgrid.kernels.closest import project_kernel
-from warpgrid.kernels.convergence import FIXED_ONE
 from warpgrid.kernels.coulomb import (
     LOSS_SQUARED,
     LOSS_TOLERANCE,
@@ -368,12 +368,6 @@ def test_a_node_at_rest_among_resting_neighbours_does_not_try(device):
     expected = np.array([int(i) in neighbours for i in s.movers])
     np.testing.assert_array_equal(accepted[:len(s.movers)] > 0, expected)
     assert active == expected.sum()
-
-
-def fixed_total(energies, inv_r2):
-    """The fixed-point total of float32 energies, as ``convergence.fixed_energy`` rounds each."""
-    e = np.minimum(np.asarray(energies, np.float32) * np.float32(inv_r2), np.float32(1e6))
-    return int(np.sum((e * np.float32(FIXED_ONE)).astype(np.int64)))
 
 
 def test_commit_writes_accepted_moves_marks_movement_and_asks_for_new_lists(device):

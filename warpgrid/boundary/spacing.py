@@ -23,7 +23,7 @@ from ..geometry.vectors import norms
 from ..grid import rod_lengths
 from .classify import CORNER_ANGLE, CORNER_WINDOW, BoundaryLoops, boundary_loops
 
-__all__ = ["BoundarySpacing", "OffTypes", "space_boundary", "undo_folds"]
+__all__ = ["BoundarySpacing", "OffTypes", "face_groups", "space_boundary", "undo_folds"]
 
 REACH = 0.3
 """Times R: how far along the boundary a boundary node may slide from where trimming put it."""
@@ -565,7 +565,7 @@ class BoundarySpacing:
         self.rods, self.rests = rods[touching], np.asarray(grid.rod_rest, dtype=np.float64)[touching]
         self.kinds = flags.astype(np.int64)[touching]
         self.gap = float(grid.meta.get("trim", {}).get("merge", MIN_GAP)) * self.R
-        self.faces = _face_groups(grid)
+        self.faces = face_groups(grid)
         self._run_rods = {}  # a run's nodes -> its _RunRods (the runs of later rounds are mostly the same)
 
     def place(self, x: np.ndarray, *, tolerance: float, types=None) -> tuple[np.ndarray | None, int]:
@@ -601,7 +601,7 @@ def _folded(x, faces, reference) -> np.ndarray:
     return np.einsum("ij,ij->i", newell_vectors(x[faces]), reference) <= 0.0
 
 
-def _face_groups(grid) -> list[np.ndarray]:
+def face_groups(grid) -> list[np.ndarray]:
     """The grid's faces (``faces``, ``seam_faces``, and the ``boundary_faces`` panels grouped by
     corner count), each group an (F, k) int64 array."""
     faces = [np.asarray(f, dtype=np.int64) for f in (grid.faces, getattr(grid, "seam_faces", None))
@@ -614,7 +614,7 @@ def _face_groups(grid) -> list[np.ndarray]:
 
 def undo_folds(moved: np.ndarray, before: np.ndarray, faces: list, surface) -> tuple[np.ndarray, int]:
     """`moved` (N, 3) with the moves undone of the nodes of every face (of the groups `faces`, see
-    ``_face_groups``) it turned against the surface normal, or flattened, where `before` did not;
+    ``face_groups``) it turned against the surface normal, or flattened, where `before` did not;
     round after round, since undoing a node can fold a neighbour's face. Returns the positions
     and how many nodes went back."""
     from ..growth.fronts import surface_normals
