@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from warpgrid.growth import HexLattice, QuadLattice
-from warpgrid.growth.lattice import LatticeIndex, cell_steps, coord_keys, unique_coords
+from warpgrid.growth.lattice import LatticeIndex, cell_steps, coord_keys, face_walks, unique_coords
 
 
 def test_unique_coords_is_numpys_row_unique_and_keys_sort_as_rows():
@@ -63,3 +63,24 @@ def test_ring_k_is_the_6k_cells_k_steps_out_walked_counter_clockwise_from_k_0(k)
     planar = HexLattice.planar(ring)
     after = np.roll(planar, -1, axis=0)
     assert (planar[:, 0] * after[:, 1] - planar[:, 1] * after[:, 0] > 0).all()  # counter-clockwise
+
+
+@pytest.mark.parametrize("lattice", [HexLattice, QuadLattice])
+def test_face_walks_reach_each_face_corner_through_corners_of_the_same_face(lattice):
+    walks = face_walks(lattice)
+    faces = lattice.cell_faces(np.zeros((1, 2), dtype=np.int64))
+    vector = np.vstack([lattice.directions, [[0, 0]]])  # direction -1: no step
+    np.testing.assert_array_equal(vector[walks[..., 0]] + vector[walks[..., 1]], faces)
+    two = walks[..., 1] >= 0
+    for f, c in zip(*np.nonzero(two)):
+        assert vector[walks[f, c, 0]].tolist() in faces[f].tolist()
+    assert two.any() == (lattice is QuadLattice)
+
+
+def test_insert_stores_free_distinct_coordinates_or_names_the_first_clash():
+    index = LatticeIndex()
+    assert index.insert(np.array([[0, 0], [40, -3]]), np.array([0, 1])) == -1  # grows to hold (40, -3)
+    np.testing.assert_array_equal(index.get(np.array([[40, -3], [0, 0], [1, 1]])), [1, 0, -1])
+    assert index.insert(np.array([[5, 5], [40, -3], [0, 0]]), np.array([2, 3, 4])) == 1
+    assert index.insert(np.array([[5, 5], [6, 6], [5, 5]]), np.array([2, 3, 4])) == 0
+    np.testing.assert_array_equal(index.get(np.array([[5, 5], [6, 6], [40, -3]])), [-1, -1, 1])

@@ -138,3 +138,45 @@ def test_the_device_knows_which_nodes_are_placed_after_any_state_changes(device)
         placed = growth.node_state.numpy()[: growth.count] != NODE_UNBORN
         np.testing.assert_array_equal(placed, growth.state[: growth.count] != NODE_UNBORN)
     assert growth.alive_count == np.count_nonzero(growth.state != NODE_UNBORN)
+
+
+def plain_topology(growth):
+    """Rods and faces of the placed nodes as coordinates say: a rod for each pair of placed
+    lattice neighbours, from its end of lower id in direction order; a face for each cell face
+    (``cell_faces``) whose corners are all placed, the faces of one kind anchor by anchor."""
+    alive = [i for i in range(growth.count) if growth.state[i] != NODE_UNBORN]
+    new = {i: n for n, i in enumerate(alive)}
+    at = {tuple(growth.coords[i].tolist()): new[i] for i in alive}
+    rods, rest = [], []
+    for i in alive:
+        for k, d in enumerate(growth.lattice.directions.tolist()):
+            j = at.get((growth.coords[i, 0] + d[0], growth.coords[i, 1] + d[1]))
+            if j is not None and j > new[i]:
+                rods.append((new[i], j))
+                rest.append(growth.rest[i, k])
+    cells = growth.lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)).tolist()
+    faces = []
+    for face in cells:
+        for i in alive:
+            corners = [at.get((growth.coords[i, 0] + a, growth.coords[i, 1] + b)) for a, b in face]
+            if None not in corners:
+                faces.append(corners)
+    return np.array(alive), np.array(rods).reshape(-1, 2), np.array(rest), np.array(faces).reshape(-1, len(cells[0]))
+
+
+@pytest.mark.parametrize("lattice", [HexLattice, QuadLattice])
+def test_topology_is_the_plain_rods_and_faces_of_the_placed_nodes(lattice):
+    """From the link table, as the coordinates give them: dropped nodes and never placed ones
+    are no corners (a quad's far corner is reached through a dropped one too)."""
+    rng = np.random.default_rng(11)
+    coords = np.stack(np.meshgrid(np.arange(-5, 6), np.arange(-5, 6), indexing="ij"), axis=-1).reshape(-1, 2)
+    growth = Growth(lattice, device="cpu", capacity=8)
+    for part in np.array_split(coords[rng.permutation(len(coords))], 3):
+        growth.add(part, 0, rng.uniform(0.5, 2.0, len(part)))
+    ids = np.arange(growth.count)
+    growth.place(ids[10:], rng.normal(size=(growth.count - 10, 3)), NODE_FIXED)
+    growth.set_state(rng.choice(ids[10:], 25, replace=False), NODE_UNBORN)
+    got, want = growth.topology(), plain_topology(growth)
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert got[1].dtype == got[3].dtype == np.int64 and len(got[3]) > 20

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..arrays import distinct
 
-__all__ = ["HexLattice", "LatticeIndex", "QuadLattice", "cell_steps", "coord_keys", "unique_coords"]
+__all__ = ["HexLattice", "LatticeIndex", "QuadLattice", "cell_steps", "coord_keys", "face_walks", "unique_coords"]
 
 _KEY_OFFSET, _KEY_SPAN = 1 << 30, 1 << 31  # lattice coordinates within +-2^30 map to keys below 2^62
 
@@ -49,6 +49,27 @@ def cell_steps(lattice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                 np.array([[direction[tuple(c)] for c in face] for face in faces.tolist()], dtype=np.int32))
     except KeyError:
         raise ValueError(f"{lattice.__name__}: a cell corner is no neighbour of its anchor") from None
+
+
+def face_walks(lattice) -> np.ndarray:
+    """(F, C, 2) each corner of a cell's faces (``cell_faces``) as a walk along the links from
+    the anchor: up to two link directions, -1 for no step. A corner no neighbour of the anchor (a
+    quad's far one) is reached through another corner of the same face, so a walk that breaks at
+    its first step belongs to a face with a missing corner anyway (``Growth.topology``)."""
+    direction = {tuple(d): k for k, d in enumerate(lattice.directions.tolist())}
+    faces = lattice.cell_faces(np.zeros((1, 2), dtype=np.int64)).tolist()
+    walks = np.full((len(faces), len(faces[0]), 2), -1, dtype=np.int64)
+    for f, face in enumerate(faces):
+        for c, (a, b) in enumerate(face):
+            if (a, b) in direction:
+                walks[f, c, 0] = direction[(a, b)]
+            elif (a, b) != (0, 0):
+                via = [(direction[tuple(p)], direction[(a - p[0], b - p[1])]) for p in face
+                       if tuple(p) in direction and (a - p[0], b - p[1]) in direction]
+                if not via:
+                    raise ValueError(f"{lattice.__name__}: a face corner is two steps from no other corner")
+                walks[f, c] = via[0]
+    return walks
 
 
 class HexLattice:
@@ -131,12 +152,15 @@ class LatticeIndex:
     costs numpy calls over the front, not Python loops.
     """
 
+    _NO_STEP = np.zeros((), dtype=np.int64)
+
     def __init__(self, lo=(-8, -8), hi=(8, 8)):
         self.lo = np.asarray(lo, dtype=np.int64)
         self._set_table(np.full(tuple(np.asarray(hi, dtype=np.int64) - self.lo + 1), -1, dtype=np.int64))
 
     def _set_table(self, table: np.ndarray):
         self.table = table
+        self._flat = table.reshape(-1)  # a view: the table by flat position
         self._lo, self._shape = tuple(int(v) for v in self.lo), table.shape
 
     @classmethod
@@ -157,25 +181,47 @@ class LatticeIndex:
         :meth:`get` gives them, without making that (M, K, 2) array: numpy broadcasts over a
         trailing axis of 2 element by element (2x the whole look-up on a ring's stencils)."""
         c, o = np.asarray(coords, dtype=np.int64).reshape(-1, 2), np.asarray(offsets, dtype=np.int64)
-        return self._lookup((c[:, 0] - self._lo[0])[:, None] + o[:, 0], (c[:, 1] - self._lo[1])[:, None] + o[:, 1])
+        return self._lookup((c[:, 0] - self._lo[0])[:, None], (c[:, 1] - self._lo[1])[:, None], o[:, 0], o[:, 1])
 
-    def _lookup(self, q: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """Ids at table rows `q` and columns `r` (one shape), -1 outside the table. The two are
-        kept apart for the same reason as in :meth:`around` (5x faster than one (..., 2) array)."""
+    def _lookup(self, q: np.ndarray, r: np.ndarray, dq: np.ndarray = _NO_STEP, dr: np.ndarray = _NO_STEP) -> np.ndarray:
+        """Ids at table rows ``q + dq`` and columns ``r + dr`` (all four broadcast together), -1
+        outside the table. Where the queries' bounding box lies within the table (the common
+        case, found from the four arrays' extremes) it is one flat position sum and one take."""
         rows, cols = self._shape
+        if (q.size and dq.size and 0 <= q.min() + dq.min() and q.max() + dq.max() < rows
+                and 0 <= r.min() + dr.min() and r.max() + dr.max() < cols):
+            return self._flat[(q * cols + r) + (dq * cols + dr)]
+        q, r = q + dq, r + dr
         within = (q.view(np.uint64) < rows) & (r.view(np.uint64) < cols)  # a negative offset wraps to a huge one
-        table = self.table.reshape(-1)
-        if within.all():  # the common case: every query within the table
-            return table[q * cols + r]
         out = np.full(q.shape, -1, dtype=np.int64)
-        out[within] = table[q[within] * cols + r[within]]
+        out[within] = self._flat[q[within] * cols + r[within]]
         return out
+
+    def insert(self, coords: np.ndarray, ids: np.ndarray) -> int:
+        """Store new `ids` (M,) at `coords` (M, 2), all free and distinct: -1; else the index
+        unchanged and the row of the first coordinate taken already (or, none taken, of the
+        first that comes twice: a later id overwrote it)."""
+        at = self._positions(coords)
+        taken = self._flat[at] >= 0
+        if taken.any():
+            return int(np.argmax(taken))
+        self._flat[at] = ids
+        twice = self._flat[at] != ids
+        if not twice.any():
+            return -1
+        self._flat[at] = -1
+        return int(np.argmax(twice))
 
     def set(self, coords: np.ndarray, ids: np.ndarray):
         """Store `ids` (M,) at `coords` (M, 2), growing the table (doubling) to hold them."""
+        at = self._positions(coords)  # first: it may replace the table
+        self._flat[at] = ids
+
+    def _positions(self, coords: np.ndarray) -> np.ndarray:
+        """(M,) flat table positions of `coords` (M, 2), the table grown (doubling) to hold them."""
         coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
         if not len(coords):
-            return
+            return np.zeros(0, dtype=np.int64)
         lo, hi = coords.min(axis=0), coords.max(axis=0)
         old_hi = self.lo + self.table.shape - 1
         if (lo < self.lo).any() or (hi > old_hi).any():
@@ -187,4 +233,4 @@ class LatticeIndex:
             table[at[0]:at[0] + span[0], at[1]:at[1] + span[1]] = self.table
             self.lo = new_lo
             self._set_table(table)
-        self.table[coords[:, 0] - self._lo[0], coords[:, 1] - self._lo[1]] = ids
+        return (coords[:, 0] - self._lo[0]) * self._shape[1] + (coords[:, 1] - self._lo[1])

@@ -15,7 +15,7 @@ from ..grid import Grid
 from ..kernels import buffers
 from ..kernels.buffers import NODE_FIXED, NODE_FREE, NODE_UNBORN, gather_points_kernel
 from ..kernels.mirror import mirror_predict_kernel
-from .lattice import LatticeIndex, cell_steps
+from .lattice import LatticeIndex, cell_steps, face_walks
 
 __all__ = ["Growth", "NODE_FIXED", "NODE_FREE", "NODE_UNBORN"]
 
@@ -55,6 +55,7 @@ class Growth:
         dirs = lattice.directions
         self._stencil_offsets = np.concatenate([dirs, dirs + np.roll(dirs, -1, axis=0), 2 * dirs])  # see stencils
         self._cell_steps = None  # lattice.cell_steps on the device, made when first asked
+        self._face_walks = face_walks(lattice)  # see _faces
         self.count = 0
         self.alive_count = 0  # placed nodes (not unborn)
         self.index = LatticeIndex()
@@ -281,23 +282,36 @@ class Growth:
 
     def topology(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(alive ids, rods, rod rest lengths, faces) of the placed nodes, with rods and faces
-        indexing into the alive ids."""
-        alive = self.alive()
-        remap = np.full(self.count, -1, dtype=np.int64)
-        remap[alive] = np.arange(len(alive))
-        link = self.link[alive]
-        i = np.repeat(alive, link.shape[1])
-        j = link.ravel()
-        rest = self.rest[alive].ravel()
-        keep = (j > i) & (j >= 0)
-        keep[keep] &= remap[j[keep]] >= 0
-        rods = np.stack([remap[i[keep]], remap[j[keep]]], axis=1)
-        faces = self._faces(alive, remap)
-        return alive, rods, rest[keep], faces
+        indexing into the alive ids. Both come from the link table: each rod once, from its end of
+        lower id, in link order; the faces of each cell face in turn (``face_walks``), anchor by anchor."""
+        alive, m = self.alive(), self.links_per_node
+        remap = np.full(self.count + 1, -1, dtype=np.int32)  # the last slot, -1, is what a link -1 reads
+        remap[alive] = np.arange(len(alive), dtype=np.int32)
+        link = remap[self.link[alive]]  # (N, m) placed neighbours as alive indices (remap keeps the ids' order)
+        at = np.flatnonzero(link > np.arange(len(alive), dtype=np.int32)[:, None])
+        rods = np.empty((len(at), 2), dtype=np.int64)
+        rods[:, 0], rods[:, 1] = at // m, link.reshape(-1)[at]
+        return alive, rods, self.rest[alive].reshape(-1)[at], self._faces(link)
 
-    def _faces(self, alive: np.ndarray, remap: np.ndarray) -> np.ndarray:
-        ids = self.placed(self.lattice.cell_faces(self.coords[alive]))
-        return remap[ids[(ids >= 0).all(axis=1)]]
+    def _faces(self, link: np.ndarray) -> np.ndarray:
+        """(F, C) faces of the placed nodes, from their links as alive indices (N, m): a face where
+        each corner's walk from its anchor ends at a placed node (a walk of two steps passes
+        another corner of the face, so one broken at its first step is dropped anyway)."""
+        anchors = np.arange(len(link), dtype=np.int32)
+        faces = []
+        for walks in self._face_walks.tolist():
+            corners = []
+            for first, second in walks:
+                at = anchors if first < 0 else link[:, first]
+                corners.append(at if second < 0 else np.where(at >= 0, link[at, second], -1))
+            faces.append((corners, np.flatnonzero(np.logical_and.reduce([c >= 0 for c in corners]))))
+        out = np.empty((sum(len(rows) for _, rows in faces), len(self._face_walks[0])), dtype=np.int64)
+        start = 0
+        for corners, rows in faces:
+            for c, corner in enumerate(corners):
+                out[start:start + len(rows), c] = corner[rows]
+            start += len(rows)
+        return out
 
     def to_grid(self, surface, R: float, *, method: str, meta: dict) -> Grid:
         """The placed nodes as a Grid in world coordinates; a node's id is its slot (stable from
