@@ -35,7 +35,7 @@ def test_lattice_index_grows_to_hold_any_coordinate_and_answers_minus_one_elsewh
     np.testing.assert_array_equal(index.get(held[::-1]), np.array(list(truth.values()))[::-1])
     for at in (queries, held):  # around: the queries at offsets from each row, within the table and not
         offsets = rng.integers(-3, 4, size=(7, 2))
-        np.testing.assert_array_equal(index.around(at, offsets), index.get(at[:, None, :] + offsets[None]))
+        np.testing.assert_array_equal(index.around(at, offsets), index.get(at[None] + offsets[:, None]))
 
 
 def test_cell_steps_walk_the_links_to_the_cells_and_faces_at_a_node():

@@ -177,11 +177,11 @@ class LatticeIndex:
         return np.asarray(self._lookup(c[..., 0] - self._lo[0], c[..., 1] - self._lo[1]))  # one coordinate: 0-d
 
     def around(self, coords: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-        """(M, K) ids at ``coords[:, None] + offsets[None]`` (coords (M, 2), offsets (K, 2)), as
-        :meth:`get` gives them, without making that (M, K, 2) array: numpy broadcasts over a
-        trailing axis of 2 element by element (2x the whole look-up on a ring's stencils)."""
+        """(K, M) ids at ``coords[m] + offsets[k]`` (coords (M, 2), offsets (K, 2)), as :meth:`get`
+        gives them, offset by offset: numpy's loops then run along the M coordinates, not along a
+        short trailing axis (2x the look-up of (M, K) on a ring's stencils)."""
         c, o = np.asarray(coords, dtype=np.int64).reshape(-1, 2), np.asarray(offsets, dtype=np.int64)
-        return self._lookup((c[:, 0] - self._lo[0])[:, None], (c[:, 1] - self._lo[1])[:, None], o[:, 0], o[:, 1])
+        return self._lookup(c[:, 0] - self._lo[0], c[:, 1] - self._lo[1], o[:, :1], o[:, 1:])
 
     def _lookup(self, q: np.ndarray, r: np.ndarray, dq: np.ndarray = _NO_STEP, dr: np.ndarray = _NO_STEP) -> np.ndarray:
         """Ids at table rows ``q + dq`` and columns ``r + dr`` (all four broadcast together), -1

@@ -114,37 +114,27 @@ class Growth:
         if n1 > self.capacity:
             self._allocate(max(2 * self.capacity, n1))
         ids = np.arange(n0, n1)
-        self._index_new(coords, ids)
+        clash = self.index.insert(coords, ids)
+        if clash >= 0:
+            raise ValueError(f"lattice node {tuple(coords[clash].tolist())} exists already")
         self.coords[n0:n1] = coords
         self.rounds[n0:n1] = round_index
         self.count = n1
         m = self.links_per_node
-        neighbour = self.index.around(coords, self.lattice.directions)  # (M, m)
-        row, k = np.nonzero(neighbour >= 0)
-        i, j = ids[row], neighbour[row, k]
+        neighbour = self.index.around(coords, self.lattice.directions)  # (m, M)
+        self.link[n0:n1] = neighbour.T  # new rows (all -1 before): a rod inside the batch set from both ends
+        row, k = np.nonzero(neighbour.T >= 0)
+        j = neighbour[k, row]
         if rod_rest is not None:
-            value = np.asarray(rod_rest(self.coords[i], self.coords[j]), dtype=np.float64)
+            value = np.asarray(rod_rest(coords[row], self.coords[j]), dtype=np.float64)
         else:  # to an older node the new node's rest length, inside the batch the mean of both
             value = np.where(j < n0, rest[row], 0.5 * (rest[row] + rest[np.maximum(j - n0, 0)]))
-        self.link[i, k], self.rest[i, k] = j, value  # a rod inside the batch is also set from its other end
+        self.rest[n0 + row, k] = value
         older = j < n0
         back = (k[older] + m // 2) % m
-        self.link[j[older], back], self.rest[j[older], back] = i[older], value[older]
+        self.link[j[older], back], self.rest[j[older], back] = n0 + row[older], value[older]
         self._upload_links(np.concatenate([distinct(j[older]), ids]).astype(np.int32))
         return ids
-
-    def _index_new(self, coords: np.ndarray, ids: np.ndarray):
-        """Enter new nodes `ids` at `coords` in the index; an error (the index unchanged) where a
-        coordinate exists already or twice among `coords` (then a later id overwrote an earlier)."""
-        taken = self.index.get(coords) >= 0
-        if not taken.any():
-            self.index.set(coords, ids)
-            twice = self.index.get(coords) != ids
-            if not twice.any():
-                return
-            self.index.set(coords, -1)
-        first = coords[np.argmax(taken)] if taken.any() else coords[np.argmax(twice)]
-        raise ValueError(f"lattice node {tuple(first.tolist())} exists already")
 
     def _upload_links(self, ids: np.ndarray):
         if not len(ids):
@@ -212,21 +202,25 @@ class Growth:
         A = D + 2 s. Used slots come first, in direction order; unused slots have A = -1.
         """
         coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
-        m = self.links_per_node
-        near = self.placed(coords, self._stencil_offsets)  # D + s_k, D + s_k + s_k+1, D + 2 s_k
-        b, a, beyond = near[:, :m], near[:, m:2 * m], near[:, 2 * m:]
-        c = b[:, (np.arange(m) + 1) % m]  # neighbour in direction k + 1
+        m, n = self.links_per_node, len(coords)
+        near = self.placed(coords, self._stencil_offsets[:2 * m])  # (2m, M): D + s_k, D + s_k + s_k+1
+        b, a = near[:m], near[m:]
+        c = b[(np.arange(m) + 1) % m]  # neighbour in direction k + 1
         use = (a >= 0) & (b >= 0) & (c >= 0)
-        none = ~use.any(axis=1)
-        valid = np.where(none[:, None], (beyond >= 0) & (b >= 0), use)
-        out = np.full((len(coords), m, 3), -1, dtype=np.int32)
-        row, k = np.nonzero(valid)
-        slot = np.cumsum(valid, axis=1)[row, k] - 1  # used stencils first, in direction order
-        line = none[row]  # rows without a rhombus continue their lines: (beyond, B, -1)
-        out[row, slot, 0] = np.where(line, beyond[row, k], a[row, k])
-        out[row, slot, 1] = b[row, k]
-        out[row, slot, 2] = np.where(line, -1, c[row, k])
-        return out
+        lines = np.flatnonzero(~use.any(axis=0))  # without a rhombus: (D + 2 s_k, B, -1), the lines
+        if len(lines):
+            a[:, lines] = self.placed(coords[lines], self._stencil_offsets[2 * m:])
+            c[:, lines] = -1
+            use[:, lines] = (a[:, lines] >= 0) & (b[:, lines] >= 0)
+        slot = use.astype(np.int8)  # after the loop: 1 + the slot of each used stencil in its row
+        for k in range(1, m):
+            slot[k] += slot[k - 1]
+        at = np.flatnonzero(use)  # k * M + row
+        dest = 3 * (at % n * m + slot.reshape(-1)[at] - 1)
+        out = np.full(n * m * 3, -1, dtype=np.int32)
+        for corner, ids in enumerate((a, b, c)):
+            out[dest + corner] = ids.reshape(-1)[at]
+        return out.reshape(n, m, 3)
 
     def colour_classes(self, movers: np.ndarray) -> list[np.ndarray]:
         """`movers` split by lattice colour: no two nodes of a class are lattice neighbours."""
@@ -235,10 +229,9 @@ class Growth:
 
     def placed(self, coords: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarray:
         """Ids of the placed nodes at `coords` (..., 2), -1 where none is (or it was dropped); with
-        `offsets` (K, 2), at ``coords[:, None] + offsets[None]`` ((M, K), ``LatticeIndex.around``)."""
+        `offsets` (K, 2), at ``coords[m] + offsets[k]`` ((K, M), ``LatticeIndex.around``)."""
         ids = self.index.get(coords) if offsets is None else self.index.around(coords, offsets)
-        ids[self.state[ids] == NODE_UNBORN] = -1  # a -1 reads some slot's state and stays -1
-        return ids
+        return np.where(self.state[ids] != NODE_UNBORN, ids, -1)  # a -1 reads some slot's state and stays -1
 
     def cell_steps(self) -> tuple[wp.array, wp.array, wp.array]:
         """``lattice.cell_steps`` as int32 arrays on the device, made once."""
