@@ -180,3 +180,18 @@ def test_topology_is_the_plain_rods_and_faces_of_the_placed_nodes(lattice):
     for a, b in zip(got, want, strict=True):
         np.testing.assert_array_equal(a, b)
     assert got[1].dtype == got[3].dtype == np.int64 and len(got[3]) > 20
+
+
+@pytest.mark.parametrize("lattice", [HexLattice, QuadLattice])
+def test_colour_classes_split_the_movers_by_the_colour_of_their_coordinates(lattice):
+    """The colours kept from add (through the buffers' growth) are the lattice's of the coordinates."""
+    rng = np.random.default_rng(12)
+    growth = Growth(lattice, device="cpu", capacity=8)
+    for round_index, (coords, rest) in enumerate(batches(rng, lattice)):
+        growth.add(coords, round_index, rest)
+    movers = np.sort(rng.choice(growth.count, 60, replace=False))
+    colour = lattice.colour(growth.coords[movers])
+    got = growth.colour_classes(movers)
+    assert len(got) == lattice.colours
+    for c, ids in enumerate(got):
+        np.testing.assert_array_equal(ids, movers[colour == c])

@@ -222,7 +222,8 @@ class LatticeIndex:
         coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
         if not len(coords):
             return np.zeros(0, dtype=np.int64)
-        lo, hi = coords.min(axis=0), coords.max(axis=0)
+        q, r = coords[:, 0], coords[:, 1]
+        lo, hi = np.array([q.min(), r.min()]), np.array([q.max(), r.max()])  # 4x min(axis=0) on a front
         old_hi = self.lo + self.table.shape - 1
         if (lo < self.lo).any() or (hi > old_hi).any():
             span = np.asarray(self.table.shape)
@@ -233,4 +234,4 @@ class LatticeIndex:
             table[at[0]:at[0] + span[0], at[1]:at[1] + span[1]] = self.table
             self.lo = new_lo
             self._set_table(table)
-        return (coords[:, 0] - self._lo[0]) * self._shape[1] + (coords[:, 1] - self._lo[1])
+        return (q - self._lo[0]) * self._shape[1] + (r - self._lo[1])

@@ -45,6 +45,7 @@ class Growth:
     coords: np.ndarray  # (capacity, 2) int64: lattice coordinates
     rounds: np.ndarray  # (capacity,) int64: the ring or front that created the node, -1 unused
     state: np.ndarray  # (capacity,) int32: NODE_UNBORN, NODE_FIXED or NODE_FREE
+    colour: np.ndarray  # (capacity,) int8: lattice.colour of the coordinates, for colour_classes
     link: np.ndarray  # (capacity, links_per_node) int32: as node_link
     rest: np.ndarray  # (capacity, links_per_node) float64: as node_rest, exact
 
@@ -59,7 +60,7 @@ class Growth:
         self.count = 0
         self.alive_count = 0  # placed nodes (not unborn)
         self.index = LatticeIndex()
-        self.coords = self.rounds = self.state = self.link = self.rest = None
+        self.coords = self.rounds = self.state = self.colour = self.link = self.rest = None
         self.node_x = self.node_anchor = self.node_state = self.node_link = self.node_rest = None
         self._allocate(max(int(capacity), 16))
 
@@ -84,6 +85,7 @@ class Growth:
         self.coords = host(self.coords, (2,), np.int64, 0)
         self.rounds = host(self.rounds, (), np.int64, -1)
         self.state = host(self.state, (), np.int32, NODE_UNBORN)
+        self.colour = host(self.colour, (), np.int8, 0)
         self.link = host(self.link, (m,), np.int32, -1)
         self.rest = host(self.rest, (m,), np.float64, 0.0)  # float64 on the host: rod_rest is exact
         self.node_x = device(self.node_x, wp.zeros(capacity, dtype=wp.vec3, device=d))
@@ -119,21 +121,23 @@ class Growth:
             raise ValueError(f"lattice node {tuple(coords[clash].tolist())} exists already")
         self.coords[n0:n1] = coords
         self.rounds[n0:n1] = round_index
+        self.colour[n0:n1] = self.lattice.colour(coords)
         self.count = n1
         m = self.links_per_node
-        neighbour = self.index.around(coords, self.lattice.directions)  # (m, M)
-        self.link[n0:n1] = neighbour.T  # new rows (all -1 before): a rod inside the batch set from both ends
-        row, k = np.nonzero(neighbour.T >= 0)
-        j = neighbour[k, row]
+        neighbour = self.index.around(coords, self.lattice.directions).T  # (M, m)
+        self.link[n0:n1] = neighbour  # new rows (all -1 before): a rod inside the batch set from both ends
+        at = np.flatnonzero(neighbour >= 0)  # row * m + k, so the rods' flat slots are n0 * m + at
+        row, j = at // m, self.link[n0:n1].reshape(-1)[at].astype(np.int64)
         if rod_rest is not None:
             value = np.asarray(rod_rest(coords[row], self.coords[j]), dtype=np.float64)
         else:  # to an older node the new node's rest length, inside the batch the mean of both
             value = np.where(j < n0, rest[row], 0.5 * (rest[row] + rest[np.maximum(j - n0, 0)]))
-        self.rest[n0 + row, k] = value
-        older = j < n0
-        back = (k[older] + m // 2) % m
-        self.link[j[older], back], self.rest[j[older], back] = n0 + row[older], value[older]
-        self._upload_links(np.concatenate([distinct(j[older]), ids]).astype(np.int32))
+        self.rest.reshape(-1)[n0 * m + at] = value
+        older = np.flatnonzero(j < n0)
+        j_older = j[older]
+        back = j_older * m + (at[older] + m // 2) % m  # the older end's flat slot, direction k + m / 2
+        self.link.reshape(-1)[back], self.rest.reshape(-1)[back] = n0 + row[older], value[older]
+        self._upload_links(np.concatenate([distinct(j_older), ids]).astype(np.int32))
         return ids
 
     def _upload_links(self, ids: np.ndarray):
@@ -224,7 +228,7 @@ class Growth:
 
     def colour_classes(self, movers: np.ndarray) -> list[np.ndarray]:
         """`movers` split by lattice colour: no two nodes of a class are lattice neighbours."""
-        colour = self.lattice.colour(self.coords[movers])
+        colour = self.colour[movers]
         return [movers[colour == c] for c in range(self.lattice.colours)]
 
     def placed(self, coords: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarray:
