@@ -28,8 +28,8 @@ the loop), and which cut rods exist (dropping off-tolerance cut rods where the b
 another, then placing the boundary again without them; counted, not built).
 
 This script reads spacing's private pieces (``_Pricing``, ``_runs``, ``_candidates``,
-``_place_run``, ``_RunRods``, ``_at_corner``, ``BoundarySpacing``) and schedule's
-``_kept_nominals``: it measures that programme, not a copy of it.
+``_place_run``, ``_RunRods``, ``_at_corner``, ``BoundarySpacing``): it measures that programme,
+not a copy of it.
 """
 
 from __future__ import annotations
@@ -250,8 +250,7 @@ def types_alone(frame: Frame, nodes, rounds=8) -> tuple[int, str]:
     for min_count, max_types in ((2, None), (3, None), (2, 15), (2, 10)):
         x = nodes
         for _ in range(rounds):
-            grouping = sc.rod_types(rod_lengths(x, frame.rods), flags, TOL)
-            aimed = sc._kept_nominals(*grouping, max_types=max_types, min_count=min_count)
+            aimed = sc.type_nominals(rod_lengths(x, frame.rods), flags, TOL, max_types=max_types, min_count=min_count)
             x = optimum(frame, x, types=[np.sort(a) for a in aimed], count_only=False)
             best = min(best, (types(frame.grid, x), f"min_count {min_count}, max_types {max_types}"))
     return best

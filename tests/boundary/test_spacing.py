@@ -344,7 +344,7 @@ def test_candidates_are_each_nodes_grid_points_within_its_limits(closed, limit):
 
 
 def test_fitting_rod_types_keeps_the_plain_rounds_grids_and_history():
-    """fit_rod_types groups each grid once, measures again only the rods of moved nodes and makes
+    """fit_rod_types groups each grid once, measures again only the rods at boundary nodes and makes
     one grid at the end: the same nodes, bit for bit, and the same history as the rounds written
     plainly (every rod measured, grouped and placed afresh each round)."""
     from warpgrid.quality.schedule import rod_types, type_nominals

@@ -68,8 +68,8 @@ def greedy_types(lengths, tolerance):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_length_types_groups_as_the_plain_greedy_does(seed):
-    """The types' starts found from every length's reach at once: the same labels and nominals,
-    bit for bit, as taking one type at a time (lengths on a grid, so spans of exactly 2 mu occur)."""
+    """The types' starts found by a search a type: the same labels and nominals, bit for bit, as
+    taking one length at a time (lengths on a grid, so spans of exactly 2 mu occur)."""
     rng = np.random.default_rng(seed)
     tolerance = float(rng.choice([0.0, 0.005, 0.01]))
     lengths = np.concatenate([2.0 + 0.005 * rng.integers(-30, 31, 300), rng.uniform(1.0, 3.0, 300)])

@@ -538,7 +538,7 @@ def space_boundary(grid, surface, *, tolerance: float, reach: float = REACH, typ
         return grid, {"slid": 0, "undone": 0, "on_target": [0, 0]}
     on_target = [int(np.count_nonzero(np.abs(rod_lengths(p, spacing.rods) - spacing.rests) <= tolerance))
                  for p in (x, placed)]
-    slid = int(np.count_nonzero(np.any(placed != x, axis=1)))
+    slid = int(np.count_nonzero(np.any(placed[spacing.ids] != x[spacing.ids], axis=1)))  # only they move
     return dataclasses.replace(grid, nodes=placed, meta=dict(grid.meta)), {"slid": slid, "undone": undone,
                                                                             "on_target": on_target}
 
@@ -561,11 +561,13 @@ class BoundarySpacing:
         self.ids = np.flatnonzero(on_boundary)
         self.loops = (boundary_loops(self.surface, corner_angle, CORNER_WINDOW * self.R)
                       if self.surface.boundary_loops and len(self.ids) else None)
-        touching = on_boundary[rods].any(axis=1)
-        self.rods, self.rests = rods[touching], np.asarray(grid.rod_rest, dtype=np.float64)[touching]
-        self.kinds = flags.astype(np.int64)[touching]
+        self.touching = _any_of(on_boundary, rods)  # (E,) the rods a placement may change
+        self.rods, self.rests = rods[self.touching], np.asarray(grid.rod_rest, dtype=np.float64)[self.touching]
+        self.kinds = flags[self.touching].astype(np.int64)
         self.gap = float(grid.meta.get("trim", {}).get("merge", MIN_GAP)) * self.R
         self.faces = face_groups(grid)
+        # the faces of boundary nodes: the only ones a placement can fold
+        self.moving_faces = [f[_any_of(on_boundary, f)] for f in self.faces]
         self._run_rods = {}  # a run's nodes -> its _RunRods (the runs of later rounds are mostly the same)
 
     def place(self, x: np.ndarray, *, tolerance: float, types=None) -> tuple[np.ndarray | None, int]:
@@ -584,7 +586,16 @@ class BoundarySpacing:
             if key not in self._run_rods:
                 self._run_rods[key] = _RunRods.of(run, self.rods)
             placed[run.nodes] = _space_run(run, self._run_rods[key], pricing, tolerance, self.reach * self.R)
-        return undo_folds(placed, x, self.faces, self.surface)
+        return undo_folds(placed, x, self.moving_faces, self.surface)
+
+
+def _any_of(mask: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """(M,) bool: the rows of `index` (M, k) with a node in `mask` (N,) bool; ``mask[index].any(axis=1)``
+    a column at a time (4x faster on a million-node grid's rods)."""
+    out = mask[index[:, 0]]
+    for column in range(1, index.shape[1]):
+        out |= mask[index[:, column]]
+    return out
 
 
 def _at_corner(loops: BoundaryLoops, points, R: float) -> np.ndarray:
@@ -620,8 +631,8 @@ def undo_folds(moved: np.ndarray, before: np.ndarray, faces: list, surface) -> t
     from ..growth.fronts import surface_normals
 
     moved = np.array(moved, dtype=np.float64)
-    changed = np.any(moved != before, axis=1)  # only a face with a moved node can fold (or be undone)
-    faces = [g for g in (f[changed[f].any(axis=1)] for f in faces) if len(g)]
+    # only a face with a moved node can fold (or be undone): found among the faces given, not the grid
+    faces = [g for g in (f[np.any(moved[f] != before[f], axis=(1, 2))] for f in faces) if len(g)]
     if not faces:
         return moved, 0
     centroids = [before[f].mean(axis=1) for f in faces]  # one query for all groups (each point's answer its own)

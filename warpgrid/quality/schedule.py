@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import checks
+from ..arrays import distinct
 from ..grid import rod_lengths
 from .figures import TOLERANCE_SLACK
 
@@ -176,17 +177,36 @@ def length_types(lengths, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
     """
     lengths = np.asarray(lengths, dtype=np.float64).reshape(-1)
     order = np.argsort(lengths)  # any order of equal lengths: a type takes all or none of them
-    ordered = lengths[order]
-    # where a type starting at each length would end, all at once; then the types' starts one by one
-    ends = np.searchsorted(ordered, ordered + 2.0 * tolerance + TOLERANCE_SLACK, side="right")
-    starts, start = [], 0
-    while start < len(ordered):
-        starts.append(start)
-        start = int(ends[start])
-    bounds = np.array([*starts, len(ordered)], dtype=np.int64)
+    nominal, bounds, _ = _greedy(lengths[order], np.zeros(0), tolerance)
     labels = np.empty(len(lengths), dtype=np.int64)
-    labels[order] = np.repeat(np.arange(len(starts), dtype=np.int64), np.diff(bounds))
-    return labels, 0.5 * (ordered[bounds[:-1]] + ordered[bounds[1:] - 1])
+    labels[order] = np.repeat(np.arange(len(nominal), dtype=np.int64), np.diff(bounds))
+    return labels, nominal
+
+
+def _greedy(ordered: np.ndarray, others: np.ndarray, tolerance: float):
+    """:func:`length_types`' greedy over the union of two sorted arrays, a type a step: a fit's
+    rods that keep their lengths and the few it moves, each sorted apart (no merged sort).
+
+    Returns
+    -------
+    nominal : (T,) float64
+        The types' nominals [m], increasing.
+    starts, other_starts : (T + 1,) int64
+        Where each type starts in `ordered` and in `others`, then their lengths.
+    """
+    nominal, starts, other_starts = [], [0], [0]
+    i, j, n, m = 0, 0, len(ordered), len(others)
+    while i < n or j < m:
+        low = ordered[i] if j == m or (i < n and ordered[i] <= others[j]) else others[j]
+        limit = low + 2.0 * tolerance + TOLERANCE_SLACK
+        i_end = int(np.searchsorted(ordered, limit, side="right"))
+        j_end = int(np.searchsorted(others, limit, side="right"))
+        high = max(ordered[i_end - 1] if i_end > i else -np.inf, others[j_end - 1] if j_end > j else -np.inf)
+        nominal.append(0.5 * (low + high))
+        i, j = i_end, j_end
+        starts.append(i)
+        other_starts.append(j)
+    return np.array(nominal, dtype=np.float64), np.array(starts, dtype=np.int64), np.array(other_starts, dtype=np.int64)
 
 
 def rod_types(lengths, boundary_rods, tolerance: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -368,13 +388,14 @@ def type_nominals(lengths, boundary_rods, tolerance: float, *, max_types: int | 
     -------
     (interior nominals, boundary nominals) : two sorted float64 arrays [m]
     """
-    grouping = rod_types(np.asarray(lengths, dtype=np.float64), np.asarray(boundary_rods, dtype=bool), tolerance)
-    return _kept_nominals(*grouping, max_types=max_types, min_count=min_count)
+    rod_type, nominal, boundary = rod_types(np.asarray(lengths, dtype=np.float64),
+                                            np.asarray(boundary_rods, dtype=bool), tolerance)
+    return _kept_nominals(np.bincount(rod_type, minlength=len(nominal)), nominal, boundary, max_types=max_types,
+                          min_count=min_count)
 
 
-def _kept_nominals(rod_type, nominal, boundary, *, max_types: int | None, min_count: int):
-    """:func:`type_nominals` of a grouping :func:`rod_types` made."""
-    count = np.bincount(rod_type, minlength=len(nominal))
+def _kept_nominals(count, nominal, boundary, *, max_types: int | None, min_count: int):
+    """:func:`type_nominals` of a grouping of `count` (T,) rods a type (:func:`rod_types`)."""
     keep = count >= min_count
     if max_types is not None:
         ranked = np.lexsort((nominal, -count))
@@ -421,26 +442,66 @@ def fit_rod_types(grid, surface, tolerance: float = 0.01, *, max_types: int | No
     (tolerance,) = checks.lengths([tolerance], "tolerance", "fit_rod_types")
     spacing = BoundarySpacing(grid, surface)  # the grid's topology, once for every round
     history = []
-    flags = np.asarray(grid.boundary_rods, dtype=bool)
     x, rods = np.asarray(grid.nodes, dtype=np.float64), np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2)
-    lengths = rod_lengths(x, rods)
-    grouping = rod_types(lengths, flags, tolerance)
+    still = np.sort(rod_lengths(x, rods[~spacing.touching]))  # rods of inside nodes only: never moved
+    before = _FitTypes.of(still, rod_lengths(x, spacing.rods), spacing.kinds, tolerance)
     for _ in range(int(rounds)):
-        before_type, before_nominal, _ = grouping
-        aimed = _kept_nominals(*grouping, max_types=max_types, min_count=min_count)
+        aimed = _kept_nominals(before.count, before.nominal, before.boundary, max_types=max_types,
+                               min_count=min_count)
         moved, _ = spacing.place(x, tolerance=tolerance, types=aimed)
-        moved = x if moved is None else moved
-        at = np.any(moved[rods] != x[rods], axis=(1, 2))  # the rods of moved nodes: the others keep their lengths
-        moved_lengths = lengths.copy()
-        moved_lengths[at] = rod_lengths(moved, rods[at])
-        after = rod_types(moved_lengths, flags, tolerance)
-        after_type, after_nominal, _ = after
-        if len(after_nominal) >= len(before_nominal):
+        if moved is None:
             break
-        changed = np.abs(after_nominal[after_type] - before_nominal[before_type]) > tolerance
-        history.append({"types_before": len(before_nominal), "types_after": len(after_nominal),
-                        "moved": int(changed.sum()), "aimed": int(len(aimed[0]) + len(aimed[1]))})
-        x, lengths, grouping = moved, moved_lengths, after  # the moved nodes' grouping is the next round's
+        after = _FitTypes.of(still, rod_lengths(moved, spacing.rods), spacing.kinds, tolerance)
+        if len(after.nominal) >= len(before.nominal):
+            break
+        history.append({"types_before": len(before.nominal), "types_after": len(after.nominal),
+                        "moved": before.retyped(after, tolerance), "aimed": int(len(aimed[0]) + len(aimed[1]))})
+        x, before = moved, after  # the moved nodes' grouping is the next round's
     if not history:
         return grid, history
     return replace(grid, nodes=x, meta=dict(grid.meta)), history  # one grid, made at the end
+
+
+@dataclass(frozen=True)
+class _FitTypes:
+    """:func:`rod_types`' grouping of a grid in a fit, kept as what the fit reads of it and found
+    from the sorted lengths of the rods that never move (``still``, all interior) and the lengths
+    of the rods at the boundary nodes (``moving``), so that a round costs what the boundary holds.
+
+    Attributes: nominal, boundary, count (T,) as :class:`RodSchedule`'s; ``moving_type`` (M,) the
+    type of each moving rod; ``still_starts`` (T_interior + 1,) where each interior type starts
+    among the still lengths (their types, with no label each)."""
+
+    nominal: np.ndarray
+    boundary: np.ndarray
+    count: np.ndarray
+    moving_type: np.ndarray
+    still_starts: np.ndarray
+
+    @classmethod
+    def of(cls, still: np.ndarray, moving: np.ndarray, kinds: np.ndarray, tolerance: float) -> _FitTypes:
+        """The grouping of the sorted `still` (interior) lengths and the `moving` (M,) ones of
+        `kinds` (M,) (0 interior, 1 boundary rod): the interior types, then the boundary ones."""
+        moving_type = np.empty(len(moving), dtype=np.int64)
+        kinds_types = []  # (nominal, count, starts among the still lengths) of each kind
+        for kind, fixed in ((0, still), (1, still[:0])):
+            members = np.flatnonzero(kinds == kind)
+            members = members[np.argsort(moving[members])]
+            values, starts, moving_starts = _greedy(fixed, moving[members], tolerance)
+            offset = sum(len(v) for v, _, _ in kinds_types)
+            moving_type[members] = np.repeat(np.arange(len(values)) + offset, np.diff(moving_starts))
+            kinds_types.append((values, np.diff(starts) + np.diff(moving_starts), starts))
+        (inner, inner_count, still_starts), (outer, outer_count, _) = kinds_types
+        return cls(np.concatenate([inner, outer]), np.repeat([False, True], [len(inner), len(outer)]),
+                   np.concatenate([inner_count, outer_count]), moving_type, still_starts)
+
+    def retyped(self, after: _FitTypes, tolerance: float) -> int:
+        """Rods whose type's nominal changes by more than `tolerance` from this grouping to
+        `after`: the moving rods one by one, the still ones a stretch of the sorted lengths at a
+        time (between any two starts of a type, before or after, every rod has the same two types)."""
+        moving = np.abs(after.nominal[after.moving_type] - self.nominal[self.moving_type]) > tolerance
+        cuts = distinct(np.concatenate([self.still_starts, after.still_starts]))
+        begin, size = cuts[:-1], np.diff(cuts)
+        was = self.nominal[np.searchsorted(self.still_starts, begin, side="right") - 1]
+        now = after.nominal[np.searchsorted(after.still_starts, begin, side="right") - 1]
+        return int(np.count_nonzero(moving) + size[np.abs(now - was) > tolerance].sum())
