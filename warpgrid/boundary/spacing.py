@@ -557,13 +557,14 @@ class BoundarySpacing:
         rods = np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2)
         flags = np.asarray(grid.boundary_rods, dtype=bool)
         on_boundary = np.zeros(len(grid.nodes), dtype=bool)
-        on_boundary[rods[flags].ravel()] = True
+        on_boundary[rods[np.flatnonzero(flags)].ravel()] = True  # by index: a mask scans every rod row
         self.ids = np.flatnonzero(on_boundary)
         self.loops = (boundary_loops(self.surface, corner_angle, CORNER_WINDOW * self.R)
                       if self.surface.boundary_loops and len(self.ids) else None)
         self.touching = _any_of(on_boundary, rods)  # (E,) the rods a placement may change
-        self.rods, self.rests = rods[self.touching], np.asarray(grid.rod_rest, dtype=np.float64)[self.touching]
-        self.kinds = flags[self.touching].astype(np.int64)
+        touching = np.flatnonzero(self.touching)
+        self.rods, self.rests = rods[touching], np.asarray(grid.rod_rest, dtype=np.float64)[touching]
+        self.kinds = flags[touching].astype(np.int64)
         self.gap = float(grid.meta.get("trim", {}).get("merge", MIN_GAP)) * self.R
         self.faces = face_groups(grid)
         # the faces of boundary nodes: the only ones a placement can fold

@@ -443,8 +443,9 @@ def fit_rod_types(grid, surface, tolerance: float = 0.01, *, max_types: int | No
     spacing = BoundarySpacing(grid, surface)  # the grid's topology, once for every round
     history = []
     x, rods = np.asarray(grid.nodes, dtype=np.float64), np.asarray(grid.rods, dtype=np.int64).reshape(-1, 2)
-    still = np.sort(rod_lengths(x, rods[~spacing.touching]))  # rods of inside nodes only: never moved
-    before = _FitTypes.of(still, rod_lengths(x, spacing.rods), spacing.kinds, tolerance)
+    lengths = rod_lengths(x, rods)
+    still = np.sort(lengths[~spacing.touching])  # rods of inside nodes only: never moved
+    before = _FitTypes.of(still, lengths[spacing.touching], spacing.kinds, tolerance)
     for _ in range(int(rounds)):
         aimed = _kept_nominals(before.count, before.nominal, before.boundary, max_types=max_types,
                                min_count=min_count)
