@@ -10,6 +10,7 @@ target (issue 12): the boundary nodes are moved so that rods join the types the 
 
 from __future__ import annotations
 
+import bisect
 import csv
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -194,14 +195,16 @@ def _greedy(ordered: np.ndarray, others: np.ndarray, tolerance: float):
     starts, other_starts : (T + 1,) int64
         Where each type starts in `ordered` and in `others`, then their lengths.
     """
+    width = np.float64(2.0 * tolerance)  # length_types' sums in float64, whatever the tolerance's type
+    rest = others.tolist()  # the few: searched in Python, a tenth of a call's cost
     nominal, starts, other_starts = [], [0], [0]
-    i, j, n, m = 0, 0, len(ordered), len(others)
+    i, j, n, m = 0, 0, len(ordered), len(rest)
     while i < n or j < m:
-        low = ordered[i] if j == m or (i < n and ordered[i] <= others[j]) else others[j]
-        limit = low + 2.0 * tolerance + TOLERANCE_SLACK
-        i_end = int(np.searchsorted(ordered, limit, side="right"))
-        j_end = int(np.searchsorted(others, limit, side="right"))
-        high = max(ordered[i_end - 1] if i_end > i else -np.inf, others[j_end - 1] if j_end > j else -np.inf)
+        low = ordered[i] if j == m or (i < n and ordered[i] <= rest[j]) else rest[j]
+        limit = low + width + TOLERANCE_SLACK
+        i_end = int(np.searchsorted(ordered, limit, side="right")) if i < n else n
+        j_end = bisect.bisect_right(rest, limit, j)
+        high = max(ordered[i_end - 1] if i_end > i else -np.inf, rest[j_end - 1] if j_end > j else -np.inf)
         nominal.append(0.5 * (low + high))
         i, j = i_end, j_end
         starts.append(i)
