@@ -73,10 +73,11 @@ def test_length_types_groups_as_the_plain_greedy_does(seed):
     rng = np.random.default_rng(seed)
     tolerance = float(rng.choice([0.0, 0.005, 0.01]))
     lengths = np.concatenate([2.0 + 0.005 * rng.integers(-30, 31, 300), rng.uniform(1.0, 3.0, 300)])
-    labels, nominal = length_types(lengths, tolerance)
-    plain_labels, plain_nominal = greedy_types(lengths, tolerance)
-    np.testing.assert_array_equal(labels, plain_labels)
-    np.testing.assert_array_equal(nominal, plain_nominal)
+    for kind in (float, np.float32):  # a float32 tolerance too: the sums stay float64
+        labels, nominal = length_types(lengths, kind(tolerance))
+        plain_labels, plain_nominal = greedy_types(lengths, kind(tolerance))
+        np.testing.assert_array_equal(labels, plain_labels)
+        np.testing.assert_array_equal(nominal, plain_nominal)
 
 
 def test_length_types_hand_case():

@@ -17,6 +17,7 @@ def grid_lengths(rng, n):
 def test_the_greedy_over_two_sorted_arrays_groups_as_over_their_union(seed):
     rng = np.random.default_rng(seed)
     tolerance = float(rng.choice([0.0, 0.005, 0.01]))
+    tolerance = np.float32(tolerance) if seed % 2 else tolerance  # the sums stay float64 either way
     a, b = (np.sort(grid_lengths(rng, int(rng.integers(0, 200)))) for _ in range(2))
     nominal, starts, other_starts = _greedy(a, b, tolerance)
     labels, expected = length_types(np.concatenate([a, b]), tolerance)
