@@ -29,7 +29,6 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
-from ..geometry.vectors import norms
 from ..kernels import sides as _kernels
 from .classify import SIDE_BAND
 from .cut import CANDIDATE_PAD, WINDING_BAND
@@ -82,21 +81,33 @@ class NodeBounds:
 
 
 class _Cells:
-    """The nodes sorted into cubic cells of side ``size`` [m] (cell index 0 at the nodes' minimum)."""
+    """The nodes sorted into cubic cells of side ``size`` [m] (cell index 0 at the nodes' minimum).
+
+    Column by column: numpy's reductions and arithmetic along the short rows of (N, 3) arrays cost
+    several times as much as on their columns (same values, bit for bit)."""
 
     def __init__(self, X, size: float):
-        self.size, self.origin = size, X.min(axis=0)
+        self.size, self.origin = size, np.array([X[:, c].min() for c in range(3)])
         q = self.index(X)
-        self.dims = q.max(axis=0) + 1
+        self.dims = np.array([q[:, c].max() for c in range(3)]) + 1
         self.keys, self.first, self.of = _distinct(self.key(q), int(np.prod(self.dims)))
 
     def index(self, x):
         """(M, 3) int64 cell indices of points (M, 3) (floor of the offset over the size)."""
-        return np.floor((x - self.origin) / self.size).astype(np.int64)
+        q = np.empty(x.shape, dtype=np.int64)
+        for c in range(3):
+            t = x[:, c] - self.origin[c]
+            t /= self.size
+            q[:, c] = np.floor(t, out=t)
+        return q
 
     def key(self, q):
         """(M,) int64 keys of cell indices (M, 3) inside ``dims``."""
-        return (q[:, 0] * self.dims[1] + q[:, 1]) * self.dims[2] + q[:, 2]
+        key = q[:, 0] * self.dims[1]
+        key += q[:, 1]
+        key *= self.dims[2]
+        key += q[:, 2]
+        return key
 
 
 def _distinct(key, count: int):
@@ -163,6 +174,16 @@ def _cell_lower(cells: _Cells, segments, loop, reach: float, slack: float) -> np
     return np.maximum(out, 0.0)
 
 
+def _norms_to(X, Y, of) -> np.ndarray:
+    """(N,) ``norms(X - Y[of])``, bit for bit, column by column (no (N, 3) temporaries)."""
+    s = np.zeros(len(X))
+    for c in range(3):
+        d = X[:, c] - Y[:, c][of]
+        d *= d
+        s += d
+    return np.sqrt(s, out=s)
+
+
 def node_bounds(X, surface, R: float, tol) -> NodeBounds:
     """The :class:`NodeBounds` of the nodes ``X`` (N, 3) [m] on the true ``surface``.
 
@@ -181,7 +202,7 @@ def node_bounds(X, surface, R: float, tol) -> NodeBounds:
                       + (float(np.abs(segments).max()) if len(segments) else 0.0))
     lower = _cell_lower(cells, segments, loop, _REACH * CELL * R, slack)[cells.of]
     _, d_first, _ = surface.closest_point(X[cells.first])
-    upper = d_first[cells.of] + norms(X - np.take(X[cells.first], cells.of, axis=0)) + slack
+    upper = d_first[cells.of] + _norms_to(X, X[cells.first], cells.of) + slack
     margin = PROOF_MARGIN * R + 100.0 * tol.eps
     proven = (upper + margin < lower) & (upper < 0.5 * float(surface.diagonal))
     return NodeBounds(lower=lower, proven=proven)
