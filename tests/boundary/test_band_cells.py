@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from warpgrid.boundary.band import _Cells, _norms_to
+from warpgrid.boundary.band import _all_in, _any_of, _Cells, _norms_to
 from warpgrid.geometry.vectors import norms
 
 
@@ -30,3 +30,14 @@ def test_norms_to_is_norms_of_the_differences():
     X, Y = rng.normal(size=(300, 3)), rng.normal(size=(40, 3))
     of = rng.integers(0, 40, 300)
     assert np.array_equal(_norms_to(X, Y, of), norms(X - np.take(Y, of, axis=0)))
+
+
+@pytest.mark.parametrize("width", [2, 3, 4])
+def test_rows_any_and_all_in_a_mask_are_the_plain_ones(width):
+    rng = np.random.default_rng(width)
+    index = rng.integers(0, 50, (400, width))
+    for share in (0.0, 0.1, 0.7, 1.0):
+        mask = rng.random(50) < share
+        assert np.array_equal(_any_of(mask, index), mask[index].any(axis=1))
+        assert np.array_equal(_all_in(mask, index), np.flatnonzero(mask[index].all(axis=1)))
+    assert _all_in(mask, index[:0]).shape == (0,) and _any_of(mask, index[:0]).shape == (0,)

@@ -234,12 +234,20 @@ class Band:
 
 
 def _any_of(mask, index) -> np.ndarray:
-    """(K,) bool: some node of each row of ``index`` (K, W) is in ``mask`` (N,) (column by column:
-    a fancy-indexed (K, W) block costs several times as much)."""
-    out = mask[index[:, 0]].copy()
+    """(K,) bool: some node of each row of ``index`` (K, W) is in ``mask`` (N,) (one gather of the
+    rows laid flat, its columns OR'ed: a gather per column of ``index`` reads it strided, slower)."""
+    got = np.take(mask, index.ravel()).reshape(index.shape)
+    out = got[:, 0].copy()
     for k in range(1, index.shape[1]):
-        out |= mask[index[:, k]]
+        out |= got[:, k]
     return out
+
+
+def _all_in(mask, index) -> np.ndarray:
+    """(k,) int64, ascending: the rows of ``index`` (K, W) with every node in ``mask`` (N,), looked
+    for among the rows whose first node is (few, where ``mask`` is)."""
+    rows = np.flatnonzero(np.take(mask, index[:, 0]))
+    return rows[np.take(mask, index[rows, 1:]).all(axis=1)]
 
 
 def _long_elements(X, rods, faces, limit: float, device) -> np.ndarray:
@@ -278,6 +286,6 @@ def select_band(X, rods, faces, bounds: NodeBounds, R: float, tol, device=None) 
     if len(faces):
         held[faces[_any_of(band, faces)].ravel()] = True
     nodes = np.flatnonzero(held)
-    sub_rods = np.flatnonzero(~_any_of(~held, rods))
-    sub_faces = np.flatnonzero(~_any_of(~held, faces)) if len(faces) else np.zeros(0, dtype=np.int64)
+    sub_rods = _all_in(held, rods)
+    sub_faces = _all_in(held, faces) if len(faces) else np.zeros(0, dtype=np.int64)
     return Band(nodes=nodes, rods=sub_rods, faces=sub_faces, bounds=bounds.select(nodes))
