@@ -192,8 +192,9 @@ def _all_rods(inner: Interior, new_index, lift, cut_rods, plain, index, rods, re
     source[is_far] = far
     out_flag = np.zeros(len(is_far), dtype=bool)
     out_flag[is_far] = flag
-    out_rods = new_index[_rows(g.rods, source)]
-    out_rest = np.where(out_flag, R, g.rod_rest[source])
+    out_rods = np.take(new_index, _rows(g.rods, source))
+    out_rest = np.take(g.rod_rest, source)
+    out_rest[out_flag] = R
     out_rods[at_sub], out_rest[at_sub], out_flag[at_sub] = sub_rods, sub_rest, sub_flag
     return out_rods, out_rest, out_flag
 
@@ -209,7 +210,7 @@ def _all_faces(inner: Interior, new_index, sub_faces, face_index, flip: bool, la
     kept[inner.faces] = False
     kept[face_index] = True
     source = np.flatnonzero(kept)  # the input face of each output face
-    faces = new_index[_rows(g.faces, source)]
+    faces = np.take(new_index, _rows(g.faces, source))
     faces[np.searchsorted(source, face_index)] = sub_faces.reshape(-1, g.faces.shape[1])
     seams = int(np.searchsorted(source, lattice_faces))
     return faces[:seams], faces[seams:, :3]
