@@ -5,6 +5,7 @@ import numpy as np
 import warpgrid.boundary.faces as faces
 from warpgrid.boundary.faces import (
     Triangulations,
+    _turned,
     area_below,
     dedupe,
     is_thin,
@@ -150,3 +151,9 @@ def test_a_clearly_convex_quad_triangulates(monkeypatch):
     monkeypatch.setattr(faces, "CONVEX_MARGIN", 0.0)
     assert any(faces.clearly_convex(p.tolist(), n.tolist(), 0.0) and triangulate_ids([0, 1, 2, 3], p, n, 0.0) is None
                for p, n in quads)
+
+
+def test_turned_rows_are_numpys_roll():
+    a = np.random.default_rng(3).normal(size=(6, 3))
+    assert np.array_equal(_turned(a, 1), np.roll(a, -1, axis=0))
+    assert np.array_equal(_turned(a, -1), np.roll(a, 1, axis=0))

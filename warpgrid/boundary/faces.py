@@ -236,6 +236,12 @@ def dissolve(p, polys: dict, pos, normal, tol_area: float, is_boundary_rod):
     return None
 
 
+def _turned(a, k: int):
+    """The rows of ``a`` (K, 3) from row k on, round: ``np.roll(a, -k, axis=0)`` for k = 1 or -1,
+    without its overhead (this runs once or twice per polygon a merge judges)."""
+    return np.concatenate((a[k:], a[:k]))
+
+
 def _distinct_corners(pts, perimeter: float) -> list[int]:
     """Indices of the corners of a polygon (K, 3) with those within ``_PINCH`` of the perimeter of
     the previous kept one (or, at the end, of the first) dropped."""
@@ -264,7 +270,7 @@ def sliver_chord(ids, pos, *, loose: bool = False):
     """
     pts = pos[ids]
     k = len(ids)
-    perimeter = float(norms(pts - np.roll(pts, -1, axis=0)).sum())
+    perimeter = float(norms(pts - _turned(pts, 1)).sum())
     keep = _distinct_corners(pts, perimeter)
     if len(keep) < 3:
         return -1 if loose else None
@@ -272,7 +278,7 @@ def sliver_chord(ids, pos, *, loose: bool = False):
     close = norms(q[:, None] - q[None]) <= _PINCH * perimeter
     if close.sum() > len(keep):  # pinched: two corners about to merge split it
         return -1 if loose else None
-    prev, nxt = np.roll(q, 1, axis=0) - q, np.roll(q, -1, axis=0) - q
+    prev, nxt = _turned(q, -1) - q, _turned(q, 1) - q
     cos = np.einsum("ij,ij->i", prev, nxt) / np.maximum(
         norms(prev) * norms(nxt), 1e-300)
     sharp = np.flatnonzero(cos > 0.0)
@@ -293,7 +299,7 @@ def sliver_chord(ids, pos, *, loose: bool = False):
 def is_thin(ids, pos, area: float) -> bool:
     """The polygon ``ids`` of signed ``area`` [m^2] is a sliver (:data:`SLIVER_QUOTIENT`)."""
     pts = pos[ids]
-    perimeter = float(norms(pts - np.roll(pts, -1, axis=0)).sum())
+    perimeter = float(norms(pts - _turned(pts, 1)).sum())
     return 4.0 * math.pi * abs(area) < SLIVER_QUOTIENT * perimeter * perimeter
 
 
