@@ -120,14 +120,12 @@ def _wound_clockwise(X, faces, distance, loops: BoundaryLoops, R: float) -> bool
     with their Newell vectors)."""
     if not len(faces):
         return False
-    pf = X[faces]
-    fn = newell_vectors(pf)
-    centroid = pf.mean(axis=1)
     close = distance[faces].min(axis=1) < WINDING_BAND * R
     if not close.any():
         return False
-    _, sg, _, _ = loops.nearest(centroid[close])
-    return float(np.einsum("ij,ij->", fn[close], loops.n[sg])) < 0.0
+    pf = X[faces[close]]  # row by row, the same Newell vectors and centroids as of all faces
+    _, sg, _, _ = loops.nearest(pf.mean(axis=1))
+    return float(np.einsum("ij,ij->", newell_vectors(pf), loops.n[sg])) < 0.0
 
 
 def edge_table(grid, X, sides: NodeSides, loops: BoundaryLoops, R: float) -> Edges:
