@@ -185,8 +185,11 @@ def polygons(value, name: str, where: str, *, count: int) -> list[np.ndarray]:
         ids = np.asarray(row)
         if ids.ndim != 1 or len(ids) < 3 or (ids.size and ids.dtype.kind not in "iu"):
             raise GridError(f"{where}: {name}[{k}] must be 3 or more integer node indices, got {row!r}")
-        index_range(ids, name, where, count=count)
         out.append(ids.astype(np.int64))
+    every = np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
+    if every.size and (every.min() < 0 or every.max() >= count):  # one test for all: a grid holds thousands
+        for ids in out:
+            index_range(ids, name, where, count=count)  # the first polygon out of range names the error
     return out
 
 
