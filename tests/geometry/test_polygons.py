@@ -206,3 +206,47 @@ def test_newell_vectors_are_the_summed_cross_products_bit_for_bit():
     for shape in ((40, 3, 3), (40, 4, 3), (9, 11, 3), (6, 3), (13, 3)):  # 8 corners and more sum pairwise
         p = rng.normal(size=shape) * 50.0
         assert np.array_equal(newell_vectors(p), np.cross(p, np.roll(p, -1, axis=-2)).sum(axis=-2))
+
+
+def _quads(seed: int, n: int):
+    """n quadrilaterals (xy lists, 3D point lists) meant to hit ties and edge cases: random ones
+    (convex, concave, crossed), on a small integer lattice (collinear and repeated corners, equal
+    qualities), with a corner on a neighbour's line or on another corner, and with NaN."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        kind = i % 5
+        if kind == 0:
+            xy = rng.normal(size=(4, 2))
+        elif kind == 1:
+            xy = rng.integers(-2, 3, size=(4, 2)).astype(float)
+        elif kind == 2:  # corner 1 on the line of corners 0 and 2 (a flat corner), maybe beyond
+            xy = rng.normal(size=(4, 2))
+            xy[1] = xy[0] + rng.choice([0.0, 0.5, 1.0, 1.5, -0.5]) * (xy[2] - xy[0])
+            xy = np.roll(xy, int(rng.integers(4)), axis=0)
+        elif kind == 3:  # two corners the same
+            xy = rng.normal(size=(4, 2))
+            a, b = rng.choice(4, size=2, replace=False)
+            xy[a] = xy[b]
+        else:
+            xy = rng.normal(size=(4, 2)) * 10.0 ** rng.integers(-6, 4)
+            if rng.random() < 0.1:
+                xy[rng.integers(4), rng.integers(2)] = np.nan
+        if i % 2 and signed_area(xy.tolist()) < 0:  # half of them counter-clockwise where they can be
+            xy = xy[::-1].copy()
+        z = rng.normal(size=(4, 1)) * rng.choice([0.0, 0.1, 1.0])
+        out.append((xy.tolist(), np.hstack([xy, z]).tolist()))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_best_triangulation_of_a_quad_is_the_dynamic_programming_s(seed):
+    # the written-out quad against the general O(K^3) dynamic programming, on quads of ties,
+    # collinear and repeated corners, both orientations, with tolerances that refuse triangles
+    from warpgrid.geometry.polygons import _best_quad, _minimax
+
+    for xy, pts in _quads(seed, 4000):
+        for tol in (0.0, 1e-12, 0.05, 0.5):
+            for points in (pts, [(x, y, 0.0) for x, y in xy]):
+                assert _best_quad(xy, tol, points) == _minimax(xy, tol, points), (xy, tol, points)
+    assert best_triangulation(SQUARE, 0.0, [(x, y, 0.0) for x, y in SQUARE]) == [(0, 1, 3), (1, 2, 3)]

@@ -353,12 +353,32 @@ def _best_split(xy, tol, pts, ok, best, a, b):
     return top
 
 
+def _best_quad(xy, tol: float, pts) -> list[tuple[int, int, int]] | None:
+    """:func:`best_triangulation` of a quadrilateral, its dynamic programming written out (a merge
+    asks about thousands of quads): the apex 1 across diagonal 1-3 first, then apex 2 across 0-2
+    where strictly better, with the same predicates (a quad's diagonal crosses no side, so
+    :func:`_is_diagonal` is its two cones), the same qualities and the same ``min``."""
+    top = None
+    if (_in_cone(xy, 1, 3) and _in_cone(xy, 3, 1) and not cross2(xy[0], xy[1], xy[3]) <= tol
+            and not cross2(xy[1], xy[2], xy[3]) <= tol):
+        top = (min(triangle_quality(pts[0], pts[1], pts[3]), triangle_quality(pts[1], pts[2], pts[3])), 1)
+    if (_in_cone(xy, 0, 2) and _in_cone(xy, 2, 0) and not cross2(xy[0], xy[2], xy[3]) <= tol
+            and not cross2(xy[0], xy[1], xy[2]) <= tol):
+        worst = min(triangle_quality(pts[0], pts[2], pts[3]), triangle_quality(pts[0], pts[1], pts[2]))
+        if top is None or worst > top[0]:
+            top = (worst, 2)
+    if top is None:
+        return None
+    return [(0, 1, 3), (1, 2, 3)] if top[1] == 1 else [(0, 2, 3), (0, 1, 2)]
+
+
 def best_triangulation(xy, tol: float, points) -> list[tuple[int, int, int]] | None:
     """Triangulate a counter-clockwise simple polygon so that its worst triangle is as good as can be.
 
-    Dynamic programming over the diagonals, O(K^3) (Klincsek's minimax triangulation): every
-    triangle (a, m, b) uses sides or diagonals only, has ``cross2 > tol`` and the smallest
-    :func:`triangle_quality` of ``points`` over the triangles is maximal (the first apex of equals).
+    Dynamic programming over the diagonals, O(K^3) (Klincsek's minimax triangulation; written out
+    for a quadrilateral, :func:`_best_quad`): every triangle (a, m, b) uses sides or diagonals
+    only, has ``cross2 > tol`` and the smallest :func:`triangle_quality` of ``points`` over the
+    triangles is maximal (the first apex of equals).
 
     Parameters
     ----------
@@ -374,6 +394,11 @@ def best_triangulation(xy, tol: float, points) -> list[tuple[int, int, int]] | N
     list of (i, j, k) or None
         Local index triples, counter-clockwise; None when no such triangulation exists.
     """
+    return _best_quad(xy, tol, points) if len(xy) == 4 else _minimax(xy, tol, points)
+
+
+def _minimax(xy, tol: float, points) -> list[tuple[int, int, int]] | None:
+    """:func:`best_triangulation` by the dynamic programming, for any K >= 3."""
     k = len(xy)
     # only a < b is ever asked for (chains run forward): the lower half stays False
     ok = [[a < b and _is_diagonal(xy, a, b) for b in range(k)] for a in range(k)]
