@@ -416,10 +416,8 @@ class Surface:
         face : ndarray, shape (...), int64
             Face indices; -1 for a miss.
         """
-        closest, face, _ = self._project(points, max_dist, "Surface.closest_point")
-        p = np.asarray(points, dtype=np.float64)
-        distance = np.where(face < 0, np.inf, np.linalg.norm(closest - p, axis=-1))
-        return closest, distance, face
+        p, closest, face = self._closest(points, max_dist, "Surface.closest_point")
+        return closest, np.where(face < 0, np.inf, np.linalg.norm(closest - p, axis=-1)), face
 
     def distance_to_boundary(self, points) -> np.ndarray:
         """Euclidean distance [m], shape (...), from each point (..., 3) world [m] to the nearest
@@ -518,8 +516,7 @@ class Surface:
 
     def centroid_point(self) -> np.ndarray:
         """The surface point closest to the area-weighted centroid, (3,) world [m]."""
-        tri = self.vertices[self.faces]
-        centroid = (self.face_areas @ tri.mean(axis=1)) / self.area
+        centroid = (self.face_areas @ self.vertices[self.faces].mean(axis=1)) / self.area
         return self._project(centroid, math.inf, "Surface.centroid_point")[0]
 
     # ------------------------------------------------------------------ extension
@@ -683,17 +680,21 @@ class Surface:
                           float(max_dist)], outputs=[out_p, out_f])
         return out_p, out_f.numpy()
 
-    def _project(self, points, max_dist, who):
-        """Warp closest-point query: (closest world (...,3), face (...), barycentric (...,3))."""
+    def _closest(self, points, max_dist, who):
+        """Warp closest-point query: (the points checked, closest world (..., 3), face (...)); NaN, -1 a miss."""
         p = checked_points(points, who)
         max_dist = self.diagonal if max_dist is None else positive(max_dist, "max_dist", who, allow_inf=True)
         flat = self.to_local(p.reshape(-1, 3))
-        n = len(flat)
-        face, closest, bary = np.full(n, -1, dtype=np.int64), np.full((n, 3), np.nan), np.full((n, 3), np.nan)
-        if n:
+        face, closest = np.full(len(flat), -1, dtype=np.int64), np.full((len(flat), 3), np.nan)
+        if len(flat):
             out_p, face[:] = self._query(flat, max_dist)
             hit = face >= 0
             closest[hit] = out_p.numpy()[hit].astype(np.float64) + self.origin
-            bary[hit] = barycentric(closest[hit], self.vertices[self.faces[face[hit]]])
-        shape = p.shape[:-1]
-        return closest.reshape(*shape, 3), face.reshape(shape), bary.reshape(*shape, 3)
+        return p, closest.reshape(*p.shape[:-1], 3), face.reshape(p.shape[:-1])
+
+    def _project(self, points, max_dist, who):
+        """:meth:`_closest` and the barycentric coordinates (..., 3) of the closest points (NaN for a miss)."""
+        _, closest, face = self._closest(points, max_dist, who)
+        hit, bary = face >= 0, np.full(closest.shape, np.nan)
+        bary[hit] = barycentric(closest[hit], self.vertices[self.faces[face[hit]]])
+        return closest, face, bary
