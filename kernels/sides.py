@@ -21,15 +21,17 @@ def long_sides_kernel(
 ):
     """Mark the nodes of each row of ``rows`` (node ids) with a side longer than sqrt(``bound2``):
     sides from column k to k + 1, and from the last back to the first where ``closed`` (a face;
-    a rod's one side is its two columns)."""
+    a rod's one side is its two columns), in that order; the first side before the loop (a rod's
+    only one: no loop) and the closing one after it (no modulo), for speed."""
     i = wp.tid()
     width = rows.shape[1]
-    sides = int(width)
-    if closed == 0:
-        sides = width - 1
-    longest = wp.float64(0.0)
-    for k in range(sides):
-        d = x[rows[i, (k + 1) % width]] - x[rows[i, k]]
+    d = x[rows[i, 1]] - x[rows[i, 0]]
+    longest = wp.max(wp.float64(0.0), wp.dot(d, d))
+    for k in range(2, width):
+        d = x[rows[i, k]] - x[rows[i, k - 1]]
+        longest = wp.max(longest, wp.dot(d, d))
+    if closed != 0:
+        d = x[rows[i, 0]] - x[rows[i, width - 1]]
         longest = wp.max(longest, wp.dot(d, d))
     if longest > bound2:
         for k in range(width):
