@@ -154,6 +154,7 @@ class Merge:
         self.removed = np.zeros(len(rods), dtype=bool)
         self.merged = 0
         self.refused = set()
+        self._normal_lists = {}  # polygon -> its reference normal as a list (it never changes)
         # the polygons whose merge candidates are looked for: the clipped ones and the whole
         # faces at a boundary node; a merge adds those it changes (a node turned boundary node is
         # a merge's survivor, so its faces are among them)
@@ -170,6 +171,13 @@ class Merge:
         if normals[p] is None:
             normals[p] = self.face_normal[self.faces.regular[p]]
         return normals[p]
+
+    def ref_normal_list(self, p: int) -> list:
+        """:meth:`ref_normal` as a list of floats (for the scalar tests of :meth:`_bad`), kept."""
+        got = self._normal_lists.get(p)
+        if got is None:
+            got = self._normal_lists[p] = self.ref_normal(p).tolist()
+        return got
 
     def rods_between(self, a: int, b: int) -> list[int]:
         """Indices of the live rods joining a and b (their current representatives)."""
@@ -242,7 +250,7 @@ class Merge:
         on_boundary = all(s_bnd if w == s else bnd[w] for w in ids)
         plain = len(ids) <= 4 and distinct(ids)
         if plain and not on_boundary:  # a triangle wrong only when folded, a convex quad never: told cheaply
-            points, normal = pos.take(ids, axis=0).tolist(), self.ref_normal(p).tolist()
+            points, normal = pos.take(ids, axis=0).tolist(), self.ref_normal_list(p)
             told = area_below(points, normal, -self.tol_area) if len(ids) == 3 else \
                 (False if clearly_convex(points, normal, 2.0 * self.tol_area) else None)
             if told is not None:
