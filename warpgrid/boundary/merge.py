@@ -194,9 +194,9 @@ class Merge:
         threshold."""
         pos, bnd, polys, regular = self.nodes.pos, self.nodes.bnd, self.faces.polys, self.faces.regular
         r = self.union.roots()[self.rods[~self.removed]]
-        r = r[r[:, 0] != r[:, 1]]
+        r = r[(r[:, 0] != r[:, 1]) & (bnd[r[:, 0]] | bnd[r[:, 1]])]  # measured at a boundary node only
         length = norms(pos[r[:, 1]] - pos[r[:, 0]])
-        short = (length < self.threshold) & (bnd[r[:, 0]] | bnd[r[:, 1]])
+        short = length < self.threshold
         out = list(zip(length[short].tolist(), r[short, 0].tolist(), r[short, 1].tolist(), strict=True))
         by_size = {}
         for p in self.watch:
