@@ -355,9 +355,9 @@ def _best_split(xy, tol, pts, ok, best, a, b):
 
 def _best_quad(xy, tol: float, pts) -> list[tuple[int, int, int]] | None:
     """:func:`best_triangulation` of a quadrilateral, its dynamic programming written out (a merge
-    asks about thousands of quads): the apex 1 across diagonal 1-3 first, then apex 2 across 0-2
-    where strictly better, with the same predicates (a quad's diagonal crosses no side, so
-    :func:`_is_diagonal` is its two cones), the same qualities and the same ``min``."""
+    asks about thousands of quads): apex 1 across diagonal 1-3 first, then apex 2 across 0-2 where
+    strictly better, with the same predicates (every side of a quad has an end on each diagonal,
+    so :func:`_is_diagonal` tests the two cones only), the same qualities and the same ``min``."""
     top = None
     if (_in_cone(xy, 1, 3) and _in_cone(xy, 3, 1) and not cross2(xy[0], xy[1], xy[3]) <= tol
             and not cross2(xy[1], xy[2], xy[3]) <= tol):
