@@ -11,6 +11,7 @@ from warpgrid.boundary import trim
 from warpgrid.boundary.classify import BoundaryLoops
 from warpgrid.boundary.faces import dedupe, is_thin, project, sliver_chord, split_pinched, triangulate_ids
 from warpgrid.boundary.merge import MAX_ROUNDS, Merge
+from warpgrid.geometry.vectors import norms
 
 
 def test_merge_zero_keeps_short_rods_and_merge_removes_them():
@@ -202,3 +203,43 @@ def test_bad_asks_whether_the_polygon_triangulated_only_where_it_matters(monkeyp
             seen.add((before[p], fails, plain))
         pos[s] = old
     assert {(True, True, True), (False, True, False), (True, False, False)} <= seen
+
+
+def _plain_candidates(m):
+    """Merge.candidates written plainly: every live rod (b - a), then every pair of corners that
+    are no neighbours of a watched polygon (a - b), one at a time, kept under the threshold with a
+    boundary node."""
+    pos, bnd, roots, polys = m.nodes.pos, m.nodes.bnd, m.union.roots(), m.faces.polys
+    out = []
+    for k in np.flatnonzero(~m.removed):
+        a, b = (int(w) for w in roots[m.rods[k]])
+        d = float(norms((pos[b] - pos[a])[None])[0])
+        if a != b and d < m.threshold and (bnd[a] or bnd[b]):
+            out.append((d, a, b))
+    for p in m.watch:
+        poly = polys[p]
+        if m.alive[p] and len(poly) > 3 and (m.faces.regular[p] < 0 or bnd[poly].any()):
+            k = len(poly)
+            for a, b in [(poly[i], poly[j]) for i in range(k) for j in range(i + 2, k) if (i, j) != (0, k - 1)]:
+                d = float(norms((pos[a] - pos[b])[None])[0])
+                if d < m.threshold and (bnd[a] or bnd[b]):
+                    out.append((d, a, b))
+    return sorted(out)
+
+
+def test_candidates_are_the_plain_ones(monkeypatch):
+    # at every round of the merges of the cases, the rods measured at a boundary node only and the
+    # polygons' corner pairs at once give the plain candidates
+    calls = []
+    candidates = Merge.candidates
+
+    def checked(self):
+        got = candidates(self)
+        assert got == _plain_candidates(self)
+        calls.append(len(got))
+        return got
+
+    monkeypatch.setattr(Merge, "candidates", checked)
+    for name, lattice, merge, angle, offset in MERGE_CASES:
+        trim(lattice(9.0, angle, offset), surface_named(name), merge=merge)
+    assert len(calls) > 2 * len(MERGE_CASES) and sum(calls) > 200 and calls.count(0) >= len(MERGE_CASES)
