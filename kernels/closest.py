@@ -81,23 +81,22 @@ def project_kernel(
     max_dist: float,
     min_offset: float,
     # outputs
-    projected: wp.array(dtype=wp.vec3),
-    off_surface: wp.array(dtype=wp.int32),
+    landed: wp.array(dtype=wp.vec4),
 ):
-    """Pull each point fully onto the surface and flag those that fell off its edge or found no
-    surface within max_dist. ``face_sides``: the boundary sides of each face (bit mask, see
-    :func:`on_boundary_side`)."""
+    """Pull each point fully onto the surface: xyz of `landed` the projected point (the point
+    itself where no surface is within max_dist), w 1 where it landed on the surface, 0 where it fell
+    off its edge or found none (one array: one read-back). ``face_sides``: the boundary sides of
+    each face (bit mask, see :func:`on_boundary_side`)."""
     t = wp.tid()
     p = points[t]
     q = wp.mesh_query_point_no_sign(mesh, p, max_dist)
-    off = int(1)
-    projected[t] = p
+    on = float(0.0)
+    cp = p
     if q.result:
         cp = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
-        projected[t] = cp
         if not is_off_surface(mesh, p, cp, q.face, q.u, q.v, face_sides[q.face], min_offset):
-            off = 0
-    off_surface[t] = off
+            on = 1.0
+    landed[t] = wp.vec4(cp[0], cp[1], cp[2], on)
 
 
 @wp.kernel
@@ -117,6 +116,16 @@ def closest_point_kernel(
     face[t] = f
 
 
+@wp.func
+def lies_on_edge(mesh: wp.uint64, face_sides: wp.array(dtype=wp.int32), p: wp.vec3, max_dist: float) -> int:
+    """1 where the closest surface point to p (within max_dist) lies on the mesh's boundary, else 0."""
+    q = wp.mesh_query_point_no_sign(mesh, p, max_dist)
+    if q.result:
+        if on_boundary_side(face_sides[q.face], q.u, q.v):
+            return 1
+    return 0
+
+
 @wp.kernel
 def on_edge_kernel(
     mesh: wp.uint64,
@@ -130,9 +139,4 @@ def on_edge_kernel(
     """1 for each node of `ids` whose closest surface point lies on the mesh's boundary (a node the
     pull-back holds on the edge), else 0."""
     t = wp.tid()
-    q = wp.mesh_query_point_no_sign(mesh, node_x[ids[t]], max_dist)
-    flag = int(0)
-    if q.result:
-        if on_boundary_side(face_sides[q.face], q.u, q.v):
-            flag = 1
-    on_edge[t] = flag
+    on_edge[t] = lies_on_edge(mesh, face_sides, node_x[ids[t]], max_dist)

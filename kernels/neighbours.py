@@ -9,6 +9,7 @@ so the hash grid is rebuilt and queried only then, not in every iteration.
 import warp as wp
 
 from .buffers import NODE_UNBORN, Interactions
+from .closest import lies_on_edge
 
 wp.set_module_options({"enable_backward": False})
 
@@ -83,6 +84,20 @@ def neighbour_list_kernel(
     node_x_built[i] = p
 
 
+@wp.func
+def crowded(node_x: wp.array(dtype=wp.vec3), nodes: Interactions, i: int, radius: float) -> int:
+    """1 where node i has a placed, unlinked listed neighbour closer than `radius` [m] (or a full
+    neighbour list: a crowd that only a fold makes), else 0."""
+    hit = int(0)
+    if nodes.near_count[i] >= nodes.near.shape[1]:
+        hit = 1
+    for k in range(nodes.near_count[i]):
+        j = nodes.near[i, k]
+        if nodes.state[j] != NODE_UNBORN and wp.length(node_x[j] - node_x[i]) < radius:
+            hit = 1
+    return hit
+
+
 @wp.kernel
 def overlap_kernel(
     node_x: wp.array(dtype=wp.vec3),
@@ -92,15 +107,34 @@ def overlap_kernel(
     # outputs
     overlapping: wp.array(dtype=wp.int32),
 ):
-    """1 for each node of `ids` with a placed, unlinked neighbour closer than `radius` [m] (or a
-    full neighbour list: a crowd that only a fold makes), else 0."""
+    """1 for each node of `ids` :func:`crowded` within `radius` [m], else 0."""
+    t = wp.tid()
+    overlapping[t] = crowded(node_x, nodes, ids[t], radius)
+
+
+FLAG_EDGE = wp.constant(1)
+FLAG_NEAR = wp.constant(2)
+FLAG_OVERLAP = wp.constant(4)
+
+
+@wp.kernel
+def ring_flags_kernel(
+    mesh: wp.uint64,
+    face_sides: wp.array(dtype=wp.int32),
+    node_x: wp.array(dtype=wp.vec3),
+    nodes: Interactions,
+    ids: wp.array(dtype=wp.int32),
+    edge_dist: float,
+    near_radius: float,
+    overlap_radius: float,
+    # outputs
+    flags: wp.array(dtype=wp.int32),
+):
+    """The checks of a relaxed front's nodes `ids` at once, as bits: FLAG_EDGE where the closest
+    surface point (within `edge_dist`) lies on the mesh's boundary (``on_edge_kernel``), FLAG_NEAR
+    and FLAG_OVERLAP where :func:`crowded` within `near_radius` and `overlap_radius`."""
     t = wp.tid()
     i = ids[t]
-    hit = int(0)
-    if nodes.near_count[i] >= nodes.near.shape[1]:
-        hit = 1
-    for k in range(nodes.near_count[i]):
-        j = nodes.near[i, k]
-        if nodes.state[j] != NODE_UNBORN and wp.length(node_x[j] - node_x[i]) < radius:
-            hit = 1
-    overlapping[t] = hit
+    flags[t] = (FLAG_EDGE * lies_on_edge(mesh, face_sides, node_x[i], edge_dist)
+                + FLAG_NEAR * crowded(node_x, nodes, i, near_radius)
+                + FLAG_OVERLAP * crowded(node_x, nodes, i, overlap_radius))

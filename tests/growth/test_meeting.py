@@ -5,6 +5,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import warp as wp
 from meshes import plane_mesh
 
 from warpgrid.growth import (
@@ -18,7 +19,15 @@ from warpgrid.growth import (
     RelaxSettings,
     meeting,
 )
-from warpgrid.growth.fronts import OVERLAP_FRACTION, close_pairs, find_folds, near_others
+from warpgrid.growth.fronts import (
+    OVERLAP_FRACTION,
+    check_front,
+    close_pairs,
+    find_folds,
+    near_others,
+    pinned_at_boundary,
+)
+from warpgrid.surface.mesh import boundary_sides
 
 R = 1.0
 
@@ -123,6 +132,29 @@ def test_find_folds_asks_only_the_nodes_near_others_and_decides_as_asking_all(de
             missed += len(np.setdiff1d(overlaps, near)) > 0
             assert overlap < 0.5 or not len(np.setdiff1d(overlaps, near))
     assert found and missed  # both cases arose
+
+
+def test_check_front_decides_as_the_checks_one_by_one(device):
+    """check_front's flags give the pinned nodes, the nodes near others and the folds that
+    pinned_at_boundary, near_others and find_folds find asking one by one; the edge is a plane of
+    side 4 R, which ring 3 straddles."""
+    edges = folds = 0
+    for overlap in (0.6, 0.3):
+        for seed in range(6):
+            run, ids = jittered_rings(device, seed, RelaxSettings(overlap=overlap, skin=0.2))
+            run.mesh = plane_mesh(device, size=2.0 * R)
+            run.face_sides = wp.array(boundary_sides(run.mesh.indices.numpy().reshape(-1, 3)), dtype=wp.int32,
+                                      device=device)
+            checks = check_front(run, ids)
+            np.testing.assert_array_equal(checks.ids, ids)
+            for error in (0.0, 0.05 * R):
+                np.testing.assert_array_equal(pinned_at_boundary(run, ids, error=error, on_edge=checks.on_edge),
+                                              pinned_at_boundary(run, ids, error=error))
+            np.testing.assert_array_equal(ids[checks.near], near_others(ids, R, run.relaxer))
+            assert find_folds(run, ids, checks=checks) == find_folds(run, ids)
+            edges += checks.on_edge.any() and not checks.on_edge.all()
+            folds += find_folds(run, ids) is not None
+    assert edges and folds
 
 
 def test_close_pairs_hold_every_pair_closer_than_the_radius_once():

@@ -27,7 +27,15 @@ from warpgrid.kernels.coulomb import (
     mix_seed,
 )
 from warpgrid.kernels.mirror import mirror_predict_kernel
-from warpgrid.kernels.neighbours import gather_context_kernel, neighbour_list_kernel, overlap_kernel
+from warpgrid.kernels.neighbours import (
+    FLAG_EDGE,
+    FLAG_NEAR,
+    FLAG_OVERLAP,
+    gather_context_kernel,
+    neighbour_list_kernel,
+    overlap_kernel,
+    ring_flags_kernel,
+)
 
 from warpgrid.surface.mesh import boundary_sides
 
@@ -443,6 +451,25 @@ def test_overlap_kernel_flags_close_unlinked_neighbours(device):
     assert any(expected) and not all(expected)
 
 
+@pytest.mark.parametrize("seed", [2, 3])
+def test_ring_flags_are_the_edge_near_and_overlap_tests_at_once(device, seed):
+    """The edge bit is the closest point's on the square [-3, 3]^2 (points on or outside it); the
+    near and overlap bits are the overlap test at two radii, against the plain lists."""
+    s = System(seed, device, r_o=1.5)
+    mesh = plane_mesh(device, size=3.0)
+    flags = wp.zeros(len(s.movers), dtype=wp.int32, device=device)
+    wp.launch(ring_flags_kernel, dim=len(s.movers), device=device,
+              inputs=[mesh.id, face_sides(device, mesh.indices.numpy()), s.node_x, s.nodes,
+                      wp.array(s.movers, dtype=wp.int32, device=device), 10.0, 0.9, 0.5], outputs=[flags])
+    bits = flags.numpy()
+    edge = np.any(np.abs(s.x[s.movers, :2]) >= 3.0, axis=1)
+    np.testing.assert_array_equal((bits & int(FLAG_EDGE)) > 0, edge)
+    for flag, radius in [(FLAG_NEAR, 0.9), (FLAG_OVERLAP, 0.5)]:
+        expected = [bool(near_reference(i, s.x, s.link, s.state, s.context, radius)) for i in s.movers]
+        np.testing.assert_array_equal((bits & int(flag)) > 0, expected)
+    assert edge.any() and not edge.all() and (bits & int(FLAG_NEAR)).any()
+
+
 def reflect_reference(a, b, c):
     bc = c - b
     foot = b + (a - b) @ bc / (bc @ bc) * bc
@@ -486,17 +513,17 @@ def face_sides(device, faces):
 def test_project_pulls_onto_plane_and_flags_points_beyond_the_edge(device):
     mesh = plane_mesh(device, size=5.0)
     pts = np.array([[1, 2, 0.7], [-3, 4, -0.4], [6.0, 0, 0.3], [4.9, 4.9, 0.0], [0, 0, 50.0]], dtype=np.float32)
-    out = wp.zeros(5, dtype=wp.vec3, device=device)
-    off = wp.zeros(5, dtype=wp.int32, device=device)
+    landed = wp.zeros(5, dtype=wp.vec4, device=device)
     wp.launch(project_kernel, dim=5, device=device,
               inputs=[mesh.id, face_sides(device, mesh.indices.numpy()), wp.array(pts, dtype=wp.vec3, device=device),
-                      10.0, 1e-4], outputs=[out, off])
+                      10.0, 1e-4], outputs=[landed])
     expected = pts.copy()
     expected[:, 2] = 0
     expected[2, 0] = 5.0  # clamped onto the edge
-    np.testing.assert_allclose(out.numpy()[:4], expected[:4], atol=1e-5)
+    expected[4] = pts[4]  # no surface within max_dist: the point itself
+    np.testing.assert_allclose(landed.numpy()[:, :3], expected, atol=1e-5)
     # inside: on; beyond the edge x = 5: off; no surface within max_dist: off
-    np.testing.assert_array_equal(off.numpy(), [0, 0, 1, 0, 1])
+    np.testing.assert_array_equal(landed.numpy()[:, 3], [1, 1, 0, 1, 0])
 
 
 def test_a_point_over_an_interior_crease_is_on_the_surface(device):
@@ -508,10 +535,9 @@ def test_a_point_over_an_interior_crease_is_on_the_surface(device):
     mesh = wp.Mesh(points=wp.array(v, dtype=wp.vec3, device=device),
                    indices=wp.array(f.ravel(), dtype=wp.int32, device=device))
     pts = np.array([[0.0, 0.0, 1.5], [-2.0, 0.0, -0.5], [0.0, 6.0, 1.0]], dtype=np.float32)
-    out = wp.zeros(3, dtype=wp.vec3, device=device)
-    off = wp.zeros(3, dtype=wp.int32, device=device)
+    landed = wp.zeros(3, dtype=wp.vec4, device=device)
     wp.launch(project_kernel, dim=3, device=device,
               inputs=[mesh.id, face_sides(device, f), wp.array(pts, dtype=wp.vec3, device=device), 10.0, 1e-4],
-              outputs=[out, off])
-    np.testing.assert_allclose(out.numpy()[0], [0, 0, 1], atol=1e-6)
-    np.testing.assert_array_equal(off.numpy(), [0, 1, 1])
+              outputs=[landed])
+    np.testing.assert_allclose(landed.numpy()[0, :3], [0, 0, 1], atol=1e-6)
+    np.testing.assert_array_equal(landed.numpy()[:, 3], [1, 0, 0])

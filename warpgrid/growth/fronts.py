@@ -6,6 +6,7 @@ down, paper 4.2.2)."""
 from __future__ import annotations
 
 import weakref
+from dataclasses import dataclass
 
 import numpy as np
 import warp as wp
@@ -13,10 +14,11 @@ import warp as wp
 from ..arrays import ascending
 from ..kernels.closest import on_edge_kernel, project_kernel
 from ..kernels.folds import face_normals_kernel, flipped_cells_kernel
+from ..kernels.neighbours import FLAG_EDGE, FLAG_NEAR, FLAG_OVERLAP, ring_flags_kernel
 from .nodes import NODE_UNBORN
 
-__all__ = ["face_normals", "find_folds", "meet_radius", "meeting", "near_others", "normal_cone",
-           "pinned_at_boundary", "project_front", "surface_normals"]
+__all__ = ["FrontChecks", "check_front", "face_normals", "find_folds", "meet_radius", "meeting", "near_others",
+           "normal_cone", "pinned_at_boundary", "project_front", "surface_normals"]
 
 # Closer than this (times R) and not linked: two nodes overlap.
 OVERLAP_FRACTION = 0.5
@@ -47,29 +49,68 @@ def project_front(mesh: wp.Mesh, face_sides: wp.array, points, R: float,
         points = wp.array(np.asarray(points, dtype=np.float32).reshape(-1, 3), dtype=wp.vec3, device=device)
     if not len(points):
         return np.zeros((0, 3)), np.zeros(0, dtype=bool)
-    projected = wp.empty(len(points), dtype=wp.vec3, device=device)
-    off = wp.empty(len(points), dtype=wp.int32, device=device)
+    landed = wp.empty(len(points), dtype=wp.vec4, device=device)
     wp.launch(project_kernel, dim=len(points), device=device,
-              inputs=[mesh.id, face_sides, points, 3.0 * R, 1e-4 * R], outputs=[projected, off])
-    return projected.numpy().astype(np.float64), off.numpy() == 0
+              inputs=[mesh.id, face_sides, points, 3.0 * R, 1e-4 * R], outputs=[landed])
+    landed = landed.numpy()
+    return landed[:, :3].astype(np.float64), landed[:, 3] > 0
 
 
-def find_folds(run, ids: np.ndarray, near: np.ndarray | None = None) -> dict | None:
+def find_folds(run, ids: np.ndarray, near: np.ndarray | None = None,
+               checks: FrontChecks | None = None) -> dict | None:
     """Faces of the new nodes `ids` turned against the surface normal, and new nodes closer than
     half a rod to an unlinked node they met in their last relaxation (the run's neighbour lists).
     `near`: :func:`near_others` of `ids` after the run's last relaxation, where known; with a meeting
     radius not below half a rod, the overlapping nodes are among them (none to ask where it is
-    empty, the usual case). Returns None when there is neither."""
+    empty, the usual case). `checks`: :func:`check_front` of these `ids` in this state, where
+    known (nothing left to ask). Returns None when there is neither."""
     ids = np.asarray(ids, dtype=np.int64)
     if not len(ids):
         return None
-    flipped = _flipped_faces(run, ids)
-    radius = OVERLAP_FRACTION * run.R
-    among = ids if near is None or radius > meet_radius(run.relaxer.settings, run.R) else near
-    overlaps = among[run.relaxer.overlapping(among, radius)] if len(among) else among
+    if checks is not None:
+        flipped, overlaps = checks.flipped, checks.ids[checks.overlap]
+    else:
+        flipped = _flipped_faces(run, ids)
+        radius = OVERLAP_FRACTION * run.R
+        among = ids if near is None or radius > meet_radius(run.relaxer.settings, run.R) else near
+        overlaps = among[run.relaxer.overlapping(among, radius)] if len(among) else among
     if not flipped and not len(overlaps):
         return None
     return {"flipped": int(flipped), "overlaps": int(len(overlaps)), "nodes": overlaps.tolist()[:20]}
+
+
+@dataclass(frozen=True)
+class FrontChecks:
+    """:func:`check_front` of a relaxed front's nodes `ids` (ascending): valid until a node
+    changes state or the run relaxes again."""
+
+    ids: np.ndarray  # (M,) int64
+    on_edge: np.ndarray  # (M,) bool: held on the growth surface's edge (pinned_at_boundary's test)
+    near: np.ndarray  # (M,) bool: an unlinked neighbour within meet_radius (near_others)
+    overlap: np.ndarray  # (M,) bool: one within the overlap radius (find_folds)
+    flipped: int  # faces of their cells turned against the surface (find_folds)
+
+
+def check_front(run, ids: np.ndarray) -> FrontChecks:
+    """Every check of a front's nodes `ids` after the run's relaxation at once: one upload of the
+    ids, two launches and one read-back (``kernels.neighbours.ring_flags_kernel`` and the flipped
+    faces), where asking :func:`pinned_at_boundary`, :func:`near_others` and :func:`find_folds`
+    one by one costs three of each."""
+    ids = ascending(np.asarray(ids, dtype=np.int64))
+    if not len(ids):
+        none = np.zeros(0, dtype=bool)
+        return FrontChecks(ids, none, none, none, 0)
+    relaxer, n = run.relaxer, len(ids)
+    on_device = wp.array(ids.astype(np.int32), dtype=wp.int32, device=run.device)
+    out = wp.zeros(n + 1, dtype=wp.int32, device=run.device)  # the flags, then the flipped count
+    wp.launch(ring_flags_kernel, dim=n, device=run.device,
+              inputs=[run.mesh.id, run.face_sides, run.growth.node_x, relaxer.nodes, on_device, run.R,
+                      meet_radius(relaxer.settings, run.R), OVERLAP_FRACTION * run.R], outputs=[out])
+    _launch_flipped(run, on_device, out[n:])
+    flags = out.numpy()
+    bits = flags[:n]
+    return FrontChecks(ids, (bits & int(FLAG_EDGE)) > 0, (bits & int(FLAG_NEAR)) > 0,
+                       (bits & int(FLAG_OVERLAP)) > 0, int(flags[n]))
 
 
 def meet_radius(settings, R: float) -> float:
@@ -146,19 +187,21 @@ def face_normals(surface) -> np.ndarray:
     return surface.derived("face normals", lambda: surface.mesh.face_normals)
 
 
-def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
+def pinned_at_boundary(run, ids: np.ndarray, *, error: float, on_edge: np.ndarray | None = None) -> np.ndarray:
     """Nodes of `ids` held on the growth surface's boundary (their closest surface point lies on a
     boundary side of the mesh) with a rod more than `error` [m] off its rest length: their place
-    lies beyond the boundary (they would drag the grid towards it), so their branch ends there."""
+    lies beyond the boundary (they would drag the grid towards it), so their branch ends there.
+    `on_edge`: (M,) bool, which of `ids` are so held, where known (``FrontChecks.on_edge``)."""
     ids = np.asarray(ids, dtype=np.int64)
     if not len(ids):
         return ids
     growth = run.growth
-    flags = wp.zeros(len(ids), dtype=wp.int32, device=run.device)
-    wp.launch(on_edge_kernel, dim=len(ids), device=run.device,
-              inputs=[run.mesh.id, run.face_sides, growth.node_x, wp.array(ids.astype(np.int32), device=run.device),
-                      run.R], outputs=[flags])
-    on_edge = flags.numpy() > 0
+    if on_edge is None:
+        flags = wp.zeros(len(ids), dtype=wp.int32, device=run.device)
+        wp.launch(on_edge_kernel, dim=len(ids), device=run.device,
+                  inputs=[run.mesh.id, run.face_sides, growth.node_x,
+                          wp.array(ids.astype(np.int32), device=run.device), run.R], outputs=[flags])
+        on_edge = flags.numpy() > 0
     if not on_edge.any():
         return np.zeros(0, dtype=np.int64)
     ids = ids[on_edge]
@@ -171,16 +214,21 @@ def pinned_at_boundary(run, ids: np.ndarray, *, error: float) -> np.ndarray:
 def _flipped_faces(run, ids) -> int:
     """How many faces of the lattice cells with a corner at nodes `ids` turn against the surface
     normal (counted on the device, ``kernels.folds``)."""
-    growth = run.growth
     ids = ascending(ids)
+    count = wp.zeros(1, dtype=wp.int32, device=run.device)
+    _launch_flipped(run, wp.array(ids.astype(np.int32), dtype=wp.int32, device=run.device), count)
+    return int(count.numpy()[0])
+
+
+def _launch_flipped(run, ids: wp.array, count: wp.array):
+    """Add to count[0] the flipped faces of the cells with a corner at nodes `ids` (ascending, on
+    the device)."""
+    growth = run.growth
     to_anchor, to_corner, faces = growth.cell_steps()
     axis, lean = normal_cone(run.mesh)
-    count = wp.zeros(1, dtype=wp.int32, device=run.device)
     wp.launch(flipped_cells_kernel, dim=(len(ids), len(to_anchor)), device=run.device,
-              inputs=[run.mesh.id, growth.node_x, growth.node_link, growth.node_state,
-                      wp.array(ids.astype(np.int32), dtype=wp.int32, device=run.device), to_anchor, to_corner,
+              inputs=[run.mesh.id, growth.node_x, growth.node_link, growth.node_state, ids, to_anchor, to_corner,
                       faces, run.R, axis, lean], outputs=[count])
-    return int(count.numpy()[0])
 
 
 _NORMAL_CONES: dict[int, tuple[wp.vec3d, float]] = {}  # id of a wp.Mesh -> normal_cone(mesh)

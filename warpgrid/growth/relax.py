@@ -415,12 +415,11 @@ class Relaxer:
         host[ids + int(SLOT_ALL)], host[ids + int(SLOT_CONTEXT)] = len(movers), len(context)
         host[ids + int(SLOT_ROUND)] = round_index
         host[ids + counts:] = context
-        host = wp.array(host, dtype=wp.int32, device="cpu")
+        host = wp.array(host, dtype=wp.int32, device="cpu", copy=False)
         wp.copy(bufs.ids, host, count=ids)
         wp.copy(self.counts, host, src_offset=ids, count=counts)
         self._context.upload(host, ids + counts, len(context))
-        floor = len(movers) * (1e-5 * self.overlap_radius) ** 2  # float32 round-off
-        wp.copy(self.floor, wp.array([floor], dtype=wp.float64, device="cpu"))
+        self.floor.fill_(len(movers) * (1e-5 * self.overlap_radius) ** 2)  # float32 round-off
         return bufs
 
     def _prologue(self, bufs: _RoundBuffers):

@@ -34,7 +34,7 @@ from ..growth import (
     meeting,
     pinned_at_boundary,
 )
-from ..growth.fronts import near_others
+from ..growth.fronts import check_front, near_others
 from ..surface import Surface
 from .defaults import default_centre
 from .entry import MAX_NODES, check_budget, check_options, check_schedule, name_fold_nodes, near_hole, round_cap
@@ -282,13 +282,16 @@ class _Rings:
         growth.set_state(movers, NODE_FIXED)
         # A node stuck on the edge of the growth surface cannot reach its place; it would pull the
         # grid towards the edge. On an extended surface that edge is never the true boundary.
-        pinned = pinned_at_boundary(run, ids, error=0.0 if surface is not run.truth else 0.01 * R)
+        checks = check_front(run, ids)  # valid while no node of the ring is stopped
+        pinned = pinned_at_boundary(run, ids, error=0.0 if surface is not run.truth else 0.01 * R,
+                                    on_edge=checks.on_edge)
         growth.set_state(pinned, NODE_UNBORN)
         ids = difference(ids, pinned)
-        ids, result, near = self._stop_meeting(ids, difference(movers, pinned), context, result)
+        near = None if len(pinned) else checks.ids[checks.near]
+        ids, result, near = self._stop_meeting(ids, difference(movers, pinned), context, result, near)
         self.ids.append(ids)
 
-        fold = find_folds(run, ids, near)
+        fold = find_folds(run, ids, near, checks if len(ids) == len(checks.ids) else None)  # none stopped
         info = {"ring": k, "nodes": int(len(ids)), "dropped": int((~on).sum() + len(pinned)), "rest": rest,
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
                 "converged": result.converged,
@@ -298,14 +301,16 @@ class _Rings:
             self.progress(dict(info, total_nodes=growth.alive_count))
         return not fold or self._on_fold(fold, ids)
 
-    def _stop_meeting(self, ids: np.ndarray, movers: np.ndarray, context: np.ndarray, result):
+    def _stop_meeting(self, ids: np.ndarray, movers: np.ndarray, context: np.ndarray, result,
+                      near: np.ndarray | None = None):
         """Stop the new nodes that met another part of the grid (a ring wrapping round a hole meets
-        itself) and relax the rest again without them; their places are the seam's sites. Returns
-        the ring's remaining ids, the last relaxation's result and the ids near others after it
-        (``fronts.near_others``; None where the passes ran out before asking again)."""
+        itself) and relax the rest again without them; their places are the seam's sites. `near`:
+        ``fronts.near_others`` of `ids` now, where known. Returns the ring's remaining ids, the last
+        relaxation's result and the ids near others after it (None where the passes ran out before
+        asking again)."""
         run, growth = self.run, self.run.growth
         for _ in range(MEET_PASSES):
-            near = near_others(ids, run.R, run.relaxer)
+            near = near_others(ids, run.R, run.relaxer) if near is None else near
             met = meeting(growth, ids, context, run.R, run.relaxer, near)
             if not len(met):
                 return ids, result, near
@@ -315,6 +320,7 @@ class _Rings:
             growth.set_state(movers, NODE_FREE)
             result = run.relax(movers, context, round_index=self.k, label=f"ring {self.k}, stopped where it met")
             growth.set_state(movers, NODE_FIXED)
+            near = None
         return ids, result, None
 
     def _predict(self, k: int, rest: float) -> tuple[np.ndarray, np.ndarray | wp.array]:
