@@ -13,6 +13,36 @@ OFF_SURFACE_COS = wp.constant(0.97)  # cos(14 deg)
 ON_SIDE = wp.constant(1e-6)
 
 
+# Bound on a distance's float error, relative to the coordinates (query_near).
+ROUNDING = wp.constant(1.0e-5)
+
+
+@wp.func
+def query_near(mesh: wp.uint64, p: wp.vec3, reach: float, max_dist: float):
+    """``wp.mesh_query_point_no_sign(mesh, p, max_dist)``, the same face and weights, its query
+    first cut off at `reach` [m]: a BVH query opens only the boxes within its bound, and the
+    points asked (a move's candidate, a prediction, a relaxed node) mostly lie that near.
+
+    Why the same (read in Warp 1.20.1's ``mesh_query_point_no_sign``;
+    tests/kernels/test_pull_back_near.py guards it on every device and Warp upgrade): the query
+    walks the BVH nearer child first, an order its bound does not change, so a shorter bound only
+    cuts off subtrees beyond `reach`. Their faces lie beyond `reach` less a
+    rounding of the computed distances (about 1e-6 m on the roof), and change the walk only through
+    boxes within roundings of the cut-off. A closest point nearer than `reach` less ``8 ROUNDING
+    (|p| + reach)``, hundreds of roundings, is thus the one the query to `max_dist` finds, a tie
+    going to the same face; with none found, or one nearer the cut-off, the query to `max_dist` is
+    made."""
+    r = wp.min(reach, max_dist)
+    if r < max_dist:
+        q = wp.mesh_query_point_no_sign(mesh, p, r)
+        if q.result:
+            cp = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
+            margin = 8.0 * ROUNDING * (wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.abs(p[2])) + r)
+            if wp.length(cp - p) < r - margin:
+                return q
+    return wp.mesh_query_point_no_sign(mesh, p, max_dist)
+
+
 @wp.func
 def closest_on_mesh(mesh: wp.uint64, p: wp.vec3, max_dist: float):
     """Closest mesh point to p and whether one lies within max_dist."""
@@ -78,6 +108,7 @@ def project_kernel(
     mesh: wp.uint64,
     face_sides: wp.array(dtype=wp.int32),
     points: wp.array(dtype=wp.vec3),
+    reach: float,
     max_dist: float,
     min_offset: float,
     # outputs
@@ -85,11 +116,12 @@ def project_kernel(
 ):
     """Pull each point fully onto the surface: xyz of `landed` the projected point (the point
     itself where no surface is within max_dist), w 1 where it landed on the surface, 0 where it fell
-    off its edge or found none (one array: one read-back). ``face_sides``: the boundary sides of
-    each face (bit mask, see :func:`on_boundary_side`)."""
+    off its edge or found none (one array: one read-back). The query is cut off at `reach` first
+    (:func:`query_near`). ``face_sides``: the boundary sides of each face (bit mask, see
+    :func:`on_boundary_side`)."""
     t = wp.tid()
     p = points[t]
-    q = wp.mesh_query_point_no_sign(mesh, p, max_dist)
+    q = query_near(mesh, p, reach, max_dist)
     on = float(0.0)
     cp = p
     if q.result:
@@ -117,9 +149,11 @@ def closest_point_kernel(
 
 
 @wp.func
-def lies_on_edge(mesh: wp.uint64, face_sides: wp.array(dtype=wp.int32), p: wp.vec3, max_dist: float) -> int:
-    """1 where the closest surface point to p (within max_dist) lies on the mesh's boundary, else 0."""
-    q = wp.mesh_query_point_no_sign(mesh, p, max_dist)
+def lies_on_edge(mesh: wp.uint64, face_sides: wp.array(dtype=wp.int32), p: wp.vec3, reach: float,
+                 max_dist: float) -> int:
+    """1 where the closest surface point to p (within max_dist) lies on the mesh's boundary, else 0;
+    the query cut off at `reach` first (:func:`query_near`)."""
+    q = query_near(mesh, p, reach, max_dist)
     if q.result:
         if on_boundary_side(face_sides[q.face], q.u, q.v):
             return 1
@@ -132,6 +166,7 @@ def on_edge_kernel(
     face_sides: wp.array(dtype=wp.int32),
     node_x: wp.array(dtype=wp.vec3),
     ids: wp.array(dtype=wp.int32),
+    reach: float,
     max_dist: float,
     # outputs
     on_edge: wp.array(dtype=wp.int32),
@@ -139,4 +174,4 @@ def on_edge_kernel(
     """1 for each node of `ids` whose closest surface point lies on the mesh's boundary (a node the
     pull-back holds on the edge), else 0."""
     t = wp.tid()
-    on_edge[t] = lies_on_edge(mesh, face_sides, node_x[ids[t]], max_dist)
+    on_edge[t] = lies_on_edge(mesh, face_sides, node_x[ids[t]], reach, max_dist)

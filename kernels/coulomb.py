@@ -27,7 +27,7 @@ at or beyond ``count[colour]`` return at once.
 import warp as wp
 
 from .buffers import NODE_UNBORN, SLOT_ROUND, Interactions
-from .closest import limit_motion, pull_back
+from .closest import limit_motion, pull_back, query_near
 from .convergence import fixed_energy
 
 wp.set_module_options({"enable_backward": False})
@@ -39,7 +39,6 @@ LOSS_SQUARED = wp.constant(0)  # eq. 7: the sum of (L_ij - R_ij)^2
 LOSS_TOLERANCE = wp.constant(1)  # free within a band of the rest, levelling off beyond (link_cost)
 PRECONDITION_MAX = wp.constant(8.0)  # the tolerance step's preconditioner is capped here
 NEAR_REACH = wp.constant(0.01)  # a move's first surface query reaches its step plus this times max_dist
-ROUNDING = wp.constant(1.0e-5)  # bound on a distance's float error, relative to the coordinates (pull_back_near)
 
 
 @wp.func
@@ -188,28 +187,12 @@ def mean_rest(i: int, nodes: Interactions) -> float:
 @wp.func
 def pull_back_near(mesh: wp.uint64, p: wp.vec3, reach: float, attraction: float, max_dist: float) -> wp.vec3:
     """``closest.pull_back(mesh, p, attraction, max_dist)``, the same point, its query first cut off
-    at `reach` [m]: a move's candidate is a short step off the surface, its closest point that near,
-    and a BVH query opens only the boxes within its bound (PBPM on the roof 4 % faster, 8 % under
-    the tolerance objective).
-
-    Why the same (read in Warp 1.20.1's ``mesh_query_point_no_sign``;
-    tests/kernels/test_pull_back_near.py guards it on every device and Warp upgrade): the query
-    walks the BVH nearer child first, an order its bound does not change, so a shorter bound only
-    cuts off subtrees beyond `reach`. Their faces lie beyond `reach` less a
-    rounding of the computed distances (about 1e-6 m on the roof), and change the walk only through
-    boxes within roundings of the cut-off. A closest point nearer than `reach` less ``8 ROUNDING
-    (|p| + reach)``, hundreds of roundings, is thus the one the query to `max_dist` finds, a tie
-    going to the same face; with none found, or one nearer the cut-off, the query to `max_dist` is
-    made."""
-    r = wp.min(reach, max_dist)
-    if r < max_dist:
-        q = wp.mesh_query_point_no_sign(mesh, p, r)
-        if q.result:
-            cp = wp.mesh_eval_position(mesh, q.face, q.u, q.v)
-            margin = 8.0 * ROUNDING * (wp.max(wp.max(wp.abs(p[0]), wp.abs(p[1])), wp.abs(p[2])) + r)
-            if wp.length(cp - p) < r - margin:
-                return p + attraction * (cp - p)
-    return pull_back(mesh, p, attraction, max_dist)
+    at `reach` [m] (``closest.query_near``): a move's candidate is a short step off the surface, its
+    closest point that near (PBPM on the roof 4 % faster, 8 % under the tolerance objective)."""
+    q = query_near(mesh, p, reach, max_dist)
+    if q.result:
+        return p + attraction * (wp.mesh_eval_position(mesh, q.face, q.u, q.v) - p)
+    return p
 
 
 @wp.kernel

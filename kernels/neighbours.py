@@ -124,6 +124,7 @@ def ring_flags_kernel(
     node_x: wp.array(dtype=wp.vec3),
     nodes: Interactions,
     ids: wp.array(dtype=wp.int32),
+    edge_reach: float,
     edge_dist: float,
     near_radius: float,
     overlap_radius: float,
@@ -131,10 +132,11 @@ def ring_flags_kernel(
     flags: wp.array(dtype=wp.int32),
 ):
     """The checks of a relaxed front's nodes `ids` at once, as bits: FLAG_EDGE where the closest
-    surface point (within `edge_dist`) lies on the mesh's boundary (``on_edge_kernel``), FLAG_NEAR
+    surface point (within `edge_dist`, cut off at `edge_reach` first) lies on the mesh's boundary
+    (``on_edge_kernel``), FLAG_NEAR
     and FLAG_OVERLAP where :func:`crowded` within `near_radius` and `overlap_radius`."""
     t = wp.tid()
     i = ids[t]
-    flags[t] = (FLAG_EDGE * lies_on_edge(mesh, face_sides, node_x[i], edge_dist)
+    flags[t] = (FLAG_EDGE * lies_on_edge(mesh, face_sides, node_x[i], edge_reach, edge_dist)
                 + FLAG_NEAR * crowded(node_x, nodes, i, near_radius)
                 + FLAG_OVERLAP * crowded(node_x, nodes, i, overlap_radius))

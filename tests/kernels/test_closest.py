@@ -31,7 +31,7 @@ def test_on_edge_flags_the_nodes_whose_closest_point_is_on_the_boundary(device):
     out = wp.zeros(len(x), dtype=wp.int32, device=device)
     wp.launch(on_edge_kernel, dim=len(x), device=device,
               inputs=[mesh.id, sides, wp.array(x, dtype=wp.vec3, device=device),
-                      wp.array(ids, dtype=wp.int32, device=device), 10.0], outputs=[out])
+                      wp.array(ids, dtype=wp.int32, device=device), 0.5, 10.0], outputs=[out])
     # the closest point of (p_x, p_y) on the square [0, 4]^2 is on its edge when p is on or outside it
     clamped = np.clip(x[ids, :2], 0.0, 4.0)
     expected = np.any((clamped == 0.0) | (clamped == 4.0), axis=1)

@@ -460,7 +460,7 @@ def test_ring_flags_are_the_edge_near_and_overlap_tests_at_once(device, seed):
     flags = wp.zeros(len(s.movers), dtype=wp.int32, device=device)
     wp.launch(ring_flags_kernel, dim=len(s.movers), device=device,
               inputs=[mesh.id, face_sides(device, mesh.indices.numpy()), s.node_x, s.nodes,
-                      wp.array(s.movers, dtype=wp.int32, device=device), 10.0, 0.9, 0.5], outputs=[flags])
+                      wp.array(s.movers, dtype=wp.int32, device=device), 0.5, 10.0, 0.9, 0.5], outputs=[flags])
     bits = flags.numpy()
     edge = np.any(np.abs(s.x[s.movers, :2]) >= 3.0, axis=1)
     np.testing.assert_array_equal((bits & int(FLAG_EDGE)) > 0, edge)
@@ -516,7 +516,7 @@ def test_project_pulls_onto_plane_and_flags_points_beyond_the_edge(device):
     landed = wp.zeros(5, dtype=wp.vec4, device=device)
     wp.launch(project_kernel, dim=5, device=device,
               inputs=[mesh.id, face_sides(device, mesh.indices.numpy()), wp.array(pts, dtype=wp.vec3, device=device),
-                      10.0, 1e-4], outputs=[landed])
+                      0.5, 10.0, 1e-4], outputs=[landed])
     expected = pts.copy()
     expected[:, 2] = 0
     expected[2, 0] = 5.0  # clamped onto the edge
@@ -537,7 +537,7 @@ def test_a_point_over_an_interior_crease_is_on_the_surface(device):
     pts = np.array([[0.0, 0.0, 1.5], [-2.0, 0.0, -0.5], [0.0, 6.0, 1.0]], dtype=np.float32)
     landed = wp.zeros(3, dtype=wp.vec4, device=device)
     wp.launch(project_kernel, dim=3, device=device,
-              inputs=[mesh.id, face_sides(device, f), wp.array(pts, dtype=wp.vec3, device=device), 10.0, 1e-4],
-              outputs=[landed])
+              inputs=[mesh.id, face_sides(device, f), wp.array(pts, dtype=wp.vec3, device=device), 0.5, 10.0,
+                      1e-4], outputs=[landed])
     np.testing.assert_allclose(landed.numpy()[0, :3], [0, 0, 1], atol=1e-6)
     np.testing.assert_array_equal(landed.numpy()[:, 3], [1, 0, 0])

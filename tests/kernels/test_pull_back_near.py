@@ -1,11 +1,12 @@
-"""The move's cut-off pull-back (kernels.coulomb.pull_back_near) against the plain one
-(kernels.closest.pull_back): the same float32 point, bit for bit, on every device; near a bumpy
-mesh with flat stretches (faces tie above their shared edges and corners), far from it, and near
-the cut-off."""
+"""The cut-off surface query (kernels.closest.query_near) and the move's pull-back on it
+(kernels.coulomb.pull_back_near) against the plain ones (``wp.mesh_query_point_no_sign``,
+kernels.closest.pull_back): the same face and weights, the same float32 point, bit for bit, on
+every device; near a bumpy mesh with flat stretches (faces tie above their shared edges and
+corners), far from it, and near the cut-off."""
 
 import numpy as np
 import warp as wp
-from warpgrid.kernels.closest import pull_back
+from warpgrid.kernels.closest import pull_back, query_near
 from warpgrid.kernels.coulomb import pull_back_near
 
 
@@ -28,7 +29,40 @@ def bumpy_mesh(rng, n=24, size=6.0):
     return vertices.astype(np.float32), faces.astype(np.int32)
 
 
+@wp.kernel
+def _queries_kernel(mesh: wp.uint64, points: wp.array(dtype=wp.vec3), reach: wp.array(dtype=float), max_dist: float,
+                    plain: wp.array(dtype=wp.vec4), near: wp.array(dtype=wp.vec4)):
+    t = wp.tid()
+    a = wp.mesh_query_point_no_sign(mesh, points[t], max_dist)
+    b = query_near(mesh, points[t], reach[t], max_dist)
+    plain[t] = wp.vec4(float(a.result), float(a.face), a.u, a.v)
+    near[t] = wp.vec4(float(b.result), float(b.face), b.u, b.v)
+
+
+def test_the_cut_off_query_finds_the_plain_face_and_weights(device):
+    mesh, points, reach = _mesh_and_points(device)
+    plain, near = (wp.zeros(len(points), dtype=wp.vec4, device=device) for _ in range(2))
+    wp.launch(_queries_kernel, dim=len(points), device=device,
+              inputs=[mesh.id, wp.array(points, dtype=wp.vec3, device=device),
+                      wp.array(reach, dtype=float, device=device), 2.0], outputs=[plain, near])
+    np.testing.assert_array_equal(near.numpy(), plain.numpy())
+    assert (plain.numpy()[:, 0] == 0).sum() >= 200  # the far ones found none
+
+
 def test_the_cut_off_pull_back_is_the_plain_one(device):
+    mesh, points, reach = _mesh_and_points(device)
+    plain, near = (wp.zeros(len(points), dtype=wp.vec3, device=device) for _ in range(2))
+    for attraction in (1.0, 0.6):
+        wp.launch(_both_kernel, dim=len(points), device=device,
+                  inputs=[mesh.id, wp.array(points, dtype=wp.vec3, device=device),
+                          wp.array(reach, dtype=float, device=device), attraction, 2.0], outputs=[plain, near])
+        np.testing.assert_array_equal(near.numpy(), plain.numpy())
+    moved = np.linalg.norm(plain.numpy() - points, axis=1)
+    assert (moved > 0).mean() > 0.8 and (moved == 0).sum() >= 200  # most pulled back, the far ones not
+
+
+def _mesh_and_points(device):
+    """The bumpy mesh; points near it, above its edges and corners, and far off; their cut-offs."""
     rng = np.random.default_rng(0)
     vertices, faces = bumpy_mesh(rng)
     mesh = wp.Mesh(points=wp.array(vertices, dtype=wp.vec3, device=device),
@@ -46,11 +80,4 @@ def test_the_cut_off_pull_back_is_the_plain_one(device):
     ]).astype(np.float32)
     reach = np.concatenate([rng.uniform(0.0, 0.05, len(points) - 200), np.full(200, 0.5)]).astype(np.float32)
     reach[rng.random(len(points)) < 0.05] = 3.0  # at or past max_dist: the plain query only
-    plain, near = (wp.zeros(len(points), dtype=wp.vec3, device=device) for _ in range(2))
-    for attraction in (1.0, 0.6):
-        wp.launch(_both_kernel, dim=len(points), device=device,
-                  inputs=[mesh.id, wp.array(points, dtype=wp.vec3, device=device),
-                          wp.array(reach, dtype=float, device=device), attraction, 2.0], outputs=[plain, near])
-        np.testing.assert_array_equal(near.numpy(), plain.numpy())
-    moved = np.linalg.norm(plain.numpy() - points, axis=1)
-    assert (moved > 0).mean() > 0.8 and (moved == 0).sum() >= 200  # most pulled back, the far ones not
+    return mesh, points, reach

@@ -31,6 +31,14 @@ MEET_STEPS = 3
 """Lattice steps: nodes at least this far apart in the lattice but close on the surface belong to
 different parts of the front (nearer ones, crowding in a shrinking ring, are a fold)."""
 
+PROJECT_REACH = 0.25
+"""Times R: a prediction's surface query is cut off this near first (``kernels.closest.query_near``):
+a mirrored point lies a small fraction of a rod off the surface."""
+
+EDGE_REACH = 0.05
+"""Times R: a relaxed node's surface query (is it held on the edge?) is cut off this near first: it
+lies on the surface."""
+
 CONE_MARGIN = 1e-4
 """Radians a triangle's normal must stay inside 90 degrees of every face normal of the surface
 (:func:`normal_cone`) for the fold check to skip its query: the float32 test errs by under 2e-7."""
@@ -51,7 +59,7 @@ def project_front(mesh: wp.Mesh, face_sides: wp.array, points, R: float,
         return np.zeros((0, 3)), np.zeros(0, dtype=bool)
     landed = wp.empty(len(points), dtype=wp.vec4, device=device)
     wp.launch(project_kernel, dim=len(points), device=device,
-              inputs=[mesh.id, face_sides, points, 3.0 * R, 1e-4 * R], outputs=[landed])
+              inputs=[mesh.id, face_sides, points, PROJECT_REACH * R, 3.0 * R, 1e-4 * R], outputs=[landed])
     landed = landed.numpy()
     return landed[:, :3].astype(np.float64), landed[:, 3] > 0
 
@@ -104,8 +112,8 @@ def check_front(run, ids: np.ndarray) -> FrontChecks:
     on_device = wp.array(ids.astype(np.int32), dtype=wp.int32, device=run.device)
     out = wp.zeros(n + 1, dtype=wp.int32, device=run.device)  # the flags, then the flipped count
     wp.launch(ring_flags_kernel, dim=n, device=run.device,
-              inputs=[run.mesh.id, run.face_sides, run.growth.node_x, relaxer.nodes, on_device, run.R,
-                      meet_radius(relaxer.settings, run.R), OVERLAP_FRACTION * run.R], outputs=[out])
+              inputs=[run.mesh.id, run.face_sides, run.growth.node_x, relaxer.nodes, on_device, EDGE_REACH * run.R,
+                      run.R, meet_radius(relaxer.settings, run.R), OVERLAP_FRACTION * run.R], outputs=[out])
     _launch_flipped(run, on_device, out[n:])
     flags = out.numpy()
     bits = flags[:n]
@@ -200,7 +208,8 @@ def pinned_at_boundary(run, ids: np.ndarray, *, error: float, on_edge: np.ndarra
         flags = wp.zeros(len(ids), dtype=wp.int32, device=run.device)
         wp.launch(on_edge_kernel, dim=len(ids), device=run.device,
                   inputs=[run.mesh.id, run.face_sides, growth.node_x,
-                          wp.array(ids.astype(np.int32), device=run.device), run.R], outputs=[flags])
+                          wp.array(ids.astype(np.int32), device=run.device), EDGE_REACH * run.R, run.R],
+                  outputs=[flags])
         on_edge = flags.numpy() > 0
     if not on_edge.any():
         return np.zeros(0, dtype=np.int64)
