@@ -146,7 +146,10 @@ def test_check_front_decides_as_the_checks_one_by_one(device):
             run.face_sides = wp.array(boundary_sides(run.mesh.indices.numpy().reshape(-1, 3)), dtype=wp.int32,
                                       device=device)
             checks = check_front(run, ids)
-            np.testing.assert_array_equal(checks.ids, ids)
+            np.testing.assert_array_equal(run.relaxer.movers().numpy(), ids)  # as the round left them
+            reused = check_front(run, ids, run.relaxer.movers())
+            for name in ("ids", "on_edge", "near", "overlap", "flipped"):
+                np.testing.assert_array_equal(getattr(reused, name), getattr(checks, name))
             for error in (0.0, 0.05 * R):
                 np.testing.assert_array_equal(pinned_at_boundary(run, ids, error=error, on_edge=checks.on_edge),
                                               pinned_at_boundary(run, ids, error=error))

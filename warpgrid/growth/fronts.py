@@ -99,17 +99,19 @@ class FrontChecks:
     flipped: int  # faces of their cells turned against the surface (find_folds)
 
 
-def check_front(run, ids: np.ndarray) -> FrontChecks:
-    """Every check of a front's nodes `ids` after the run's relaxation at once: one upload of the
-    ids, two launches and one read-back (``kernels.neighbours.ring_flags_kernel`` and the flipped
-    faces), where asking :func:`pinned_at_boundary`, :func:`near_others` and :func:`find_folds`
-    one by one costs three of each."""
-    ids = ascending(np.asarray(ids, dtype=np.int64))
+def check_front(run, ids: np.ndarray, on_device: wp.array | None = None) -> FrontChecks:
+    """Every check of a front's nodes `ids` (ascending) after the run's relaxation at once: two
+    launches and one read-back (``kernels.neighbours.ring_flags_kernel`` and the flipped faces),
+    where asking :func:`pinned_at_boundary`, :func:`near_others` and :func:`find_folds` one by one
+    costs three of each and three uploads. `on_device`: `ids` on the device (int32) where the
+    caller has them there (``Relaxer.movers``), else they are uploaded."""
+    ids = np.asarray(ids, dtype=np.int64)
     if not len(ids):
         none = np.zeros(0, dtype=bool)
         return FrontChecks(ids, none, none, none, 0)
     relaxer, n = run.relaxer, len(ids)
-    on_device = wp.array(ids.astype(np.int32), dtype=wp.int32, device=run.device)
+    if on_device is None:
+        on_device = wp.array(ids.astype(np.int32), dtype=wp.int32, device=run.device)
     out = wp.zeros(n + 1, dtype=wp.int32, device=run.device)  # the flags, then the flipped count
     wp.launch(ring_flags_kernel, dim=n, device=run.device,
               inputs=[run.mesh.id, run.face_sides, run.growth.node_x, relaxer.nodes, on_device, EDGE_REACH * run.R,

@@ -278,6 +278,7 @@ class Relaxer:
         self._capacity = 0
         self._rounds: dict[tuple[int, int], _RoundBuffers] = {}  # by launch size and classes
         self._context = _Context(self.device)
+        self._movers = wp.zeros(0, dtype=wp.int32, device=self.device)  # the last round's, see movers()
         d = self.device
         self.counts = wp.zeros(COUNT_SLOTS, dtype=wp.int32, device=d)
         self.floor = wp.zeros(1, dtype=wp.float64, device=d)
@@ -346,6 +347,11 @@ class Relaxer:
                   outputs=[out])
         return out.numpy() > 0
 
+    def movers(self, start: int = 0) -> wp.array:
+        """The last round's movers from `start` on, as its upload left them on the device (a view,
+        valid until the next round): what checks of them launch on without uploading them again."""
+        return self._movers[start:]
+
     # ---- one round -----------------------------------------------------------------------------
 
     def relax(self, movers: np.ndarray, context: np.ndarray, *, round_index: int,
@@ -358,10 +364,12 @@ class Relaxer:
         """
         movers = np.asarray(movers, dtype=np.int32)
         if not len(movers):
+            self._movers = self._movers[:0]
             return RelaxResult(0, 0.0, 0.0, True)
         start = time.perf_counter()
         self._fit_capacity()
         bufs = self._upload(movers, np.asarray(context, dtype=np.int32), round_index)
+        self._movers = bufs.movers[:len(movers)]
         graph = on_iteration is None and not self.settings.one_at_a_time
         self._prologue(bufs)
         iteration = 0

@@ -217,7 +217,8 @@ class _Rings:
     sites: list = field(default_factory=list)  # (M, 3) world positions of nodes stopped where fronts met
     stop_reason: str = "max_rings"
     older: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # the older rings moving with ring k
-    older_x: wp.array | None = None  # their places before (local frame, (M,) vec3 on the device)
+    older_x: wp.array | None = None  # their places before (local frame, (M,) vec3 on the device) ...
+    older_from: int = 0  # ... of the consecutive ids from this one on (older: some of them)
 
     def start(self, center_world: np.ndarray, alpha: float):
         """Place the fixed centre node and the tangent frame ring 1 is laid out in."""
@@ -275,14 +276,17 @@ class _Rings:
         older = np.concatenate(self.ids[-keep:]) if keep and k > 1 else np.zeros(0, np.int64)
         older = older[older != self.ids[0][0]]
         movers = np.concatenate([older, ids])  # ascending (a ring's ids follow the older rings'): no sort below
-        self.older, self.older_x = older, growth.gather(older)  # where they were, should ring k fold
+        # where they were, should ring k fold: a copy on the device of the span of their ids (the
+        # older rings' ids are consecutive, less the nodes stopped)
+        self.older, self.older_from = older, int(older[0]) if len(older) else 0
+        self.older_x = wp.clone(growth.node_x[self.older_from:int(older[-1]) + 1 if len(older) else 0])
         growth.set_state(older, NODE_FREE)
         context = np.concatenate(self.ids[-(keep + 2):] + [ids])
         result = run.relax(movers, context, round_index=k, label=f"ring {k}")
         growth.set_state(movers, NODE_FIXED)
         # A node stuck on the edge of the growth surface cannot reach its place; it would pull the
         # grid towards the edge. On an extended surface that edge is never the true boundary.
-        checks = check_front(run, ids)  # valid while no node of the ring is stopped
+        checks = check_front(run, ids, run.relaxer.movers(len(older)))  # valid while no node of the ring is stopped
         pinned = pinned_at_boundary(run, ids, error=0.0 if surface is not run.truth else 0.01 * R,
                                     on_edge=checks.on_edge)
         growth.set_state(pinned, NODE_UNBORN)
@@ -359,7 +363,7 @@ class _Rings:
         warnings.warn(message, GrowthWarning, stacklevel=4)
         if self.on_fold == "stop":
             # the older rings moved with ring k: put them back where they were, unfolded
-            self.run.growth.place(self.older, self.older_x.numpy(), NODE_FIXED)
+            self.run.growth.place(self.older, self.older_x.numpy()[self.older - self.older_from], NODE_FIXED)
             self.run.growth.set_state(ids, NODE_UNBORN)
             self.ids.pop()
             self.stop_reason = "fold"
