@@ -381,7 +381,7 @@ def _final_relaxation(run: GrowthRun, rings: _Rings, settings: RelaxSettings, se
     if surface is not truth:
         # Nodes deep in the growth band only pad the grid for trimming; relaxed with the rest
         # they would bend it over a larger, more curved patch. Keep one band of them.
-        x = surface.to_world(growth.positions(everyone))
+        x = surface.to_world(growth.positions()[everyone])  # one read-back of every slot, no ids upload
         out = ~node_bounds(x, truth, R, Tolerances.of(truth, R)).proven  # proven inside: no need to ask
         out[out] = ~inside(x[out], truth, R)
         far = out.copy()
