@@ -112,6 +112,7 @@ def overlap_kernel(
     overlapping[t] = crowded(node_x, nodes, ids[t], radius)
 
 
+# Bits of ring_flags_kernel's flags.
 FLAG_EDGE = wp.constant(1)
 FLAG_NEAR = wp.constant(2)
 FLAG_OVERLAP = wp.constant(4)
@@ -131,10 +132,10 @@ def ring_flags_kernel(
     # outputs
     flags: wp.array(dtype=wp.int32),
 ):
-    """The checks of a relaxed front's nodes `ids` at once, as bits: FLAG_EDGE where the closest
-    surface point (within `edge_dist`, cut off at `edge_reach` first) lies on the mesh's boundary
-    (``on_edge_kernel``), FLAG_NEAR
-    and FLAG_OVERLAP where :func:`crowded` within `near_radius` and `overlap_radius`."""
+    """The checks of a relaxed front's nodes `ids` at once, as bits (one array: one read-back):
+    FLAG_EDGE where the closest surface point (within `edge_dist`, cut off at `edge_reach` first)
+    lies on the mesh's boundary (``on_edge_kernel``), FLAG_NEAR and FLAG_OVERLAP where
+    :func:`crowded` within `near_radius` and `overlap_radius`."""
     t = wp.tid()
     i = ids[t]
     flags[t] = (FLAG_EDGE * lies_on_edge(mesh, face_sides, node_x[i], edge_reach, edge_dist)

@@ -103,9 +103,9 @@ def check_front(run, ids: np.ndarray, on_device: wp.array | None = None) -> Fron
     """Every check of a front's nodes `ids` (ascending) after the run's relaxation at once: two
     launches and one read-back (``kernels.neighbours.ring_flags_kernel`` and the flipped faces),
     where asking :func:`pinned_at_boundary`, :func:`near_others` and :func:`find_folds` one by one
-    costs three of each and three uploads. `on_device`: `ids` on the device (int32) where the
-    caller has them there (``Relaxer.movers``), else they are uploaded."""
-    ids = np.asarray(ids, dtype=np.int64)
+    costs three of each and three uploads. `on_device`: `ids` on the device (int32, ascending)
+    where the caller has them there (``Relaxer.movers``), else they are uploaded."""
+    ids = ascending(np.asarray(ids, dtype=np.int64))  # as the flipped faces' kernel asks
     if not len(ids):
         none = np.zeros(0, dtype=bool)
         return FrontChecks(ids, none, none, none, 0)
