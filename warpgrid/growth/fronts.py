@@ -35,9 +35,10 @@ PROJECT_REACH = 0.25
 """Times R: a prediction's surface query is cut off this near first (``kernels.closest.query_near``):
 a mirrored point lies a small fraction of a rod off the surface."""
 
-EDGE_REACH = 0.05
+EDGE_REACH = 0.1
 """Times R: a relaxed node's surface query (is it held on the edge?) is cut off this near first: it
-lies on the surface."""
+lies on the surface. The cut-off must pass ``query_near``'s rounding margin (8e-5 of the
+coordinates: 8 mm on the benchmark cap, where 0.1 R is 19 mm at 1e6 nodes) or every query is made twice."""
 
 CONE_MARGIN = 1e-4
 """Radians a triangle's normal must stay inside 90 degrees of every face normal of the surface
