@@ -34,7 +34,7 @@ from ..growth import (
     meeting,
     pinned_at_boundary,
 )
-from ..growth.fronts import near_others
+from ..growth.fronts import check_front, near_others
 from ..surface import Surface
 from .defaults import default_centre
 from .entry import MAX_NODES, check_budget, check_options, check_schedule, name_fold_nodes, near_hole, round_cap
@@ -217,7 +217,8 @@ class _Rings:
     sites: list = field(default_factory=list)  # (M, 3) world positions of nodes stopped where fronts met
     stop_reason: str = "max_rings"
     older: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # the older rings moving with ring k
-    older_x: wp.array | None = None  # their places before (local frame, (M,) vec3 on the device)
+    older_x: wp.array | None = None  # their places before (local frame, (M,) vec3 on the device) ...
+    older_from: int = 0  # ... of the consecutive ids from this one on (older: some of them)
 
     def start(self, center_world: np.ndarray, alpha: float):
         """Place the fixed centre node and the tangent frame ring 1 is laid out in."""
@@ -275,20 +276,26 @@ class _Rings:
         older = np.concatenate(self.ids[-keep:]) if keep and k > 1 else np.zeros(0, np.int64)
         older = older[older != self.ids[0][0]]
         movers = np.concatenate([older, ids])  # ascending (a ring's ids follow the older rings'): no sort below
-        self.older, self.older_x = older, growth.gather(older)  # where they were, should ring k fold
+        # where they were, should ring k fold: a copy on the device of the span of their ids (the
+        # older rings' ids are consecutive, less the nodes stopped)
+        self.older, self.older_from = older, int(older[0]) if len(older) else 0
+        self.older_x = wp.clone(growth.node_x[self.older_from:int(older[-1]) + 1 if len(older) else 0])
         growth.set_state(older, NODE_FREE)
         context = np.concatenate(self.ids[-(keep + 2):] + [ids])
         result = run.relax(movers, context, round_index=k, label=f"ring {k}")
         growth.set_state(movers, NODE_FIXED)
         # A node stuck on the edge of the growth surface cannot reach its place; it would pull the
         # grid towards the edge. On an extended surface that edge is never the true boundary.
-        pinned = pinned_at_boundary(run, ids, error=0.0 if surface is not run.truth else 0.01 * R)
+        checks = check_front(run, ids, run.relaxer.movers(len(older)))  # valid while no node of the ring is stopped
+        pinned = pinned_at_boundary(run, ids, error=0.0 if surface is not run.truth else 0.01 * R,
+                                    on_edge=checks.on_edge)
         growth.set_state(pinned, NODE_UNBORN)
         ids = difference(ids, pinned)
-        ids, result, near = self._stop_meeting(ids, difference(movers, pinned), context, result)
+        near = None if len(pinned) else checks.ids[checks.near]
+        ids, result, near = self._stop_meeting(ids, difference(movers, pinned), context, result, near)
         self.ids.append(ids)
 
-        fold = find_folds(run, ids, near)
+        fold = find_folds(run, ids, near, checks if len(ids) == len(checks.ids) else None)  # none stopped
         info = {"ring": k, "nodes": int(len(ids)), "dropped": int((~on).sum() + len(pinned)), "rest": rest,
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
                 "converged": result.converged,
@@ -298,14 +305,16 @@ class _Rings:
             self.progress(dict(info, total_nodes=growth.alive_count))
         return not fold or self._on_fold(fold, ids)
 
-    def _stop_meeting(self, ids: np.ndarray, movers: np.ndarray, context: np.ndarray, result):
+    def _stop_meeting(self, ids: np.ndarray, movers: np.ndarray, context: np.ndarray, result,
+                      near: np.ndarray | None = None):
         """Stop the new nodes that met another part of the grid (a ring wrapping round a hole meets
-        itself) and relax the rest again without them; their places are the seam's sites. Returns
-        the ring's remaining ids, the last relaxation's result and the ids near others after it
-        (``fronts.near_others``; None where the passes ran out before asking again)."""
+        itself) and relax the rest again without them; their places are the seam's sites. `near`:
+        ``fronts.near_others`` of `ids` now, where known. Returns the ring's remaining ids, the last
+        relaxation's result and the ids near others after it (None where the passes ran out before
+        asking again)."""
         run, growth = self.run, self.run.growth
         for _ in range(MEET_PASSES):
-            near = near_others(ids, run.R, run.relaxer)
+            near = near_others(ids, run.R, run.relaxer) if near is None else near
             met = meeting(growth, ids, context, run.R, run.relaxer, near)
             if not len(met):
                 return ids, result, near
@@ -315,6 +324,7 @@ class _Rings:
             growth.set_state(movers, NODE_FREE)
             result = run.relax(movers, context, round_index=self.k, label=f"ring {self.k}, stopped where it met")
             growth.set_state(movers, NODE_FIXED)
+            near = None
         return ids, result, None
 
     def _predict(self, k: int, rest: float) -> tuple[np.ndarray, np.ndarray | wp.array]:
@@ -353,7 +363,7 @@ class _Rings:
         warnings.warn(message, GrowthWarning, stacklevel=4)
         if self.on_fold == "stop":
             # the older rings moved with ring k: put them back where they were, unfolded
-            self.run.growth.place(self.older, self.older_x.numpy(), NODE_FIXED)
+            self.run.growth.place(self.older, self.older_x.numpy()[self.older - self.older_from], NODE_FIXED)
             self.run.growth.set_state(ids, NODE_UNBORN)
             self.ids.pop()
             self.stop_reason = "fold"
@@ -371,7 +381,7 @@ def _final_relaxation(run: GrowthRun, rings: _Rings, settings: RelaxSettings, se
     if surface is not truth:
         # Nodes deep in the growth band only pad the grid for trimming; relaxed with the rest
         # they would bend it over a larger, more curved patch. Keep one band of them.
-        x = surface.to_world(growth.positions(everyone))
+        x = surface.to_world(growth.positions()[everyone])  # one read-back of every slot, no ids upload
         out = ~node_bounds(x, truth, R, Tolerances.of(truth, R)).proven  # proven inside: no need to ask
         out[out] = ~inside(x[out], truth, R)
         far = out.copy()
