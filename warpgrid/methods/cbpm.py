@@ -541,22 +541,23 @@ def _axis_coord(axis: int, sign: int, n: int) -> list[int]:
     return [sign * n, 0] if axis == 0 else [0, sign * n]
 
 
+_QUADRANTS = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=np.int64)
+_AXES = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]], dtype=np.int64)
+
+
 def _front_coords(k: int) -> np.ndarray:
-    """(M, 2) the nodes with |i| + |j| = k off the axes, in all four quadrants."""
-    a = np.arange(1, k)
-    out = [np.stack([si * a, sj * (k - a)], axis=1) for si in (1, -1) for sj in (1, -1)]
-    return np.concatenate(out).astype(np.int64)
+    """(M, 2) the nodes with |i| + |j| = k off the axes, in all four quadrants (quadrant by
+    quadrant, i rising from 1 in each)."""
+    a = np.arange(1, max(k, 1), dtype=np.int64)
+    return (_QUADRANTS[:, None, :] * np.stack([a, k - a], axis=1)).reshape(-1, 2)
 
 
 def _band_coords(k: int) -> np.ndarray:
-    """Coordinates with k - 2 <= |i| + |j| <= k: all a front can touch."""
+    """Coordinates with k - 2 <= |i| + |j| <= k: all a front can touch (by |i| + |j|, each its
+    front's nodes then its axis nodes)."""
     out = []
     for m in range(max(0, k - 2), k + 1):
-        out.append(_front_coords(m) if m > 1 else np.zeros((0, 2), np.int64))
-        if m > 0:
-            out.append(np.array([[m, 0], [-m, 0], [0, m], [0, -m]]))
-        else:
-            out.append(np.zeros((1, 2), np.int64))
+        out += [_front_coords(m), m * _AXES if m > 0 else np.zeros((1, 2), np.int64)]
     return np.concatenate(out)
 
 
