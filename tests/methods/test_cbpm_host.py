@@ -2,10 +2,16 @@
 order is the order the nodes are made and the context is gathered in), the size factors' tables
 and the quads reused while no node changed."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
+from meshes import grid_patch
 
-from warpgrid.methods.cbpm import _band_coords, _front_coords
+from warpgrid.growth import NODE_FIXED, NODE_UNBORN, Growth, QuadLattice
+from warpgrid.methods.cbpm import _band_coords, _Factors, _front_coords, _Fronts
+from warpgrid.sizing import arithmetic
+from warpgrid.surface import Surface
 
 
 def plain_front(k):
@@ -26,3 +32,48 @@ def test_front_and_band_coords_are_the_plain_lists_in_order(k):
     for got, want in ((_front_coords(k), plain_front(k)), (_band_coords(k), plain_band(k))):
         assert got.dtype == np.int64 and got.shape == want.shape
         assert np.array_equal(got, want)
+
+
+def test_factor_tables_are_the_schedules_factors_in_order():
+    factors = _Factors(arithmetic(0.1), None, 2.0)
+    want = [1.0] + [arithmetic(0.1).factor(n) for n in range(1, 31)]
+    for n in (3, 1, 10, 10, 30, 0):
+        table = factors.table(n)
+        assert table.dtype == np.float64 and np.array_equal(table, want[: n + 1])
+        assert not table.flags.writeable
+    assert factors(7) == want[7]
+
+
+def plain_quads(run):
+    alive, _, _, faces = run.growth.topology()
+    return run.surface.to_world(run.growth.positions(alive)), faces
+
+
+def test_quads_are_remade_whenever_nodes_are_added_or_dropped(device):
+    """The quads reused between asks are the ones the growth has at each ask (nodes added, moved
+    by their front, dropped)."""
+    v, f = grid_patch(8, 8.0)
+    surface = Surface(v, f, device=device)
+    growth = Growth(QuadLattice, device=device, capacity=8)
+    run = SimpleNamespace(growth=growth, surface=surface)
+    fronts = _Fronts(run, None, None, 15.0, None, patch_starts=[0])
+    coords = np.stack(np.meshgrid(np.arange(-2, 3), np.arange(-2, 3), indexing="ij"), axis=-1).reshape(-1, 2)
+    rng = np.random.default_rng(0)
+
+    def place(c):
+        ids = growth.add(c, 0, 1.0)
+        growth.place(ids, np.c_[4.0 + c + rng.uniform(-0.1, 0.1, c.shape), np.zeros(len(c))], NODE_FIXED)
+        return ids
+
+    ids = place(coords)
+    steps = [lambda: None, lambda: growth.set_state(ids[:1], NODE_UNBORN),
+             lambda: place(np.array([[3, 0], [3, 1], [4, 0]])), lambda: fronts.drop_faceless()]
+    for step in steps:
+        step()
+        nodes, faces = fronts.quads()
+        want_nodes, want_faces = plain_quads(run)
+        assert np.array_equal(nodes, want_nodes) and np.array_equal(faces, want_faces)
+        [(patch_nodes, patch_faces)] = fronts.patch_quads()
+        assert np.array_equal(patch_nodes, want_nodes) and np.array_equal(patch_faces, want_faces)
+    assert len(fronts.quads()[1]) == 16 - 1 + 1  # the dropped corner's quad gone, one quad added
+    assert growth.alive_count == 25 - 1 + 2  # node (4, 0), in no quad, dropped

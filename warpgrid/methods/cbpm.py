@@ -265,6 +265,7 @@ class _Fronts:
     patch_starts: list = field(default_factory=list)  # the first node id of each patch
     patch_offsets: list = field(default_factory=list)  # the lattice offset of each patch
     normals: wp.array | None = None  # the growth surface's face normals on the device (vec3d), for _folded
+    _quads_at: tuple | None = None  # ((count, alive count), (alive, nodes, quads)): see _quads
 
     def rod_rest(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Rest lengths of the rods between lattice nodes a and b of the patch, both (P, 2) (eq. 17):
@@ -356,21 +357,32 @@ class _Fronts:
     def drop_faceless(self):
         """Drop the nodes in no quad (base curve nodes past the last quadrant node): a line of rods
         the next patch would meet and a seam would cross."""
-        growth = self.run.growth
-        alive, _, _, faces = growth.topology()
+        alive, faces = self._quads()[::2]
         lone = np.ones(len(alive), dtype=bool)
         lone[faces.ravel()] = False
-        growth.set_state(alive[lone], NODE_UNBORN)
+        self.run.growth.set_state(alive[lone], NODE_UNBORN)
 
     def quads(self) -> tuple[np.ndarray, np.ndarray]:
         """The grid grown so far: its placed nodes (world, (N, 3)) and quads ((F, 4) into them)."""
-        alive, _, _, faces = self.run.growth.topology()
-        return self.run.surface.to_world(self.run.growth.positions(alive)), faces
+        return self._quads()[1:]
+
+    def _quads(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(alive ids, their world positions, quads), reused while the placed nodes stay as they
+        were: only a front or a patch's start adds nodes (so the count grows) and moves them,
+        and a node once dropped is never placed again, so an unchanged count and alive count
+        mean unchanged nodes (after a patch, :meth:`quads`, ``start_patch``'s
+        :meth:`drop_faceless`, :meth:`patch_quads` and ``_assemble``'s ask for the same)."""
+        growth = self.run.growth
+        key = (growth.count, growth.alive_count)
+        if self._quads_at is None or self._quads_at[0] != key:
+            alive, _, _, faces = growth.topology()
+            nodes = self.run.surface.to_world(growth.positions()[alive])
+            self._quads_at = (key, (alive, nodes, faces))
+        return self._quads_at[1]
 
     def patch_quads(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per patch, as :meth:`quads` (a patch's nodes are the ids made from its start on)."""
-        nodes, faces = self.quads()
-        alive = self.run.growth.alive()
+        alive, nodes, faces = self._quads()
         patch = np.searchsorted(np.asarray(self.patch_starts), alive, side="right") - 1
         return [(nodes, faces[(patch[faces] == p).all(axis=1)]) for p in range(len(self.patch_starts))]
 
@@ -469,13 +481,14 @@ class _Factors:
     def __init__(self, schedule, surface, R: float):
         self.schedule, self.surface, self.R = schedule, surface, R
         self.halves, self.values, self.arc = [], [1.0], 0.0  # values[n] = k_n; arc: R sum of k_1..k_last
+        self._array = np.ones(1)  # values as an array, remade only when values grow
 
     def __call__(self, n: int) -> float:
         return float(self.table(n)[n])
 
     def table(self, n: int) -> np.ndarray:
         """(n + 1,) factors k_0 .. k_n (k_0 = 1), computed in order: index m sits at arc length
-        R (k_1 + ... + k_{m-1}) along the halves."""
+        R (k_1 + ... + k_{m-1}) along the halves. A read-only view: every front asks for them."""
         while len(self.values) <= n:
             m = len(self.values)
             points = None
@@ -483,7 +496,10 @@ class _Factors:
                 points = np.array([h.point_at(min(self.arc, h.length)) for h in self.halves])
             self.values.append(self.schedule.factor(m, points=points, surface=self.surface))
             self.arc += self.R * self.values[-1]
-        return np.asarray(self.values[: n + 1])
+        if len(self._array) != len(self.values):
+            self._array = np.asarray(self.values, dtype=np.float64)
+            self._array.flags.writeable = False
+        return self._array[: n + 1]
 
 
 def _entry_budget(surface, crossing_at, R: float, band: float, max_nodes) -> tuple[float, int]:
@@ -579,7 +595,7 @@ def _folded(run, ids, sign0, fold_angle, offset, normals: wp.array) -> tuple[np.
     lower = growth.index.get(np.stack([c - s, c - s * [1, 0], c - s * [0, 1]], axis=1))  # A, B, C
     quads = np.stack([lower[:, 0], lower[:, 1], ids, lower[:, 2]], axis=1)
     expected = -s[:, 0] * s[:, 1] * sign0
-    suspect = wp.zeros(len(ids), dtype=wp.int32, device=run.device)
+    suspect = wp.empty(len(ids), dtype=wp.int32, device=run.device)  # the kernel writes every entry
     wp.launch(quad_suspects_kernel, dim=len(ids), device=run.device,
               inputs=[run.mesh.id, growth.node_x, wp.array(quads.astype(np.int32), dtype=wp.int32, device=run.device),
                       wp.array(expected.astype(np.int32), dtype=wp.int32, device=run.device),
