@@ -35,6 +35,15 @@ def plain_folded(growth, surface, ids, sign0, fold_angle, offset):
     return ids[bad], smallest[bad], smallest
 
 
+def plain_lower(growth, ids, sign0, offset):
+    """(M, 3) int32 A, B, C of each quad A-B-D-C looked up in the lattice, and (M,) int32 the side
+    its turn should take (what ``cbpm._front_quads`` reads from the stencils)."""
+    c = growth.coords[ids]
+    s = np.sign(c - offset)
+    lower = np.stack([growth.index.get(c - s), growth.index.get(c - s * [1, 0]), growth.index.get(c - s * [0, 1])], 1)
+    return lower.astype(np.int32), (-s[:, 0] * s[:, 1] * sign0).astype(np.int32)
+
+
 def quad_net(device, seed: int):
     """Nodes (i, j), |i|, |j| <= 6, on a curved patch, jittered, a few moved far (folded quads) and
     one quad stood on its side (its normal across the surface's: a turn of exactly 0)."""
@@ -68,7 +77,7 @@ def test_folded_quads_are_the_plain_host_tests(device, seed, sign0):
     edge = float(np.sort(smallest)[len(smallest) // 2])  # a quad's own smallest angle: just not under it
     for fold_angle in (15.0, 40.0, edge, np.nextafter(edge, 90.0)):
         want_ids, want_angles, _ = plain_folded(run.growth, run.surface, front, sign0, fold_angle, offset)
-        got_ids, got_angles = _folded(run, front, sign0, fold_angle, offset, normals)
+        got_ids, got_angles = _folded(run, front, *plain_lower(run.growth, front, sign0, offset), fold_angle, normals)
         np.testing.assert_array_equal(got_ids, want_ids)
         np.testing.assert_array_equal(got_angles, want_angles)
         assert 0 < len(want_ids) < len(front) or sign0 < 0  # turned the other way every quad folds

@@ -1,6 +1,6 @@
 """CBPM's host bookkeeping against plain versions written out here: the fronts' coordinates (their
-order is the order the nodes are made and the context is gathered in), the size factors' tables
-and the quads reused while no node changed."""
+order is the order the nodes are made in), each front's context and quads without lattice look-ups,
+the size factors' tables and the quads reused while no node changed."""
 
 from types import SimpleNamespace
 
@@ -9,7 +9,7 @@ import pytest
 from meshes import grid_patch
 
 from warpgrid.growth import NODE_FIXED, NODE_UNBORN, Growth, QuadLattice
-from warpgrid.methods.cbpm import _band_coords, _Factors, _front_coords, _Fronts
+from warpgrid.methods.cbpm import _Factors, _front_coords, _front_quads, _Fronts, _Patch
 from warpgrid.sizing import arithmetic
 from warpgrid.surface import Surface
 
@@ -28,10 +28,54 @@ def plain_band(k):
 
 
 @pytest.mark.parametrize("k", [0, 1, 2, 3, 7, 40])
-def test_front_and_band_coords_are_the_plain_lists_in_order(k):
-    for got, want in ((_front_coords(k), plain_front(k)), (_band_coords(k), plain_band(k))):
-        assert got.dtype == np.int64 and got.shape == want.shape
-        assert np.array_equal(got, want)
+def test_front_coords_are_the_plain_list_in_order(k):
+    got, want = _front_coords(k), plain_front(k)
+    assert got.dtype == np.int64 and np.array_equal(got, want.reshape(got.shape))
+
+
+def cbpm_like(device, seed: int, fronts: int, offset):
+    """A growth made as CBPM makes one patch: O, base curve nodes of random reach, then fronts
+    2 .. `fronts` in `_front_coords` order, a random few of each left out (incomplete or off the
+    surface). Returns the growth, the patch (axes and centre set) and each front's ids."""
+    rng = np.random.default_rng(seed)
+    growth = Growth(QuadLattice, device=device, capacity=8)
+    patch = _Patch(0, np.asarray(offset), None, None, np.zeros(0, np.int64), np.zeros((0, 3)))
+    patch.centre = int(growth.add(patch.offset[None], 0, 1.0)[0])
+    for col, step in enumerate(([1, 0], [-1, 0], [0, 1], [0, -1])):
+        n = np.arange(1, rng.integers(0, fronts + 2))
+        patch.axes[col] = growth.add(np.asarray(step) * n[:, None] + patch.offset, n, 1.0)
+    made = {}
+    for k in range(2, fronts + 1):
+        coords = _front_coords(k)
+        made[k] = growth.add(coords[rng.random(len(coords)) < 0.8] + patch.offset, k, 1.0)
+    return growth, patch, made
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_fronts_band_is_the_lattice_look_up_of_its_coordinates(device, seed):
+    offset = [0, 0] if seed == 0 else [40, 3]
+    growth, patch, made = cbpm_like(device, seed, 12, offset)
+    for k in range(2, 13):
+        got = patch.band(k, made[k])
+        nearby = growth.index.get(plain_band(k) + np.asarray(offset))
+        assert got.dtype == np.int64 and np.array_equal(got, nearby[nearby >= 0])
+
+
+@pytest.mark.parametrize("sign0", [1.0, -1.0])
+def test_front_quads_are_the_lower_neighbours(device, sign0):
+    """The quads read from a front's stencils are A, B, C looked up in the lattice (B across i,
+    C across j, A across both), with the turn of the quadrant."""
+    growth, patch, _ = cbpm_like(device, 3, 9, [7, -2])
+    growth.place(np.arange(growth.count), np.zeros((growth.count, 3)), NODE_FIXED)
+    coords = _front_coords(10) + patch.offset
+    stencils = growth.stencils(coords)
+    complete = (stencils[:, 0, 0] >= 0) & (stencils[:, 0, 2] >= 0)
+    assert 0 < complete.sum() < len(coords)
+    c, s = coords[complete], np.sign(coords[complete] - patch.offset)
+    lower, expected = _front_quads(stencils[complete], c - patch.offset, sign0)
+    want = np.stack([growth.index.get(c - s), growth.index.get(c - s * [1, 0]), growth.index.get(c - s * [0, 1])], 1)
+    assert np.array_equal(lower, want)
+    assert np.array_equal(expected, -s[:, 0] * s[:, 1] * sign0)
 
 
 def test_factor_tables_are_the_schedules_factors_in_order():

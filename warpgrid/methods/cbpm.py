@@ -234,7 +234,9 @@ def _grow_patches(fronts, b1, b2, origin, *, patches: int, max_fronts, extend, t
 class _Patch:
     """One crossing's quad net: its lattice coordinates are (i, j) + ``offset``, apart from every
     other patch's, so no rod or face joins two patches; ``others`` are the earlier patches' nodes
-    its fronts can meet (``patches.patch_frontier``), at ``others_x`` (local frame)."""
+    its fronts can meet (``patches.patch_frontier``), at ``others_x`` (local frame). ``axes``: the
+    ids of its base curve nodes (i+, i-, j+, j-, from n = 1 on) and ``fronts`` of its last two
+    fronts (as made, dropped ones too), so a front's context is gathered without a lattice look-up."""
 
     index: int
     offset: np.ndarray
@@ -242,6 +244,21 @@ class _Patch:
     factor_j: _Factors
     others: np.ndarray
     others_x: np.ndarray
+    centre: int = -1
+    axes: list = field(default_factory=lambda: [np.zeros(0, dtype=np.int64)] * 4)
+    fronts: dict = field(default_factory=dict)
+
+    def band(self, k: int, ids: np.ndarray) -> np.ndarray:
+        """The nodes made with k - 2 <= |i| + |j| <= k (all front k, of ids `ids`, can touch), in
+        the lattice look-up's order of old: by |i| + |j|, each front's nodes (as made: quadrant by
+        quadrant, i rising) then its axis nodes (i+, i-, j+, j-; O at 0). Keeps ids as front k's."""
+        self.fronts = {m: f for m, f in self.fronts.items() if m >= k - 2}
+        self.fronts[k] = ids
+        out = []
+        for m in range(max(0, k - 2), k + 1):
+            axis = [a[m - 1] for a in self.axes if m <= len(a)] if m > 0 else [self.centre]
+            out += [self.fronts.get(m, np.zeros(0, dtype=np.int64)), np.array(axis, dtype=np.int64)]
+        return np.concatenate(out)
 
 
 @dataclass
@@ -303,12 +320,15 @@ class _Fronts:
         self.patch_offsets.append(offset)
         centre = growth.add(offset[None], 0, self.rod_rest)
         growth.place(centre, run.surface.to_local(origin[None]), NODE_FIXED)
+        self.patch.centre = int(centre[0])
         for axis, curve, s, factor in ((0, b1, s1, self.patch.factor_i), (1, b2, s2, self.patch.factor_j)):
             halves = curve.split_at(s)  # each starts at O: (towards the curve's start, towards its end)
             factor.halves = [h for h in halves if h is not None]
             for sign_n, half in zip((-1, 1), halves):
                 name = f"{'p' + str(index + 1) + ' ' if index else ''}{'ij'[axis]}{'-' if sign_n < 0 else '+'}"
-                self.base_points[name] = self._place_base(half, axis, sign_n, factor)
+                ids = self._place_base(half, axis, sign_n, factor)
+                self.patch.axes[2 * axis + (sign_n < 0)] = ids
+                self.base_points[name] = len(ids)
         run.track.show("base curves" if not index else f"patch {index + 1}: base curves")
 
     def grow_all(self, max_fronts: int | None):
@@ -322,15 +342,15 @@ class _Fronts:
             warnings.warn(f"cbpm: stopped at the cap of {cap} fronts (about {self.estimate} expected) with nodes still "
                           "on the surface; pass max_fronts to grow further", GrowthWarning, stacklevel=4)
 
-    def _place_base(self, half, axis, sign, factor) -> int:
+    def _place_base(self, half, axis, sign, factor) -> np.ndarray:
         """Divide a half base curve from O at chords k_n R and fix its nodes, up to where it leaves
-        the surface or meets an earlier patch (a seam's site). Returns how many it placed."""
+        the surface or meets an earlier patch (a seam's site). Returns their ids, from O out."""
         run, patch = self.run, self.patch
         if half is None:
-            return 0
+            return np.zeros(0, dtype=np.int64)
         points = half.divide(lambda n: run.R * factor(n))[1:]
         if not len(points):
-            return 0
+            return np.zeros(0, dtype=np.int64)
         placed, on = run.project(run.surface.to_local(points))
         on = np.cumsum(~on) == 0  # up to where it leaves the surface
         if len(patch.others):
@@ -345,7 +365,7 @@ class _Fronts:
         coords = np.array([_axis_coord(axis, sign, n) for n in range(1, count + 1)], dtype=np.int64).reshape(-1, 2)
         ids = run.growth.add(coords + patch.offset, np.abs(coords).sum(axis=1), self.rod_rest)
         run.growth.place(ids, placed[:count], NODE_FIXED)
-        return count
+        return ids
 
     def meta(self, crossings: list) -> dict:
         """The run's facts this growth knows: base points, fronts, patches, stops and folds."""
@@ -420,13 +440,13 @@ class _Fronts:
             return False
         ids = growth.add(coords[on], k, self.rod_rest)
         growth.place(ids, placed[on], NODE_FREE)
-        nearby = growth.index.get(_band_coords(k) + offset)
-        context = np.concatenate([nearby[nearby >= 0], self._others_near(placed[on])])
+        context = np.concatenate([self.patch.band(k, ids), self._others_near(placed[on])])
         label = f"front {k}" if not self.patch.index else f"patch {self.patch.index + 1}: front {k}"
         result = run.relax(ids, context, round_index=k, label=label)
         growth.set_state(ids, NODE_FIXED)
-        ids = self._stop_meeting(ids, context, k)
-        dropped = self._stop_branches(ids, k)
+        lower, expected = _front_quads(stencils[on], coords[on] - offset, self.sign0)
+        first, ids = ids[0], self._stop_meeting(ids, context, k)
+        dropped = self._stop_branches(ids, k, lower[ids - first], expected[ids - first])
         growth.set_state(dropped, NODE_UNBORN)
         info = {"ring": k, "nodes": int(len(ids) - len(dropped)), "dropped": int((~on).sum() + len(dropped)),
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
@@ -460,18 +480,18 @@ class _Fronts:
         growth.set_state(met, NODE_UNBORN)
         return difference(ids, met)
 
-    def _stop_branches(self, ids: np.ndarray, k: int) -> np.ndarray:
-        """Nodes of front k whose quad folds, or that are held on the growth surface's edge: their
-        branches stop there (listed in ``stops``)."""
+    def _stop_branches(self, ids: np.ndarray, k: int, lower: np.ndarray, expected: np.ndarray) -> np.ndarray:
+        """Nodes of front k whose quad folds (``_front_quads``' lower corners and turns of each), or
+        that are held on the growth surface's edge: their branches stop there (listed in ``stops``)."""
         run = self.run
         if self.normals is None:
             self.normals = wp.array(face_normals(run.surface), dtype=wp.vec3d, device=run.device)
-        folded, angles = _folded(run, ids, self.sign0, self.fold_angle, self.patch.offset, self.normals)
+        folded, angles = _folded(run, ids, lower, expected, self.fold_angle, self.normals)
         for i, angle in zip(folded.tolist(), angles.tolist()):
             self._stop(np.array([i]), k, "fold", angle=angle)
         pinned = pinned_at_boundary(run, ids, error=1e-3 * run.R)
         self._stop(pinned, k, "off_surface")
-        return np.concatenate([folded, pinned[~np.isin(pinned, folded)]])
+        return np.concatenate([folded, pinned[~np.isin(pinned, folded)]]) if len(folded) else pinned
 
 
 class _Factors:
@@ -558,7 +578,6 @@ def _axis_coord(axis: int, sign: int, n: int) -> list[int]:
 
 
 _QUADRANTS = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=np.int64)
-_AXES = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]], dtype=np.int64)
 
 
 def _front_coords(k: int) -> np.ndarray:
@@ -568,15 +587,6 @@ def _front_coords(k: int) -> np.ndarray:
     return (_QUADRANTS[:, None, :] * np.stack([a, k - a], axis=1)).reshape(-1, 2)
 
 
-def _band_coords(k: int) -> np.ndarray:
-    """Coordinates with k - 2 <= |i| + |j| <= k: all a front can touch (by |i| + |j|, each its
-    front's nodes then its axis nodes)."""
-    out = []
-    for m in range(max(0, k - 2), k + 1):
-        out += [_front_coords(m), m * _AXES if m > 0 else np.zeros((1, 2), np.int64)]
-    return np.concatenate(out)
-
-
 def _orientation(b1, b2, s1, s2, surface, origin) -> float:
     """+1 if (B1, B2) turn counter-clockwise about the surface normal at O, else -1."""
     _, normal, _, _ = surface.frame_at(origin)
@@ -584,21 +594,31 @@ def _orientation(b1, b2, s1, s2, surface, origin) -> float:
     return 1.0 if turn >= 0 else -1.0
 
 
-def _folded(run, ids, sign0, fold_angle, offset, normals: wp.array) -> tuple[np.ndarray, np.ndarray]:
-    """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over (their patch's
-    lattice coordinates start at ``offset``), and their quads' smallest angles [degrees]. The
-    device clears the quads sure not to fold (``kernels.folds.quad_suspects_kernel``; `normals`:
-    the growth surface's face normals there, float64); the rest are decided here in float64."""
+def _front_quads(stencils: np.ndarray, coords: np.ndarray, sign0: float) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 3) int32 corners A, B, C of the quads A-B-D-C of front nodes D at patch coordinates
+    `coords` (M, 2) (B: D's neighbour towards i = 0, C: towards j = 0, A: theirs), and (M,) int32
+    the side their turn should take (+1 or -1, times ``sign0``). From D's stencils
+    (``Growth.stencils``; its one rhombus, the quad, comes first: A, then B and C in the quad
+    lattice's direction order +i, +j, -i, -j, which puts C first where i j < 0)."""
+    s = np.sign(coords)
+    expected = -s[:, 0] * s[:, 1]
+    corners = stencils[:, 0]
+    return np.where((expected > 0)[:, None], corners[:, [0, 2, 1]], corners), (expected * sign0).astype(np.int32)
+
+
+def _folded(run, ids, lower, expected, fold_angle, normals: wp.array) -> tuple[np.ndarray, np.ndarray]:
+    """New nodes D whose quad A-B-D-C (`lower`: (M, 3) A, B, C; `expected`: (M,) the side its
+    turn should take, ``_front_quads``) has an angle under fold_angle or turns over, and their
+    quads' smallest angles [degrees]. The device clears the quads sure not to fold
+    (``kernels.folds.quad_suspects_kernel``; `normals`: the growth surface's face normals there,
+    float64); the rest are decided here in float64."""
     growth, surface = run.growth, run.surface
-    c = growth.coords[ids]
-    s = np.sign(c - offset)
-    lower = growth.index.get(np.stack([c - s, c - s * [1, 0], c - s * [0, 1]], axis=1))  # A, B, C
-    quads = np.stack([lower[:, 0], lower[:, 1], ids, lower[:, 2]], axis=1)
-    expected = -s[:, 0] * s[:, 1] * sign0
+    quads = np.empty((len(ids), 4), dtype=np.int32)
+    quads[:, [0, 1, 3]], quads[:, 2] = lower, ids
     suspect = wp.empty(len(ids), dtype=wp.int32, device=run.device)  # the kernel writes every entry
     wp.launch(quad_suspects_kernel, dim=len(ids), device=run.device,
-              inputs=[run.mesh.id, growth.node_x, wp.array(quads.astype(np.int32), dtype=wp.int32, device=run.device),
-                      wp.array(expected.astype(np.int32), dtype=wp.int32, device=run.device),
+              inputs=[run.mesh.id, growth.node_x, wp.array(quads, dtype=wp.int32, device=run.device),
+                      wp.array(expected, dtype=wp.int32, device=run.device),
                       wp.vec3d(*surface.origin), float(surface.diagonal), normals,
                       float(np.cos(np.radians(fold_angle))), FOLD_MARGIN], outputs=[suspect])
     ask = suspect.numpy() > 0
