@@ -107,7 +107,6 @@ def quad_suspects_kernel(
     mesh: wp.uint64,
     node_x: wp.array(dtype=wp.vec3),
     quads: wp.array2d(dtype=wp.int32),
-    expected: wp.array(dtype=wp.int32),
     origin: wp.vec3d,
     max_dist: float,
     face_normals: wp.array(dtype=wp.vec3d),
@@ -116,9 +115,10 @@ def quad_suspects_kernel(
     # outputs
     suspect: wp.array(dtype=wp.int32),
 ):
-    """0 for each quad (A, B, D, C: node ids round it) that is sure not to fold, else 1: all its
-    angles over the fold angle (cos under ``cos_fold - margin``) and its normal along `expected`
-    (+1 or -1) times the normal of the surface face nearest D by more than ``margin`` (relative).
+    """0 for each quad (its node ids, D third, listed counter-clockwise about the surface's normal
+    as it should be) that is sure not to fold, else 1: all its angles over the fold angle (cos
+    under ``cos_fold - margin``) and its normal along the normal of the surface face nearest D by
+    more than ``margin`` (relative).
     In float64 from the float32 positions; the face is found from D as the host would ask for it
     (world and back, in float64, then float32), its normal is the host's (``face_normals``). The
     margin covers the rounding, so the host's exact test can only fold the suspects."""
@@ -154,7 +154,7 @@ def quad_suspects_kernel(
         face = q.face
     diagonal_a = p2 - p0
     diagonal_b = p3 - p1
-    turn = wp.dot(wp.cross(diagonal_a, diagonal_b), face_normals[face]) * wp.float64(expected[t])
+    turn = wp.dot(wp.cross(diagonal_a, diagonal_b), face_normals[face])
     if not (turn > margin * wp.length(diagonal_a) * wp.length(diagonal_b)):
         sure = False
     flag = int(1)

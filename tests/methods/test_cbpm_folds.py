@@ -1,5 +1,6 @@
 """CBPM's fold test of a front (cbpm._folded: quads cleared on the device, the rest decided on the
-host) against the plain host test of every quad, on random quad nets with folds."""
+host) against the plain host test of every quad, on random quad nets with folds; the quads read
+from a front's stencils (cbpm._front_quads) against the lattice's."""
 
 from types import SimpleNamespace
 
@@ -10,7 +11,7 @@ from meshes import grid_patch
 
 from warpgrid.growth import NODE_FIXED, Growth, QuadLattice, surface_normals
 from warpgrid.growth.fronts import face_normals
-from warpgrid.methods.cbpm import _folded
+from warpgrid.methods.cbpm import _folded, _front_coords, _front_quads
 from warpgrid.surface import Surface
 
 
@@ -35,13 +36,15 @@ def plain_folded(growth, surface, ids, sign0, fold_angle, offset):
     return ids[bad], smallest[bad], smallest
 
 
-def plain_lower(growth, ids, sign0, offset):
-    """(M, 3) int32 A, B, C of each quad A-B-D-C looked up in the lattice, and (M,) int32 the side
-    its turn should take (what ``cbpm._front_quads`` reads from the stencils)."""
+def plain_corners(growth, ids, sign0, offset):
+    """(M, 3) int32 the corners of the quads A-B-D-C looked up in the lattice, listed as
+    ``cbpm._front_quads`` lists them: A, B, C where the quad should turn along the surface normal
+    (``plain_folded``'s expected side), else A, C, B (the quad reversed)."""
     c = growth.coords[ids]
     s = np.sign(c - offset)
     lower = np.stack([growth.index.get(c - s), growth.index.get(c - s * [1, 0]), growth.index.get(c - s * [0, 1])], 1)
-    return lower.astype(np.int32), (-s[:, 0] * s[:, 1] * sign0).astype(np.int32)
+    expected = -s[:, 0] * s[:, 1] * sign0
+    return np.where((expected > 0)[:, None], lower, lower[:, [0, 2, 1]]).astype(np.int32)
 
 
 def quad_net(device, seed: int):
@@ -77,7 +80,7 @@ def test_folded_quads_are_the_plain_host_tests(device, seed, sign0):
     edge = float(np.sort(smallest)[len(smallest) // 2])  # a quad's own smallest angle: just not under it
     for fold_angle in (15.0, 40.0, edge, np.nextafter(edge, 90.0)):
         want_ids, want_angles, _ = plain_folded(run.growth, run.surface, front, sign0, fold_angle, offset)
-        got_ids, got_angles = _folded(run, front, *plain_lower(run.growth, front, sign0, offset), fold_angle, normals)
+        got_ids, got_angles = _folded(run, front, plain_corners(run.growth, front, sign0, offset), fold_angle, normals)
         np.testing.assert_array_equal(got_ids, want_ids)
         np.testing.assert_array_equal(got_angles, want_angles)
         assert 0 < len(want_ids) < len(front) or sign0 < 0  # turned the other way every quad folds
@@ -93,21 +96,36 @@ def test_the_device_suspects_every_folded_quad_and_few_others(device):
     growth, surface = run.growth, run.surface
     fold_angle, offset = 30.0, np.zeros(2, dtype=np.int64)
     bad, _, smallest = plain_folded(growth, surface, front, 1.0, fold_angle, offset)
-    c = growth.coords[front]
-    s = np.sign(c - offset)
-    quads = np.stack([growth.index.get(c - s), growth.index.get(c - s * [1, 0]), front,
-                      growth.index.get(c - s * [0, 1])], axis=1)
-    expected = -s[:, 0] * s[:, 1]
+    corners = plain_corners(growth, front, 1.0, offset)
+    quads = np.stack([corners[:, 0], corners[:, 1], front, corners[:, 2]], axis=1)
     out = wp.zeros(len(front), dtype=wp.int32, device=device)
     wp.launch(quad_suspects_kernel, dim=len(front), device=device,
               inputs=[run.mesh.id, growth.node_x, wp.array(quads.astype(np.int32), dtype=wp.int32, device=device),
-                      wp.array(expected.astype(np.int32), dtype=wp.int32, device=device), wp.vec3d(*surface.origin),
-                      float(surface.diagonal), wp.array(face_normals(surface), dtype=wp.vec3d, device=device),
+                      wp.vec3d(*surface.origin), float(surface.diagonal),
+                      wp.array(face_normals(surface), dtype=wp.vec3d, device=device),
                       float(np.cos(np.radians(fold_angle))), 1e-9], outputs=[out])
     suspect = out.numpy() > 0
     assert np.isin(bad, front[suspect]).all() and len(bad)
     p = growth.positions(quads)
     da, db = p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]
-    turn = np.einsum("ij,ij->i", np.cross(da, db), surface_normals(surface, surface.to_world(p[:, 2]))) * expected
+    turn = np.einsum("ij,ij->i", np.cross(da, db), surface_normals(surface, surface.to_world(p[:, 2])))
     near = (smallest < fold_angle + 1e-6) | (turn <= 1e-6 * np.linalg.norm(da, axis=1) * np.linalg.norm(db, axis=1))
     assert not (suspect & ~near).any()
+
+
+@pytest.mark.parametrize("sign0", [1.0, -1.0])
+def test_front_quads_are_the_lattice_neighbours(device, sign0):
+    """The quads read from the stencils of front 10 (grown on nodes |i - 7| + |j + 2| < 10, a
+    random fifth of them missing) are the lattice look-up's, listed as the fold test takes them."""
+    rng = np.random.default_rng(3)
+    offset = np.array([7, -2])
+    growth = Growth(QuadLattice, device=device, capacity=8)
+    coords = np.stack(np.meshgrid(np.arange(-9, 10), np.arange(-9, 10), indexing="ij"), axis=-1).reshape(-1, 2)
+    coords = coords[(np.abs(coords).sum(axis=1) < 10) & (rng.random(len(coords)) < 0.8)] + offset
+    growth.place(growth.add(coords, 0, 1.0), np.zeros((len(coords), 3)), NODE_FIXED)
+    front = _front_coords(10) + offset
+    stencils = growth.stencils(front)
+    complete = (stencils[:, 0, 0] >= 0) & (stencils[:, 0, 2] >= 0)
+    assert 0 < complete.sum() < len(front)
+    ids = growth.add(front[complete], 10, 1.0)
+    assert np.array_equal(_front_quads(stencils[complete], sign0), plain_corners(growth, ids, sign0, offset))

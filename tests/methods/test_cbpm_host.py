@@ -1,6 +1,6 @@
 """CBPM's host bookkeeping against plain versions written out here: the fronts' coordinates (their
-order is the order the nodes are made in), each front's context and quads without lattice look-ups,
-the size factors' tables and the quads reused while no node changed."""
+order is the order the nodes are made in), each front's context without a lattice look-up, the
+size factors' tables and the quads reused while no node changed."""
 
 from types import SimpleNamespace
 
@@ -9,7 +9,7 @@ import pytest
 from meshes import grid_patch
 
 from warpgrid.growth import NODE_FIXED, NODE_UNBORN, Growth, QuadLattice
-from warpgrid.methods.cbpm import _Factors, _front_coords, _front_quads, _Fronts, _Patch
+from warpgrid.methods.cbpm import _Factors, _front_coords, _Fronts, _Patch
 from warpgrid.sizing import arithmetic
 from warpgrid.surface import Surface
 
@@ -59,23 +59,6 @@ def test_a_fronts_band_is_the_lattice_look_up_of_its_coordinates(device, seed):
         got = patch.band(k, made[k])
         nearby = growth.index.get(plain_band(k) + np.asarray(offset))
         assert got.dtype == np.int64 and np.array_equal(got, nearby[nearby >= 0])
-
-
-@pytest.mark.parametrize("sign0", [1.0, -1.0])
-def test_front_quads_are_the_lower_neighbours(device, sign0):
-    """The quads read from a front's stencils are A, B, C looked up in the lattice (B across i,
-    C across j, A across both), with the turn of the quadrant."""
-    growth, patch, _ = cbpm_like(device, 3, 9, [7, -2])
-    growth.place(np.arange(growth.count), np.zeros((growth.count, 3)), NODE_FIXED)
-    coords = _front_coords(10) + patch.offset
-    stencils = growth.stencils(coords)
-    complete = (stencils[:, 0, 0] >= 0) & (stencils[:, 0, 2] >= 0)
-    assert 0 < complete.sum() < len(coords)
-    c, s = coords[complete], np.sign(coords[complete] - patch.offset)
-    lower, expected = _front_quads(stencils[complete], c - patch.offset, sign0)
-    want = np.stack([growth.index.get(c - s), growth.index.get(c - s * [1, 0]), growth.index.get(c - s * [0, 1])], 1)
-    assert np.array_equal(lower, want)
-    assert np.array_equal(expected, -s[:, 0] * s[:, 1] * sign0)
 
 
 def test_factor_tables_are_the_schedules_factors_in_order():

@@ -444,9 +444,9 @@ class _Fronts:
         label = f"front {k}" if not self.patch.index else f"patch {self.patch.index + 1}: front {k}"
         result = run.relax(ids, context, round_index=k, label=label)
         growth.set_state(ids, NODE_FIXED)
-        lower, expected = _front_quads(stencils[on], coords[on] - offset, self.sign0)
+        quads = _front_quads(stencils[on], self.sign0)
         first, ids = ids[0], self._stop_meeting(ids, context, k)
-        dropped = self._stop_branches(ids, k, lower[ids - first], expected[ids - first])
+        dropped = self._stop_branches(ids, k, quads[ids - first])
         growth.set_state(dropped, NODE_UNBORN)
         info = {"ring": k, "nodes": int(len(ids) - len(dropped)), "dropped": int((~on).sum() + len(dropped)),
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
@@ -480,13 +480,13 @@ class _Fronts:
         growth.set_state(met, NODE_UNBORN)
         return difference(ids, met)
 
-    def _stop_branches(self, ids: np.ndarray, k: int, lower: np.ndarray, expected: np.ndarray) -> np.ndarray:
-        """Nodes of front k whose quad folds (``_front_quads``' lower corners and turns of each), or
-        that are held on the growth surface's edge: their branches stop there (listed in ``stops``)."""
+    def _stop_branches(self, ids: np.ndarray, k: int, quads: np.ndarray) -> np.ndarray:
+        """Nodes of front k whose quad (their other corners, ``_front_quads``) folds, or that are
+        held on the growth surface's edge: their branches stop there (listed in ``stops``)."""
         run = self.run
         if self.normals is None:
             self.normals = wp.array(face_normals(run.surface), dtype=wp.vec3d, device=run.device)
-        folded, angles = _folded(run, ids, lower, expected, self.fold_angle, self.normals)
+        folded, angles = _folded(run, ids, quads, self.fold_angle, self.normals)
         for i, angle in zip(folded.tolist(), angles.tolist()):
             self._stop(np.array([i]), k, "fold", angle=angle)
         pinned = pinned_at_boundary(run, ids, error=1e-3 * run.R)
@@ -594,38 +594,33 @@ def _orientation(b1, b2, s1, s2, surface, origin) -> float:
     return 1.0 if turn >= 0 else -1.0
 
 
-def _front_quads(stencils: np.ndarray, coords: np.ndarray, sign0: float) -> tuple[np.ndarray, np.ndarray]:
-    """(M, 3) int32 corners A, B, C of the quads A-B-D-C of front nodes D at patch coordinates
-    `coords` (M, 2) (B: D's neighbour towards i = 0, C: towards j = 0, A: theirs), and (M,) int32
-    the side their turn should take (+1 or -1, times ``sign0``). From D's stencils
-    (``Growth.stencils``; its one rhombus, the quad, comes first: A, then B and C in the quad
-    lattice's direction order +i, +j, -i, -j, which puts C first where i j < 0)."""
-    s = np.sign(coords)
-    expected = -s[:, 0] * s[:, 1]
-    corners = stencils[:, 0]
-    return np.where((expected > 0)[:, None], corners[:, [0, 2, 1]], corners), (expected * sign0).astype(np.int32)
+def _front_quads(stencils: np.ndarray, sign0: float) -> np.ndarray:
+    """(M, 3) int32 the other corners of the quads of front nodes D, from their stencils
+    (``Growth.stencils``: a front node's one rhombus, its quad, comes first: A, then D's two
+    lower neighbours in the quad lattice's counter-clockwise direction order), listed so that
+    ``(q0, q1, D, q2)`` runs counter-clockwise about the surface normal when unfolded (``sign0``:
+    +1 where the lattice turns counter-clockwise about it, -1 where clockwise)."""
+    return stencils[:, 0][:, [0, 2, 1] if sign0 > 0 else [0, 1, 2]]
 
 
-def _folded(run, ids, lower, expected, fold_angle, normals: wp.array) -> tuple[np.ndarray, np.ndarray]:
-    """New nodes D whose quad A-B-D-C (`lower`: (M, 3) A, B, C; `expected`: (M,) the side its
-    turn should take, ``_front_quads``) has an angle under fold_angle or turns over, and their
-    quads' smallest angles [degrees]. The device clears the quads sure not to fold
-    (``kernels.folds.quad_suspects_kernel``; `normals`: the growth surface's face normals there,
-    float64); the rest are decided here in float64."""
+def _folded(run, ids, corners, fold_angle, normals: wp.array) -> tuple[np.ndarray, np.ndarray]:
+    """New nodes D whose quad (`corners`: (M, 3), ``_front_quads``) has an angle under fold_angle
+    or turns over, and their quads' smallest angles [degrees]. The device clears the quads sure
+    not to fold (``kernels.folds.quad_suspects_kernel``; `normals`: the growth surface's face
+    normals there, float64); the rest are decided here in float64."""
     growth, surface = run.growth, run.surface
     quads = np.empty((len(ids), 4), dtype=np.int32)
-    quads[:, [0, 1, 3]], quads[:, 2] = lower, ids
+    quads[:, [0, 1, 3]], quads[:, 2] = corners, ids
     suspect = wp.empty(len(ids), dtype=wp.int32, device=run.device)  # the kernel writes every entry
     wp.launch(quad_suspects_kernel, dim=len(ids), device=run.device,
               inputs=[run.mesh.id, growth.node_x, wp.array(quads, dtype=wp.int32, device=run.device),
-                      wp.array(expected, dtype=wp.int32, device=run.device),
                       wp.vec3d(*surface.origin), float(surface.diagonal), normals,
                       float(np.cos(np.radians(fold_angle))), FOLD_MARGIN], outputs=[suspect])
     ask = suspect.numpy() > 0
-    ids, quads, expected = np.asarray(ids, dtype=np.int64)[ask], quads[ask], expected[ask]
+    ids, quads = np.asarray(ids, dtype=np.int64)[ask], quads[ask]
     if not len(ids):
         return ids, np.zeros(0)
-    p = growth.positions(quads)  # A, B, D, C around the quad
+    p = growth.positions(quads)  # round the quad, D third
     angles = np.empty((len(ids), 4))
     for corner in range(4):
         u = p[:, (corner - 1) % 4] - p[:, corner]
@@ -635,7 +630,7 @@ def _folded(run, ids, lower, expected, fold_angle, normals: wp.array) -> tuple[n
     normal = surface_normals(surface, surface.to_world(p[:, 2]))
     turn = np.einsum("ij,ij->i", np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]), normal)
     smallest = angles.min(axis=1)
-    bad = (smallest < fold_angle) | (turn * expected <= 0)
+    bad = (smallest < fold_angle) | (turn <= 0)
     return ids[bad], smallest[bad]
 
 
