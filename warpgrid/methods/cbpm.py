@@ -250,8 +250,9 @@ class _Patch:
 
     def band(self, k: int, ids: np.ndarray) -> np.ndarray:
         """The nodes made with k - 2 <= |i| + |j| <= k (all front k, of ids `ids`, can touch), in
-        the lattice look-up's order of old: by |i| + |j|, each front's nodes (as made: quadrant by
-        quadrant, i rising) then its axis nodes (i+, i-, j+, j-; O at 0). Keeps ids as front k's."""
+        the order a lattice look-up of those coordinates gives: by |i| + |j|, each front's nodes
+        (as made: quadrant by quadrant, i rising) then its axis nodes (i+, i-, j+, j-; O at 0).
+        Keeps `ids` as front k's for the next two fronts."""
         self.fronts = {m: f for m, f in self.fronts.items() if m >= k - 2}
         self.fronts[k] = ids
         out = []
