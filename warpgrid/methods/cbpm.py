@@ -234,7 +234,9 @@ def _grow_patches(fronts, b1, b2, origin, *, patches: int, max_fronts, extend, t
 class _Patch:
     """One crossing's quad net: its lattice coordinates are (i, j) + ``offset``, apart from every
     other patch's, so no rod or face joins two patches; ``others`` are the earlier patches' nodes
-    its fronts can meet (``patches.patch_frontier``), at ``others_x`` (local frame)."""
+    its fronts can meet (``patches.patch_frontier``), at ``others_x`` (local frame). ``axes``: the
+    ids of its base curve nodes (i+, i-, j+, j-, from n = 1 on) and ``fronts`` of its last two
+    fronts (as made, dropped ones too), so a front's context is gathered without a lattice look-up."""
 
     index: int
     offset: np.ndarray
@@ -242,6 +244,22 @@ class _Patch:
     factor_j: _Factors
     others: np.ndarray
     others_x: np.ndarray
+    centre: int = -1
+    axes: list = field(default_factory=lambda: [np.zeros(0, dtype=np.int64)] * 4)
+    fronts: dict = field(default_factory=dict)
+
+    def band(self, k: int, ids: np.ndarray) -> np.ndarray:
+        """The nodes made with k - 2 <= |i| + |j| <= k (all front k, of ids `ids`, can touch), in
+        the order a lattice look-up of those coordinates gives: by |i| + |j|, each front's nodes
+        (as made: quadrant by quadrant, i rising) then its axis nodes (i+, i-, j+, j-; O at 0).
+        Keeps `ids` as front k's for the next two fronts."""
+        self.fronts = {m: f for m, f in self.fronts.items() if m >= k - 2}
+        self.fronts[k] = ids
+        out = []
+        for m in range(max(0, k - 2), k + 1):
+            axis = [a[m - 1] for a in self.axes if m <= len(a)] if m > 0 else [self.centre]
+            out += [self.fronts.get(m, np.zeros(0, dtype=np.int64)), np.array(axis, dtype=np.int64)]
+        return np.concatenate(out)
 
 
 @dataclass
@@ -265,6 +283,7 @@ class _Fronts:
     patch_starts: list = field(default_factory=list)  # the first node id of each patch
     patch_offsets: list = field(default_factory=list)  # the lattice offset of each patch
     normals: wp.array | None = None  # the growth surface's face normals on the device (vec3d), for _folded
+    _quads_at: tuple | None = None  # ((count, alive count), (alive, nodes, quads)): see _quads
 
     def rod_rest(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Rest lengths of the rods between lattice nodes a and b of the patch, both (P, 2) (eq. 17):
@@ -302,12 +321,15 @@ class _Fronts:
         self.patch_offsets.append(offset)
         centre = growth.add(offset[None], 0, self.rod_rest)
         growth.place(centre, run.surface.to_local(origin[None]), NODE_FIXED)
+        self.patch.centre = int(centre[0])
         for axis, curve, s, factor in ((0, b1, s1, self.patch.factor_i), (1, b2, s2, self.patch.factor_j)):
             halves = curve.split_at(s)  # each starts at O: (towards the curve's start, towards its end)
             factor.halves = [h for h in halves if h is not None]
             for sign_n, half in zip((-1, 1), halves):
                 name = f"{'p' + str(index + 1) + ' ' if index else ''}{'ij'[axis]}{'-' if sign_n < 0 else '+'}"
-                self.base_points[name] = self._place_base(half, axis, sign_n, factor)
+                ids = self._place_base(half, axis, sign_n, factor)
+                self.patch.axes[2 * axis + (sign_n < 0)] = ids
+                self.base_points[name] = len(ids)
         run.track.show("base curves" if not index else f"patch {index + 1}: base curves")
 
     def grow_all(self, max_fronts: int | None):
@@ -321,15 +343,15 @@ class _Fronts:
             warnings.warn(f"cbpm: stopped at the cap of {cap} fronts (about {self.estimate} expected) with nodes still "
                           "on the surface; pass max_fronts to grow further", GrowthWarning, stacklevel=4)
 
-    def _place_base(self, half, axis, sign, factor) -> int:
+    def _place_base(self, half, axis, sign, factor) -> np.ndarray:
         """Divide a half base curve from O at chords k_n R and fix its nodes, up to where it leaves
-        the surface or meets an earlier patch (a seam's site). Returns how many it placed."""
+        the surface or meets an earlier patch (a seam's site). Returns their ids, from O out."""
         run, patch = self.run, self.patch
         if half is None:
-            return 0
+            return np.zeros(0, dtype=np.int64)
         points = half.divide(lambda n: run.R * factor(n))[1:]
         if not len(points):
-            return 0
+            return np.zeros(0, dtype=np.int64)
         placed, on = run.project(run.surface.to_local(points))
         on = np.cumsum(~on) == 0  # up to where it leaves the surface
         if len(patch.others):
@@ -344,7 +366,7 @@ class _Fronts:
         coords = np.array([_axis_coord(axis, sign, n) for n in range(1, count + 1)], dtype=np.int64).reshape(-1, 2)
         ids = run.growth.add(coords + patch.offset, np.abs(coords).sum(axis=1), self.rod_rest)
         run.growth.place(ids, placed[:count], NODE_FIXED)
-        return count
+        return ids
 
     def meta(self, crossings: list) -> dict:
         """The run's facts this growth knows: base points, fronts, patches, stops and folds."""
@@ -356,21 +378,32 @@ class _Fronts:
     def drop_faceless(self):
         """Drop the nodes in no quad (base curve nodes past the last quadrant node): a line of rods
         the next patch would meet and a seam would cross."""
-        growth = self.run.growth
-        alive, _, _, faces = growth.topology()
+        alive, faces = self._quads()[::2]
         lone = np.ones(len(alive), dtype=bool)
         lone[faces.ravel()] = False
-        growth.set_state(alive[lone], NODE_UNBORN)
+        self.run.growth.set_state(alive[lone], NODE_UNBORN)
 
     def quads(self) -> tuple[np.ndarray, np.ndarray]:
         """The grid grown so far: its placed nodes (world, (N, 3)) and quads ((F, 4) into them)."""
-        alive, _, _, faces = self.run.growth.topology()
-        return self.run.surface.to_world(self.run.growth.positions(alive)), faces
+        return self._quads()[1:]
+
+    def _quads(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(alive ids, their world positions, quads), reused while the placed nodes stay as they
+        were: only a front or a patch's start adds nodes (so the count grows) and moves them,
+        and a node once dropped is never placed again, so an unchanged count and alive count
+        mean unchanged nodes (after a patch, :meth:`quads`, ``start_patch``'s
+        :meth:`drop_faceless`, :meth:`patch_quads` and ``_assemble``'s ask for the same)."""
+        growth = self.run.growth
+        key = (growth.count, growth.alive_count)
+        if self._quads_at is None or self._quads_at[0] != key:
+            alive, _, _, faces = growth.topology()
+            nodes = self.run.surface.to_world(growth.positions()[alive])
+            self._quads_at = (key, (alive, nodes, faces))
+        return self._quads_at[1]
 
     def patch_quads(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per patch, as :meth:`quads` (a patch's nodes are the ids made from its start on)."""
-        nodes, faces = self.quads()
-        alive = self.run.growth.alive()
+        alive, nodes, faces = self._quads()
         patch = np.searchsorted(np.asarray(self.patch_starts), alive, side="right") - 1
         return [(nodes, faces[(patch[faces] == p).all(axis=1)]) for p in range(len(self.patch_starts))]
 
@@ -408,13 +441,13 @@ class _Fronts:
             return False
         ids = growth.add(coords[on], k, self.rod_rest)
         growth.place(ids, placed[on], NODE_FREE)
-        nearby = growth.index.get(_band_coords(k) + offset)
-        context = np.concatenate([nearby[nearby >= 0], self._others_near(placed[on])])
+        context = np.concatenate([self.patch.band(k, ids), self._others_near(placed[on])])
         label = f"front {k}" if not self.patch.index else f"patch {self.patch.index + 1}: front {k}"
         result = run.relax(ids, context, round_index=k, label=label)
         growth.set_state(ids, NODE_FIXED)
-        ids = self._stop_meeting(ids, context, k)
-        dropped = self._stop_branches(ids, k)
+        quads = _front_quads(stencils[on], self.sign0)
+        first, ids = ids[0], self._stop_meeting(ids, context, k)
+        dropped = self._stop_branches(ids, k, quads[ids - first])
         growth.set_state(dropped, NODE_UNBORN)
         info = {"ring": k, "nodes": int(len(ids) - len(dropped)), "dropped": int((~on).sum() + len(dropped)),
                 "iterations": result.iterations, "node_iterations": result.node_iterations, "energy": result.energy_end,
@@ -448,18 +481,18 @@ class _Fronts:
         growth.set_state(met, NODE_UNBORN)
         return difference(ids, met)
 
-    def _stop_branches(self, ids: np.ndarray, k: int) -> np.ndarray:
-        """Nodes of front k whose quad folds, or that are held on the growth surface's edge: their
-        branches stop there (listed in ``stops``)."""
+    def _stop_branches(self, ids: np.ndarray, k: int, quads: np.ndarray) -> np.ndarray:
+        """Nodes of front k whose quad (their other corners, ``_front_quads``) folds, or that are
+        held on the growth surface's edge: their branches stop there (listed in ``stops``)."""
         run = self.run
         if self.normals is None:
             self.normals = wp.array(face_normals(run.surface), dtype=wp.vec3d, device=run.device)
-        folded, angles = _folded(run, ids, self.sign0, self.fold_angle, self.patch.offset, self.normals)
+        folded, angles = _folded(run, ids, quads, self.fold_angle, self.normals)
         for i, angle in zip(folded.tolist(), angles.tolist()):
             self._stop(np.array([i]), k, "fold", angle=angle)
         pinned = pinned_at_boundary(run, ids, error=1e-3 * run.R)
         self._stop(pinned, k, "off_surface")
-        return np.concatenate([folded, pinned[~np.isin(pinned, folded)]])
+        return np.concatenate([folded, pinned[~np.isin(pinned, folded)]]) if len(folded) else pinned
 
 
 class _Factors:
@@ -469,13 +502,14 @@ class _Factors:
     def __init__(self, schedule, surface, R: float):
         self.schedule, self.surface, self.R = schedule, surface, R
         self.halves, self.values, self.arc = [], [1.0], 0.0  # values[n] = k_n; arc: R sum of k_1..k_last
+        self._array = np.ones(1)  # values as an array, remade only when values grow
 
     def __call__(self, n: int) -> float:
         return float(self.table(n)[n])
 
     def table(self, n: int) -> np.ndarray:
         """(n + 1,) factors k_0 .. k_n (k_0 = 1), computed in order: index m sits at arc length
-        R (k_1 + ... + k_{m-1}) along the halves."""
+        R (k_1 + ... + k_{m-1}) along the halves. A read-only view: every front asks for them."""
         while len(self.values) <= n:
             m = len(self.values)
             points = None
@@ -483,7 +517,10 @@ class _Factors:
                 points = np.array([h.point_at(min(self.arc, h.length)) for h in self.halves])
             self.values.append(self.schedule.factor(m, points=points, surface=self.surface))
             self.arc += self.R * self.values[-1]
-        return np.asarray(self.values[: n + 1])
+        if len(self._array) != len(self.values):
+            self._array = np.asarray(self.values, dtype=np.float64)
+            self._array.flags.writeable = False
+        return self._array[: n + 1]
 
 
 def _entry_budget(surface, crossing_at, R: float, band: float, max_nodes) -> tuple[float, int]:
@@ -541,23 +578,14 @@ def _axis_coord(axis: int, sign: int, n: int) -> list[int]:
     return [sign * n, 0] if axis == 0 else [0, sign * n]
 
 
+_QUADRANTS = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]], dtype=np.int64)
+
+
 def _front_coords(k: int) -> np.ndarray:
-    """(M, 2) the nodes with |i| + |j| = k off the axes, in all four quadrants."""
-    a = np.arange(1, k)
-    out = [np.stack([si * a, sj * (k - a)], axis=1) for si in (1, -1) for sj in (1, -1)]
-    return np.concatenate(out).astype(np.int64)
-
-
-def _band_coords(k: int) -> np.ndarray:
-    """Coordinates with k - 2 <= |i| + |j| <= k: all a front can touch."""
-    out = []
-    for m in range(max(0, k - 2), k + 1):
-        out.append(_front_coords(m) if m > 1 else np.zeros((0, 2), np.int64))
-        if m > 0:
-            out.append(np.array([[m, 0], [-m, 0], [0, m], [0, -m]]))
-        else:
-            out.append(np.zeros((1, 2), np.int64))
-    return np.concatenate(out)
+    """(M, 2) the nodes with |i| + |j| = k off the axes, in all four quadrants (quadrant by
+    quadrant, i rising from 1 in each)."""
+    a = np.arange(1, max(k, 1), dtype=np.int64)
+    return (_QUADRANTS[:, None, :] * np.stack([a, k - a], axis=1)).reshape(-1, 2)
 
 
 def _orientation(b1, b2, s1, s2, surface, origin) -> float:
@@ -567,28 +595,33 @@ def _orientation(b1, b2, s1, s2, surface, origin) -> float:
     return 1.0 if turn >= 0 else -1.0
 
 
-def _folded(run, ids, sign0, fold_angle, offset, normals: wp.array) -> tuple[np.ndarray, np.ndarray]:
-    """New nodes D whose quad A-B-D-C has an angle under fold_angle or turns over (their patch's
-    lattice coordinates start at ``offset``), and their quads' smallest angles [degrees]. The
-    device clears the quads sure not to fold (``kernels.folds.quad_suspects_kernel``; `normals`:
-    the growth surface's face normals there, float64); the rest are decided here in float64."""
+def _front_quads(stencils: np.ndarray, sign0: float) -> np.ndarray:
+    """(M, 3) int32 the other corners of the quads of front nodes D, from their stencils
+    (``Growth.stencils``: a front node's one rhombus, its quad, comes first: A, then D's two
+    lower neighbours in the quad lattice's counter-clockwise direction order), listed so that
+    ``(q0, q1, D, q2)`` runs counter-clockwise about the surface normal when unfolded (``sign0``:
+    +1 where the lattice turns counter-clockwise about it, -1 where clockwise)."""
+    return stencils[:, 0][:, [0, 2, 1] if sign0 > 0 else [0, 1, 2]]
+
+
+def _folded(run, ids, corners, fold_angle, normals: wp.array) -> tuple[np.ndarray, np.ndarray]:
+    """New nodes D whose quad (`corners`: (M, 3), ``_front_quads``) has an angle under fold_angle
+    or turns over, and their quads' smallest angles [degrees]. The device clears the quads sure
+    not to fold (``kernels.folds.quad_suspects_kernel``; `normals`: the growth surface's face
+    normals there, float64); the rest are decided here in float64."""
     growth, surface = run.growth, run.surface
-    c = growth.coords[ids]
-    s = np.sign(c - offset)
-    lower = growth.index.get(np.stack([c - s, c - s * [1, 0], c - s * [0, 1]], axis=1))  # A, B, C
-    quads = np.stack([lower[:, 0], lower[:, 1], ids, lower[:, 2]], axis=1)
-    expected = -s[:, 0] * s[:, 1] * sign0
-    suspect = wp.zeros(len(ids), dtype=wp.int32, device=run.device)
+    quads = np.empty((len(ids), 4), dtype=np.int32)
+    quads[:, [0, 1, 3]], quads[:, 2] = corners, ids
+    suspect = wp.empty(len(ids), dtype=wp.int32, device=run.device)  # the kernel writes every entry
     wp.launch(quad_suspects_kernel, dim=len(ids), device=run.device,
-              inputs=[run.mesh.id, growth.node_x, wp.array(quads.astype(np.int32), dtype=wp.int32, device=run.device),
-                      wp.array(expected.astype(np.int32), dtype=wp.int32, device=run.device),
+              inputs=[run.mesh.id, growth.node_x, wp.array(quads, dtype=wp.int32, device=run.device),
                       wp.vec3d(*surface.origin), float(surface.diagonal), normals,
                       float(np.cos(np.radians(fold_angle))), FOLD_MARGIN], outputs=[suspect])
     ask = suspect.numpy() > 0
-    ids, quads, expected = np.asarray(ids, dtype=np.int64)[ask], quads[ask], expected[ask]
+    ids, quads = np.asarray(ids, dtype=np.int64)[ask], quads[ask]
     if not len(ids):
         return ids, np.zeros(0)
-    p = growth.positions(quads)  # A, B, D, C around the quad
+    p = growth.positions(quads)  # round the quad, D third
     angles = np.empty((len(ids), 4))
     for corner in range(4):
         u = p[:, (corner - 1) % 4] - p[:, corner]
@@ -598,7 +631,7 @@ def _folded(run, ids, sign0, fold_angle, offset, normals: wp.array) -> tuple[np.
     normal = surface_normals(surface, surface.to_world(p[:, 2]))
     turn = np.einsum("ij,ij->i", np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]), normal)
     smallest = angles.min(axis=1)
-    bad = (smallest < fold_angle) | (turn * expected <= 0)
+    bad = (smallest < fold_angle) | (turn <= 0)
     return ids[bad], smallest[bad]
 
 
