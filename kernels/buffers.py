@@ -49,18 +49,21 @@ def scatter_links_kernel(
 @wp.kernel
 def scatter_nodes_kernel(
     ids: wp.array(dtype=wp.int32),
-    x: wp.array(dtype=wp.vec3),
+    rows: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec4),
     state: wp.int32,
     # outputs
     node_x: wp.array(dtype=wp.vec3),
     node_anchor: wp.array(dtype=wp.vec3),
     node_state: wp.array(dtype=wp.int32),
 ):
-    """Place nodes `ids` at x (also their motion-limit anchor) with the given state."""
+    """Place nodes `ids` at the xyz of x[rows] (also their motion-limit anchor) with the given
+    state: x is the host's points or the pull-back's (``kernels.closest.project_kernel``) as they lie."""
     t = wp.tid()
     i = ids[t]
-    node_x[i] = x[t]
-    node_anchor[i] = x[t]
+    p = x[rows[t]]
+    node_x[i] = wp.vec3(p[0], p[1], p[2])
+    node_anchor[i] = wp.vec3(p[0], p[1], p[2])
     node_state[i] = state
 
 

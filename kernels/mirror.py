@@ -31,7 +31,7 @@ def mirror_predict_kernel(
     predicted: wp.array(dtype=wp.vec3),
 ):
     """Predict new node t from its stencils (A, B, C) (K per node, A = -1 marks an unused slot;
-    C = -1 means line continuation D = 2 B - A)."""
+    C = -1 means line continuation D = 2 B - A); every entry is written."""
     t = wp.tid()
     total = wp.vec3(0.0)
     count = float(0.0)
@@ -46,4 +46,5 @@ def mirror_predict_kernel(
                 total += 2.0 * node_x[b] - node_x[a]
             count += 1.0
     if count > 0.0:
-        predicted[t] = total / count
+        total = total / count
+    predicted[t] = total  # zero without a stencil

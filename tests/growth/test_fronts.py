@@ -68,7 +68,8 @@ def test_project_front_takes_predictions_on_the_device_as_on_the_host(device):
     on_device = project_front(mesh, sides, wp.array(points.astype(np.float32), dtype=wp.vec3, device=device), 1.0,
                               device)
     for a, b in zip(host, on_device):
-        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a if isinstance(a, np.ndarray) else a.numpy(),
+                                      b if isinstance(b, np.ndarray) else b.numpy())
     assert 0 < host[1].sum() < len(points)
 
 

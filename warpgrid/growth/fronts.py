@@ -46,23 +46,24 @@ CONE_MARGIN = 1e-4
 
 
 def project_front(mesh: wp.Mesh, face_sides: wp.array, points, R: float,
-                  device) -> tuple[np.ndarray, np.ndarray]:
+                  device) -> tuple[np.ndarray, np.ndarray, wp.array]:
     """Pull predicted points (local frame: (M, 3) on the host, or (M,) vec3 on the device, as
     ``Growth.predict`` leaves them) onto the surface.
 
-    Returns the projected points (M, 3) and an (M,) bool mask of those that landed on it: a point
+    Returns the projected points (M, 3), an (M,) bool mask of those that landed on it, and both as
+    they lie on the device ((M,) vec4: xyz the point, w > 0 landed) for ``Growth.place``: a point
     whose closest surface point lies on a boundary side of the mesh, off the face normal (or none
     within 3 R), is off. ``face_sides``: the mesh's boundary sides (``surface.mesh.boundary_sides``).
     """
     if not isinstance(points, wp.array):
         points = wp.array(np.asarray(points, dtype=np.float32).reshape(-1, 3), dtype=wp.vec3, device=device)
     if not len(points):
-        return np.zeros((0, 3)), np.zeros(0, dtype=bool)
+        return np.zeros((0, 3)), np.zeros(0, dtype=bool), wp.empty(0, dtype=wp.vec4, device=device)
     landed = wp.empty(len(points), dtype=wp.vec4, device=device)
     wp.launch(project_kernel, dim=len(points), device=device,
               inputs=[mesh.id, face_sides, points, PROJECT_REACH * R, 3.0 * R, 1e-4 * R], outputs=[landed])
-    landed = landed.numpy()
-    return landed[:, :3].astype(np.float64), landed[:, 3] > 0
+    host = landed.numpy()
+    return host[:, :3].astype(np.float64), host[:, 3] > 0, landed
 
 
 def find_folds(run, ids: np.ndarray, near: np.ndarray | None = None,

@@ -60,6 +60,7 @@ class Growth:
         self.count = 0
         self.alive_count = 0  # placed nodes (not unborn)
         self.index = LatticeIndex()
+        self._topology = None  # topology(), while no node is added, placed or dropped
         self.coords = self.rounds = self.state = self.colour = self.link = self.rest = None
         self.node_x = self.node_anchor = self.node_state = self.node_link = self.node_rest = None
         self._allocate(max(int(capacity), 16))
@@ -138,35 +139,48 @@ class Growth:
         back = j_older * m + (at[older] + m // 2) % m  # the older end's flat slot, direction k + m / 2
         self.link.reshape(-1)[back], self.rest.reshape(-1)[back] = n0 + row[older], value[older]
         self._upload_links(np.concatenate([distinct(j_older), ids]).astype(np.int32))
+        self._changed()
         return ids
 
     def _upload_links(self, ids: np.ndarray):
+        """Write the link rows of nodes `ids` (int32) on the device: one upload, one launch."""
         if not len(ids):
             return
-        wp.launch(
-            buffers.scatter_links_kernel,
-            dim=(len(ids), self.links_per_node),
-            inputs=[wp.array(ids, dtype=wp.int32, device=self.device),
-                    wp.array(self.link[ids], dtype=wp.int32, device=self.device),
-                    wp.array(self.rest[ids], dtype=float, device=self.device)],
-            outputs=[self.node_link, self.node_rest],
-            device=self.device,
-        )
+        buffer, (slots, links, rests) = self._upload((ids, wp.int32), (self.link[ids], wp.int32),
+                                                     (self.rest[ids].astype(np.float32), float))
+        wp.launch(buffers.scatter_links_kernel, dim=(len(ids), self.links_per_node), inputs=[slots, links, rests],
+                  outputs=[self.node_link, self.node_rest], device=self.device)
 
-    def place(self, ids: np.ndarray, x: np.ndarray, state: int):
-        """Put nodes `ids` at positions x (local frame, (M, 3)); x is also their motion anchor."""
+    def _upload(self, *parts: tuple[np.ndarray, type]) -> tuple[wp.array, list[wp.array]]:
+        """(host array, warp dtype) pairs of 4-byte items (int32, float32; a vector dtype takes the
+        last axis) copied to the device in one upload: (the buffer, and a view of each part). A
+        round's rows cost one host-to-device step, not one per part. The views do not own their
+        memory: the caller holds the buffer until its launch is queued (the device frees in stream order)."""
+        flat = [np.ascontiguousarray(a).reshape(-1).view(np.int32) for a, _ in parts]
+        buffer = wp.array(np.concatenate(flat), dtype=wp.int32, device=self.device)
+        views, start = [], 0
+        for (part, dtype), items in zip(parts, flat):
+            shape = part.shape[:-1] if wp.types.type_is_vector(dtype) else part.shape
+            views.append(wp.array(ptr=buffer.ptr + 4 * start, dtype=dtype, shape=shape, device=self.device))
+            start += len(items)
+        return buffer, views
+
+    def place(self, ids: np.ndarray, x, state: int, rows: np.ndarray | None = None):
+        """Put nodes `ids` at positions x (local frame); x is also their motion anchor. x: (M, 3) on
+        the host, or on the device as ``fronts.project_front`` leaves its points ((P,) vec4, the
+        position in xyz) read at `rows` (M,), so the points need not travel up again."""
         ids = np.asarray(ids, dtype=np.int32)
         if not len(ids):
             return
         self._count_alive(ids, state)
-        wp.launch(
-            buffers.scatter_nodes_kernel,
-            dim=len(ids),
-            inputs=[wp.array(ids, dtype=wp.int32, device=self.device),
-                    wp.array(np.asarray(x, dtype=np.float32), dtype=wp.vec3, device=self.device), state],
-            outputs=[self.node_x, self.node_anchor, self.node_state],
-            device=self.device,
-        )
+        if isinstance(x, wp.array):
+            buffer, (slots, at) = self._upload((ids, wp.int32), (np.asarray(rows, dtype=np.int32), wp.int32))
+        else:
+            x = np.c_[np.asarray(x, dtype=np.float32).reshape(-1, 3), np.zeros(len(ids), dtype=np.float32)]
+            buffer, (slots, at, x) = self._upload((ids, wp.int32), (np.arange(len(ids), dtype=np.int32), wp.int32),
+                                                  (x, wp.vec4))
+        wp.launch(buffers.scatter_nodes_kernel, dim=len(ids), inputs=[slots, at, x, state],
+                  outputs=[self.node_x, self.node_anchor, self.node_state], device=self.device)
 
     def set_state(self, ids: np.ndarray, state: int):
         """Fix, free or drop nodes `ids`. The kernels ask only whether a node is placed, so only
@@ -186,7 +200,14 @@ class Growth:
         """Set the host state of `ids` and keep `alive_count` in step."""
         before = np.count_nonzero(self.state[ids] != NODE_UNBORN)
         self.state[ids] = state
-        self.alive_count += (len(ids) if state != NODE_UNBORN else 0) - before
+        after = len(ids) if state != NODE_UNBORN else 0
+        if after != before:  # one state for all: some ids were placed or dropped
+            self._changed()
+        self.alive_count += after - before
+
+    def _changed(self):
+        """Nodes were added, placed or dropped: the cached topology is stale."""
+        self._topology = None
 
     def anchor_here(self, ids: np.ndarray):
         """Re-centre the motion limit of nodes `ids` on where they are now."""
@@ -246,7 +267,7 @@ class Growth:
     def predict(self, stencils: np.ndarray) -> wp.array:
         """(M,) vec3 predicted positions (local frame) from stencils, left on the device for the
         pull-back (``fronts.project_front``)."""
-        out = wp.zeros(len(stencils), dtype=wp.vec3, device=self.device)
+        out = wp.empty(len(stencils), dtype=wp.vec3, device=self.device)  # the kernel writes every entry
         wp.launch(mirror_predict_kernel, dim=len(stencils),
                   inputs=[self.node_x, wp.array(stencils, dtype=wp.int32, device=self.device)],
                   outputs=[out], device=self.device)
@@ -280,7 +301,15 @@ class Growth:
     def topology(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(alive ids, rods, rod rest lengths, faces) of the placed nodes, with rods and faces
         indexing into the alive ids. Both come from the link table: each rod once, from its end of
-        lower id, in link order; the faces of each cell face in turn (``face_walks``), anchor by anchor."""
+        lower id, in link order; the faces of each cell face in turn (``face_walks``), anchor by anchor.
+        Kept (read-only) until a node is added, placed or dropped: CBPM asks for its quads, then the grid."""
+        if self._topology is None:
+            self._topology = self._make_topology()
+            for a in self._topology:
+                a.setflags(write=False)
+        return self._topology
+
+    def _make_topology(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         alive, m = self.alive(), self.links_per_node
         remap = np.full(self.count + 1, -1, dtype=np.int32)  # the last slot, -1, is what a link -1 reads
         remap[alive] = np.arange(len(alive), dtype=np.int32)

@@ -352,7 +352,7 @@ class _Fronts:
         points = half.divide(lambda n: run.R * factor(n))[1:]
         if not len(points):
             return np.zeros(0, dtype=np.int64)
-        placed, on = run.project(run.surface.to_local(points))
+        placed, on, _ = run.project(run.surface.to_local(points))
         on = np.cumsum(~on) == 0  # up to where it leaves the surface
         if len(patch.others):
             met = near_any(placed, patch.others_x, PATCH_MEET * run.R) & on
@@ -433,14 +433,14 @@ class _Fronts:
         coords, stencils = coords[complete], stencils[complete]
         if not len(coords):
             return False
-        placed, on = run.project(growth.predict(stencils))
+        placed, on, landed = run.project(growth.predict(stencils))
         for c in coords[~on] - offset:
             self.stops.append({"node": [int(c[0]), int(c[1])], "front": k, "reason": "off_surface",
                                **self._patch_key()})
         if not on.any():
             return False
         ids = growth.add(coords[on], k, self.rod_rest)
-        growth.place(ids, placed[on], NODE_FREE)
+        growth.place(ids, landed, NODE_FREE, rows=np.flatnonzero(on))
         context = np.concatenate([self.patch.band(k, ids), self._others_near(placed[on])])
         label = f"front {k}" if not self.patch.index else f"patch {self.patch.index + 1}: front {k}"
         result = run.relax(ids, context, round_index=k, label=label)

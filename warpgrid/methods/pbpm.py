@@ -266,12 +266,12 @@ class _Rings:
         previous = surface.to_world(growth.positions(self.ids[-1])) if self.schedule.needs_points else None
         rest = R * self.schedule.factor(k, points=previous, surface=surface)
         coords, guess = self._predict(k, rest)
-        placed, on = run.project(guess)
+        _, on, landed = run.project(guess)
         if not on.any():
             self.stop_reason = "off_surface"
             return False
         ids = growth.add(coords[on], k, rest)
-        growth.place(ids, placed[on], NODE_FREE)
+        growth.place(ids, landed, NODE_FREE, rows=np.flatnonzero(on))
 
         older = np.concatenate(self.ids[-keep:]) if keep and k > 1 else np.zeros(0, np.int64)
         older = older[older != self.ids[0][0]]

@@ -99,8 +99,9 @@ class GrowthRun:
         return Relaxer(self.growth, self.mesh, self.R, self.surface.to_local(self.surface.bounds), settings,
                        seed=seed)
 
-    def project(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Predicted points (local frame) pulled onto the growth surface, and which landed on it."""
+    def project(self, points) -> tuple[np.ndarray, np.ndarray, wp.array]:
+        """Predicted points (local frame) pulled onto the growth surface, which landed on it, and
+        both on the device for ``Growth.place`` (``fronts.project_front``)."""
         return project_front(self.mesh, self.face_sides, points, self.R, self.device)
 
     def relax(self, movers, context, *, round_index: int, label: str, relaxer: Relaxer | None = None) -> RelaxResult:
