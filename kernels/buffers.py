@@ -30,20 +30,45 @@ class Interactions:
     near_count: wp.array(dtype=wp.int32)
 
 
+@wp.func
+def put_node(
+    i: int,
+    p: wp.vec4,
+    state: wp.int32,
+    node_x: wp.array(dtype=wp.vec3),
+    node_anchor: wp.array(dtype=wp.vec3),
+    node_state: wp.array(dtype=wp.int32),
+):
+    """Place node i at the xyz of p (also its motion-limit anchor) with the given state."""
+    node_x[i] = wp.vec3(p[0], p[1], p[2])
+    node_anchor[i] = wp.vec3(p[0], p[1], p[2])
+    node_state[i] = state
+
+
 @wp.kernel
-def scatter_links_kernel(
+def scatter_rows_kernel(
     ids: wp.array(dtype=wp.int32),
     links: wp.array2d(dtype=wp.int32),
     rests: wp.array2d(dtype=float),
+    first: int,
+    rows: wp.array(dtype=wp.int32),
+    x: wp.array(dtype=wp.vec4),
+    state: wp.int32,
     # outputs
     node_link: wp.array2d(dtype=wp.int32),
     node_rest: wp.array2d(dtype=float),
+    node_x: wp.array(dtype=wp.vec3),
+    node_anchor: wp.array(dtype=wp.vec3),
+    node_state: wp.array(dtype=wp.int32),
 ):
-    """Overwrite the link rows of nodes `ids`."""
+    """Overwrite the link rows of nodes `ids`, and place ids[first:] at x[rows] (``put_node``): a
+    round's new nodes in one launch (Growth.add)."""
     t, k = wp.tid()
     i = ids[t]
     node_link[i, k] = links[t, k]
     node_rest[i, k] = rests[t, k]
+    if k == 0 and t >= first:
+        put_node(i, x[rows[t - first]], state, node_x, node_anchor, node_state)
 
 
 @wp.kernel
@@ -57,14 +82,10 @@ def scatter_nodes_kernel(
     node_anchor: wp.array(dtype=wp.vec3),
     node_state: wp.array(dtype=wp.int32),
 ):
-    """Place nodes `ids` at the xyz of x[rows] (also their motion-limit anchor) with the given
-    state: x is the host's points or the pull-back's (``kernels.closest.project_kernel``) as they lie."""
+    """Place nodes `ids` at x[rows] (``put_node``): x is the host's points or the pull-back's
+    (``kernels.closest.project_kernel``) as they lie."""
     t = wp.tid()
-    i = ids[t]
-    p = x[rows[t]]
-    node_x[i] = wp.vec3(p[0], p[1], p[2])
-    node_anchor[i] = wp.vec3(p[0], p[1], p[2])
-    node_state[i] = state
+    put_node(ids[t], x[rows[t]], state, node_x, node_anchor, node_state)
 
 
 @wp.kernel

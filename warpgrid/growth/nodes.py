@@ -97,9 +97,11 @@ class Growth:
 
     # ---- adding nodes ------------------------------------------------------------------------
 
-    def add(self, coords: np.ndarray, round_index, rest) -> np.ndarray:
-        """Create nodes at lattice `coords` (not yet placed: state unborn) and link them to every
-        existing or new lattice neighbour.
+    def add(self, coords: np.ndarray, round_index, rest, x=None, state: int = NODE_FIXED,
+            rows: np.ndarray | None = None) -> np.ndarray:
+        """Create nodes at lattice `coords` and link them to every existing or new lattice
+        neighbour; unborn (not yet placed), or with `x` placed there in `state` in the same upload
+        and launch (x and rows as for :meth:`place`).
 
         round_index : int or (M,) ints
             The round (ring, front) that creates each node.
@@ -138,18 +140,36 @@ class Growth:
         j_older = j[older]
         back = j_older * m + (at[older] + m // 2) % m  # the older end's flat slot, direction k + m / 2
         self.link.reshape(-1)[back], self.rest.reshape(-1)[back] = n0 + row[older], value[older]
-        self._upload_links(np.concatenate([distinct(j_older), ids]).astype(np.int32))
+        if x is not None:
+            self._count_alive(ids, state)
+        self._scatter(np.concatenate([distinct(j_older), ids]).astype(np.int32), np.zeros((0, 3)) if x is None else x,
+                      rows, state)
         self._changed()
         return ids
 
-    def _upload_links(self, ids: np.ndarray):
-        """Write the link rows of nodes `ids` (int32) on the device: one upload, one launch."""
+    def _scatter(self, ids: np.ndarray, x, rows, state: int):
+        """Write the link rows of nodes `ids` (int32) on the device and place the last len(x) (or
+        len(rows)) of them at x: one upload, one launch."""
         if not len(ids):
             return
-        buffer, (slots, links, rests) = self._upload((ids, wp.int32), (self.link[ids], wp.int32),
-                                                     (self.rest[ids].astype(np.float32), float))
-        wp.launch(buffers.scatter_links_kernel, dim=(len(ids), self.links_per_node), inputs=[slots, links, rests],
-                  outputs=[self.node_link, self.node_rest], device=self.device)
+        points, x = self._points(x, rows)
+        buffer, views = self._upload((ids, wp.int32), (self.link[ids], wp.int32),
+                                     (self.rest[ids].astype(np.float32), float), *points)
+        slots, links, rests, at = views[:4]
+        wp.launch(buffers.scatter_rows_kernel, dim=(len(ids), self.links_per_node),
+                  inputs=[slots, links, rests, len(ids) - len(at), at, views[4] if x is None else x, state],
+                  outputs=[self.node_link, self.node_rest, self.node_x, self.node_anchor, self.node_state],
+                  device=self.device)
+
+    @staticmethod
+    def _points(x, rows) -> tuple[list, wp.array | None]:
+        """The parts to upload for placing nodes at x (as :meth:`place` takes it): their rows of x,
+        then x where it is on the host (as vec4); and x where it is on the device already, else None."""
+        if isinstance(x, wp.array):
+            return [(np.asarray(rows, dtype=np.int32), wp.int32)], x
+        x = np.asarray(x, dtype=np.float32).reshape(-1, 3)
+        x = np.c_[x, np.zeros(len(x), dtype=np.float32)]
+        return [(np.arange(len(x), dtype=np.int32), wp.int32), (x, wp.vec4)], None
 
     def _upload(self, *parts: tuple[np.ndarray, type]) -> tuple[wp.array, list[wp.array]]:
         """(host array, warp dtype) pairs of 4-byte items (int32, float32; a vector dtype takes the
@@ -173,13 +193,9 @@ class Growth:
         if not len(ids):
             return
         self._count_alive(ids, state)
-        if isinstance(x, wp.array):
-            buffer, (slots, at) = self._upload((ids, wp.int32), (np.asarray(rows, dtype=np.int32), wp.int32))
-        else:
-            x = np.c_[np.asarray(x, dtype=np.float32).reshape(-1, 3), np.zeros(len(ids), dtype=np.float32)]
-            buffer, (slots, at, x) = self._upload((ids, wp.int32), (np.arange(len(ids), dtype=np.int32), wp.int32),
-                                                  (x, wp.vec4))
-        wp.launch(buffers.scatter_nodes_kernel, dim=len(ids), inputs=[slots, at, x, state],
+        points, x = self._points(x, rows)
+        buffer, views = self._upload((ids, wp.int32), *points)
+        wp.launch(buffers.scatter_nodes_kernel, dim=len(ids), inputs=[*views[:2], views[2] if x is None else x, state],
                   outputs=[self.node_x, self.node_anchor, self.node_state], device=self.device)
 
     def set_state(self, ids: np.ndarray, state: int):

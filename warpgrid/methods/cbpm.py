@@ -319,8 +319,7 @@ class _Fronts:
         self.k = 1
         self.patch_starts.append(growth.count)
         self.patch_offsets.append(offset)
-        centre = growth.add(offset[None], 0, self.rod_rest)
-        growth.place(centre, run.surface.to_local(origin[None]), NODE_FIXED)
+        centre = growth.add(offset[None], 0, self.rod_rest, run.surface.to_local(origin[None]), NODE_FIXED)
         self.patch.centre = int(centre[0])
         for axis, curve, s, factor in ((0, b1, s1, self.patch.factor_i), (1, b2, s2, self.patch.factor_j)):
             halves = curve.split_at(s)  # each starts at O: (towards the curve's start, towards its end)
@@ -352,7 +351,7 @@ class _Fronts:
         points = half.divide(lambda n: run.R * factor(n))[1:]
         if not len(points):
             return np.zeros(0, dtype=np.int64)
-        placed, on, _ = run.project(run.surface.to_local(points))
+        placed, on, landed = run.project(run.surface.to_local(points))
         on = np.cumsum(~on) == 0  # up to where it leaves the surface
         if len(patch.others):
             met = near_any(placed, patch.others_x, PATCH_MEET * run.R) & on
@@ -364,9 +363,8 @@ class _Fronts:
             self.stops.append({"node": _axis_coord(axis, sign, count + 1), "front": count + 1, "reason": "off_surface",
                                **self._patch_key()})
         coords = np.array([_axis_coord(axis, sign, n) for n in range(1, count + 1)], dtype=np.int64).reshape(-1, 2)
-        ids = run.growth.add(coords + patch.offset, np.abs(coords).sum(axis=1), self.rod_rest)
-        run.growth.place(ids, placed[:count], NODE_FIXED)
-        return ids
+        return run.growth.add(coords + patch.offset, np.abs(coords).sum(axis=1), self.rod_rest, landed, NODE_FIXED,
+                              rows=np.arange(count))
 
     def meta(self, crossings: list) -> dict:
         """The run's facts this growth knows: base points, fronts, patches, stops and folds."""
@@ -439,8 +437,7 @@ class _Fronts:
                                **self._patch_key()})
         if not on.any():
             return False
-        ids = growth.add(coords[on], k, self.rod_rest)
-        growth.place(ids, landed, NODE_FREE, rows=np.flatnonzero(on))
+        ids = growth.add(coords[on], k, self.rod_rest, landed, NODE_FREE, rows=np.flatnonzero(on))
         context = np.concatenate([self.patch.band(k, ids), self._others_near(placed[on])])
         label = f"front {k}" if not self.patch.index else f"patch {self.patch.index + 1}: front {k}"
         result = run.relax(ids, context, round_index=k, label=label)

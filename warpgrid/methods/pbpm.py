@@ -229,8 +229,7 @@ class _Rings:
         self.y_dir = np.cross(normal, self.x_dir)
         self.estimate = _ring_estimate(surface, self.origin, self.run.R)
         growth = self.run.growth
-        centre_id = growth.add(np.zeros((1, 2)), 0, self.run.R)
-        growth.place(centre_id, surface.to_local(self.origin[None]), NODE_FIXED)
+        centre_id = growth.add(np.zeros((1, 2)), 0, self.run.R, surface.to_local(self.origin[None]), NODE_FIXED)
         self.ids.append(centre_id)
 
     def grid(self, meta: dict) -> Grid:
@@ -270,8 +269,7 @@ class _Rings:
         if not on.any():
             self.stop_reason = "off_surface"
             return False
-        ids = growth.add(coords[on], k, rest)
-        growth.place(ids, landed, NODE_FREE, rows=np.flatnonzero(on))
+        ids = growth.add(coords[on], k, rest, landed, NODE_FREE, rows=np.flatnonzero(on))
 
         older = np.concatenate(self.ids[-keep:]) if keep and k > 1 else np.zeros(0, np.int64)
         older = older[older != self.ids[0][0]]
