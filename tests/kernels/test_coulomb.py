@@ -493,7 +493,9 @@ def test_mirror_prediction_matches_numpy(device):
                 stencils[t, s] = (a, b, c)
                 preds.append(reflect_reference(x[a].astype(float), x[b].astype(float), x[c].astype(float)))
         expected[t] = np.mean(preds, axis=0)
-    out = wp.zeros(12, dtype=wp.vec3, device=device)
+    stencils[[4, 9], :, 0] = -1  # no stencil: zero, written over whatever the buffer held
+    expected[[4, 9]] = 0.0
+    out = wp.full(12, wp.vec3(7.0, 7.0, 7.0), dtype=wp.vec3, device=device)
     wp.launch(mirror_predict_kernel, dim=12, inputs=[wp.array(x, dtype=wp.vec3, device=device),
                                                       wp.array(stencils, dtype=wp.int32, device=device)],
               outputs=[out], device=device)
