@@ -2,6 +2,8 @@
 the packed upload's views, add() placing its nodes as add-then-place does, and the topology kept
 only while no node changes."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 import warp as wp
@@ -123,4 +125,6 @@ def test_topology_is_kept_only_while_no_node_changes(device):
             for a, b in zip(first, growth._make_topology(), strict=True):
                 np.testing.assert_array_equal(a, b)
             growth.set_state(rng.choice(growth.count, 6), int(rng.choice([NODE_UNBORN, NODE_FIXED, NODE_FREE])))
-    assert not growth.topology()[1].flags.writeable
+    first = growth.topology()
+    growth.to_grid(SimpleNamespace(to_world=lambda x: x), 1.0, method="test", meta={})
+    assert growth.topology() is not first  # the grid took the arrays: a later edit of it cannot reach here

@@ -153,7 +153,7 @@ class Growth:
         if not len(ids):
             return
         points, x = self._points(x, rows)
-        buffer, views = self._upload((ids, wp.int32), (self.link[ids], wp.int32),
+        buffer, views = self._upload((ids, wp.int32), (self.link[ids], wp.int32),  # buffer: held for the launch
                                      (self.rest[ids].astype(np.float32), float), *points)
         slots, links, rests, at = views[:4]
         wp.launch(buffers.scatter_rows_kernel, dim=(len(ids), self.links_per_node),
@@ -194,7 +194,7 @@ class Growth:
             return
         self._count_alive(ids, state)
         points, x = self._points(x, rows)
-        buffer, views = self._upload((ids, wp.int32), *points)
+        buffer, views = self._upload((ids, wp.int32), *points)  # buffer: held for the launch
         wp.launch(buffers.scatter_nodes_kernel, dim=len(ids), inputs=[*views[:2], views[2] if x is None else x, state],
                   outputs=[self.node_x, self.node_anchor, self.node_state], device=self.device)
 
@@ -318,11 +318,10 @@ class Growth:
         """(alive ids, rods, rod rest lengths, faces) of the placed nodes, with rods and faces
         indexing into the alive ids. Both come from the link table: each rod once, from its end of
         lower id, in link order; the faces of each cell face in turn (``face_walks``), anchor by anchor.
-        Kept (read-only) until a node is added, placed or dropped: CBPM asks for its quads, then the grid."""
+        Kept until a node is added, placed or dropped (CBPM asks for its quads, then the grid): the
+        arrays are shared, not to be modified."""
         if self._topology is None:
             self._topology = self._make_topology()
-            for a in self._topology:
-                a.setflags(write=False)
         return self._topology
 
     def _make_topology(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -359,6 +358,7 @@ class Growth:
         """The placed nodes as a Grid in world coordinates; a node's id is its slot (stable from
         birth, whatever nodes are dropped before it)."""
         alive, rods, rest, faces = self.topology()
+        self._changed()  # the grid owns these arrays now: its edits must not reach a later topology()
         nodes = surface.to_world(self.positions()[alive])
         return Grid(nodes=nodes, rods=rods, faces=faces, R=R, rod_rest=rest, lattice=self.coords[alive],
                     rounds=self.rounds[alive], method=method, meta=meta, node_ids=alive)
