@@ -7,8 +7,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import warp as wp
-
 from warpgrid.kernels.buffers import scatter_nodes_kernel, scatter_rows_kernel
+
 from warpgrid.growth import NODE_FIXED, NODE_FREE, NODE_UNBORN, Growth, HexLattice, QuadLattice
 from warpgrid.growth.lattice import unique_coords
 
