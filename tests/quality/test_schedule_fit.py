@@ -27,6 +27,18 @@ def test_the_greedy_over_two_sorted_arrays_groups_as_over_their_union(seed):
     np.testing.assert_array_equal(labels[len(a):], np.repeat(np.arange(T), np.diff(other_starts)))
 
 
+@pytest.mark.parametrize("a, b", [([1.0, 1.001, 2.0, 3.0], [np.nan]), ([1.0, np.nan], [0.5, 2.0, np.nan]),
+                                  ([np.nan], [1.0, 1.5])])
+def test_the_greedy_puts_nan_lengths_last_as_one_sort_does(a, b):
+    """A broken placement's NaN lengths form the last type, as in length_types of the union."""
+    nominal, starts, other_starts = _greedy(np.array(a), np.array(b), 0.01)
+    labels, expected = length_types(np.concatenate([a, b]), 0.01)
+    np.testing.assert_array_equal(nominal, expected)
+    T = len(nominal)
+    np.testing.assert_array_equal(labels[:len(a)], np.repeat(np.arange(T), np.diff(starts)))
+    np.testing.assert_array_equal(labels[len(a):], np.repeat(np.arange(T), np.diff(other_starts)))
+
+
 def plain_retyped(before, after, nominal_before, nominal_after, tolerance):
     return int(np.count_nonzero(np.abs(nominal_after[after] - nominal_before[before]) > tolerance))
 

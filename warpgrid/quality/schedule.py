@@ -199,11 +199,12 @@ def _greedy(ordered: np.ndarray, others: np.ndarray, tolerance: float):
     rest = others.tolist()  # the few: searched in Python, a tenth of a call's cost
     nominal, starts, other_starts = [], [0], [0]
     i, j, n, m = 0, 0, len(ordered), len(rest)
+    finite = m - int(np.count_nonzero(np.isnan(others)))  # NaN lengths last, as one sort of both puts them
     while i < n or j < m:
-        low = ordered[i] if j == m or (i < n and ordered[i] <= rest[j]) else rest[j]
+        low = ordered[i] if j == m or (i < n and (ordered[i] <= rest[j] or j >= finite)) else rest[j]
         limit = low + width + TOLERANCE_SLACK
-        i_end = int(np.searchsorted(ordered, limit, side="right")) if i < n else n
-        j_end = bisect.bisect_right(rest, limit, j)
+        i_end = int(np.searchsorted(ordered, limit, side="right")) if i < n else n  # numpy sorts NaN last too
+        j_end = bisect.bisect_right(rest, limit, j, finite) if limit == limit else m  # bisect would pass NaN
         high = max(ordered[i_end - 1] if i_end > i else -np.inf, rest[j_end - 1] if j_end > j else -np.inf)
         nominal.append(0.5 * (low + high))
         i, j = i_end, j_end
