@@ -62,8 +62,8 @@ def test_one_upload_gives_back_each_part(device):
     growth = Growth(HexLattice, device=device, capacity=16)
     parts = [(rng.integers(-9, 9, 7).astype(np.int32), wp.int32), (rng.normal(size=(5, 6)).astype(np.float32), float),
              (np.zeros(0, dtype=np.int32), wp.int32), (rng.normal(size=(3, 4)).astype(np.float32), wp.vec4)]
-    buffer, views = growth._upload(*parts)
-    assert buffer.size == 7 + 30 + 12
+    views = growth._upload(*parts)
+    assert views[0]._ref.size == 7 + 30 + 12 and all(v._ref is views[0]._ref for v in views)  # one buffer, held
     for (part, _), view in zip(parts, views, strict=True):
         np.testing.assert_array_equal(view.numpy().reshape(part.shape), part)
 
@@ -109,6 +109,25 @@ def test_add_with_points_is_add_then_place(device, lattice):
     assert packed.alive_count == plain.alive_count
 
 
+def test_place_reads_host_points_at_rows_and_refuses_a_wrong_count(device):
+    """Host points are read at `rows` as the device's are; points for another number of nodes than
+    are placed (in place or in add) are an error, not a silent shift."""
+    rng = np.random.default_rng(6)
+    coords = unique_coords(rng.integers(-4, 5, size=(30, 2)))
+    at_rows, plain = Growth(HexLattice, device=device, capacity=8), Growth(HexLattice, device=device, capacity=8)
+    points = rng.normal(size=(len(coords) + 3, 3))
+    rows = rng.choice(len(points), len(coords), replace=False)
+    for growth in (at_rows, plain):
+        ids = growth.add(coords, 0, 1.0)
+    at_rows.place(ids, points, NODE_FIXED, rows=rows)
+    plain.place(ids, points[rows], NODE_FIXED)
+    np.testing.assert_array_equal(at_rows.node_x.numpy(), plain.node_x.numpy())
+    with pytest.raises(ValueError, match="positions for"):
+        plain.place(ids, points, NODE_FIXED)
+    with pytest.raises(ValueError, match="positions for"):
+        plain.add(coords + 20, 1, 1.0, points, NODE_FIXED)
+
+
 def test_topology_is_kept_only_while_no_node_changes(device):
     """A cached topology is the one made afresh after any add, place, drop or fix (the cache would
     go stale otherwise); asked twice with nothing changed it is the same object."""
@@ -124,7 +143,8 @@ def test_topology_is_kept_only_while_no_node_changes(device):
             assert growth.topology() is first
             for a, b in zip(first, growth._make_topology(), strict=True):
                 np.testing.assert_array_equal(a, b)
-            growth.set_state(rng.choice(growth.count, 6), int(rng.choice([NODE_UNBORN, NODE_FIXED, NODE_FREE])))
+            state = int(rng.choice([NODE_UNBORN, NODE_FIXED, NODE_FREE]))
+            growth.set_state(rng.choice(growth.count, 6, replace=False), state)
     first = growth.topology()
     growth.to_grid(SimpleNamespace(to_world=lambda x: x), 1.0, method="test", meta={})
     assert growth.topology() is not first  # the grid took the arrays: a later edit of it cannot reach here

@@ -110,9 +110,12 @@ class Growth:
             node's, a rod inside the batch the mean of both), or ``rest(coords_a, coords_b)`` per
             rod, vectorised over (P, 2) coordinate arrays.
 
-        Returns (M,) int64 node ids. Coordinates that already exist (or were dropped) are an error.
+        Returns (M,) int64 node ids. Coordinates that already exist (or were dropped) are an error,
+        and so are points (x, or rows) for another number of nodes.
         """
         coords = np.asarray(coords, dtype=np.int64).reshape(-1, 2)
+        # the points first: a wrong count is refused before anything changes
+        points = self._points(np.zeros((0, 3)) if x is None else x, rows, 0 if x is None else len(coords))
         rod_rest = rest if callable(rest) else None
         rest = None if rod_rest else np.broadcast_to(np.asarray(rest, dtype=np.float64), (len(coords),))
         n0, n1 = self.count, self.count + len(coords)
@@ -142,19 +145,18 @@ class Growth:
         self.link.reshape(-1)[back], self.rest.reshape(-1)[back] = n0 + row[older], value[older]
         if x is not None:
             self._count_alive(ids, state)
-        self._scatter(np.concatenate([distinct(j_older), ids]).astype(np.int32), np.zeros((0, 3)) if x is None else x,
-                      rows, state)
+        self._scatter(np.concatenate([distinct(j_older), ids]).astype(np.int32), points, state)
         self._changed()
         return ids
 
-    def _scatter(self, ids: np.ndarray, x, rows, state: int):
-        """Write the link rows of nodes `ids` (int32) on the device and place the last len(x) (or
-        len(rows)) of them at x: one upload, one launch."""
+    def _scatter(self, ids: np.ndarray, points: tuple[list, wp.array | None], state: int):
+        """Write the link rows of nodes `ids` (int32) on the device and place the last of them at
+        `points` (:meth:`_points`): one upload, one launch."""
         if not len(ids):
             return
-        points, x = self._points(x, rows)
-        buffer, views = self._upload((ids, wp.int32), (self.link[ids], wp.int32),  # buffer: held for the launch
-                                     (self.rest[ids].astype(np.float32), float), *points)
+        points, x = points
+        views = self._upload((ids, wp.int32), (self.link[ids], wp.int32), (self.rest[ids].astype(np.float32), float),
+                             *points)
         slots, links, rests, at = views[:4]
         wp.launch(buffers.scatter_rows_kernel, dim=(len(ids), self.links_per_node),
                   inputs=[slots, links, rests, len(ids) - len(at), at, views[4] if x is None else x, state],
@@ -162,28 +164,36 @@ class Growth:
                   device=self.device)
 
     @staticmethod
-    def _points(x, rows) -> tuple[list, wp.array | None]:
-        """The parts to upload for placing nodes at x (as :meth:`place` takes it): their rows of x,
-        then x where it is on the host (as vec4); and x where it is on the device already, else None."""
+    def _points(x, rows, count: int) -> tuple[list, wp.array | None]:
+        """The parts to upload for placing `count` nodes at x (as :meth:`place` takes it, read at
+        `rows` where given): their rows of x, then x where it is on the host (as vec4); and x where
+        it is on the device already, else None. ValueError where x (or rows) holds another number."""
         if isinstance(x, wp.array):
-            return [(np.asarray(rows, dtype=np.int32), wp.int32)], x
-        x = np.asarray(x, dtype=np.float32).reshape(-1, 3)
-        x = np.c_[x, np.zeros(len(x), dtype=np.float32)]
-        return [(np.arange(len(x), dtype=np.int32), wp.int32), (x, wp.vec4)], None
+            parts, on_device = [(np.asarray(rows, dtype=np.int32).reshape(-1), wp.int32)], x
+        else:
+            x = np.asarray(x, dtype=np.float32).reshape(-1, 3)
+            x = x if rows is None else x[np.asarray(rows, dtype=np.int64)]
+            parts = [(np.arange(len(x), dtype=np.int32), wp.int32), (np.c_[x, np.zeros(len(x), np.float32)], wp.vec4)]
+            on_device = None
+        if len(parts[0][0]) != count:
+            raise ValueError(f"Growth: {len(parts[0][0])} positions for {count} nodes")
+        return parts, on_device
 
-    def _upload(self, *parts: tuple[np.ndarray, type]) -> tuple[wp.array, list[wp.array]]:
+    def _upload(self, *parts: tuple[np.ndarray, type]) -> list[wp.array]:
         """(host array, warp dtype) pairs of 4-byte items (int32, float32; a vector dtype takes the
-        last axis) copied to the device in one upload: (the buffer, and a view of each part). A
-        round's rows cost one host-to-device step, not one per part. The views do not own their
-        memory: the caller holds the buffer until its launch is queued (the device frees in stream order)."""
+        last axis) copied to the device in one upload: a view of each part, each holding the one
+        buffer (as Warp's own slices do), so a round's rows cost one host-to-device step, not one
+        per part."""
         flat = [np.ascontiguousarray(a).reshape(-1).view(np.int32) for a, _ in parts]
         buffer = wp.array(np.concatenate(flat), dtype=wp.int32, device=self.device)
         views, start = [], 0
         for (part, dtype), items in zip(parts, flat):
             shape = part.shape[:-1] if wp.types.type_is_vector(dtype) else part.shape
-            views.append(wp.array(ptr=buffer.ptr + 4 * start, dtype=dtype, shape=shape, device=self.device))
+            view = wp.array(ptr=buffer.ptr + 4 * start, dtype=dtype, shape=shape, device=self.device)
+            view._ref = buffer  # the view owns no memory: it keeps its buffer alive
+            views.append(view)
             start += len(items)
-        return buffer, views
+        return views
 
     def place(self, ids: np.ndarray, x, state: int, rows: np.ndarray | None = None):
         """Put nodes `ids` at positions x (local frame); x is also their motion anchor. x: (M, 3) on
@@ -193,8 +203,8 @@ class Growth:
         if not len(ids):
             return
         self._count_alive(ids, state)
-        points, x = self._points(x, rows)
-        buffer, views = self._upload((ids, wp.int32), *points)  # buffer: held for the launch
+        points, x = self._points(x, rows, len(ids))
+        views = self._upload((ids, wp.int32), *points)
         wp.launch(buffers.scatter_nodes_kernel, dim=len(ids), inputs=[*views[:2], views[2] if x is None else x, state],
                   outputs=[self.node_x, self.node_anchor, self.node_state], device=self.device)
 
