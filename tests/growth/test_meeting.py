@@ -150,6 +150,12 @@ def test_check_front_decides_as_the_checks_one_by_one(device):
             reused = check_front(run, ids, run.relaxer.movers())
             for name in ("ids", "on_edge", "near", "overlap", "flipped"):
                 np.testing.assert_array_equal(getattr(reused, name), getattr(checks, name))
+            later = check_front(run, ids[3:], run.relaxer.movers(3))  # as PBPM asks: the ring after the older ones
+            alone = check_front(run, ids[3:])
+            for name in ("ids", "on_edge", "near", "overlap", "flipped"):
+                np.testing.assert_array_equal(getattr(later, name), getattr(alone, name))
+            with pytest.raises(ValueError, match="ascending"):
+                check_front(run, ids[::-1], run.relaxer.movers())  # flags would be misaligned
             for error in (0.0, 0.05 * R):
                 np.testing.assert_array_equal(pinned_at_boundary(run, ids, error=error, on_edge=checks.on_edge),
                                               pinned_at_boundary(run, ids, error=error))

@@ -107,7 +107,11 @@ def check_front(run, ids: np.ndarray, on_device: wp.array | None = None) -> Fron
     where asking :func:`pinned_at_boundary`, :func:`near_others` and :func:`find_folds` one by one
     costs three of each and three uploads. `on_device`: `ids` on the device (int32, ascending)
     where the caller has them there (``Relaxer.movers``), else they are uploaded."""
-    ids = ascending(np.asarray(ids, dtype=np.int64))  # as the flipped faces' kernel asks
+    given = np.asarray(ids, dtype=np.int64)
+    ids = ascending(given)  # as the flipped faces' kernel asks
+    if on_device is not None and (on_device.shape[0] != len(given) or len(ids) != len(given)
+                                  or not np.array_equal(ids, given)):
+        raise ValueError("check_front: ids on the device must be the given ids, ascending and distinct")
     if not len(ids):
         none = np.zeros(0, dtype=bool)
         return FrontChecks(ids, none, none, none, 0)

@@ -285,7 +285,7 @@ class _Rings:
         # A node stuck on the edge of the growth surface cannot reach its place; it would pull the
         # grid towards the edge. On an extended surface that edge is never the true boundary.
         checks = check_front(run, ids, run.relaxer.movers(len(older)))  # valid while no node of the ring is stopped
-        pinned = pinned_at_boundary(run, ids, error=0.0 if surface is not run.truth else 0.01 * R,
+        pinned = pinned_at_boundary(run, checks.ids, error=0.0 if surface is not run.truth else 0.01 * R,
                                     on_edge=checks.on_edge)
         growth.set_state(pinned, NODE_UNBORN)
         ids = difference(ids, pinned)
