@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from warpgrid.boundary.band import _all_in, _any_of, _Cells, _norms_to
+from warpgrid.arrays import any_of
+from warpgrid.boundary.band import _all_in, _Cells, _norms_to
 from warpgrid.geometry.vectors import norms
 
 
@@ -38,6 +39,6 @@ def test_rows_any_and_all_in_a_mask_are_the_plain_ones(width):
     index = rng.integers(0, 50, (400, width))
     for share in (0.0, 0.1, 0.7, 1.0):
         mask = rng.random(50) < share
-        assert np.array_equal(_any_of(mask, index), mask[index].any(axis=1))
+        assert np.array_equal(any_of(mask, index), mask[index].any(axis=1))
         assert np.array_equal(_all_in(mask, index), np.flatnonzero(mask[index].all(axis=1)))
-    assert _all_in(mask, index[:0]).shape == (0,) and _any_of(mask, index[:0]).shape == (0,)
+    assert _all_in(mask, index[:0]).shape == (0,) and any_of(mask, index[:0]).shape == (0,)

@@ -5,15 +5,7 @@ import numpy as np
 from boundary_cases import surface_named
 
 import warpgrid as wg
-from warpgrid.boundary.spacing import BoundarySpacing, _any_of, face_groups, undo_folds
-
-
-def test_any_of_is_a_row_wise_any_of_the_mask():
-    rng = np.random.default_rng(0)
-    mask = rng.random(50) < 0.2
-    for width in (2, 3, 4):
-        index = rng.integers(0, 50, (300, width))
-        np.testing.assert_array_equal(_any_of(mask, index), mask[index].any(axis=1))
+from warpgrid.boundary.spacing import BoundarySpacing, face_groups, undo_folds
 
 
 def test_folds_of_moved_boundary_nodes_are_undone_as_over_every_face():

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 import warp as wp
 
+from ..arrays import any_of
 from ..kernels import sides as _kernels
 from .classify import SIDE_BAND
 from .cut import CANDIDATE_PAD, WINDING_BAND
@@ -233,16 +234,6 @@ class Band:
     bounds: NodeBounds
 
 
-def _any_of(mask, index) -> np.ndarray:
-    """(K,) bool: some node of each row of ``index`` (K, W) is in ``mask`` (N,) (one gather of the
-    rows laid flat, its columns OR'ed: a gather per column of ``index`` reads it strided, slower)."""
-    got = np.take(mask, index.ravel()).reshape(index.shape)
-    out = got[:, 0].copy()
-    for k in range(1, index.shape[1]):
-        out |= got[:, k]
-    return out
-
-
 def _all_in(mask, index) -> np.ndarray:
     """(k,) int64, ascending: the rows of ``index`` (K, W) with every node in ``mask`` (N,), looked
     for among the rows whose first node is (few, where ``mask`` is)."""
@@ -282,9 +273,9 @@ def select_band(X, rods, faces, bounds: NodeBounds, R: float, tol, device=None) 
     band = ~(bounds.proven & (bounds.lower > TRIM_BAND * R))
     band |= _long_elements(X, rods, faces, TRIM_BAND * R - (CANDIDATE_PAD + 4.0) * tol.on, wp.get_device(device))
     held = band.copy()
-    held[rods[_any_of(band, rods)].ravel()] = True
+    held[rods[any_of(band, rods)].ravel()] = True
     if len(faces):
-        held[faces[_any_of(band, faces)].ravel()] = True
+        held[faces[any_of(band, faces)].ravel()] = True
     nodes = np.flatnonzero(held)
     sub_rods = _all_in(held, rods)
     sub_faces = _all_in(held, faces) if len(faces) else np.zeros(0, dtype=np.int64)

@@ -17,7 +17,7 @@ import dataclasses
 
 import numpy as np
 
-from ..arrays import distinct
+from ..arrays import any_of, distinct
 from ..geometry.polygons import newell_vectors
 from ..geometry.vectors import norms
 from ..grid import rod_lengths
@@ -561,14 +561,14 @@ class BoundarySpacing:
         self.ids = np.flatnonzero(on_boundary)
         self.loops = (boundary_loops(self.surface, corner_angle, CORNER_WINDOW * self.R)
                       if self.surface.boundary_loops and len(self.ids) else None)
-        self.touching = _any_of(on_boundary, rods)  # (E,) the rods a placement may change
+        self.touching = any_of(on_boundary, rods)  # (E,) the rods a placement may change
         touching = np.flatnonzero(self.touching)
         self.rods, self.rests = rods[touching], np.asarray(grid.rod_rest, dtype=np.float64)[touching]
         self.kinds = flags[touching].astype(np.int64)
         self.gap = float(grid.meta.get("trim", {}).get("merge", MIN_GAP)) * self.R
         self.faces = face_groups(grid)
         # the faces of boundary nodes: the only ones a placement can fold
-        self.moving_faces = [f[_any_of(on_boundary, f)] for f in self.faces]
+        self.moving_faces = [f[any_of(on_boundary, f)] for f in self.faces]
         self._run_rods = {}  # a run's nodes -> its _RunRods (the runs of later rounds are mostly the same)
 
     def place(self, x: np.ndarray, *, tolerance: float, types=None) -> tuple[np.ndarray | None, int]:
@@ -588,15 +588,6 @@ class BoundarySpacing:
                 self._run_rods[key] = _RunRods.of(run, self.rods)
             placed[run.nodes] = _space_run(run, self._run_rods[key], pricing, tolerance, self.reach * self.R)
         return undo_folds(placed, x, self.moving_faces, self.surface)
-
-
-def _any_of(mask: np.ndarray, index: np.ndarray) -> np.ndarray:
-    """(M,) bool: the rows of `index` (M, k) with a node in `mask` (N,) bool; ``mask[index].any(axis=1)``
-    a column at a time (4x faster on a million-node grid's rods)."""
-    out = mask[index[:, 0]]
-    for column in range(1, index.shape[1]):
-        out |= mask[index[:, column]]
-    return out
 
 
 def _at_corner(loops: BoundaryLoops, points, R: float) -> np.ndarray:
