@@ -41,6 +41,7 @@ def test_node_ids_default_and_must_be_unique():
     ([[0, 1, 2], [0.0, 1.0, 2.0]], r"boundary_faces\[1\] must be 3 or more integer"),
     ([[0, 1, 99]], "boundary_faces index nodes outside 0..8"),
     ([[0, 1, 2], [3, 4, 99], [7, 8, 120]], r"outside 0\.\.8 \(found 3\.\.99\)"),  # the first polygon out of range
+    ([[0, 1, 99], [0, 1]], "boundary_faces index nodes outside 0..8"),  # in order, whatever the kind of error
 ])
 def test_bad_boundary_faces_are_refused(faces, match):
     with pytest.raises(GridError, match=match):

@@ -180,17 +180,24 @@ def polygons(value, name: str, where: str, *, count: int) -> list[np.ndarray]:
     (None, an empty list, or an (M, k) integer array of equal-sized ones also work), else GridError."""
     if value is None:
         return []
-    out = []
+    given, out = [], []
     for k, row in enumerate(value):
         ids = np.asarray(row)
         if ids.ndim != 1 or len(ids) < 3 or (ids.size and ids.dtype.kind not in "iu"):
+            _first_out_of_range(given, name, where, count)  # an earlier polygon's error comes first
             raise GridError(f"{where}: {name}[{k}] must be 3 or more integer node indices, got {row!r}")
+        given.append(ids)
         out.append(ids.astype(np.int64))
     every = np.concatenate(out) if out else np.zeros(0, dtype=np.int64)
     if every.size and (every.min() < 0 or every.max() >= count):  # one test for all: a grid holds thousands
-        for ids in out:
-            index_range(ids, name, where, count=count)  # the first polygon out of range names the error
+        _first_out_of_range(given, name, where, count)
     return out
+
+
+def _first_out_of_range(polygons: list, name: str, where: str, count: int) -> None:
+    """The GridError of the first of `polygons` (as given) with an index outside 0..count - 1."""
+    for ids in polygons:
+        index_range(ids, name, where, count=count)
 
 
 def shaped(value, name: str, where: str, *, shape: tuple, dtype, fill) -> np.ndarray:
