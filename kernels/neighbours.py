@@ -85,17 +85,26 @@ def neighbour_list_kernel(
 
 
 @wp.func
-def crowded(node_x: wp.array(dtype=wp.vec3), nodes: Interactions, i: int, radius: float) -> int:
-    """1 where node i has a placed, unlinked listed neighbour closer than `radius` [m] (or a full
-    neighbour list: a crowd that only a fold makes), else 0."""
-    hit = int(0)
+def nearest_listed(node_x: wp.array(dtype=wp.vec3), nodes: Interactions, i: int) -> float:
+    """Distance [m] from node i to its nearest placed, unlinked listed neighbour (a large number
+    where none is; 0 for a full neighbour list: a crowd that only a fold makes)."""
+    nearest = float(1.0e30)
     if nodes.near_count[i] >= nodes.near.shape[1]:
-        hit = 1
+        nearest = 0.0
     for k in range(nodes.near_count[i]):
         j = nodes.near[i, k]
-        if nodes.state[j] != NODE_UNBORN and wp.length(node_x[j] - node_x[i]) < radius:
-            hit = 1
-    return hit
+        if nodes.state[j] != NODE_UNBORN:
+            nearest = wp.min(nearest, wp.length(node_x[j] - node_x[i]))
+    return nearest
+
+
+@wp.func
+def crowded(node_x: wp.array(dtype=wp.vec3), nodes: Interactions, i: int, radius: float) -> int:
+    """1 where node i has a placed, unlinked listed neighbour closer than `radius` [m] (or a full
+    neighbour list), else 0 (:func:`nearest_listed`)."""
+    if nearest_listed(node_x, nodes, i) < radius:
+        return 1
+    return 0
 
 
 @wp.kernel
@@ -135,9 +144,12 @@ def ring_flags_kernel(
     """The checks of a relaxed front's nodes `ids` at once, as bits (one array: one read-back):
     FLAG_EDGE where the closest surface point (within `edge_dist`, cut off at `edge_reach` first)
     lies on the mesh's boundary (``on_edge_kernel``), FLAG_NEAR and FLAG_OVERLAP where
-    :func:`crowded` within `near_radius` and `overlap_radius`."""
+    :func:`crowded` within `near_radius` and `overlap_radius` (one walk of the list)."""
     t = wp.tid()
     i = ids[t]
-    flags[t] = (FLAG_EDGE * lies_on_edge(mesh, face_sides, node_x[i], edge_reach, edge_dist)
-                + FLAG_NEAR * crowded(node_x, nodes, i, near_radius)
-                + FLAG_OVERLAP * crowded(node_x, nodes, i, overlap_radius))
+    nearest = nearest_listed(node_x, nodes, i)  # one walk of the list for both radii
+    flags[t] = FLAG_EDGE * lies_on_edge(mesh, face_sides, node_x[i], edge_reach, edge_dist)
+    if nearest < near_radius:
+        flags[t] += FLAG_NEAR
+    if nearest < overlap_radius:
+        flags[t] += FLAG_OVERLAP
