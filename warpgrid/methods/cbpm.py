@@ -283,7 +283,7 @@ class _Fronts:
     patch_starts: list = field(default_factory=list)  # the first node id of each patch
     patch_offsets: list = field(default_factory=list)  # the lattice offset of each patch
     normals: wp.array | None = None  # the growth surface's face normals on the device (vec3d), for _folded
-    _quads_at: tuple | None = None  # ((count, alive count), (alive, nodes, quads)): see _quads
+    _quads_at: tuple | None = None  # (the growth's topology, (alive, nodes, quads)): see _quads
 
     def rod_rest(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """Rest lengths of the rods between lattice nodes a and b of the patch, both (P, 2) (eq. 17):
@@ -386,17 +386,15 @@ class _Fronts:
         return self._quads()[1:]
 
     def _quads(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(alive ids, their world positions, quads), reused while the placed nodes stay as they
-        were: only a front or a patch's start adds nodes (so the count grows) and moves them,
-        and a node once dropped is never placed again, so an unchanged count and alive count
-        mean unchanged nodes (after a patch, :meth:`quads`, ``start_patch``'s
-        :meth:`drop_faceless`, :meth:`patch_quads` and ``_assemble``'s ask for the same)."""
+        """(alive ids, their world positions, quads), reused while the growth keeps its topology
+        (``Growth.topology``, made again once a node is added, placed or dropped): only a front or a
+        patch's start moves nodes, and it adds nodes first (after a patch, :meth:`quads`,
+        ``start_patch``'s :meth:`drop_faceless`, :meth:`patch_quads` and ``_assemble``'s ask for the same)."""
         growth = self.run.growth
-        key = (growth.count, growth.alive_count)
-        if self._quads_at is None or self._quads_at[0] != key:
-            alive, _, _, faces = growth.topology()
-            nodes = self.run.surface.to_world(growth.positions()[alive])
-            self._quads_at = (key, (alive, nodes, faces))
+        topology = growth.topology()
+        if self._quads_at is None or self._quads_at[0] is not topology:
+            alive, faces = topology[0], topology[3]
+            self._quads_at = (topology, (alive, self.run.surface.to_world(growth.positions()[alive]), faces))
         return self._quads_at[1]
 
     def patch_quads(self) -> list[tuple[np.ndarray, np.ndarray]]:
